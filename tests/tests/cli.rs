@@ -1,0 +1,171 @@
+//! The `aaubot` command line, end to end (in-process, through the binary's entry point).
+
+use aaubot_tests::{aaubot, scratch_dir};
+use serde_json::Value;
+
+#[test]
+fn model_json_has_the_documented_keys_and_reads_back() {
+    let (code, out, err) = aaubot(&["model", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert!((v["total_mass_kg"].as_f64().unwrap() - 64.2).abs() < 1e-9);
+    assert_eq!(v["com_zero_pose_ssp_r"].as_array().unwrap().len(), 3);
+    assert_eq!(v["com_zero_pose_pelvis"].as_array().unwrap().len(), 3);
+    let joints = v["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 19);
+    for key in [
+        "number",
+        "name",
+        "axis",
+        "lower_rad",
+        "upper_rad",
+        "gear_ratio",
+    ] {
+        assert!(joints.iter().all(|j| !j[key].is_null()), "joints[].{key}");
+    }
+    assert_eq!(joints[3]["gear_ratio"].as_f64(), Some(133.0));
+    assert_eq!(v["links"].as_array().unwrap().len(), 20);
+
+    // The output is a valid --params file and reproduces itself.
+    let dir = scratch_dir("model");
+    let path = dir.join("model.json");
+    std::fs::write(&path, &out).unwrap();
+    let (code, again, err) = aaubot(&["model", "--json", "--params", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(again, out);
+}
+
+#[test]
+fn edited_params_change_the_model_and_bad_ones_name_the_field() {
+    let (_, out, _) = aaubot(&["model", "--json"]);
+    let mut v: Value = serde_json::from_str(&out).unwrap();
+    let dir = scratch_dir("params");
+
+    // Heavier torso: more total mass.
+    v["params"]["links"][17]["mass_kg"] = serde_json::json!(13.681);
+    let path = dir.join("heavy.json");
+    std::fs::write(&path, v["params"].to_string()).unwrap();
+    let (code, out, err) = aaubot(&["model", "--json", "--params", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let total = serde_json::from_str::<Value>(&out).unwrap()["total_mass_kg"]
+        .as_f64()
+        .unwrap();
+    // The correction still scales to the weighed 64.2 kg; the share of the torso grows.
+    assert!((total - 64.2).abs() < 1e-9);
+
+    v["params"]["links"][17]["mass_kg"] = serde_json::json!(-1.0);
+    std::fs::write(&path, v["params"].to_string()).unwrap();
+    let (code, _, err) = aaubot(&["inspect", "--params", path.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("links[17].mass_kg"), "{err}");
+
+    v["params"]["links"][17]["mass_kg"] = serde_json::json!("a lot");
+    std::fs::write(&path, v["params"].to_string()).unwrap();
+    let (code, _, err) = aaubot(&["export", "urdf", "--params", path.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("links[17].mass_kg"), "{err}");
+
+    let (code, _, err) = aaubot(&[
+        "model",
+        "--params",
+        dir.join("missing.json").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("cannot read"), "{err}");
+}
+
+fn inspect(q: &str, frame: &str) -> Value {
+    let (code, out, err) = aaubot(&["inspect", "--q", q, "--frame", frame, "--json"]);
+    assert_eq!(code, 0, "{err}");
+    serde_json::from_str(&out).unwrap()
+}
+
+fn vec3(v: &Value) -> [f64; 3] {
+    [
+        v[0].as_f64().unwrap(),
+        v[1].as_f64().unwrap(),
+        v[2].as_f64().unwrap(),
+    ]
+}
+
+#[test]
+fn inspect_reports_the_geometry_in_each_frame() {
+    // A double-support posture: both knees bent, with ankle and hip pitch cancelling so that both
+    // feet stay flat on the ground, plus a torso roll and swinging arms.
+    let q = "0,0,0.2,-0.4,0.2,0,0,0,0,-0.2,0.4,-0.2,0,0,0,0,0.1,0.3,-0.3";
+    let r = inspect(q, "ssp-r");
+    assert_eq!(r["joint_origins"].as_array().unwrap().len(), 19);
+    assert_eq!(r["link_coms"].as_array().unwrap().len(), 20);
+    assert_eq!(r["foot_corners"]["right"].as_array().unwrap().len(), 4);
+    assert!(
+        r["support_polygon"].as_array().unwrap().len() > 8,
+        "both feet on the ground"
+    );
+    let margin = r["stability_margin_m"].as_f64().unwrap();
+    assert!(margin > 0.0, "{margin}");
+    // GCoM is the CoM on the ground.
+    let (com, gcom) = (vec3(&r["com"]), vec3(&r["gcom"]));
+    assert_eq!([com[0], com[1]], [gcom[0], gcom[1]]);
+    assert_eq!(gcom[2], 0.0);
+
+    // Both feet are flat and level, so SSP-L sees the same robot shifted by the left toe.
+    let l = inspect(q, "ssp-l");
+    let left_toe = vec3(&r["joint_origins"][13]);
+    let com_l = vec3(&l["com"]);
+    for a in 0..3 {
+        assert!((com_l[a] - (com[a] - left_toe[a])).abs() < 1e-12);
+    }
+    assert!((l["stability_margin_m"].as_f64().unwrap() - margin).abs() < 1e-12);
+
+    // Pelvis frame: the pelvis centre (waist yaw joint, 15) is the origin.
+    let p = inspect(q, "pelvis");
+    let w = vec3(&p["joint_origins"][14]);
+    assert!(w.iter().all(|x| x.abs() < 1e-12), "{w:?}");
+}
+
+#[test]
+fn bad_arguments_are_usage_errors() {
+    let (code, _, err) = aaubot(&["inspect", "--q", "1,2,3"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("19"), "{err}");
+    let (code, _, err) = aaubot(&["inspect", "--frame", "moon"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("ssp-r"), "{err}");
+    let (code, _, err) = aaubot(&["export", "sdf"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("urdf or mjcf"), "{err}");
+    let (code, _, err) = aaubot(&["model", "--verbose"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--verbose") && err.contains("--params"),
+        "{err}"
+    );
+    let (code, _, _) = aaubot(&["fly"]);
+    assert_eq!(code, 2);
+    let (code, out, _) = aaubot(&["help"]);
+    assert_eq!(code, 0);
+    assert!(out.contains("inspect") && out.contains("export"));
+}
+
+#[test]
+fn export_writes_files() {
+    let dir = scratch_dir("export");
+    for fmt in ["urdf", "mjcf"] {
+        let path = dir.join(format!("aaubot1.{fmt}"));
+        let (code, _, err) = aaubot(&["export", fmt, "-o", path.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.contains("j19_left_arm_pitch"));
+    }
+}
+
+#[test]
+fn bench_json_reports_the_model_keys() {
+    let (code, out, err) = aaubot(&["bench", "--json", "--seconds", "0.02"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    for key in ["fk_com_us", "ik_legs_us"] {
+        let t = v[key].as_f64().unwrap_or(-1.0);
+        assert!(t > 0.0 && t.is_finite(), "{key} = {t}");
+    }
+}
