@@ -238,18 +238,22 @@ impl LegChain {
         let rf_t = foot.rotation.transpose();
         let ankle = foot.translation + foot.rotation * self.toe_to_ankle;
         let yaw_point = pelvis.translation - pelvis.rotation * self.yaw_to_pelvis_centre;
+
         // Pelvis orientation seen from the foot: Rx(phi2) Ry(phi3+phi4) Ry(phi5) Rx(phi6) Rz(phi7).
         let m = rf_t * pelvis.rotation;
         let (a4, a5, a7) = (self.ankle_to_knee, self.knee_to_hip, self.hip_to_yaw);
         let knee_a = a4.x * a5.x + a4.z * a5.z;
         let knee_b = a4.x * a5.z - a4.z * a5.x;
         let fixed = a4.length_squared() + a5.length_squared();
+        // Ankle to hip yaw point in the foot frame; the hip pitch point is a_7 (turned by the
+        // current hip yaw) short of it.
+        let yaw_from_ankle = rf_t * (yaw_point - ankle);
         let (mut c7, mut s7) = (1.0, 0.0);
+        // Last step of the fixed point (sine of the angle moved), for Aitken's extrapolation.
+        let mut last_step = 0.0;
         for _ in 0..40 {
-            // Hip pitch point: the yaw point minus a_7 turned by the (current) hip yaw.
             let a7_in_pelvis = DVec3::new(c7 * a7.x + s7 * a7.y, -s7 * a7.x + c7 * a7.y, a7.z);
-            let hip = yaw_point - pelvis.rotation * a7_in_pelvis;
-            let p = rf_t * (hip - ankle);
+            let p = yaw_from_ankle - m * a7_in_pelvis;
             // Knee, Eq. (5.44)-(5.46): |a4 + Ry(phi4) a5|^2 = |p|^2.
             let rhs = 0.5 * (p.length_squared() - fixed) - a4.y * a5.y;
             let ((c4, s4), knee_excess) = Self::solve_cs(knee_a, knee_b, rhs, self.knee_mid);
@@ -270,26 +274,21 @@ impl LegChain {
                 return Err(IkError::NonFinite);
             }
             let (c2, s2) = (c2u / n2, s2u / n2);
-            // Hip, Eq. (5.51): Ry(phi5) Rx(phi6) Rz(phi7) = (Rx(phi2) Ry(phi3+phi4))^T M.
-            let (c34, s34) = (c3 * c4 - s3 * s4, s3 * c4 + c3 * s4);
-            let leg_rot = crate::math::post_rotate(
-                &crate::math::rotation_cs(Axis::X, c2, s2),
-                Axis::Y,
-                c34,
-                s34,
-            );
-            let r = leg_rot.transpose() * m;
-            // r.col(c).row-element: glam is column-major, r_ij = r.col(j)[i].
-            let (r21, r22, r23) = (r.x_axis.y, r.y_axis.y, r.z_axis.y);
+            // Hip, Eq. (5.51): Ry(phi5) Rx(phi6) Rz(phi7) = (Rx(phi2) Ry(phi3+phi4))^T M =: r.
+            // Row 2 of r is column 2 of Rx(phi2) Ry(..), i.e. [0, c2, s2], times M: all the
+            // iteration needs (Eq. 5.53-5.54).
+            let row2 = |col: DVec3| c2 * col.y + s2 * col.z;
+            let (r21, r22, r23) = (row2(m.x_axis), row2(m.y_axis), row2(m.z_axis));
             let c6 = libm::sqrt(r21 * r21 + r22 * r22);
             if c6 < 1e-9 {
                 return Err(IkError::Singular { leg: self.leg });
             }
             let (c7n, s7n) = (r22 / c6, r21 / c6);
-            let moved = (c7n - c7).abs() + (s7n - s7).abs();
+            let step = s7n * c7 - c7n * s7;
             c7 = c7n;
             s7 = s7n;
-            if moved < 1e-15 || (a7.x == 0.0 && a7.y == 0.0) {
+            // The error left is about 0.004 times the last step: 1e-11 leaves ~1e-13 rad.
+            if step.abs() < 1e-11 || (a7.x == 0.0 && a7.y == 0.0) {
                 // Settled: now the reach conditions hold exactly or not at all.
                 if knee_excess > 1e-12 {
                     return Err(self.unreachable(p.length()));
@@ -297,17 +296,35 @@ impl LegChain {
                 if ankle_excess > 1e-12 {
                     return Err(IkError::AnkleOutOfReach { leg: self.leg });
                 }
-                let phi5 = libm::atan2(r.z_axis.x, r.z_axis.z);
-                let phi6 = libm::atan2(-r23, c6);
-                let phi7 = libm::atan2(s7, c7);
+                // Eq. (5.55): r13 = s5 c6, r33 = c5 c6, with r = Ry(phi34)^T Rx(phi2)^T M.
+                let (c34, s34) = (c3 * c4 - s3 * s4, s3 * c4 + c3 * s4);
+                let leg_rot = crate::math::post_rotate(
+                    &crate::math::rotation_cs(Axis::X, c2, s2),
+                    Axis::Y,
+                    c34,
+                    s34,
+                );
+                let (lx, lz) = (leg_rot.x_axis, leg_rot.z_axis);
+                let (r13, r33) = (lx.dot(m.z_axis), lz.dot(m.z_axis));
                 return Ok([
                     libm::atan2(s2, c2),
                     libm::atan2(s3, c3),
                     libm::atan2(s4, c4),
-                    phi5,
-                    phi6,
-                    phi7,
+                    libm::atan2(r13, r33),
+                    libm::atan2(-r23, c6),
+                    libm::atan2(s7, c7),
                 ]);
+            }
+            // The steps shrink by a nearly constant ratio: jump to the limit of the geometric
+            // series (Aitken), then let the next plain step check it.
+            let ratio = step / last_step;
+            if last_step != 0.0 && ratio.abs() < 0.5 {
+                let delta = step * ratio / (1.0 - ratio);
+                let (sd, cd) = libm::sincos(delta);
+                (c7, s7) = (c7 * cd - s7 * sd, s7 * cd + c7 * sd);
+                last_step = 0.0;
+            } else {
+                last_step = step;
             }
         }
         Err(IkError::NoConvergence { leg: self.leg })
