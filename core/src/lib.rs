@@ -15,6 +15,21 @@
 //! - [`support`]: support area as a convex hull, signed distances, stability margin and the double
 //!   support weight factor (6.15 / D.9).
 //! - [`ik`]: Pieper's closed-form inverse kinematics (Eq. 5.40-5.58).
+//!
+//! ```
+//! use aaubot_core::kinematics::{center_of_mass, forward_kinematics, KinematicsData, Root};
+//! use aaubot_core::math::Pose;
+//! use aaubot_core::model::RobotModel;
+//!
+//! let model = RobotModel::thesis();
+//! assert!((model.total_mass_kg - 64.2).abs() < 1e-9); // Section 5.3.1
+//! let mut q = [0.0; 19];
+//! q[3] = -0.3; // right knee flexed (negative on the right, Table 7.2)
+//! let mut data = KinematicsData::default();
+//! forward_kinematics(&model, model.tree(Root::RightFoot), &Pose::IDENTITY, &q, &mut data);
+//! let com = center_of_mass(&model, &data);
+//! assert!(com.z > 0.6 && com.z < 0.75);
+//! ```
 #![no_std]
 #![warn(missing_docs)]
 
