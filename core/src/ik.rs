@@ -16,7 +16,7 @@
 //! solution inverts the forward kinematics to 1e-12 instead of being 3 mm off. Inside the
 //! iteration only square roots are used; the angles are taken once at the end.
 
-use crate::kinematics::JointVector;
+use crate::kinematics::{JointCosSin, JointVector};
 use crate::math::{Axis, Pose};
 use crate::model::{JOINT_WAIST_YAW, NUM_JOINTS, RobotModel};
 use core::fmt;
@@ -114,6 +114,9 @@ impl fmt::Display for IkError {
 
 #[cfg(feature = "std")]
 impl std::error::Error for IkError {}
+
+/// A leg's six angles (foot to hip) and their (cos, sin).
+type LegSolution = ([f64; 6], [(f64, f64); 6]);
 
 /// The geometry of one leg, walked from the foot up (the right leg's SSP-R direction).
 #[derive(Clone, Copy, Debug)]
@@ -233,8 +236,8 @@ impl LegChain {
         }
     }
 
-    /// Angles phi_2..phi_7 of the chain (thesis angles times `sign`).
-    fn solve(&self, foot: &Pose, pelvis: &Pose) -> Result<[f64; 6], IkError> {
+    /// Angles phi_2..phi_7 of the chain (thesis angles times `sign`) with their (cos, sin).
+    fn solve(&self, foot: &Pose, pelvis: &Pose) -> Result<LegSolution, IkError> {
         let rf_t = foot.rotation.transpose();
         let ankle = foot.translation + foot.rotation * self.toe_to_ankle;
         let yaw_point = pelvis.translation - pelvis.rotation * self.yaw_to_pelvis_centre;
@@ -306,14 +309,23 @@ impl LegChain {
                 );
                 let (lx, lz) = (leg_rot.x_axis, leg_rot.z_axis);
                 let (r13, r33) = (lx.dot(m.z_axis), lz.dot(m.z_axis));
-                return Ok([
+                let angles = [
                     libm::atan2(s2, c2),
                     libm::atan2(s3, c3),
                     libm::atan2(s4, c4),
                     libm::atan2(r13, r33),
                     libm::atan2(-r23, c6),
                     libm::atan2(s7, c7),
-                ]);
+                ];
+                let cs = [
+                    (c2, s2),
+                    (c3, s3),
+                    (c4, s4),
+                    (r33 / c6, r13 / c6),
+                    (c6, -r23),
+                    (c7, s7),
+                ];
+                return Ok((angles, cs));
             }
             // The steps shrink by a nearly constant ratio: jump to the limit of the geometric
             // series (Aitken), then let the next plain step check it.
@@ -356,13 +368,27 @@ impl PostureIk {
         pelvis: &Pose,
         q: &mut JointVector,
     ) -> Result<(), IkError> {
+        let mut cs = [(1.0, 0.0); NUM_JOINTS];
+        self.solve_leg_cs(leg, foot, pelvis, q, &mut cs)
+    }
+
+    /// [`PostureIk::solve_leg`], also writing (cos, sin) of each angle into `cs`.
+    pub fn solve_leg_cs(
+        &self,
+        leg: Leg,
+        foot: &Pose,
+        pelvis: &Pose,
+        q: &mut JointVector,
+        cs: &mut JointCosSin,
+    ) -> Result<(), IkError> {
         if !pose_is_finite(foot) || !pose_is_finite(pelvis) {
             return Err(IkError::NonFinite);
         }
         let chain = &self.legs[leg as usize];
-        let phi = chain.solve(foot, pelvis)?;
+        let (phi, phi_cs) = chain.solve(foot, pelvis)?;
         for (k, j) in chain.joints.iter().enumerate() {
             q[*j] = chain.sign * phi[k];
+            cs[*j] = (phi_cs[k].0, chain.sign * phi_cs[k].1);
         }
         Ok(())
     }
@@ -384,33 +410,65 @@ impl PostureIk {
     /// Waist yaw, pitch, roll (theta_15..17) for a torso orientation: the torso is the pelvis
     /// turned by Rz(theta_15) Ry(theta_16) Rx(theta_17).
     pub fn solve_torso(pelvis_rotation: &DMat3, torso_rotation: &DMat3) -> [f64; 3] {
+        let [(yc, ys), (pc, ps), (rc, rs)] = Self::torso_cs(pelvis_rotation, torso_rotation);
+        [
+            libm::atan2(ys, yc),
+            libm::atan2(ps, pc),
+            libm::atan2(rs, rc),
+        ]
+    }
+
+    /// (cos, sin) of waist yaw, pitch, roll, unnormalised (atan2 takes them as they are).
+    fn torso_cs(pelvis_rotation: &DMat3, torso_rotation: &DMat3) -> [(f64, f64); 3] {
         let r = pelvis_rotation.transpose() * *torso_rotation;
         let (r11, r21, r31) = (r.x_axis.x, r.x_axis.y, r.x_axis.z);
         let (r32, r33) = (r.y_axis.z, r.z_axis.z);
-        let pitch = libm::atan2(-r31, libm::sqrt(r32 * r32 + r33 * r33));
-        [libm::atan2(r21, r11), pitch, libm::atan2(r32, r33)]
+        [
+            (r11, r21),
+            (libm::sqrt(r32 * r32 + r33 * r33), -r31),
+            (r33, r32),
+        ]
     }
 
     /// The whole posture: legs, torso, arms; toes flat.
     pub fn solve(&self, target: &PostureTarget) -> Result<JointVector, IkError> {
+        self.solve_cs(target).map(|(q, _)| q)
+    }
+
+    /// [`PostureIk::solve`] with (cos, sin) of every angle, for [`crate::kinematics::forward_kinematics_cs`].
+    pub fn solve_cs(&self, target: &PostureTarget) -> Result<(JointVector, JointCosSin), IkError> {
         if !target.torso_rotation.is_finite() || !target.arm_pitch_rad.iter().all(|a| a.is_finite())
         {
             return Err(IkError::NonFinite);
         }
         let mut q = [0.0; NUM_JOINTS];
-        self.solve_legs(
+        let mut cs = [(1.0, 0.0); NUM_JOINTS];
+        self.solve_leg_cs(
+            Leg::Right,
             &target.right_foot,
+            &target.pelvis,
+            &mut q,
+            &mut cs,
+        )?;
+        self.solve_leg_cs(
+            Leg::Left,
             &target.left_foot,
             &target.pelvis,
             &mut q,
+            &mut cs,
         )?;
-        let [yaw, pitch, roll] = Self::solve_torso(&target.pelvis.rotation, &target.torso_rotation);
-        q[14] = yaw;
-        q[15] = pitch;
-        q[16] = roll;
-        q[17] = target.arm_pitch_rad[0];
-        q[18] = target.arm_pitch_rad[1];
-        Ok(q)
+        let torso = Self::torso_cs(&target.pelvis.rotation, &target.torso_rotation);
+        for (k, (c, s)) in torso.into_iter().enumerate() {
+            q[14 + k] = libm::atan2(s, c);
+            let n = libm::sqrt(c * c + s * s);
+            cs[14 + k] = (c / n, s / n);
+        }
+        for (k, a) in target.arm_pitch_rad.into_iter().enumerate() {
+            q[17 + k] = a;
+            let (s, c) = crate::math::sin_cos(a);
+            cs[17 + k] = (c, s);
+        }
+        Ok((q, cs))
     }
 
     /// Checks every angle against its limit tightened by `margin_rad` (Section 7.4: 2 deg);

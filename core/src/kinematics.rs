@@ -161,6 +161,33 @@ pub fn forward_kinematics(
     q: &JointVector,
     data: &mut KinematicsData,
 ) {
+    fk_with(model, tree, root_pose, |j| sin_cos(q[j]), data);
+}
+
+/// Cosine and sine of each joint angle, (cos theta_i, sin theta_i).
+pub type JointCosSin = [(f64, f64); NUM_JOINTS];
+
+/// [`forward_kinematics`] from the angles' cosines and sines, as IK produces them: saves the
+/// 19 sine/cosine evaluations when the caller already has them (the gait search).
+pub fn forward_kinematics_cs(
+    model: &RobotModel,
+    tree: &KinematicTree,
+    root_pose: &Pose,
+    cs: &JointCosSin,
+    data: &mut KinematicsData,
+) {
+    fk_with(model, tree, root_pose, |j| (cs[j].1, cs[j].0), data);
+}
+
+/// FK with `sin_cos(j) = (sin theta_j, cos theta_j)`.
+#[inline(always)]
+fn fk_with(
+    model: &RobotModel,
+    tree: &KinematicTree,
+    root_pose: &Pose,
+    sin_cos: impl Fn(usize) -> (f64, f64),
+    data: &mut KinematicsData,
+) {
     let r = tree.root_link;
     data.link_rotation[r] = root_pose.rotation;
     data.link_anchor[r] = root_pose.translation;
@@ -168,17 +195,16 @@ pub fn forward_kinematics(
         let rp = data.link_rotation[st.parent];
         let origin = rp * st.joint_in_parent + data.link_anchor[st.parent];
         let axis = st.axis;
-        let (s, c) = sin_cos(st.sign * q[st.joint]);
-        let rc = post_rotate(&rp, axis, c, s);
+        // A reversed step turns by -theta: same cosine, negated sine.
+        let (s, c) = sin_cos(st.joint);
+        let rc = post_rotate(&rp, axis, c, st.sign * s);
         data.joint_origin[st.joint] = origin;
         data.joint_axis[st.joint] = rp.col(axis as usize) * st.sign;
         data.link_rotation[st.child] = rc;
         data.link_anchor[st.child] = rc * st.child_anchor_from_joint + origin;
     }
     for k in 0..NUM_LINKS {
-        data.link_com[k] = data.link_rotation[k]
-            * (model.link_com_zero_m[k] - model.link_anchor_zero_m[k])
-            + data.link_anchor[k];
+        data.link_com[k] = data.link_rotation[k] * model.link_com_local_m[k] + data.link_anchor[k];
     }
 }
 

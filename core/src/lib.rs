@@ -15,6 +15,7 @@
 //! - [`support`]: support area as a convex hull, signed distances, stability margin and the double
 //!   support weight factor (6.15 / D.9).
 //! - [`ik`]: Pieper's closed-form inverse kinematics (Eq. 5.40-5.58).
+//! - [`trajectory`]: the static gait of Chapter 7: keyframes, splines, validity, search.
 //!
 //! ```
 //! use aaubot_core::kinematics::{center_of_mass, forward_kinematics, KinematicsData, Root};
@@ -42,6 +43,7 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod support;
+pub mod trajectory;
 
 pub use glam::{DMat3, DVec3};
 

@@ -39,10 +39,15 @@ impl Axis {
     }
 }
 
-/// Sine and cosine of `angle_rad`, from libm.
+/// Sine and cosine of `angle_rad`, from libm. Zero, common for joints that hold still (toes,
+/// hip and waist yaw in the gait), skips the call; libm gives the same (0, 1) for it.
 #[inline]
 pub fn sin_cos(angle_rad: f64) -> (f64, f64) {
-    libm::sincos(angle_rad)
+    if angle_rad == 0.0 {
+        (0.0, 1.0)
+    } else {
+        libm::sincos(angle_rad)
+    }
 }
 
 /// The rotation matrix about `axis` by the angle whose cosine is `c` and sine is `s`

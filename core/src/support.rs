@@ -163,6 +163,72 @@ pub fn signed_distance(hull: &[DVec2], p: DVec2) -> f64 {
     if contains(hull, p) { d } else { -d }
 }
 
+/// A convex polygon prepared for fast signed distances: unit inward normals per edge, so a
+/// point inside costs one dot product per edge (the stability margin is taken at every sample
+/// of every gait variant of the search).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ConvexPolygon {
+    vertices: Vec<DVec2>,
+    /// Per edge i (vertex i to i+1), structure of arrays so the loop vectorises: inward unit
+    /// normal (nx, ny) and offset c; `n . p - c` is the distance to the edge's line.
+    nx: Vec<f64>,
+    ny: Vec<f64>,
+    c: Vec<f64>,
+}
+
+impl ConvexPolygon {
+    /// Prepares the convex hull of `points`.
+    pub fn from_points(points: &[DVec2]) -> Self {
+        let vertices = convex_hull(points);
+        let n = vertices.len();
+        let (mut nx, mut ny, mut c) = (Vec::new(), Vec::new(), Vec::new());
+        if n >= 3 {
+            for i in 0..n {
+                let e = (vertices[(i + 1) % n] - vertices[i]).normalize();
+                let inward = e.perp();
+                nx.push(inward.x);
+                ny.push(inward.y);
+                c.push(inward.dot(vertices[i]));
+            }
+        }
+        Self {
+            vertices,
+            nx,
+            ny,
+            c,
+        }
+    }
+
+    /// The hull's vertices, counter-clockwise.
+    pub fn vertices(&self) -> &[DVec2] {
+        &self.vertices
+    }
+
+    /// Signed distance of `p`, as [`signed_distance`] on the vertices, faster.
+    pub fn signed_distance(&self, p: DVec2) -> f64 {
+        if !p.is_finite() {
+            // Never report a NaN point as inside (f64::min would skip the NaNs).
+            return f64::NEG_INFINITY;
+        }
+        if self.c.is_empty() {
+            return signed_distance(&self.vertices, p);
+        }
+        let inside = self
+            .nx
+            .iter()
+            .zip(&self.ny)
+            .zip(&self.c)
+            .map(|((nx, ny), c)| nx * p.x + ny * p.y - c)
+            .fold(f64::INFINITY, f64::min);
+        if inside >= 0.0 {
+            inside
+        } else {
+            // Outside: the distance to the boundary needs the segments.
+            signed_distance(&self.vertices, p)
+        }
+    }
+}
+
 /// The support polygon: convex hull (x, y) of the sole outline points of both feet that lie
 /// within `tolerance_m` of the ground plane `z = ground_z`.
 pub fn support_polygon(
@@ -290,6 +356,26 @@ mod tests {
         assert_eq!(signed_distance(&[], DVec2::ZERO), f64::NEG_INFINITY);
         let seg = convex_hull(&[DVec2::ZERO, DVec2::X]);
         assert!((signed_distance(&seg, DVec2::new(0.5, 1.0)) + 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn prepared_polygon_agrees_with_the_plain_distance() {
+        let mut rng = Lcg(21);
+        for _ in 0..50 {
+            let pts: Vec<DVec2> = (0..12)
+                .map(|_| DVec2::new(rng.next_f64(), rng.next_f64()))
+                .collect();
+            let poly = ConvexPolygon::from_points(&pts);
+            let hull = convex_hull(&pts);
+            for _ in 0..40 {
+                let p = DVec2::new(rng.range(-0.5, 1.5), rng.range(-0.5, 1.5));
+                assert!((poly.signed_distance(p) - signed_distance(&hull, p)).abs() < 1e-12);
+            }
+            assert_eq!(
+                poly.signed_distance(DVec2::new(f64::NAN, 0.5)),
+                f64::NEG_INFINITY
+            );
+        }
     }
 
     #[test]

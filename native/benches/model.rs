@@ -1,7 +1,7 @@
 //! Criterion benches of the Model issue: FK + CoM and IK of both legs. The same workloads run in
 //! `aaubot bench` (native/src/bench.rs).
 
-use aaubot_native::bench::{FkCom, IkLegs};
+use aaubot_native::bench::{FkCom, IkLegs, TrajectoryEval};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -27,5 +27,12 @@ fn ik_legs(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, fk_com, ik_legs);
+fn trajectory_eval(c: &mut Criterion) {
+    let mut w = TrajectoryEval::new();
+    c.bench_function("trajectory_eval_100hz_cycle", |b| {
+        b.iter(|| black_box(w.run()))
+    });
+}
+
+criterion_group!(benches, fk_com, ik_legs, trajectory_eval);
 criterion_main!(benches);

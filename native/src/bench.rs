@@ -130,6 +130,36 @@ impl Default for IkLegs {
     }
 }
 
+/// One gait variant (our default gait, valid) evaluated over a full cycle at 100 Hz: the unit of
+/// work of the trajectory search and of the viewer's live regeneration.
+pub struct TrajectoryEval {
+    model: RobotModel,
+    gait: aaubot_core::trajectory::GaitParams,
+}
+
+impl TrajectoryEval {
+    /// Sets up the workload.
+    pub fn new() -> Self {
+        Self {
+            model: RobotModel::thesis(),
+            gait: aaubot_core::trajectory::GaitParams::ours(),
+        }
+    }
+
+    /// Plans and evaluates the gait once; returns its minimum margin.
+    pub fn run(&mut self) -> f64 {
+        let plan = aaubot_core::trajectory::GaitPlan::new(&self.model, black_box(&self.gait))
+            .expect("valid gait");
+        plan.evaluate(100.0, 2f64.to_radians(), false).min_margin_m
+    }
+}
+
+impl Default for TrajectoryEval {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Median time per call of `f` in microseconds: batches of calls for about `budget` in all.
 pub fn median_us(budget: Duration, mut f: impl FnMut(usize)) -> f64 {
     // Calibrate a batch to about 2 ms.
@@ -176,5 +206,11 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
             black_box(ik.run(i));
         }),
     ));
+    let _ = writeln!(progress, "bench: trajectory_eval_ms ...");
+    let mut tr = TrajectoryEval::new();
+    let us = median_us(budget, |_| {
+        black_box(tr.run());
+    });
+    out.push(("trajectory_eval_ms", us / 1000.0));
     out
 }

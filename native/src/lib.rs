@@ -9,6 +9,7 @@ pub mod bench;
 pub mod export;
 pub mod params;
 pub mod report;
+pub mod search;
 
 use args::{OptSpec, parse, usage};
 use std::io::Write;
@@ -53,6 +54,67 @@ const EXPORT_OPTS: &[OptSpec] = &[
     },
     PARAMS,
 ];
+const SEARCH_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "grid",
+        short: None,
+        takes_value: true,
+        help: "a (6930 variants) or b (693) of Table 7.1, or c (3150, ours: refined around our keyframes' optimum)",
+    },
+    OptSpec {
+        name: "json",
+        short: None,
+        takes_value: true,
+        help: "write every variant and the summary as JSON to FILE",
+    },
+    OptSpec {
+        name: "threads",
+        short: None,
+        takes_value: true,
+        help: "worker threads (default: all cores)",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "samples per second over the cycle (default 100)",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters for the fixed values (default: Table 7.1)",
+    },
+    PARAMS,
+];
+const TRAJECTORY_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters (default: Table 7.3's best)",
+    },
+    OptSpec {
+        name: "csv",
+        short: None,
+        takes_value: true,
+        help: "write the reference (time, phase, theta_1..19, rates, GCoM, margin) to FILE",
+    },
+    OptSpec {
+        name: "plot",
+        short: None,
+        takes_value: true,
+        help: "write PNG plots (Figures 7.6-7.8) into DIR",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "samples per second (default 100)",
+    },
+    JSON,
+    PARAMS,
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -91,6 +153,8 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "inspect" => cmd_inspect(rest, out),
         "export" => cmd_export(rest, out, err),
         "bench" => cmd_bench(rest, out, err),
+        "search" => cmd_search(rest, out, err),
+        "trajectory" => cmd_trajectory(rest, out, err),
         "help" | "--help" | "-h" => {
             let _ = write!(out, "{}", help_text());
             Ok(())
@@ -262,4 +326,221 @@ fn cmd_bench(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resul
         }
         Ok(())
     }
+}
+
+/// Parses a number option within `[lo, hi]`.
+fn number(a: &args::Args, name: &str, default: f64, lo: f64, hi: f64) -> Result<f64, CliError> {
+    match a.value(name) {
+        None => Ok(default),
+        Some(s) => s
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v >= lo && *v <= hi)
+            .ok_or_else(|| {
+                CliError::Usage(format!("--{name} {s:?}: give a number in [{lo}, {hi}]"))
+            }),
+    }
+}
+
+/// Gait parameters from `--gait FILE` (JSON, any subset of the fields) or Table 7.3's best.
+pub fn load_gait(path: Option<&str>) -> Result<aaubot_core::trajectory::GaitParams, CliError> {
+    let Some(p) = path else {
+        return Ok(aaubot_core::trajectory::GaitParams::thesis_best());
+    };
+    let text = std::fs::read_to_string(p)
+        .map_err(|e| CliError::Failed(format!("{p}: cannot read: {e}")))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| CliError::Failed(format!("{p}: not valid JSON: {e}")))?;
+    let gait: aaubot_core::trajectory::GaitParams = serde_path_to_error::deserialize(value)
+        .map_err(|e| CliError::Failed(format!("{p}: field `{}`: {}", e.path(), e.inner())))?;
+    gait.validate()
+        .map_err(|e| CliError::Failed(format!("{p}: {e}")))?;
+    Ok(gait)
+}
+
+fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    use aaubot_core::trajectory::search::{SearchGrid, best};
+    let a = parse("search", argv, SEARCH_OPTS).map_err(CliError::Usage)?;
+    no_positionals("search", &a, SEARCH_OPTS)?;
+    let (name, grid) = match a.value("grid") {
+        Some("a") => ("A", SearchGrid::a()),
+        Some("b") => ("B", SearchGrid::b()),
+        Some("c") => ("C", SearchGrid::c()),
+        other => {
+            return Err(CliError::Usage(format!(
+                "--grid must be a, b or c, got {other:?}\n{}",
+                usage(SEARCH_OPTS)
+            )));
+        }
+    };
+    let model = load(&a)?;
+    let base = load_gait(a.value("gait"))?;
+    let mut settings = search::SearchSettings::default();
+    settings.threads = number(&a, "threads", settings.threads as f64, 1.0, 256.0)? as usize;
+    settings.rate_hz = number(&a, "rate", 100.0, 1.0, 2000.0)?;
+    let _ = writeln!(
+        err,
+        "search {name}: {} variants, {} threads, {} Hz",
+        grid.len(),
+        settings.threads,
+        settings.rate_hz
+    );
+    let mut last = String::new();
+    let (results, seconds) = search::timed(&model, &grid, &base, &settings, &mut |d, n, el| {
+        let line = search::progress_line(d, n, el);
+        if line != last {
+            let _ = write!(err, "\r{line}");
+            last = line;
+        }
+    });
+    let _ = writeln!(err);
+    let (reach, angle, margin) = search::invalid_counts(&results);
+    let valid = results.len() - reach - angle - margin;
+    let best = best(&results);
+    let table = [0.78, 0.03, 0.147, 1.12, 1.8 * std::f64::consts::PI / 14.0];
+    let names = [
+        "min pelvis height [m]",
+        "pelvis height rise [m]",
+        "pelvis x-movement [m]",
+        "pelvis y-movement factor",
+        "max torso roll [rad]",
+    ];
+    writeln!(
+        out,
+        "search {name}: {} variants in {seconds:.1} s ({} threads)",
+        results.len(),
+        settings.threads
+    )
+    .map_err(io)?;
+    writeln!(out, "valid {valid}; invalid: reach (V_l) {reach}, angle limit (V_a) {angle}, margin (V_sm) {margin}").map_err(io)?;
+    match best {
+        Some(b) => {
+            writeln!(
+                out,
+                "{:<26} {:>10} {:>10}",
+                "best variant", "ours", "Table 7.3"
+            )
+            .map_err(io)?;
+            for (k, v) in b.params.varied().iter().enumerate() {
+                writeln!(out, "{:<26} {:>10.4} {:>10.4}", names[k], v, table[k]).map_err(io)?;
+            }
+            writeln!(
+                out,
+                "{:<26} {:>10.4} (at {:.2} s)",
+                "min stability margin [m]", b.min_margin_m, b.min_margin_time_s
+            )
+            .map_err(io)?;
+        }
+        None => writeln!(out, "no valid variant").map_err(io)?,
+    }
+    if let Some(path) = a.value("json") {
+        let variant = |r: &aaubot_core::trajectory::search::VariantResult| {
+            let v = r.params.varied();
+            serde_json::json!({
+                "index": r.index,
+                "pelvis_height_min_m": v[0], "pelvis_height_rise_m": v[1], "pelvis_x_movement_m": v[2],
+                "pelvis_y_factor": v[3], "torso_roll_max_rad": v[4],
+                "min_margin_m": if r.min_margin_m.is_finite() { serde_json::json!(r.min_margin_m) } else { serde_json::Value::Null },
+                "min_margin_time_s": r.min_margin_time_s,
+                "valid": r.invalid.is_none(),
+                "invalid_condition": r.invalid.map(|i| i.reason.condition()),
+                "invalid_reason": r.invalid.map(|i| i.reason.to_string()),
+                "invalid_time_s": r.invalid.map(|i| i.time_s),
+            })
+        };
+        let doc = serde_json::json!({
+            "grid": name,
+            "total": results.len(),
+            "valid": valid,
+            "invalid": { "reach": reach, "angle": angle, "margin": margin },
+            "best": best.map(variant),
+            "thesis_best": { "pelvis_height_min_m": table[0], "pelvis_height_rise_m": table[1], "pelvis_x_movement_m": table[2], "pelvis_y_factor": table[3], "torso_roll_max_rad": table[4] },
+            "seconds": seconds,
+            "threads": settings.threads,
+            "rate_hz": settings.rate_hz,
+            "variants": results.iter().map(variant).collect::<Vec<_>>(),
+        });
+        std::fs::write(
+            path,
+            serde_json::to_string_pretty(&doc).map_err(|e| CliError::Failed(e.to_string()))?,
+        )
+        .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+        let _ = writeln!(err, "wrote {path}");
+    }
+    Ok(())
+}
+
+fn cmd_trajectory(
+    argv: &[String],
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), CliError> {
+    use aaubot_core::trajectory::GaitPlan;
+    let a = parse("trajectory", argv, TRAJECTORY_OPTS).map_err(CliError::Usage)?;
+    no_positionals("trajectory", &a, TRAJECTORY_OPTS)?;
+    let model = load(&a)?;
+    let gait = load_gait(a.value("gait"))?;
+    let rate = number(&a, "rate", 100.0, 1.0, 2000.0)?;
+    let plan = GaitPlan::new(&model, &gait).map_err(|e| CliError::Failed(e.to_string()))?;
+    let ev = plan.evaluate(rate, 2f64.to_radians(), false);
+    let reference = plan.reference(rate).map_err(|i| {
+        CliError::Failed(format!(
+            "the legs cannot reach at t = {:.2} s: {}",
+            i.time_s, i.reason
+        ))
+    })?;
+    let verdict = match ev.first_invalid {
+        None => "valid".to_string(),
+        Some(i) => format!("invalid: {} at t = {:.2} s", i.reason, i.time_s),
+    };
+    if a.has("json") {
+        let v = serde_json::json!({
+            "valid": ev.valid(),
+            "verdict": verdict,
+            "min_margin_m": ev.min_margin_m,
+            "min_margin_time_s": ev.min_margin_time_s,
+            "samples": reference.len(),
+            "gait": gait,
+        });
+        writeln!(out, "{v}").map_err(io)?;
+    } else {
+        writeln!(out, "gait: {verdict}; minimum stability margin {:.4} m at {:.2} s ({} samples at {rate} Hz)", ev.min_margin_m, ev.min_margin_time_s, reference.len()).map_err(io)?;
+    }
+    if let Some(path) = a.value("csv") {
+        std::fs::write(path, trajectory_csv(&reference))
+            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+        let _ = writeln!(err, "wrote {path}");
+    }
+    let _ = &plan;
+    Ok(())
+}
+
+/// The reference as CSV: time, phase, theta_1..19, theta_dot_1..19, GCoM x, y, margin.
+pub fn trajectory_csv(reference: &[aaubot_core::trajectory::ReferenceSample]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::from("time_s,phase");
+    for j in 1..=19 {
+        let _ = write!(s, ",theta{j}_rad");
+    }
+    for j in 1..=19 {
+        let _ = write!(s, ",theta_dot{j}_rad_s");
+    }
+    s.push_str(",gcom_x_m,gcom_y_m,margin_m\n");
+    for r in reference {
+        let phase = match r.sample.phase {
+            aaubot_core::trajectory::SupportPhase::DoubleSupport => "dsp",
+            aaubot_core::trajectory::SupportPhase::LeftSupport => "ssp-l",
+            aaubot_core::trajectory::SupportPhase::RightSupport => "ssp-r",
+        };
+        let _ = write!(s, "{:.4},{phase}", r.sample.time_s);
+        for v in r.sample.q.iter().chain(r.qd.iter()) {
+            let _ = write!(s, ",{v:.9}");
+        }
+        let _ = writeln!(
+            s,
+            ",{:.6},{:.6},{:.6}",
+            r.sample.gcom.x, r.sample.gcom.y, r.sample.margin_m
+        );
+    }
+    s
 }

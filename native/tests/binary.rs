@@ -3,7 +3,10 @@
 use std::process::Command;
 
 fn aaubot(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_aaubot")).args(args).output().expect("run aaubot")
+    Command::new(env!("CARGO_BIN_EXE_aaubot"))
+        .args(args)
+        .output()
+        .expect("run aaubot")
 }
 
 #[test]

@@ -108,7 +108,10 @@ fn test() -> Result<(), String> {
 }
 
 fn bench() -> Result<(), String> {
-    run("cargo", &["bench", "-p", "aaubot-native", "--bench", "model"])?;
+    run(
+        "cargo",
+        &["bench", "-p", "aaubot-native", "--bench", "model"],
+    )?;
     run(
         "cargo",
         &[

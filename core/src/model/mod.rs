@@ -341,6 +341,8 @@ pub struct RobotModel {
     /// Each link's reference point at the zero pose (its inboard joint; the pelvis centre for
     /// the pelvis): link frames are placed there, aligned with the body frame at the zero pose.
     pub link_anchor_zero_m: [DVec3; NUM_LINKS],
+    /// Each link's CoM relative to its anchor, link frame (`link_com_zero_m - link_anchor_zero_m`).
+    pub link_com_local_m: [DVec3; NUM_LINKS],
     /// Lower joint limits [rad].
     pub lower_rad: [f64; NUM_JOINTS],
     /// Upper joint limits [rad].
@@ -402,6 +404,7 @@ impl RobotModel {
             link_anchor_zero_m[k] = frame;
         }
         link_anchor_zero_m[LINK_PELVIS] = joint_zero_m[JOINT_WAIST_YAW];
+        let link_com_local_m = core::array::from_fn(|k| link_com_zero_m[k] - link_anchor_zero_m[k]);
 
         let mut lower_rad = [0.0; NUM_JOINTS];
         let mut upper_rad = [0.0; NUM_JOINTS];
@@ -430,6 +433,7 @@ impl RobotModel {
             joint_zero_m,
             link_com_zero_m,
             link_anchor_zero_m,
+            link_com_local_m,
             lower_rad,
             upper_rad,
             gear_ratio,

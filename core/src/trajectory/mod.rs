@@ -1,0 +1,727 @@
+//! Static gait generation (Chapter 7): gait parameters (Table 7.1), keyframes, cubic splines,
+//! inverse kinematics at every sample, validity (Figure 7.2) and the stability margin.
+//!
+//! ## The gait
+//!
+//! One gait cycle is two steps, 30 s (Table 7.1). It starts in double support with the GCoM over
+//! the right (rear) foot and the left foot half a stride ahead (Section 9.2):
+//!
+//! | t [s] | phase | what happens |
+//! |---|---|---|
+//! | 0-6 | DSP | the pelvis carries the weight from the right (rear) foot to the left (front) foot |
+//! | 6-15 | SSP-L | the right foot swings 0.30 m forward, its ankle highest at 9 s, 0.15 m into the swing |
+//! | 15-21 | DSP | the weight goes from the left (now rear) foot to the right foot |
+//! | 21-30 | SSP-R | the left foot swings forward |
+//!
+//! Figure 7.3's four situations per step are the keyframes at t = 0, 6, 9, 15 (and mirrored at
+//! 15, 21, 24, 30): (1) DSP, pelvis over the rear foot; (2) lift-off, pelvis over the front foot;
+//! (3) the swing ankle at its highest; (4) touch-down. Pelvis, torso and arms are cubic splines
+//! (not-a-knot, MATLAB's `spline`) through the keyframes of three consecutive cycles, evaluated on
+//! the middle one, so that one cycle joins the next smoothly; the swing foot follows a clamped
+//! spline (zero speed at lift-off and touch-down) and stands still otherwise. Feet stay flat and
+//! the pelvis keeps its orientation (Table 7.2's note). `docs/trajectory.md` has the pictures.
+
+pub mod search;
+pub mod spline;
+
+use crate::ik::{IkError, PostureIk, PostureTarget, UnsupportedGeometry};
+use crate::kinematics::{
+    JointVector, KinematicsData, Root, center_of_mass, forward_kinematics, forward_kinematics_cs,
+};
+use crate::math::{Axis, Pose, rotation};
+use crate::model::{NUM_JOINTS, RobotModel};
+use crate::support::ConvexPolygon;
+use alloc::vec::Vec;
+use core::fmt;
+use glam::{DMat3, DVec2, DVec3};
+use serde::{Deserialize, Serialize};
+use spline::{CubicSpline, SplineError};
+
+/// Gait parameters, Table 7.1. The last five are the ones the search varies.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GaitParams {
+    /// Average speed v_avg [m/s] (0.01).
+    pub average_speed_mps: f64,
+    /// Step length l_step [m] (0.30): how far each foot moves per cycle.
+    pub step_length_m: f64,
+    /// SSP share of a step (0.6: 9 s of 15 s).
+    pub ssp_fraction: f64,
+    /// Highest ankle height above the ground during the swing, h_a,max [m] (0.133).
+    pub max_ankle_height_m: f64,
+    /// Where the swing ankle is highest, as a share of the step length (0.5).
+    pub max_ankle_height_length_fraction: f64,
+    /// When the swing ankle is highest, as a share of the step time from the step's start (0.6).
+    pub max_ankle_height_time_fraction: f64,
+    /// Distance between the feet centre lines, y_fd [m] (0.234, see `docs/model.md`).
+    pub feet_distance_m: f64,
+    /// Arm pitch amplitude [rad] (pi/6): the arms swing between -pi/6 and pi/6.
+    pub arm_pitch_amplitude_rad: f64,
+    /// Pelvis x relative to the stance ankle in the middle of the SSP [m] (not in the thesis:
+    /// our keyframes' choice, see docs/trajectory.md).
+    pub pelvis_x_offset_m: f64,
+    /// Min. pelvis height h_p,min [m] (pelvis centre above the ground).
+    pub pelvis_height_min_m: f64,
+    /// Pelvis height rise h_p,max - h_p,min [m].
+    pub pelvis_height_rise_m: f64,
+    /// Max. pelvis x-movement x_p,max [m]: how far the pelvis moves forward in a DSP.
+    pub pelvis_x_movement_m: f64,
+    /// Max. pelvis y-movement as a factor of half the feet distance (y_p,max = factor * y_fd / 2).
+    pub pelvis_y_factor: f64,
+    /// Max. torso roll theta_17,max [rad].
+    pub torso_roll_max_rad: f64,
+}
+
+impl Default for GaitParams {
+    fn default() -> Self {
+        Self::ours()
+    }
+}
+
+impl GaitParams {
+    /// Table 7.1's fixed values with the best variant of Table 7.3.
+    pub fn thesis_best() -> Self {
+        Self {
+            average_speed_mps: 0.01,
+            step_length_m: 0.30,
+            ssp_fraction: 0.6,
+            max_ankle_height_m: 0.133,
+            max_ankle_height_length_fraction: 0.5,
+            max_ankle_height_time_fraction: 0.6,
+            feet_distance_m: 0.012 + 0.280 + 0.012 - 0.07,
+            arm_pitch_amplitude_rad: core::f64::consts::PI / 6.0,
+            pelvis_x_offset_m: 0.0,
+            pelvis_height_min_m: 0.78,
+            pelvis_height_rise_m: 0.03,
+            pelvis_x_movement_m: 0.147,
+            pelvis_y_factor: 1.12,
+            torso_roll_max_rad: core::f64::consts::PI / 14.0 * 1.8,
+        }
+    }
+
+    /// The best variant of our search C ([`search::SearchGrid::c`]) with our keyframes: the gait
+    /// the controller tracks by default. `aaubot search --grid c` finds it again (a test checks
+    /// that it is still the best); `docs/trajectory.md` compares it with Table 7.3.
+    pub fn ours() -> Self {
+        let pi_14 = core::f64::consts::PI / 14.0;
+        Self {
+            pelvis_height_min_m: 0.800 + 0.005 * 2.0,
+            pelvis_height_rise_m: 0.0,
+            pelvis_x_movement_m: 0.06 + 0.01,
+            pelvis_y_factor: 0.80 + 0.04,
+            torso_roll_max_rad: 1.2 * pi_14 + 0.4 * pi_14 * 4.0,
+            ..Self::thesis_best()
+        }
+    }
+
+    /// Gait cycle time t_cycle = l_step / v_avg [s].
+    pub fn cycle_s(&self) -> f64 {
+        self.step_length_m / self.average_speed_mps
+    }
+
+    /// Step time, half a cycle [s].
+    pub fn step_s(&self) -> f64 {
+        0.5 * self.cycle_s()
+    }
+
+    /// DSP time [s].
+    pub fn dsp_s(&self) -> f64 {
+        (1.0 - self.ssp_fraction) * self.step_s()
+    }
+
+    /// The five varied parameters, in Table 7.1's order.
+    pub fn varied(&self) -> [f64; 5] {
+        [
+            self.pelvis_height_min_m,
+            self.pelvis_height_rise_m,
+            self.pelvis_x_movement_m,
+            self.pelvis_y_factor,
+            self.torso_roll_max_rad,
+        ]
+    }
+
+    /// Checks every value; the error names the field.
+    pub fn validate(&self) -> Result<(), GaitError> {
+        let positive = [
+            ("average_speed_mps", self.average_speed_mps),
+            ("step_length_m", self.step_length_m),
+            ("max_ankle_height_m", self.max_ankle_height_m),
+            ("feet_distance_m", self.feet_distance_m),
+            ("pelvis_height_min_m", self.pelvis_height_min_m),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(GaitError::InvalidParameter {
+                    field: name,
+                    value: v,
+                });
+            }
+        }
+        let fractions = [
+            ("ssp_fraction", self.ssp_fraction),
+            (
+                "max_ankle_height_length_fraction",
+                self.max_ankle_height_length_fraction,
+            ),
+        ];
+        for (name, v) in fractions {
+            if !(v > 0.0 && v < 1.0) {
+                return Err(GaitError::InvalidParameter {
+                    field: name,
+                    value: v,
+                });
+            }
+        }
+        let t = self.max_ankle_height_time_fraction;
+        if !(t > 1.0 - self.ssp_fraction && t < 1.0) {
+            return Err(GaitError::InvalidParameter {
+                field: "max_ankle_height_time_fraction",
+                value: t,
+            });
+        }
+        let finite = [
+            ("arm_pitch_amplitude_rad", self.arm_pitch_amplitude_rad),
+            ("pelvis_x_offset_m", self.pelvis_x_offset_m),
+            ("pelvis_height_rise_m", self.pelvis_height_rise_m),
+            ("pelvis_x_movement_m", self.pelvis_x_movement_m),
+            ("pelvis_y_factor", self.pelvis_y_factor),
+            ("torso_roll_max_rad", self.torso_roll_max_rad),
+        ];
+        for (name, v) in finite {
+            if !v.is_finite() {
+                return Err(GaitError::InvalidParameter {
+                    field: name,
+                    value: v,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A gait that cannot be planned at all (as opposed to one that is planned and invalid).
+#[derive(Clone, Debug, PartialEq)]
+pub enum GaitError {
+    /// A parameter outside its domain.
+    InvalidParameter {
+        /// Field name in [`GaitParams`].
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The model's legs do not suit the closed-form IK.
+    Geometry(UnsupportedGeometry),
+    /// A keyframe spline could not be built.
+    Spline(SplineError),
+}
+
+impl fmt::Display for GaitError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GaitError::InvalidParameter { field, value } => {
+                write!(f, "gait parameter {field} = {value} is out of range")
+            }
+            GaitError::Geometry(g) => write!(f, "{g}"),
+            GaitError::Spline(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// The planned support phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SupportPhase {
+    /// Both feet on the ground.
+    DoubleSupport,
+    /// Standing on the left foot (the right one swings).
+    LeftSupport,
+    /// Standing on the right foot.
+    RightSupport,
+}
+
+/// Which validity condition of Figure 7.2 failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InvalidReason {
+    /// V_l: a leg cannot reach.
+    Reach(IkError),
+    /// V_a: an angle outside its Table 7.2 limit tightened by the margin.
+    Angle(IkError),
+    /// V_sm: the GCoM outside the support area (margin in m, negative).
+    Margin(f64),
+}
+
+impl InvalidReason {
+    /// Short name of the condition: `reach`, `angle` or `margin`.
+    pub fn condition(&self) -> &'static str {
+        match self {
+            InvalidReason::Reach(_) => "reach",
+            InvalidReason::Angle(_) => "angle",
+            InvalidReason::Margin(_) => "margin",
+        }
+    }
+}
+
+impl fmt::Display for InvalidReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InvalidReason::Reach(e) => write!(f, "V_l (reach): {e}"),
+            InvalidReason::Angle(e) => write!(f, "V_a (angle limit): {e}"),
+            InvalidReason::Margin(m) => write!(
+                f,
+                "V_sm (stability): GCoM {:.1} mm outside the support area",
+                -m * 1e3
+            ),
+        }
+    }
+}
+
+/// The first failed condition and when.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Invalid {
+    /// Time in the cycle [s].
+    pub time_s: f64,
+    /// The failed condition.
+    pub reason: InvalidReason,
+}
+
+/// One sample of the reference trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GaitSample {
+    /// Time in the cycle [s].
+    pub time_s: f64,
+    /// Joint angles theta_ref [rad].
+    pub q: JointVector,
+    /// Planned support phase.
+    pub phase: SupportPhase,
+    /// GCoM (x, y) in the gait's world frame [m].
+    pub gcom: DVec2,
+    /// Signed distance of the GCoM to the planned support area [m].
+    pub margin_m: f64,
+}
+
+/// The gait's world frame: origin on the ground at the right toe joint at t = 0, x forward.
+/// Foot poses are at the toe joints.
+#[derive(Clone, Debug)]
+pub struct GaitPlan {
+    model: RobotModel,
+    ik: PostureIk,
+    params: GaitParams,
+    pelvis_x: CubicSpline,
+    pelvis_y: CubicSpline,
+    pelvis_z: CubicSpline,
+    torso_roll: CubicSpline,
+    arm_phase: CubicSpline,
+    /// Swing foot: progress 0..1 along the step and height, over the SSP.
+    swing_x: CubicSpline,
+    swing_z: CubicSpline,
+    /// One foot's sole hull relative to its toe joint (feet are flat and face forward).
+    foot_hull: ConvexPolygon,
+    /// Ankle relative to the toe joint, x [m]: the pelvis keyframes are placed over the ankles.
+    ankle_x: f64,
+    /// Hull of both feet in each DSP (feet are still then): [0-6 s, 15-21 s].
+    dsp_hulls: [ConvexPolygon; 2],
+}
+
+impl GaitPlan {
+    /// Plans the gait of `params` for `model`.
+    pub fn new(model: &RobotModel, params: &GaitParams) -> Result<Self, GaitError> {
+        params.validate()?;
+        let ik = PostureIk::new(model).map_err(GaitError::Geometry)?;
+        let p = params.clone();
+        let (t_step, t_dsp) = (p.step_s(), p.dsp_s());
+        let t_apex = p.max_ankle_height_time_fraction * t_step;
+        let half_stride = 0.5 * p.step_length_m;
+        let f = &model.params().foot;
+        let ankle_x = model.joint_zero_m[1].x - model.joint_zero_m[0].x;
+
+        // Keyframes of one step (Figure 7.3's four situations); the second step mirrors them.
+        // w: -1 weight on the right foot, +1 on the left. a: arm phase. The pelvis moves
+        // x_p,max forward in the DSP and the rest of the half stride in the SSP, and is over the
+        // stance ankle in the middle of the SSP (so x_p,max < 0.15 m starts the DSP a little
+        // ahead of the rear ankle).
+        let x_start = ankle_x + p.pelvis_x_offset_m + 0.5 * (half_stride - p.pelvis_x_movement_m);
+        let swing_share = (t_apex - t_dsp) / (t_step - t_dsp);
+        let step_frames = [
+            // (t, pelvis x, w, height share, arm phase)
+            (0.0, x_start, -1.0, 0.0, -1.0),
+            (t_dsp, x_start + p.pelvis_x_movement_m, 1.0, 0.0, -1.0),
+            (
+                t_apex,
+                x_start
+                    + p.pelvis_x_movement_m
+                    + (half_stride - p.pelvis_x_movement_m) * swing_share,
+                1.0,
+                1.0,
+                -1.0 + 2.0 * swing_share,
+            ),
+        ];
+        let mut knots = Vec::new();
+        let (mut xs, mut ys, mut zs, mut rolls, mut arms) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let y_mid = 0.5 * p.feet_distance_m;
+        let y_amp = p.pelvis_y_factor * 0.5 * p.feet_distance_m;
+        let sole = f.sole_z_m;
+        for step in -8i32..10 {
+            // Steps 0 and 1 are the cycle; four cycles on each side make the spline periodic to
+            // about 1e-12 (end effects decay by 2 - sqrt(3) per knot).
+            let mirror = if step.rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+            let t0 = f64::from(step) * t_step;
+            let x0 = f64::from(step) * half_stride;
+            for &(t, x, w, h, a) in &step_frames {
+                knots.push(t0 + t);
+                xs.push(x0 + x);
+                ys.push(y_mid + y_amp * w * mirror);
+                zs.push(sole + p.pelvis_height_min_m + p.pelvis_height_rise_m * h);
+                // The torso leans over the stance foot (positive roll tilts it to -y).
+                rolls.push(-p.torso_roll_max_rad * w * mirror);
+                arms.push(a * mirror);
+            }
+        }
+        let sp = |v: &[f64]| CubicSpline::not_a_knot(&knots, v).map_err(GaitError::Spline);
+        // Swing: progress 0 -> share of the step length at the apex -> 1; height 0 -> lift -> 0.
+        let ankle_rest = model.joint_zero_m[1].z - model.joint_zero_m[0].z;
+        let lift = p.max_ankle_height_m - ankle_rest;
+        let swing_t = [t_dsp, t_apex, t_step];
+        let swing_x = CubicSpline::clamped(
+            &swing_t,
+            &[0.0, p.max_ankle_height_length_fraction, 1.0],
+            0.0,
+            0.0,
+        )
+        .map_err(GaitError::Spline)?;
+        let swing_z = CubicSpline::clamped(&swing_t, &[0.0, lift, 0.0], 0.0, 0.0)
+            .map_err(GaitError::Spline)?;
+
+        let foot_hull = {
+            let mut d = KinematicsData::default();
+            forward_kinematics(
+                model,
+                model.tree(Root::RightFoot),
+                &Pose::IDENTITY,
+                &[0.0; NUM_JOINTS],
+                &mut d,
+            );
+            ConvexPolygon::from_points(&crate::support::foot_polygon(
+                model,
+                &d,
+                crate::support::Foot::Right,
+            ))
+        };
+        let mut plan = Self {
+            model: model.clone(),
+            ik,
+            params: p,
+            pelvis_x: sp(&xs)?,
+            pelvis_y: sp(&ys)?,
+            pelvis_z: sp(&zs)?,
+            torso_roll: sp(&rolls)?,
+            arm_phase: sp(&arms)?,
+            swing_x,
+            swing_z,
+            foot_hull,
+            ankle_x,
+            dsp_hulls: Default::default(),
+        };
+        for (k, t) in [0.5 * t_dsp, t_step + 0.5 * t_dsp].into_iter().enumerate() {
+            let (r, l) = plan.feet(t);
+            plan.dsp_hulls[k] = plan.both_feet_hull(r.truncate(), l.truncate());
+        }
+        Ok(plan)
+    }
+
+    /// The parameters planned.
+    pub fn params(&self) -> &GaitParams {
+        &self.params
+    }
+
+    /// The model planned for.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// Cycle time [s].
+    pub fn cycle_s(&self) -> f64 {
+        self.params.cycle_s()
+    }
+
+    /// x of the ankle relative to the toe joint [m] (the pelvis keyframes' reference).
+    pub fn ankle_x(&self) -> f64 {
+        self.ankle_x
+    }
+
+    /// Planned support phase at `t` (any t; the schedule repeats every cycle).
+    pub fn phase(&self, t: f64) -> SupportPhase {
+        let (t_step, t_dsp) = (self.params.step_s(), self.params.dsp_s());
+        let period = 2.0 * t_step;
+        let tc = t - libm::floor(t / period) * period;
+        if tc < t_dsp || (tc >= t_step && tc < t_step + t_dsp) {
+            SupportPhase::DoubleSupport
+        } else if tc < t_step {
+            SupportPhase::LeftSupport
+        } else {
+            SupportPhase::RightSupport
+        }
+    }
+
+    /// Toe-joint positions of the right and left foot at `t` (gait world frame).
+    pub fn feet(&self, t: f64) -> (DVec3, DVec3) {
+        let p = &self.params;
+        let (tc, shift) = self.cycle_time(t);
+        let sole = self.model.params().foot.sole_z_m;
+        // The right foot swings in [t_dsp, t_step] of the cycle, the left one a step later; a
+        // foot stands at its start before its swing and a stride ahead after it.
+        let (fr, zr) = self.swing(tc);
+        let (fl, zl) = self.swing(tc - p.step_s());
+        let right = DVec3::new(shift + p.step_length_m * fr, 0.0, sole + zr);
+        let left = DVec3::new(
+            shift + p.step_length_m * (0.5 + fl),
+            p.feet_distance_m,
+            sole + zl,
+        );
+        (right, left)
+    }
+
+    /// Swing progress (0..1 of the stride) and foot lift at time `tl` of the foot's own step.
+    fn swing(&self, tl: f64) -> (f64, f64) {
+        if tl < self.params.dsp_s() {
+            (0.0, 0.0)
+        } else if tl < self.params.step_s() {
+            (self.swing_x.value(tl), self.swing_z.value(tl).max(0.0))
+        } else {
+            (1.0, 0.0)
+        }
+    }
+
+    fn both_feet_hull(&self, right: DVec2, left: DVec2) -> ConvexPolygon {
+        let sole = self.foot_hull.vertices();
+        let mut pts: Vec<DVec2> = sole.iter().map(|p| *p + right).collect();
+        pts.extend(sole.iter().map(|p| *p + left));
+        ConvexPolygon::from_points(&pts)
+    }
+
+    /// What IK is asked for at `t`: feet, pelvis, torso and arms (gait world frame).
+    pub fn target(&self, t: f64) -> PostureTarget {
+        let (r, l) = self.feet(t);
+        let (tc, shift) = self.cycle_time(t);
+        // All keyframe splines share their knots: one interval look-up serves them all.
+        let i = self.pelvis_x.locate(tc);
+        let pelvis = DVec3::new(
+            self.pelvis_x.value_in(i, tc) + shift,
+            self.pelvis_y.value_in(i, tc),
+            self.pelvis_z.value_in(i, tc),
+        );
+        let arm = self.params.arm_pitch_amplitude_rad * self.arm_phase.value_in(i, tc);
+        PostureTarget {
+            right_foot: Pose::new(DMat3::IDENTITY, r),
+            left_foot: Pose::new(DMat3::IDENTITY, l),
+            pelvis: Pose::new(DMat3::IDENTITY, pelvis),
+            torso_rotation: rotation(Axis::X, self.torso_roll.value_in(i, tc)),
+            arm_pitch_rad: [arm, -arm],
+        }
+    }
+
+    /// Time within the cycle and the x shift of whole cycles.
+    fn cycle_time(&self, t: f64) -> (f64, f64) {
+        let c = libm::floor(t / self.cycle_s());
+        (t - c * self.cycle_s(), c * self.params.step_length_m)
+    }
+
+    /// The planned support area at `t`: one foot's sole in single support, the hull of both in
+    /// double support (x, y in the gait world frame).
+    pub fn support_area(&self, t: f64) -> Vec<DVec2> {
+        let (hull, offset) = self.support_hull(t);
+        hull.vertices().iter().map(|p| *p + offset).collect()
+    }
+
+    /// The support hull at `t` as a stored polygon and the offset that places it. Feet are flat
+    /// and face forward, so the area only translates: no hull is computed while sampling.
+    fn support_hull(&self, t: f64) -> (&ConvexPolygon, DVec2) {
+        let (r, l) = self.feet(t);
+        self.support_hull_with(t, r, l)
+    }
+
+    fn support_hull_with(&self, t: f64, right: DVec3, left: DVec3) -> (&ConvexPolygon, DVec2) {
+        match self.phase(t) {
+            SupportPhase::DoubleSupport => {
+                let (tc, shift) = self.cycle_time(t);
+                let k = usize::from(tc >= self.params.step_s());
+                (&self.dsp_hulls[k], DVec2::new(shift, 0.0))
+            }
+            SupportPhase::LeftSupport => (&self.foot_hull, left.truncate()),
+            SupportPhase::RightSupport => (&self.foot_hull, right.truncate()),
+        }
+    }
+
+    /// Stability margin of a GCoM at `t` (signed distance to the planned support area) [m].
+    pub fn margin(&self, t: f64, gcom: DVec2) -> f64 {
+        let (hull, offset) = self.support_hull(t);
+        hull.signed_distance(gcom - offset)
+    }
+
+    /// Joint angles at `t` and the geometry that goes with them, or the first validity condition
+    /// that fails (Figure 7.2): V_l (reach), V_a (limits tightened by `margin_rad`), V_sm.
+    pub fn sample(
+        &self,
+        t: f64,
+        limit_margin_rad: f64,
+        data: &mut KinematicsData,
+    ) -> Result<GaitSample, Invalid> {
+        let invalid = |reason| Invalid { time_s: t, reason };
+        let target = self.target(t);
+        let (q, cs) = self
+            .ik
+            .solve_cs(&target)
+            .map_err(|e| invalid(InvalidReason::Reach(e)))?;
+        self.ik
+            .check_limits(&q, limit_margin_rad)
+            .map_err(|e| invalid(InvalidReason::Angle(e)))?;
+        // FK from the right toe, placed where the plan puts it (the right foot is flat).
+        forward_kinematics_cs(
+            &self.model,
+            self.model.tree(Root::RightFoot),
+            &target.right_foot,
+            &cs,
+            data,
+        );
+        let com = center_of_mass(&self.model, data);
+        let gcom = com.truncate();
+        let (hull, offset) = self.support_hull_with(
+            t,
+            target.right_foot.translation,
+            target.left_foot.translation,
+        );
+        let margin_m = hull.signed_distance(gcom - offset);
+        let sample = GaitSample {
+            time_s: t,
+            q,
+            phase: self.phase(t),
+            gcom,
+            margin_m,
+        };
+        if margin_m <= 0.0 {
+            return Err(invalid(InvalidReason::Margin(margin_m)));
+        }
+        Ok(sample)
+    }
+
+    /// Samples the whole cycle at `rate_hz`; stops at the first invalid sample when `stop_early`.
+    pub fn evaluate(&self, rate_hz: f64, limit_margin_rad: f64, stop_early: bool) -> Evaluation {
+        let n = libm::round(self.cycle_s() * rate_hz) as usize;
+        let mut data = KinematicsData::default();
+        let mut ev = Evaluation {
+            samples: n,
+            min_margin_m: f64::INFINITY,
+            min_margin_time_s: 0.0,
+            first_invalid: None,
+        };
+        for i in 0..n {
+            let t = i as f64 / rate_hz;
+            match self.sample(t, limit_margin_rad, &mut data) {
+                Ok(s) => {
+                    if s.margin_m < ev.min_margin_m {
+                        ev.min_margin_m = s.margin_m;
+                        ev.min_margin_time_s = t;
+                    }
+                }
+                Err(inv) => {
+                    if let InvalidReason::Margin(m) = inv.reason
+                        && m < ev.min_margin_m
+                    {
+                        ev.min_margin_m = m;
+                        ev.min_margin_time_s = t;
+                    }
+                    if ev.first_invalid.is_none() {
+                        ev.first_invalid = Some(inv);
+                    }
+                    if stop_early {
+                        break;
+                    }
+                }
+            }
+        }
+        ev
+    }
+
+    /// The reference trajectory for the controller at `rate_hz` (250 Hz in the thesis): angles,
+    /// rates and accelerations (central differences of the IK, step `1e-4` s), GCoM and phase.
+    /// Samples that fail IK are an error: plan only valid gaits.
+    pub fn reference(&self, rate_hz: f64) -> Result<Vec<ReferenceSample>, Invalid> {
+        let n = libm::round(self.cycle_s() * rate_hz) as usize;
+        let mut data = KinematicsData::default();
+        let mut out = Vec::with_capacity(n);
+        let h = 1e-4;
+        let solve = |t: f64| {
+            self.ik.solve(&self.target(t)).map_err(|e| Invalid {
+                time_s: t,
+                reason: InvalidReason::Reach(e),
+            })
+        };
+        for i in 0..n {
+            let t = i as f64 / rate_hz;
+            let s = self
+                .sample(t, 0.0, &mut data)
+                .or_else(|inv| match inv.reason {
+                    // Keep the samples of a gait whose margin fails; the caller reads the margin.
+                    InvalidReason::Margin(_) | InvalidReason::Angle(_) => {
+                        let q = solve(t)?;
+                        forward_kinematics(
+                            &self.model,
+                            self.model.tree(Root::RightFoot),
+                            &self.target(t).right_foot,
+                            &q,
+                            &mut data,
+                        );
+                        let gcom = center_of_mass(&self.model, &data).truncate();
+                        let margin_m = self.margin(t, gcom);
+                        Ok(GaitSample {
+                            time_s: t,
+                            q,
+                            phase: self.phase(t),
+                            gcom,
+                            margin_m,
+                        })
+                    }
+                    InvalidReason::Reach(_) => Err(inv),
+                })?;
+            let (qp, qm) = (solve(t + h)?, solve(t - h)?);
+            let qd = core::array::from_fn(|j| (qp[j] - qm[j]) / (2.0 * h));
+            let qdd = core::array::from_fn(|j| (qp[j] - 2.0 * s.q[j] + qm[j]) / (h * h));
+            out.push(ReferenceSample { sample: s, qd, qdd });
+        }
+        Ok(out)
+    }
+}
+
+/// A reference sample with rates and accelerations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSample {
+    /// Angles, phase, GCoM, margin.
+    pub sample: GaitSample,
+    /// theta_dot_ref [rad/s].
+    pub qd: JointVector,
+    /// theta_ddot_ref [rad/s^2].
+    pub qdd: JointVector,
+}
+
+/// The result of sampling one gait over a cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Samples taken (all of the cycle unless stopped early).
+    pub samples: usize,
+    /// Smallest stability margin seen [m] (negative: the GCoM left the support area).
+    pub min_margin_m: f64,
+    /// When it occurred [s].
+    pub min_margin_time_s: f64,
+    /// The first failed condition, if any.
+    pub first_invalid: Option<Invalid>,
+}
+
+impl Evaluation {
+    /// Valid: every sample passed V_l, V_a and V_sm.
+    pub fn valid(&self) -> bool {
+        self.first_invalid.is_none()
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,201 @@
+//! The trajectory search of Section 7.4: a grid over the five varied parameters of Table 7.1,
+//! each variant scored by its minimum stability margin over a cycle; invalid ones keep the
+//! condition that failed. The grid is enumerated in a fixed order, so any runner (one thread or
+//! many) that evaluates variant `i` with [`evaluate_variant`] gets the same results.
+
+use super::{GaitParams, GaitPlan, Invalid};
+use crate::model::RobotModel;
+use alloc::vec::Vec;
+
+/// Values of each varied parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchGrid {
+    /// Min. pelvis height h_p,min [m].
+    pub pelvis_height_min_m: Vec<f64>,
+    /// Pelvis height rise h_p,max - h_p,min [m].
+    pub pelvis_height_rise_m: Vec<f64>,
+    /// Max. pelvis x-movement [m].
+    pub pelvis_x_movement_m: Vec<f64>,
+    /// Max. pelvis y-movement factor (of y_fd / 2).
+    pub pelvis_y_factor: Vec<f64>,
+    /// Max. torso roll [rad].
+    pub torso_roll_max_rad: Vec<f64>,
+}
+
+/// `start, start + step, ...`, `count` values (computed from the index, no drift).
+fn range(start: f64, step: f64, count: usize) -> Vec<f64> {
+    (0..count).map(|i| start + step * i as f64).collect()
+}
+
+const PI_14: f64 = core::f64::consts::PI / 14.0;
+
+impl SearchGrid {
+    /// Search A of Table 7.1: 10 x 9 x 11 x 7 = 6930 variants. Table 7.1 prints the pelvis height
+    /// as [0.71, 0.72, ..., 0.79] (9 values); the 6930 variants of the specification need 10, so
+    /// the grid starts at 0.70 (docs/trajectory.md).
+    pub fn a() -> Self {
+        Self {
+            pelvis_height_min_m: range(0.70, 0.01, 10),
+            pelvis_height_rise_m: alloc::vec![0.03],
+            pelvis_x_movement_m: range(0.06, 0.015, 9),
+            pelvis_y_factor: range(0.8, 0.05, 11),
+            torso_roll_max_rad: range(0.0, 0.4 * PI_14, 7),
+        }
+    }
+
+    /// Search B of Table 7.1: 3 x 11 x 7 x 3 = 693 variants.
+    pub fn b() -> Self {
+        Self {
+            pelvis_height_min_m: alloc::vec![0.78],
+            pelvis_height_rise_m: alloc::vec![0.025, 0.03, 0.035],
+            pelvis_x_movement_m: range(0.135, 0.003, 11),
+            pelvis_y_factor: range(1.04, 0.02, 7),
+            torso_roll_max_rad: alloc::vec![1.6 * PI_14, 1.8 * PI_14, 2.0 * PI_14],
+        }
+    }
+
+    /// Search C, ours: the thesis refined its search "in the directions indicated by the
+    /// previous search" (Section 7.4); with our keyframes search A points to a higher pelvis, a
+    /// smaller sideways shift and more torso roll than Table 7.3 (docs/trajectory.md):
+    /// 5 x 3 x 7 x 6 x 5 = 3150 variants.
+    pub fn c() -> Self {
+        Self {
+            pelvis_height_min_m: range(0.800, 0.005, 5),
+            pelvis_height_rise_m: alloc::vec![0.0, 0.005, 0.01],
+            pelvis_x_movement_m: range(0.06, 0.01, 7),
+            pelvis_y_factor: range(0.80, 0.04, 6),
+            torso_roll_max_rad: range(1.2 * PI_14, 0.4 * PI_14, 5),
+        }
+    }
+
+    /// Number of variants.
+    pub fn len(&self) -> usize {
+        self.pelvis_height_min_m.len()
+            * self.pelvis_height_rise_m.len()
+            * self.pelvis_x_movement_m.len()
+            * self.pelvis_y_factor.len()
+            * self.torso_roll_max_rad.len()
+    }
+
+    /// Whether the grid is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Variant `i` (row-major: torso roll fastest), on top of the fixed parameters of `base`.
+    pub fn variant(&self, base: &GaitParams, i: usize) -> GaitParams {
+        let mut r = i;
+        let mut pick = |v: &Vec<f64>| {
+            let k = r % v.len();
+            r /= v.len();
+            v[k]
+        };
+        let roll = pick(&self.torso_roll_max_rad);
+        let y = pick(&self.pelvis_y_factor);
+        let x = pick(&self.pelvis_x_movement_m);
+        let rise = pick(&self.pelvis_height_rise_m);
+        let h = pick(&self.pelvis_height_min_m);
+        GaitParams {
+            pelvis_height_min_m: h,
+            pelvis_height_rise_m: rise,
+            pelvis_x_movement_m: x,
+            pelvis_y_factor: y,
+            torso_roll_max_rad: roll,
+            ..base.clone()
+        }
+    }
+}
+
+/// The score of one variant.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VariantResult {
+    /// Index in the grid.
+    pub index: usize,
+    /// The gait.
+    pub params: GaitParams,
+    /// Minimum margin over the cycle [m] (up to the failure, for an invalid variant).
+    pub min_margin_m: f64,
+    /// When the margin was smallest [s].
+    pub min_margin_time_s: f64,
+    /// The first failed validity condition, `None` for a valid variant.
+    pub invalid: Option<Invalid>,
+}
+
+/// Evaluates variant `index` of `grid` at `rate_hz` with the limit margin of Section 7.4. Like
+/// the thesis's assertion blocks, an invalid variant stops at its first failure.
+pub fn evaluate_variant(
+    model: &RobotModel,
+    grid: &SearchGrid,
+    base: &GaitParams,
+    index: usize,
+    rate_hz: f64,
+    limit_margin_rad: f64,
+) -> VariantResult {
+    let params = grid.variant(base, index);
+    let (min_margin_m, min_margin_time_s, invalid) = match GaitPlan::new(model, &params) {
+        Ok(plan) => {
+            let ev = plan.evaluate(rate_hz, limit_margin_rad, true);
+            (ev.min_margin_m, ev.min_margin_time_s, ev.first_invalid)
+        }
+        // A grid value outside the parameters' domain: not a gait at all.
+        Err(_) => (
+            f64::NEG_INFINITY,
+            0.0,
+            Some(Invalid {
+                time_s: 0.0,
+                reason: super::InvalidReason::Margin(f64::NEG_INFINITY),
+            }),
+        ),
+    };
+    VariantResult {
+        index,
+        params,
+        min_margin_m,
+        min_margin_time_s,
+        invalid,
+    }
+}
+
+/// The best valid variant: largest minimum margin, ties to the lower index.
+pub fn best(results: &[VariantResult]) -> Option<&VariantResult> {
+    results
+        .iter()
+        .filter(|r| r.invalid.is_none())
+        .max_by(|a, b| {
+            a.min_margin_m
+                .total_cmp(&b.min_margin_m)
+                .then(b.index.cmp(&a.index))
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_sizes_of_table_7_1() {
+        assert_eq!(SearchGrid::a().len(), 6930);
+        assert_eq!(SearchGrid::b().len(), 693);
+        assert_eq!(SearchGrid::c().len(), 3150);
+        let b = SearchGrid::b();
+        let last = b.pelvis_x_movement_m.last().copied().unwrap();
+        assert!((last - 0.165).abs() < 1e-12);
+        assert!((b.pelvis_y_factor.last().unwrap() - 1.16).abs() < 1e-12);
+        let a = SearchGrid::a();
+        assert!((a.torso_roll_max_rad[6] - 2.4 * PI_14).abs() < 1e-12);
+        assert!((a.pelvis_y_factor[10] - 1.3).abs() < 1e-12);
+        assert!((a.pelvis_x_movement_m[8] - 0.18).abs() < 1e-12);
+    }
+
+    #[test]
+    fn variants_enumerate_every_combination_once() {
+        let g = SearchGrid::b();
+        let base = GaitParams::thesis_best();
+        let mut seen: Vec<[u64; 5]> = (0..g.len())
+            .map(|i| g.variant(&base, i).varied().map(f64::to_bits))
+            .collect();
+        seen.sort();
+        seen.dedup();
+        assert_eq!(seen.len(), g.len());
+    }
+}
