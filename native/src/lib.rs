@@ -7,7 +7,9 @@
 pub mod args;
 pub mod bench;
 pub mod export;
+pub mod figures;
 pub mod params;
+pub mod plot;
 pub mod report;
 pub mod search;
 
@@ -92,7 +94,7 @@ const TRAJECTORY_OPTS: &[OptSpec] = &[
         name: "gait",
         short: None,
         takes_value: true,
-        help: "JSON gait parameters (default: Table 7.3's best)",
+        help: "JSON gait parameters, any subset (default: our best gait of search C)",
     },
     OptSpec {
         name: "csv",
@@ -342,10 +344,11 @@ fn number(a: &args::Args, name: &str, default: f64, lo: f64, hi: f64) -> Result<
     }
 }
 
-/// Gait parameters from `--gait FILE` (JSON, any subset of the fields) or Table 7.3's best.
+/// Gait parameters from `--gait FILE` (JSON, any subset of the fields; the rest as our default
+/// gait) or our default gait ([`aaubot_core::trajectory::GaitParams::ours`]).
 pub fn load_gait(path: Option<&str>) -> Result<aaubot_core::trajectory::GaitParams, CliError> {
     let Some(p) = path else {
-        return Ok(aaubot_core::trajectory::GaitParams::thesis_best());
+        return Ok(aaubot_core::trajectory::GaitParams::default());
     };
     let text = std::fs::read_to_string(p)
         .map_err(|e| CliError::Failed(format!("{p}: cannot read: {e}")))?;
@@ -511,7 +514,16 @@ fn cmd_trajectory(
             .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
         let _ = writeln!(err, "wrote {path}");
     }
-    let _ = &plan;
+    if let Some(dir) = a.value("plot") {
+        let dir = std::path::Path::new(dir);
+        std::fs::create_dir_all(dir).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+        let fail = |e: std::io::Error| CliError::Failed(format!("{}: {e}", dir.display()));
+        figures::joint_angles(&plan, &reference, &dir.join("joint_angles.png")).map_err(fail)?;
+        figures::stability_margin(&plan, &reference, &dir.join("stability_margin.png")).map_err(fail)?;
+        figures::gcom_path(&plan, &reference, &dir.join("gcom_path.png")).map_err(fail)?;
+        figures::keyframes(&plan, &dir.join("keyframes.png")).map_err(fail)?;
+        let _ = writeln!(err, "wrote joint_angles.png, stability_margin.png, gcom_path.png, keyframes.png in {}", dir.display());
+    }
     Ok(())
 }
 

@@ -106,7 +106,7 @@ impl GaitParams {
         let pi_14 = core::f64::consts::PI / 14.0;
         Self {
             pelvis_height_min_m: 0.800 + 0.005 * 2.0,
-            pelvis_height_rise_m: 0.0,
+            pelvis_height_rise_m: 0.01,
             pelvis_x_movement_m: 0.06 + 0.01,
             pelvis_y_factor: 0.80 + 0.04,
             torso_roll_max_rad: 1.2 * pi_14 + 0.4 * pi_14 * 4.0,
@@ -311,9 +311,12 @@ pub struct GaitPlan {
     pelvis_z: CubicSpline,
     torso_roll: CubicSpline,
     arm_phase: CubicSpline,
-    /// Swing foot: progress 0..1 along the step and height, over the SSP.
+    /// Swing foot: progress 0..1 along the step over the SSP, and its height rising to the apex
+    /// and falling after it.
     swing_x: CubicSpline,
-    swing_z: CubicSpline,
+    swing_rise: CubicSpline,
+    swing_fall: CubicSpline,
+    t_apex: f64,
     /// One foot's sole hull relative to its toe joint (feet are flat and face forward).
     foot_hull: ConvexPolygon,
     /// Ankle relative to the toe joint, x [m]: the pelvis keyframes are placed over the ankles.
@@ -389,8 +392,10 @@ impl GaitPlan {
             0.0,
         )
         .map_err(GaitError::Spline)?;
-        let swing_z = CubicSpline::clamped(&swing_t, &[0.0, lift, 0.0], 0.0, 0.0)
-            .map_err(GaitError::Spline)?;
+        // Height: rise and fall as two clamped pieces with zero slope at the apex too, so the
+        // ankle is highest exactly at t_a,max (a single spline through three points overshoots).
+        let rise = CubicSpline::clamped(&swing_t[..2], &[0.0, lift], 0.0, 0.0).map_err(GaitError::Spline)?;
+        let fall = CubicSpline::clamped(&swing_t[1..], &[lift, 0.0], 0.0, 0.0).map_err(GaitError::Spline)?;
 
         let foot_hull = {
             let mut d = KinematicsData::default();
@@ -417,7 +422,9 @@ impl GaitPlan {
             torso_roll: sp(&rolls)?,
             arm_phase: sp(&arms)?,
             swing_x,
-            swing_z,
+            swing_rise: rise,
+            swing_fall: fall,
+            t_apex,
             foot_hull,
             ankle_x,
             dsp_hulls: Default::default(),
@@ -486,7 +493,8 @@ impl GaitPlan {
         if tl < self.params.dsp_s() {
             (0.0, 0.0)
         } else if tl < self.params.step_s() {
-            (self.swing_x.value(tl), self.swing_z.value(tl).max(0.0))
+            let z = if tl < self.t_apex { self.swing_rise.value(tl) } else { self.swing_fall.value(tl) };
+            (self.swing_x.value(tl), z.max(0.0))
         } else {
             (1.0, 0.0)
         }
@@ -524,6 +532,11 @@ impl GaitPlan {
     fn cycle_time(&self, t: f64) -> (f64, f64) {
         let c = libm::floor(t / self.cycle_s());
         (t - c * self.cycle_s(), c * self.params.step_length_m)
+    }
+
+    /// A foot's sole outline (x, y) with its toe joint at `toe` (feet are flat, facing forward).
+    pub fn foot_outline(&self, toe: DVec3) -> Vec<DVec2> {
+        self.foot_hull.vertices().iter().map(|p| *p + toe.truncate()).collect()
     }
 
     /// The planned support area at `t`: one foot's sole in single support, the hull of both in
