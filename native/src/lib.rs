@@ -516,13 +516,19 @@ fn cmd_trajectory(
     }
     if let Some(dir) = a.value("plot") {
         let dir = std::path::Path::new(dir);
-        std::fs::create_dir_all(dir).map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+        std::fs::create_dir_all(dir)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
         let fail = |e: std::io::Error| CliError::Failed(format!("{}: {e}", dir.display()));
         figures::joint_angles(&plan, &reference, &dir.join("joint_angles.png")).map_err(fail)?;
-        figures::stability_margin(&plan, &reference, &dir.join("stability_margin.png")).map_err(fail)?;
+        figures::stability_margin(&plan, &reference, &dir.join("stability_margin.png"))
+            .map_err(fail)?;
         figures::gcom_path(&plan, &reference, &dir.join("gcom_path.png")).map_err(fail)?;
         figures::keyframes(&plan, &dir.join("keyframes.png")).map_err(fail)?;
-        let _ = writeln!(err, "wrote joint_angles.png, stability_margin.png, gcom_path.png, keyframes.png in {}", dir.display());
+        let _ = writeln!(
+            err,
+            "wrote joint_angles.png, stability_margin.png, gcom_path.png, keyframes.png in {}",
+            dir.display()
+        );
     }
     Ok(())
 }

@@ -45,7 +45,11 @@ pub struct Canvas {
 impl Canvas {
     /// A white canvas.
     pub fn new(width: usize, height: usize) -> Self {
-        Self { width, height, pixels: vec![[255; 3]; width * height] }
+        Self {
+            width,
+            height,
+            pixels: vec![[255; 3]; width * height],
+        }
     }
 
     /// Colour of pixel (x, y).
@@ -81,8 +85,14 @@ impl Canvas {
             return;
         }
         let r = 0.5 * width;
-        let (xa, xb) = ((x0.min(x1) - r - 1.0).floor() as i64, (x0.max(x1) + r + 1.0).ceil() as i64);
-        let (ya, yb) = ((y0.min(y1) - r - 1.0).floor() as i64, (y0.max(y1) + r + 1.0).ceil() as i64);
+        let (xa, xb) = (
+            (x0.min(x1) - r - 1.0).floor() as i64,
+            (x0.max(x1) + r + 1.0).ceil() as i64,
+        );
+        let (ya, yb) = (
+            (y0.min(y1) - r - 1.0).floor() as i64,
+            (y0.max(y1) + r + 1.0).ceil() as i64,
+        );
         let (dx, dy) = (x1 - x0, y1 - y0);
         let len2 = dx * dx + dy * dy;
         // Long lines outside the canvas would loop over empty space: clip the box first.
@@ -91,7 +101,11 @@ impl Canvas {
         for y in ya..yb {
             for x in xa..xb {
                 let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
-                let t = if len2 > 0.0 { (((px - x0) * dx + (py - y0) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                let t = if len2 > 0.0 {
+                    (((px - x0) * dx + (py - y0) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
                 let (qx, qy) = (x0 + t * dx - px, y0 + t * dy - py);
                 let d = (qx * qx + qy * qy).sqrt();
                 self.blend(x, y, c, r + 0.5 - d);
@@ -112,7 +126,12 @@ impl Canvas {
         for yy in -r..=r {
             for xx in -r..=r {
                 let d = ((xx as f64).powi(2) + (yy as f64).powi(2)).sqrt();
-                self.blend(x.round() as i64 + xx, y.round() as i64 + yy, c, radius + 0.5 - d);
+                self.blend(
+                    x.round() as i64 + xx,
+                    y.round() as i64 + yy,
+                    c,
+                    radius + 0.5 - d,
+                );
             }
         }
     }
@@ -122,13 +141,22 @@ impl Canvas {
         let mut cx = x.round() as i64;
         let cy = y.round() as i64;
         for ch in s.chars() {
-            let glyph = BASIC_LEGACY[if (ch as usize) < 128 { ch as usize } else { b'?' as usize }];
+            let glyph = BASIC_LEGACY[if (ch as usize) < 128 {
+                ch as usize
+            } else {
+                b'?' as usize
+            }];
             for (row, bits) in glyph.iter().enumerate() {
                 for col in 0..8 {
                     if bits & (1 << col) != 0 {
                         for sy in 0..scale {
                             for sx in 0..scale {
-                                self.blend(cx + (col * scale + sx) as i64, cy + (row * scale + sy) as i64, c, 1.0);
+                                self.blend(
+                                    cx + (col * scale + sx) as i64,
+                                    cy + (row * scale + sy) as i64,
+                                    c,
+                                    1.0,
+                                );
                             }
                         }
                     }
@@ -183,7 +211,11 @@ pub fn ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
 }
 
 fn tick_label(v: f64, step: f64) -> String {
-    let decimals = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize };
+    let decimals = if step >= 1.0 {
+        0
+    } else {
+        (-step.log10().floor()) as usize
+    };
     let s = format!("{v:.decimals$}");
     if s == "-0" { "0".into() } else { s }
 }
@@ -202,14 +234,27 @@ pub struct Axes {
 impl Axes {
     /// Axes over `rect` for data ranges `x` and `y` (padded if empty).
     pub fn new(rect: (f64, f64, f64, f64), x: (f64, f64), y: (f64, f64)) -> Self {
-        let pad = |r: (f64, f64)| if r.1 - r.0 > 1e-12 { r } else { (r.0 - 0.5, r.1 + 0.5) };
-        Self { rect, x: pad(x), y: pad(y) }
+        let pad = |r: (f64, f64)| {
+            if r.1 - r.0 > 1e-12 {
+                r
+            } else {
+                (r.0 - 0.5, r.1 + 0.5)
+            }
+        };
+        Self {
+            rect,
+            x: pad(x),
+            y: pad(y),
+        }
     }
 
     /// Pixel position of data point (x, y).
     pub fn px(&self, x: f64, y: f64) -> (f64, f64) {
         let (l, t, w, h) = self.rect;
-        (l + (x - self.x.0) / (self.x.1 - self.x.0) * w, t + h - (y - self.y.0) / (self.y.1 - self.y.0) * h)
+        (
+            l + (x - self.x.0) / (self.x.1 - self.x.0) * w,
+            t + h - (y - self.y.0) / (self.y.1 - self.y.0) * h,
+        )
     }
 
     /// Frame, grid, tick labels, axis labels and title.
@@ -223,17 +268,39 @@ impl Axes {
             let (x, _) = self.px(v, self.y.0);
             c.line(x, t, x, t + h, colors::GRID, 1.0);
             let s = tick_label(v, xs);
-            c.text(x - Canvas::text_width(&s, 1) / 2.0, t + h + 4.0, &s, colors::BLACK, 1);
+            c.text(
+                x - Canvas::text_width(&s, 1) / 2.0,
+                t + h + 4.0,
+                &s,
+                colors::BLACK,
+                1,
+            );
         }
         for &v in &yt {
             let (_, y) = self.px(self.x.0, v);
             c.line(l, y, l + w, y, colors::GRID, 1.0);
             let s = tick_label(v, ys);
-            c.text(l - Canvas::text_width(&s, 1) - 4.0, y - 4.0, &s, colors::BLACK, 1);
+            c.text(
+                l - Canvas::text_width(&s, 1) - 4.0,
+                y - 4.0,
+                &s,
+                colors::BLACK,
+                1,
+            );
         }
-        c.polyline(&[(l, t), (l + w, t), (l + w, t + h), (l, t + h), (l, t)], colors::BLACK, 1.0);
+        c.polyline(
+            &[(l, t), (l + w, t), (l + w, t + h), (l, t + h), (l, t)],
+            colors::BLACK,
+            1.0,
+        );
         c.text(l, t - 12.0, title, colors::BLACK, 1);
-        c.text(l + w - Canvas::text_width(xlabel, 1), t + h + 16.0, xlabel, colors::GREY, 1);
+        c.text(
+            l + w - Canvas::text_width(xlabel, 1),
+            t + h + 16.0,
+            xlabel,
+            colors::GREY,
+            1,
+        );
         if !ylabel.is_empty() {
             c.text(l + 4.0, t + 4.0, ylabel, colors::GREY, 1);
         }
@@ -278,10 +345,20 @@ impl Axes {
 /// A legend box: (label, colour) rows at the top-right of `axes`.
 pub fn legend(c: &mut Canvas, axes: &Axes, rows: &[(&str, Rgb)]) {
     let (l, t, w, _) = axes.rect;
-    let width = rows.iter().map(|(s, _)| Canvas::text_width(s, 1)).fold(0.0, f64::max) + 30.0;
+    let width = rows
+        .iter()
+        .map(|(s, _)| Canvas::text_width(s, 1))
+        .fold(0.0, f64::max)
+        + 30.0;
     let x = l + w - width - 6.0;
     let mut y = t + 6.0;
-    c.fill_rect(x - 4.0, y - 4.0, x + width, y + 12.0 * rows.len() as f64 + 2.0, [255, 255, 255]);
+    c.fill_rect(
+        x - 4.0,
+        y - 4.0,
+        x + width,
+        y + 12.0 * rows.len() as f64 + 2.0,
+        [255, 255, 255],
+    );
     for (label, color) in rows {
         c.line(x, y + 4.0, x + 18.0, y + 4.0, *color, 2.0);
         c.text(x + 24.0, y, label, colors::BLACK, 1);
@@ -295,7 +372,10 @@ mod tests {
 
     #[test]
     fn ticks_are_nice_and_cover_the_range() {
-        assert_eq!(ticks(0.0, 30.0, 6), vec![0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0]);
+        assert_eq!(
+            ticks(0.0, 30.0, 6),
+            vec![0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0]
+        );
         assert_eq!(ticks(-41.4, 41.4, 4), vec![-40.0, -20.0, 0.0, 20.0, 40.0]);
         let t = ticks(-0.013, 0.047, 4);
         assert!(t.iter().all(|v| (-0.013..=0.047).contains(v)));
@@ -309,7 +389,10 @@ mod tests {
         assert_eq!(c.pixel(50, 10), colors::RED);
         assert_eq!(c.pixel(50, 30), [255, 255, 255]);
         c.text(10.0, 30.0, "A", colors::BLACK, 2);
-        let inked = (30..46).flat_map(|y| (10..26).map(move |x| (x, y))).filter(|&(x, y)| c.pixel(x, y) != [255; 3]).count();
+        let inked = (30..46)
+            .flat_map(|y| (10..26).map(move |x| (x, y)))
+            .filter(|&(x, y)| c.pixel(x, y) != [255; 3])
+            .count();
         assert!(inked > 20, "{inked}");
         let png = c.to_png();
         assert_eq!(&png[1..4], b"PNG");

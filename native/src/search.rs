@@ -86,7 +86,10 @@ pub fn run(
 /// A one-line progress bar: `[######....] 3400/6930  12.3 s, ~11 s left`.
 pub fn progress_line(done: usize, total: usize, elapsed: Duration) -> String {
     let width = 30;
-    let filled = (done * width).checked_div(total).unwrap_or(width).min(width);
+    let filled = (done * width)
+        .checked_div(total)
+        .unwrap_or(width)
+        .min(width);
     let secs = elapsed.as_secs_f64();
     let left = if done > 0 && done < total {
         format!(

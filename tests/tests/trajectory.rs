@@ -6,10 +6,23 @@ use serde_json::Value;
 
 fn search(threads: &str, dir: &std::path::Path) -> Value {
     let path = dir.join(format!("search-{threads}.json"));
-    let (code, out, err) = aaubot(&["search", "--grid", "c", "--rate", "10", "--threads", threads, "--json", path.to_str().unwrap()]);
+    let (code, out, err) = aaubot(&[
+        "search",
+        "--grid",
+        "c",
+        "--rate",
+        "10",
+        "--threads",
+        threads,
+        "--json",
+        path.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("valid") && out.contains("Table 7.3"), "{out}");
-    assert!(err.contains("3150/3150"), "progress bar reaches the end: {err}");
+    assert!(
+        err.contains("3150/3150"),
+        "progress bar reaches the end: {err}"
+    );
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
@@ -17,22 +30,39 @@ fn search(threads: &str, dir: &std::path::Path) -> Value {
 fn search_is_deterministic_in_any_thread_count_and_reports_its_summary() {
     let dir = scratch_dir("search");
     let (one, two) = (search("1", &dir), search("2", &dir));
-    assert_eq!(one["variants"], two["variants"], "same results with 1 and 2 threads");
+    assert_eq!(
+        one["variants"], two["variants"],
+        "same results with 1 and 2 threads"
+    );
     assert_eq!(one["best"], two["best"]);
     assert_eq!(one["total"], 3150);
     let valid = one["valid"].as_u64().unwrap();
     assert!(valid > 0 && valid < 3150);
     let invalid = &one["invalid"];
-    let sum = invalid["reach"].as_u64().unwrap() + invalid["angle"].as_u64().unwrap() + invalid["margin"].as_u64().unwrap();
+    let sum = invalid["reach"].as_u64().unwrap()
+        + invalid["angle"].as_u64().unwrap()
+        + invalid["margin"].as_u64().unwrap();
     assert_eq!(valid + sum, 3150);
     let best = &one["best"];
-    for key in ["pelvis_height_min_m", "pelvis_height_rise_m", "pelvis_x_movement_m", "pelvis_y_factor", "torso_roll_max_rad", "min_margin_m"] {
+    for key in [
+        "pelvis_height_min_m",
+        "pelvis_height_rise_m",
+        "pelvis_x_movement_m",
+        "pelvis_y_factor",
+        "torso_roll_max_rad",
+        "min_margin_m",
+    ] {
         assert!(best[key].as_f64().is_some(), "best.{key}");
     }
     assert!(best["min_margin_m"].as_f64().unwrap() > 0.0);
     assert!(one["seconds"].as_f64().unwrap() >= 0.0);
     // Invalid variants say which condition failed and when.
-    let bad = one["variants"].as_array().unwrap().iter().find(|v| v["valid"] == false).unwrap();
+    let bad = one["variants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["valid"] == false)
+        .unwrap();
     assert!(["reach", "angle", "margin"].contains(&bad["invalid_condition"].as_str().unwrap()));
     assert!(bad["invalid_time_s"].as_f64().is_some());
 }
@@ -49,7 +79,15 @@ fn trajectory_writes_csv_and_the_figures() {
     let dir = scratch_dir("trajectory");
     let csv = dir.join("ref.csv");
     let plots = dir.join("plots");
-    let (code, out, err) = aaubot(&["trajectory", "--rate", "50", "--csv", csv.to_str().unwrap(), "--plot", plots.to_str().unwrap()]);
+    let (code, out, err) = aaubot(&[
+        "trajectory",
+        "--rate",
+        "50",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        plots.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.starts_with("gait: valid"), "{out}");
     let text = std::fs::read_to_string(&csv).unwrap();
@@ -63,18 +101,38 @@ fn trajectory_writes_csv_and_the_figures() {
         let mut reader = decoder.read_info().unwrap();
         let mut buf = vec![0; reader.output_buffer_size().unwrap()];
         let info = reader.next_frame(&mut buf).unwrap();
-        assert!(info.width >= 800 && info.height >= 350, "{name}: {}x{}", info.width, info.height);
+        assert!(
+            info.width >= 800 && info.height >= 350,
+            "{name}: {}x{}",
+            info.width,
+            info.height
+        );
         let ink = buf.chunks(3).filter(|p| p != &[255, 255, 255]).count();
         assert!(ink > 2000, "{name} is not blank ({ink} inked pixels)");
     }
     // A gait that cannot be walked is reported with its reason, and still plotted.
     let gait = dir.join("low.json");
-    std::fs::write(&gait, r#"{"pelvis_height_min_m": 0.78, "pelvis_height_rise_m": 0.03}"#).unwrap();
-    let (code, out, _) = aaubot(&["trajectory", "--gait", gait.to_str().unwrap(), "--rate", "20", "--json"]);
+    std::fs::write(
+        &gait,
+        r#"{"pelvis_height_min_m": 0.78, "pelvis_height_rise_m": 0.03}"#,
+    )
+    .unwrap();
+    let (code, out, _) = aaubot(&[
+        "trajectory",
+        "--gait",
+        gait.to_str().unwrap(),
+        "--rate",
+        "20",
+        "--json",
+    ]);
     assert_eq!(code, 0);
     let v: Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["valid"], false);
-    assert!(v["verdict"].as_str().unwrap().contains("V_a"), "{}", v["verdict"]);
+    assert!(
+        v["verdict"].as_str().unwrap().contains("V_a"),
+        "{}",
+        v["verdict"]
+    );
     // Bad gait files name the field.
     std::fs::write(&gait, r#"{"pelvis_height_min_m": "high"}"#).unwrap();
     let (code, _, err) = aaubot(&["trajectory", "--gait", gait.to_str().unwrap()]);

@@ -394,8 +394,10 @@ impl GaitPlan {
         .map_err(GaitError::Spline)?;
         // Height: rise and fall as two clamped pieces with zero slope at the apex too, so the
         // ankle is highest exactly at t_a,max (a single spline through three points overshoots).
-        let rise = CubicSpline::clamped(&swing_t[..2], &[0.0, lift], 0.0, 0.0).map_err(GaitError::Spline)?;
-        let fall = CubicSpline::clamped(&swing_t[1..], &[lift, 0.0], 0.0, 0.0).map_err(GaitError::Spline)?;
+        let rise = CubicSpline::clamped(&swing_t[..2], &[0.0, lift], 0.0, 0.0)
+            .map_err(GaitError::Spline)?;
+        let fall = CubicSpline::clamped(&swing_t[1..], &[lift, 0.0], 0.0, 0.0)
+            .map_err(GaitError::Spline)?;
 
         let foot_hull = {
             let mut d = KinematicsData::default();
@@ -493,7 +495,11 @@ impl GaitPlan {
         if tl < self.params.dsp_s() {
             (0.0, 0.0)
         } else if tl < self.params.step_s() {
-            let z = if tl < self.t_apex { self.swing_rise.value(tl) } else { self.swing_fall.value(tl) };
+            let z = if tl < self.t_apex {
+                self.swing_rise.value(tl)
+            } else {
+                self.swing_fall.value(tl)
+            };
             (self.swing_x.value(tl), z.max(0.0))
         } else {
             (1.0, 0.0)
@@ -536,7 +542,11 @@ impl GaitPlan {
 
     /// A foot's sole outline (x, y) with its toe joint at `toe` (feet are flat, facing forward).
     pub fn foot_outline(&self, toe: DVec3) -> Vec<DVec2> {
-        self.foot_hull.vertices().iter().map(|p| *p + toe.truncate()).collect()
+        self.foot_hull
+            .vertices()
+            .iter()
+            .map(|p| *p + toe.truncate())
+            .collect()
     }
 
     /// The planned support area at `t`: one foot's sole in single support, the hull of both in
