@@ -39,6 +39,7 @@ extern crate alloc;
 extern crate std;
 
 pub mod ik;
+pub mod io;
 pub mod kinematics;
 pub mod math;
 pub mod model;
