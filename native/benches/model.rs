@@ -1,7 +1,8 @@
 //! Criterion benches of the Model issue: FK + CoM and IK of both legs. The same workloads run in
 //! `aaubot bench` (native/src/bench.rs).
 
-use aaubot_native::bench::{FkCom, IkLegs, TrajectoryEval};
+use aaubot_native::bench::{CanDecode, FkCom, IkLegs, SosmDecode, TrajectoryEval, XsensDecode};
+use criterion::Throughput;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
@@ -34,5 +35,19 @@ fn trajectory_eval(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, fk_com, ik_legs, trajectory_eval);
+fn codecs(c: &mut Criterion) {
+    let mut g = c.benchmark_group("codecs");
+    let sosm = SosmDecode::new();
+    g.throughput(Throughput::Bytes(sosm.bytes.len() as u64));
+    g.bench_function("sosm_decode", |b| b.iter(|| black_box(sosm.run())));
+    let xs = XsensDecode::new();
+    g.throughput(Throughput::Bytes(xs.bytes.len() as u64));
+    g.bench_function("xsens_decode", |b| b.iter(|| black_box(xs.run())));
+    let can = CanDecode::new();
+    g.throughput(Throughput::Elements(can.frames.len() as u64));
+    g.bench_function("can_decode", |b| b.iter(|| black_box(can.run())));
+    g.finish();
+}
+
+criterion_group!(benches, fk_com, ik_legs, trajectory_eval, codecs);
 criterion_main!(benches);

@@ -160,6 +160,152 @@ impl Default for TrajectoryEval {
     }
 }
 
+/// A long SOSM stream (two channels at 1250 Hz, 0x02 doubled where it occurs), decoded whole.
+pub struct SosmDecode {
+    /// The stream bytes.
+    pub bytes: Vec<u8>,
+}
+
+impl SosmDecode {
+    /// About 1 MB of stream.
+    pub fn new() -> Self {
+        let mut bytes = Vec::with_capacity(1 << 20);
+        let mut k: u32 = 0;
+        while bytes.len() < 1 << 20 {
+            let p = aaubot_core::io::lorenz::SosmPacket {
+                sync: k as u8,
+                a: (k.wrapping_mul(2654435761) >> 16) as i16,
+                b: Some((k.wrapping_mul(40503) >> 3) as i16),
+            };
+            let mut buf = [0u8; 10];
+            let n = p.encode(&mut buf);
+            bytes.extend_from_slice(&buf[..n]);
+            k += 1;
+        }
+        Self { bytes }
+    }
+
+    /// Decodes the stream; returns the packet count.
+    pub fn run(&self) -> u64 {
+        let mut d = aaubot_core::io::lorenz::LorenzDecoder::streaming(2);
+        let mut n = 0u64;
+        d.feed(black_box(&self.bytes), |e| {
+            if let aaubot_core::io::lorenz::LorenzEvent::Sosm(p) = e {
+                n += u64::from(p.sync & 1) + 1;
+            }
+        });
+        n
+    }
+}
+
+impl Default for SosmDecode {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// A long Xsens capture of MTData (Euler + sample counter, 19-byte frames), decoded and parsed.
+pub struct XsensDecode {
+    /// The capture.
+    pub bytes: Vec<u8>,
+}
+
+impl XsensDecode {
+    /// About 1 MB of frames.
+    pub fn new() -> Self {
+        use aaubot_core::io::xsens::{
+            MAX_DATA, MAX_FRAME, MtData, MtFrame, Orientation, encode_mtdata, mid,
+        };
+        let mut bytes = Vec::with_capacity(1 << 20);
+        let mut k: u32 = 0;
+        while bytes.len() < 1 << 20 {
+            let d = MtData {
+                orientation: Some(Orientation::Euler {
+                    roll_deg: k as f32 * 0.01,
+                    pitch_deg: -(k as f32) * 0.02,
+                    yaw_deg: 90.0,
+                }),
+                sample_counter: Some(k as u16),
+                ..Default::default()
+            };
+            let mut payload = [0u8; MAX_DATA];
+            let n = encode_mtdata(&d, 0x0004, 5, &mut payload).expect("Euler + counter encodes");
+            let mut buf = [0u8; MAX_FRAME];
+            let m = MtFrame::new(mid::MT_DATA, &payload[..n])
+                .expect("short frame")
+                .encode(&mut buf);
+            bytes.extend_from_slice(&buf[..m]);
+            k += 1;
+        }
+        Self { bytes }
+    }
+
+    /// Decodes and parses every frame; returns a checksum of the sample counters.
+    pub fn run(&self) -> u64 {
+        let mut d = aaubot_core::io::xsens::MtDecoder::new();
+        let mut sum = 0u64;
+        d.feed(black_box(&self.bytes), |e| {
+            if let aaubot_core::io::xsens::MtEvent::Frame(f) = e
+                && let Ok(m) = aaubot_core::io::xsens::parse_mtdata(f.data, 0x0004, 5)
+            {
+                sum += u64::from(m.sample_counter.unwrap_or(0));
+            }
+        });
+        sum
+    }
+}
+
+impl Default for XsensDecode {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// A cycle's worth of AAU-BOT1 CAN frames (TxPDOs, RxPDOs, SYNC) decoded one after another.
+pub struct CanDecode {
+    /// The frames.
+    pub frames: Vec<aaubot_core::io::can::CanFrame>,
+}
+
+impl CanDecode {
+    /// 4096 frames: TxPDO 1/2/3 of every EPOS, velocity and current commands, SYNC.
+    pub fn new() -> Self {
+        use aaubot_core::io::can::CanFrame;
+        let mut frames = Vec::new();
+        let mut k: u32 = 0;
+        while frames.len() < 4096 {
+            let node = [
+                2u16, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 15, 16, 17, 18, 19, 23, 24, 25, 30, 31,
+                32,
+            ][(k % 23) as usize];
+            let v = k.wrapping_mul(2654435761).to_le_bytes();
+            let d = [v[0], v[1], v[2], v[3], v[3], v[2], v[1], v[0]];
+            frames.push(CanFrame::data_frame(0x180 + node, &d).expect("valid"));
+            frames.push(CanFrame::data_frame(0x280 + node, &d).expect("valid"));
+            frames.push(
+                CanFrame::data_frame(if k % 2 == 0 { 0x202 } else { 0x405 }, &d).expect("valid"),
+            );
+            frames.push(CanFrame::data_frame(0x080, &[]).expect("valid"));
+            k += 1;
+        }
+        Self { frames }
+    }
+
+    /// Decodes every frame; returns how many decoded.
+    pub fn run(&self) -> usize {
+        black_box(&self.frames)
+            .iter()
+            .filter(|f| aaubot_core::io::canopen::decode(f).is_ok())
+            .count()
+    }
+}
+
+impl Default for CanDecode {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Median time per call of `f` in microseconds: batches of calls for about `budget` in all.
 pub fn median_us(budget: Duration, mut f: impl FnMut(usize)) -> f64 {
     // Calibrate a batch to about 2 ms.
@@ -212,5 +358,23 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         black_box(tr.run());
     });
     out.push(("trajectory_eval_ms", us / 1000.0));
+    let _ = writeln!(progress, "bench: sosm_decode_mb_s ...");
+    let sosm = SosmDecode::new();
+    let us = median_us(budget, |_| {
+        black_box(sosm.run());
+    });
+    out.push(("sosm_decode_mb_s", sosm.bytes.len() as f64 / us));
+    let _ = writeln!(progress, "bench: xsens_decode_mb_s ...");
+    let xs = XsensDecode::new();
+    let us = median_us(budget, |_| {
+        black_box(xs.run());
+    });
+    out.push(("xsens_decode_mb_s", xs.bytes.len() as f64 / us));
+    let _ = writeln!(progress, "bench: can_decode_mframes_s ...");
+    let can = CanDecode::new();
+    let us = median_us(budget, |_| {
+        black_box(can.run());
+    });
+    out.push(("can_decode_mframes_s", can.frames.len() as f64 / us));
     out
 }

@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod codecs;
 pub mod export;
 pub mod figures;
 pub mod params;
@@ -117,6 +118,144 @@ const TRAJECTORY_OPTS: &[OptSpec] = &[
     JSON,
     PARAMS,
 ];
+const DECODE_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "sosm",
+        short: None,
+        takes_value: false,
+        help: "fts: start in streaming mode (SOSM) instead of telegram mode",
+    },
+    OptSpec {
+        name: "mode",
+        short: None,
+        takes_value: true,
+        help: "imu: output mode MTData was configured with (default 0x0004, orientation)",
+    },
+    OptSpec {
+        name: "settings",
+        short: None,
+        takes_value: true,
+        help: "imu: output settings (default 0x00000005, Euler + sample counter)",
+    },
+    PARAMS,
+];
+const ENCODE_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "out",
+        short: Some("o"),
+        takes_value: true,
+        help: "fts/imu: write the raw bytes to FILE (default: hex on stdout)",
+    },
+    OptSpec {
+        name: "node",
+        short: None,
+        takes_value: true,
+        help: "can: EPOS node id",
+    },
+    OptSpec {
+        name: "joints",
+        short: None,
+        takes_value: true,
+        help: "can velocity|position|current: JOINT=VALUE,... in rad/s, rad or A (joint total)",
+    },
+    OptSpec {
+        name: "value",
+        short: None,
+        takes_value: true,
+        help: "controlword, sdo-write, set-output-mode, set-output-settings: the value",
+    },
+    OptSpec {
+        name: "index",
+        short: None,
+        takes_value: true,
+        help: "can sdo-*: object index",
+    },
+    OptSpec {
+        name: "sub",
+        short: None,
+        takes_value: true,
+        help: "can sdo-*: sub-index (default 0)",
+    },
+    OptSpec {
+        name: "size",
+        short: None,
+        takes_value: true,
+        help: "can sdo-write: bytes 1-4 (default 4)",
+    },
+    OptSpec {
+        name: "rx",
+        short: None,
+        takes_value: true,
+        help: "fts: receiver address (default 1)",
+    },
+    OptSpec {
+        name: "tx",
+        short: None,
+        takes_value: true,
+        help: "fts: transmitter address (default 0xFF, the host)",
+    },
+    OptSpec {
+        name: "cmd",
+        short: None,
+        takes_value: true,
+        help: "fts telegram: command byte",
+    },
+    OptSpec {
+        name: "data",
+        short: None,
+        takes_value: true,
+        help: "fts telegram: data bytes as hex",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "fts start-sosm: Hz (default 1250); imu set-period: Hz (100-512)",
+    },
+    OptSpec {
+        name: "sync",
+        short: None,
+        takes_value: true,
+        help: "fts sosm: sync byte",
+    },
+    OptSpec {
+        name: "a",
+        short: None,
+        takes_value: true,
+        help: "fts sosm: channel A",
+    },
+    OptSpec {
+        name: "b",
+        short: None,
+        takes_value: true,
+        help: "fts sosm: channel B",
+    },
+    OptSpec {
+        name: "roll",
+        short: None,
+        takes_value: true,
+        help: "imu mtdata: roll [deg]",
+    },
+    OptSpec {
+        name: "pitch",
+        short: None,
+        takes_value: true,
+        help: "imu mtdata: pitch [deg]",
+    },
+    OptSpec {
+        name: "yaw",
+        short: None,
+        takes_value: true,
+        help: "imu mtdata: yaw [deg]",
+    },
+    OptSpec {
+        name: "counter",
+        short: None,
+        takes_value: true,
+        help: "imu mtdata: sample counter",
+    },
+    PARAMS,
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -157,6 +296,8 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "bench" => cmd_bench(rest, out, err),
         "search" => cmd_search(rest, out, err),
         "trajectory" => cmd_trajectory(rest, out, err),
+        "decode" => cmd_decode(rest, out, err),
+        "encode" => cmd_encode(rest, out, err),
         "help" | "--help" | "-h" => {
             let _ = write!(out, "{}", help_text());
             Ok(())
@@ -561,4 +702,98 @@ pub fn trajectory_csv(reference: &[aaubot_core::trajectory::ReferenceSample]) ->
         );
     }
     s
+}
+
+fn read_input(path: Option<&str>) -> Result<Vec<u8>, CliError> {
+    match path {
+        None | Some("-") => {
+            let mut buf = Vec::new();
+            std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut buf)
+                .map_err(|e| CliError::Failed(format!("stdin: {e}")))?;
+            Ok(buf)
+        }
+        Some(p) => std::fs::read(p).map_err(|e| CliError::Failed(format!("{p}: cannot read: {e}"))),
+    }
+}
+
+fn cmd_decode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("decode", argv, DECODE_OPTS).map_err(CliError::Usage)?;
+    let (kind, file) = match a.positional.as_slice() {
+        [k] => (k.as_str(), None),
+        [k, f] => (k.as_str(), Some(f.as_str())),
+        _ => {
+            return Err(CliError::Usage(format!(
+                "`aaubot decode` needs can, fts or imu and an optional FILE (- for stdin)\n{}",
+                usage(DECODE_OPTS)
+            )));
+        }
+    };
+    let int = |name: &str, default: i64| -> Result<i64, CliError> {
+        a.value(name).map_or(Ok(default), |s| {
+            codecs::parse_int(s).map_err(CliError::Usage)
+        })
+    };
+    let summary = match kind {
+        "can" => {
+            let model = load(&a)?;
+            let map = aaubot_core::io::canopen::EposMap::new(&model);
+            let bytes = read_input(file)?;
+            let text = String::from_utf8_lossy(&bytes);
+            codecs::decode_can(&text, &map, out).map_err(io)?
+        }
+        "fts" => codecs::decode_fts(&read_input(file)?, a.has("sosm"), out).map_err(io)?,
+        "imu" => {
+            let mode = u16::try_from(int("mode", 0x0004)?)
+                .map_err(|_| CliError::Usage("--mode is 16 bits".into()))?;
+            let settings = u32::try_from(int("settings", 0x0000_0005)?)
+                .map_err(|_| CliError::Usage("--settings is 32 bits".into()))?;
+            codecs::decode_imu(&read_input(file)?, mode, settings, out).map_err(io)?
+        }
+        other => {
+            return Err(CliError::Usage(format!(
+                "unknown device {other:?}: can, fts or imu"
+            )));
+        }
+    };
+    let _ = writeln!(err, "{}", summary.json());
+    Ok(())
+}
+
+fn cmd_encode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("encode", argv, ENCODE_OPTS).map_err(CliError::Usage)?;
+    let (kind, what) = match a.positional.as_slice() {
+        [k, w] => (k.as_str(), w.as_str()),
+        _ => {
+            return Err(CliError::Usage(format!(
+                "`aaubot encode` needs a device (can, fts, imu) and a frame name\n{}",
+                usage(ENCODE_OPTS)
+            )));
+        }
+    };
+    let opt = |name: &str| a.value(name).map(str::to_string);
+    let bytes = match kind {
+        "can" => {
+            let model = load(&a)?;
+            let map = aaubot_core::io::canopen::EposMap::new(&model);
+            for line in codecs::encode_can(what, &opt, &map).map_err(CliError::Usage)? {
+                writeln!(out, "{line}").map_err(io)?;
+            }
+            return Ok(());
+        }
+        "fts" => codecs::encode_fts(what, &opt).map_err(CliError::Usage)?,
+        "imu" => codecs::encode_imu(what, &opt).map_err(CliError::Usage)?,
+        other => {
+            return Err(CliError::Usage(format!(
+                "unknown device {other:?}: can, fts or imu"
+            )));
+        }
+    };
+    match a.value("out") {
+        Some(p) => {
+            std::fs::write(p, &bytes).map_err(|e| CliError::Failed(format!("{p}: {e}")))?;
+            let _ = writeln!(err, "wrote {} bytes to {p}", bytes.len());
+            Ok(())
+        }
+        None => writeln!(out, "{}", codecs::hex(&bytes)).map_err(io),
+    }
 }
