@@ -195,6 +195,90 @@ pub fn rms_deviation_percent(applied: &[Vec6], computed: &[Vec6]) -> Vec6 {
     })
 }
 
+/// The result of a simulated calibration (Appendix A on generated data).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CalibrationReport {
+    /// The least-squares matrix, Eq. (A.2).
+    pub estimated: Mat6,
+    /// RMS deviation per axis on the test loads [%] (Table A.2's measure).
+    pub rms_percent: Vec6,
+    /// Largest element error of the estimate relative to the largest element of the truth.
+    pub max_relative_error: f64,
+    /// Calibration load cases used.
+    pub cases: usize,
+}
+
+/// Appendix A on generated data: the wrenches of the calibration load cases (A.3-A.4) through the
+/// inverse of `truth` give strains, with Gaussian noise of `noise_fraction` of each signal plus
+/// `noise_floor` um/m (seeded); least squares (A.2) estimates the matrix, and Table A.1's test
+/// loads measure it. `roll_deg` adds the tilted copy of the situations ([`calibration_with_roll`]);
+/// 0 uses the printed cases only, which cannot determine the matrix.
+pub fn simulate_calibration(
+    truth: &Mat6,
+    gravity: f64,
+    roll_deg: f64,
+    noise_fraction: f64,
+    noise_floor: f64,
+    seed: u64,
+) -> Result<CalibrationReport, Singular> {
+    let to_strain = invert(truth)?;
+    let mut rng = seed.max(1);
+    let mut gauss = move || {
+        // xorshift64* and Box-Muller.
+        let mut next = || {
+            rng ^= rng >> 12;
+            rng ^= rng << 25;
+            rng ^= rng >> 27;
+            (rng.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (u, v) = (next().max(1e-300), next());
+        libm::sqrt(-2.0 * libm::log(u)) * libm::cos(core::f64::consts::TAU * v)
+    };
+    let cases: alloc::vec::Vec<LoadCase> = if roll_deg == 0.0 {
+        table_a1_calibration().collect()
+    } else {
+        calibration_with_roll(roll_deg).collect()
+    };
+    let fs: alloc::vec::Vec<Vec6> = cases.iter().map(|c| applied_wrench(c, gravity)).collect();
+    let vs: alloc::vec::Vec<Vec6> = fs
+        .iter()
+        .map(|f| {
+            let v = mat_vec(&to_strain, f);
+            core::array::from_fn(|k| {
+                v[k] * (1.0 + noise_fraction * gauss()) + noise_floor * gauss()
+            })
+        })
+        .collect();
+    let estimated = least_squares(&fs, &vs)?;
+    let (mut applied, mut computed) = (alloc::vec::Vec::new(), alloc::vec::Vec::new());
+    for case in table_a1_test() {
+        let f = applied_wrench(&case, gravity);
+        let v = mat_vec(&to_strain, &f);
+        let w = wrench_from_strain(&estimated, &v, &[0.0; 6]);
+        applied.push(f);
+        computed.push([
+            w.force_n.x,
+            w.force_n.y,
+            w.force_n.z,
+            w.moment_nm.x,
+            w.moment_nm.y,
+            w.moment_nm.z,
+        ]);
+    }
+    let scale = truth.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let max_err = (0..6)
+        .flat_map(|r| (0..6).map(move |c| (r, c)))
+        .fold(0.0f64, |m, (r, c)| {
+            m.max((estimated[r][c] - truth[r][c]).abs())
+        });
+    Ok(CalibrationReport {
+        estimated,
+        rms_percent: rms_deviation_percent(&applied, &computed),
+        max_relative_error: max_err / scale,
+        cases: cases.len(),
+    })
+}
+
 /// An FTS load beyond Table 3.2's limits.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Overload {
@@ -321,6 +405,20 @@ mod tests {
         for (k, r) in rms.iter().enumerate() {
             assert!(*r < 5.0, "axis {k}: {r:.2} %");
         }
+        // The library's report does the same.
+        let report = simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap();
+        assert_eq!(report.cases, 72);
+        assert!(
+            report.rms_percent.iter().all(|r| *r < 5.0),
+            "{:?}",
+            report.rms_percent
+        );
+        assert_eq!(
+            simulate_calibration(&truth, g, 0.0, 0.0, 0.0, 7),
+            Err(Singular)
+        );
+        let exact_report = simulate_calibration(&truth, g, 10.0, 0.0, 0.0, 7).unwrap();
+        assert!(exact_report.max_relative_error < 1e-9);
         // Without noise the matrix comes back exactly.
         let clean: alloc::vec::Vec<Vec6> = fs.iter().map(|f| mat_vec(&to_strain, f)).collect();
         let exact = least_squares(&fs, &clean).unwrap();
