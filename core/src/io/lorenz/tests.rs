@@ -264,3 +264,42 @@ fn random_bytes_never_panic_or_grow_buffers() {
         assert!(n <= buf.len() + 1);
     }
 }
+
+#[test]
+fn random_telegrams_and_packets_round_trip() {
+    let mut rng = Lcg(31);
+    let mut byte = |bias: bool| {
+        if bias && rng.next_f64() < 0.3 {
+            STX
+        } else {
+            (rng.next_f64() * 256.0) as u8
+        }
+    };
+    let mut stream = Vec::new();
+    let mut sent = Vec::new();
+    for _ in 0..2000 {
+        let len = (byte(false) as usize) % 40;
+        let data: Vec<u8> = (0..len).map(|_| byte(true)).collect();
+        // CMD is never 0x02 (A-L3); the addresses may be.
+        let mut c = byte(false);
+        if c == STX {
+            c = 0x41;
+        }
+        let t = Telegram::new(c, byte(true), byte(true), &data).unwrap();
+        stream.extend(wire(&t));
+        sent.push(t);
+    }
+    let mut d = LorenzDecoder::new();
+    let got: Vec<Telegram> = decode_all(&mut d, &stream)
+        .into_iter()
+        .filter_map(|e| match e {
+            LorenzEvent::Telegram(t) => Some(t),
+            // (A GotoSpecialMode-mode-3 request followed by an ACK would switch to streaming;
+            // this seed draws no such pair, which the equality below confirms.)
+            _ => None,
+        })
+        .collect();
+    assert_eq!(d.stats().errors, 0);
+    assert_eq!(got.len(), sent.len());
+    assert_eq!(got, sent);
+}
