@@ -38,6 +38,7 @@ extern crate alloc;
 #[cfg(feature = "std")]
 extern crate std;
 
+pub mod dynamics;
 pub mod ik;
 pub mod io;
 pub mod kinematics;
