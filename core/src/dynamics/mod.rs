@@ -261,7 +261,8 @@ impl DynModel {
         &self.coord_joints
     }
 
-    fn base_dof(&self) -> usize {
+    /// Number of base coordinates (6 floating, 0 fixed).
+    pub fn base_dof(&self) -> usize {
         if self.kind == DynKind::Floating { 6 } else { 0 }
     }
 
