@@ -1,7 +1,9 @@
 //! Criterion benches of the Model issue: FK + CoM and IK of both legs. The same workloads run in
 //! `aaubot bench` (native/src/bench.rs).
 
-use aaubot_native::bench::{CanDecode, FkCom, IkLegs, SosmDecode, TrajectoryEval, XsensDecode};
+use aaubot_native::bench::{
+    CanDecode, Dynamics, FkCom, IkLegs, SosmDecode, TrajectoryEval, XsensDecode,
+};
 use criterion::Throughput;
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -49,5 +51,21 @@ fn codecs(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, fk_com, ik_legs, trajectory_eval, codecs);
+fn dynamics(c: &mut Criterion) {
+    for (name, kind) in [
+        ("crba_rnea_ssp", aaubot_core::dynamics::DynKind::RightFoot),
+        ("floating_m_bias", aaubot_core::dynamics::DynKind::Floating),
+    ] {
+        let mut w = Dynamics::new(kind);
+        let mut i = 0;
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                i += 1;
+                black_box(w.run(i))
+            })
+        });
+    }
+}
+
+criterion_group!(benches, fk_com, ik_legs, trajectory_eval, codecs, dynamics);
 criterion_main!(benches);

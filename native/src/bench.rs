@@ -306,6 +306,47 @@ impl Default for CanDecode {
     }
 }
 
+/// CRBA + RNEA of a dynamic model at sample postures and velocities.
+pub struct Dynamics {
+    dm: aaubot_core::dynamics::DynModel,
+    postures: Vec<JointVector>,
+    data: aaubot_core::dynamics::DynData,
+    m: aaubot_core::dynamics::DofMatrix,
+    tau: [f64; aaubot_core::dynamics::MAX_DOF],
+}
+
+impl Dynamics {
+    /// The 17-joint SSP-R control model, or the 25-coordinate floating model.
+    pub fn new(kind: aaubot_core::dynamics::DynKind) -> Self {
+        let model = RobotModel::thesis();
+        let dm = aaubot_core::dynamics::DynModel::new(&model, kind);
+        let n = dm.dof();
+        Self {
+            dm,
+            postures: sample_postures(&model, 64),
+            data: Default::default(),
+            m: aaubot_core::dynamics::DofMatrix::zeros(n),
+            tau: [0.0; 25],
+        }
+    }
+
+    /// M by CRBA and the bias V + G by RNEA (zero acceleration) for posture `i mod 64`.
+    pub fn run(&mut self, i: usize) -> f64 {
+        let q = black_box(&self.postures[i & 63]);
+        let n = self.dm.dof();
+        let qd: [f64; 25] = core::array::from_fn(|k| 0.1 * (k as f64 - 12.0) / 12.0);
+        self.dm.mass_and_bias(
+            &aaubot_core::DMat3::IDENTITY,
+            q,
+            &qd[..n],
+            &mut self.data,
+            &mut self.m,
+            &mut self.tau[..n],
+        );
+        self.m.a[0][0] + self.tau[0]
+    }
+}
+
 /// Median time per call of `f` in microseconds: batches of calls for about `budget` in all.
 pub fn median_us(budget: Duration, mut f: impl FnMut(usize)) -> f64 {
     // Calibrate a batch to about 2 ms.
@@ -358,6 +399,22 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         black_box(tr.run());
     });
     out.push(("trajectory_eval_ms", us / 1000.0));
+    let _ = writeln!(progress, "bench: crba_rnea_ssp_us ...");
+    let mut d = Dynamics::new(aaubot_core::dynamics::DynKind::RightFoot);
+    out.push((
+        "crba_rnea_ssp_us",
+        median_us(budget, |i| {
+            black_box(d.run(i));
+        }),
+    ));
+    let _ = writeln!(progress, "bench: floating_m_bias_us ...");
+    let mut d = Dynamics::new(aaubot_core::dynamics::DynKind::Floating);
+    out.push((
+        "floating_m_bias_us",
+        median_us(budget, |i| {
+            black_box(d.run(i));
+        }),
+    ));
     let _ = writeln!(progress, "bench: sosm_decode_mb_s ...");
     let sosm = SosmDecode::new();
     let us = median_us(budget, |_| {

@@ -20,7 +20,7 @@ pub mod friction;
 pub mod spatial;
 
 use crate::kinematics::{JointVector, Root};
-use crate::math::{Axis, post_rotate, sin_cos};
+use crate::math::{Axis, sin_cos};
 use crate::model::{NUM_JOINTS, NUM_LINKS, RobotModel};
 use alloc::string::String;
 use alloc::vec::Vec;
@@ -266,16 +266,18 @@ impl DynModel {
         if self.kind == DynKind::Floating { 6 } else { 0 }
     }
 
-    /// Joint transforms for posture `q` (locked joints at their `q`, toes normally 0).
+    /// Joint transforms for posture `q`; locked joints (the control models' toes) stay flat.
     fn transforms(&self, q: &JointVector, data: &mut DynData) {
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
             let j = body.joint.unwrap_or(0);
-            let (s, c) = sin_cos(q[j]);
-            let e = post_rotate(&DMat3::IDENTITY, body.axis, c, body.sign * s);
-            data.x[b] = Transform {
-                e,
-                r: body.joint_in_parent + e * body.child_anchor_from_joint,
+            let (s, c) = if body.dof.is_some() {
+                sin_cos(q[j])
+            } else {
+                (0.0, 1.0)
             };
+            let mut x = Transform::about_axis(body.axis, c, body.sign * s, DVec3::ZERO);
+            x.r = body.joint_in_parent + x.rot(body.child_anchor_from_joint);
+            data.x[b] = x;
         }
     }
 
@@ -303,6 +305,34 @@ impl DynModel {
         tau: &mut [f64],
     ) {
         self.transforms(q, data);
+        self.rnea_placed(root_rotation, qd, qdd, data, tau);
+    }
+
+    /// M(q) and the bias V + G (RNEA at zero acceleration), the joint transforms computed once:
+    /// what a forward-dynamics step needs.
+    pub fn mass_and_bias(
+        &self,
+        root_rotation: &DMat3,
+        q: &JointVector,
+        qd: &[f64],
+        data: &mut DynData,
+        m: &mut DofMatrix,
+        bias: &mut [f64],
+    ) {
+        self.transforms(q, data);
+        self.crba_placed(data, m);
+        let zero = [0.0; MAX_DOF];
+        self.rnea_placed(root_rotation, qd, &zero[..self.dof], data, bias);
+    }
+
+    fn rnea_placed(
+        &self,
+        root_rotation: &DMat3,
+        qd: &[f64],
+        qdd: &[f64],
+        data: &mut DynData,
+        tau: &mut [f64],
+    ) {
         let g = self.gravity_motion(root_rotation);
         // Root: fixed (control models) or the base's own velocity and acceleration.
         let (v0, a0) = if self.kind == DynKind::Floating {
@@ -358,7 +388,14 @@ impl DynModel {
     /// The joint-space inertia matrix M(q) by CRBA.
     pub fn crba(&self, q: &JointVector, data: &mut DynData, m: &mut DofMatrix) {
         self.transforms(q, data);
-        *m = DofMatrix::zeros(self.dof);
+        self.crba_placed(data, m);
+    }
+
+    fn crba_placed(&self, data: &mut DynData, m: &mut DofMatrix) {
+        m.n = self.dof;
+        for row in m.a.iter_mut().take(self.dof) {
+            row[..self.dof].fill(0.0);
+        }
         for b in 0..self.bodies.len() {
             data.ic[b] = self.bodies[b].inertia;
         }

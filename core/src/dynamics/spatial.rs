@@ -87,13 +87,21 @@ impl Motion {
 }
 
 /// A rigid transform from a parent frame to a child frame: the child's axes `e` (columns, in
-/// parent coordinates) and its origin `r` (in parent coordinates).
+/// parent coordinates) and its origin `r` (in parent coordinates). Joint transforms turn about
+/// one principal axis; `axis`, `c`, `s` let the recursions rotate vectors with 4 multiplications
+/// instead of 9.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transform {
     /// Child axes in parent coordinates.
     pub e: DMat3,
     /// Child origin in parent coordinates.
     pub r: DVec3,
+    /// The axis `e` turns about.
+    pub axis: crate::math::Axis,
+    /// Cosine of the turn.
+    pub c: f64,
+    /// Sine of the turn.
+    pub s: f64,
 }
 
 impl Transform {
@@ -101,24 +109,59 @@ impl Transform {
     pub const IDENTITY: Transform = Transform {
         e: DMat3::IDENTITY,
         r: DVec3::ZERO,
+        axis: crate::math::Axis::X,
+        c: 1.0,
+        s: 0.0,
     };
+
+    /// The transform turning by (c, s) about `axis`, child origin at `r`.
+    pub fn about_axis(axis: crate::math::Axis, c: f64, s: f64, r: DVec3) -> Self {
+        Self {
+            e: crate::math::rotation_cs(axis, c, s),
+            r,
+            axis,
+            c,
+            s,
+        }
+    }
+
+    /// `e * v`.
+    #[inline]
+    pub fn rot(&self, v: DVec3) -> DVec3 {
+        let (c, s) = (self.c, self.s);
+        match self.axis {
+            crate::math::Axis::X => DVec3::new(v.x, c * v.y - s * v.z, s * v.y + c * v.z),
+            crate::math::Axis::Y => DVec3::new(c * v.x + s * v.z, v.y, c * v.z - s * v.x),
+            crate::math::Axis::Z => DVec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z),
+        }
+    }
+
+    /// `e^T * v`.
+    #[inline]
+    pub fn rot_t(&self, v: DVec3) -> DVec3 {
+        let (c, s) = (self.c, self.s);
+        match self.axis {
+            crate::math::Axis::X => DVec3::new(v.x, c * v.y + s * v.z, c * v.z - s * v.y),
+            crate::math::Axis::Y => DVec3::new(c * v.x - s * v.z, v.y, s * v.x + c * v.z),
+            crate::math::Axis::Z => DVec3::new(c * v.x + s * v.y, c * v.y - s * v.x, v.z),
+        }
+    }
 
     /// A parent-frame motion vector in child coordinates.
     #[inline]
     pub fn apply_motion(&self, m: &Motion) -> Motion {
-        let et = self.e.transpose();
         Motion {
-            w: et * m.w,
-            v: et * (m.v - self.r.cross(m.w)),
+            w: self.rot_t(m.w),
+            v: self.rot_t(m.v - self.r.cross(m.w)),
         }
     }
 
     /// A child-frame force vector in parent coordinates (the transpose map).
     #[inline]
     pub fn apply_force_transpose(&self, f: &Force) -> Force {
-        let fp = self.e * f.f;
+        let fp = self.rot(f.f);
         Force {
-            n: self.e * f.n + self.r.cross(fp),
+            n: self.rot(f.n) + self.r.cross(fp),
             f: fp,
         }
     }
@@ -177,13 +220,27 @@ impl Inertia {
 
     /// This inertia (in child coordinates) expressed in the parent frame of `x`: `X^T I X`.
     pub fn to_parent(&self, x: &Transform) -> Inertia {
-        let h = x.e * self.h;
-        let i = x.e * self.i * x.e.transpose();
-        let (sr, sh) = (skew(x.r), skew(h));
+        let h = x.rot(self.h);
+        // e I e^T: rotate the columns, then the rows.
+        let ei = DMat3::from_cols(
+            x.rot(self.i.x_axis),
+            x.rot(self.i.y_axis),
+            x.rot(self.i.z_axis),
+        );
+        let t = ei.transpose();
+        let i = DMat3::from_cols(x.rot(t.x_axis), x.rot(t.y_axis), x.rot(t.z_axis)).transpose();
+        let r = x.r;
+        // -skew(r) skew(h) - skew(h) skew(r) - m skew(r)^2, with skew(a) skew(b) = b a^T - (a.b) 1.
+        let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
+        let d = 2.0 * r.dot(h) + self.m * r.length_squared();
+        let shift = DMat3::from_diagonal(DVec3::splat(d))
+            - outer(h, r)
+            - outer(r, h)
+            - outer(r, r) * self.m;
         Inertia {
             m: self.m,
-            h: h + x.r * self.m,
-            i: i - sr * sh - sh * sr - sr * sr * self.m,
+            h: h + r * self.m,
+            i: i + shift,
         }
     }
 }
@@ -202,11 +259,48 @@ mod tests {
     use crate::math::rotation_rpy;
 
     #[test]
+    fn axis_rotations_equal_the_matrix() {
+        for axis in [
+            crate::math::Axis::X,
+            crate::math::Axis::Y,
+            crate::math::Axis::Z,
+        ] {
+            let x = Transform::about_axis(axis, 0.8f64.cos(), 0.8f64.sin(), DVec3::ZERO);
+            let v = DVec3::new(0.3, -1.2, 0.7);
+            assert!((x.rot(v) - x.e * v).length() < 1e-15);
+            assert!((x.rot_t(v) - x.e.transpose() * v).length() < 1e-15);
+        }
+        let _ = rotation_rpy(0.0, 0.0, 0.0);
+    }
+
+    #[test]
+    fn fast_shift_equals_the_skew_formula() {
+        let x = Transform::about_axis(
+            crate::math::Axis::X,
+            0.3f64.cos(),
+            -(0.3f64.sin()),
+            DVec3::new(0.3, 0.2, -0.6),
+        );
+        let body = Inertia::from_com(
+            2.0,
+            DVec3::new(0.1, -0.05, 0.2),
+            DMat3::from_diagonal(DVec3::new(0.01, 0.02, 0.015)),
+        );
+        let fast = body.to_parent(&x);
+        let h = x.e * body.h;
+        let (sr, sh) = (skew(x.r), skew(h));
+        let slow = x.e * body.i * x.e.transpose() - sr * sh - sh * sr - sr * sr * body.m;
+        assert!(crate::math::max_abs_diff(&fast.i, &slow) < 1e-15);
+    }
+
+    #[test]
     fn transform_preserves_power_and_inertia_moves_with_its_body() {
-        let x = Transform {
-            e: rotation_rpy(0.3, -0.2, 0.9),
-            r: DVec3::new(0.1, -0.4, 0.7),
-        };
+        let x = Transform::about_axis(
+            crate::math::Axis::Y,
+            0.6f64.cos(),
+            0.6f64.sin(),
+            DVec3::new(0.1, -0.4, 0.7),
+        );
         let m = Motion {
             w: DVec3::new(0.3, -1.0, 0.5),
             v: DVec3::new(2.0, 0.1, -0.3),

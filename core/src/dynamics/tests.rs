@@ -266,3 +266,37 @@ fn floating_base_falls_freely_at_g() {
         }
     }
 }
+
+#[test]
+fn mass_and_bias_equals_crba_and_rnea() {
+    let m = RobotModel::thesis();
+    let mut rng = Lcg(8);
+    for kind in KINDS {
+        let dm = DynModel::new(&m, kind);
+        let n = dm.dof();
+        let q = random_q(&m, &mut rng);
+        let qd = random_vec(n, &mut rng, 1.0);
+        let (mut data, mut m1, mut m2) =
+            (DynData::default(), DofMatrix::zeros(n), DofMatrix::zeros(n));
+        let (mut b1, mut b2) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+        dm.mass_and_bias(
+            &DMat3::IDENTITY,
+            &q,
+            &qd[..n],
+            &mut data,
+            &mut m1,
+            &mut b1[..n],
+        );
+        dm.crba(&q, &mut data, &mut m2);
+        dm.rnea(
+            &DMat3::IDENTITY,
+            &q,
+            &qd[..n],
+            &[0.0; MAX_DOF][..n],
+            &mut data,
+            &mut b2[..n],
+        );
+        assert_eq!(m1, m2);
+        assert_eq!(b1, b2);
+    }
+}
