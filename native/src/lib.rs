@@ -43,7 +43,13 @@ const INSPECT_OPTS: &[OptSpec] = &[
         name: "frame",
         short: None,
         takes_value: true,
-        help: "ssp-r (default), ssp-l or pelvis",
+        help: "ssp-r (default), ssp-l, pelvis or floating",
+    },
+    OptSpec {
+        name: "qd",
+        short: None,
+        takes_value: true,
+        help: "joint rates for the Coriolis term: 19 (rad/s, thesis order) or the model's coordinates",
     },
     JSON,
     PARAMS,
@@ -306,8 +312,9 @@ pub fn help_text() -> String {
      usage: aaubot COMMAND [OPTIONS]\n\n\
      commands:\n\
      \x20 model    [--json] [--params FILE]       joint and link tables, total mass, zero-pose CoM\n\
-     \x20 inspect  [--q Q1,...,Q19] [--frame ssp-r|ssp-l|pelvis] [--json] [--params FILE]\n\
-     \x20                                         CoM, GCoM, joints, link CoMs, feet, support polygon, margin\n\
+     \x20 inspect  [--q Q1,...,Q19] [--qd ...] [--frame ssp-r|ssp-l|pelvis|floating] [--json] [--params FILE]\n\
+     \x20                                         CoM, GCoM, joints, link CoMs, feet, support polygon, margin;\n\
+     \x20                                         coordinates, mass matrix, Coriolis and gravity terms\n\
      \x20 export   urdf|mjcf [-o FILE] [--params FILE]\n\
      \x20                                         the model for Pinocchio / ROS (URDF) or MuJoCo (MJCF)\n\
      \x20 bench    [--json] [--seconds S]         median time per call of the key loops\n\
@@ -405,7 +412,25 @@ fn cmd_inspect(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     };
     let frame =
         report::Frame::parse(a.value("frame").unwrap_or("ssp-r")).map_err(CliError::Usage)?;
-    let v = report::inspect_json(&model, &q, frame);
+    let mut v = report::inspect_json(&model, &q, frame);
+    let qd: Vec<f64> = match a.value("qd") {
+        None => vec![0.0; aaubot_core::model::NUM_JOINTS],
+        Some(s) => s
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| CliError::Usage(format!("--qd: {x:?} is not a finite number")))
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    if let Some(d) = report::dynamics_json(&model, frame, &q, &qd).map_err(CliError::Usage)? {
+        for (k, x) in d.as_object().into_iter().flatten() {
+            v[k] = x.clone();
+        }
+    }
     if a.has("json") {
         let text = serde_json::to_string_pretty(&v).map_err(|e| CliError::Failed(e.to_string()))?;
         writeln!(out, "{text}").map_err(io)

@@ -166,6 +166,8 @@ pub enum Frame {
     SspL,
     /// Pelvis frame, the SSP-R world seen from the pelvis centre.
     Pelvis,
+    /// The floating-base simulation model: kinematics in the pelvis frame, 25-coordinate dynamics.
+    Floating,
 }
 
 impl Frame {
@@ -175,8 +177,9 @@ impl Frame {
             "ssp-r" => Ok(Frame::SspR),
             "ssp-l" => Ok(Frame::SspL),
             "pelvis" => Ok(Frame::Pelvis),
+            "floating" => Ok(Frame::Floating),
             other => Err(format!(
-                "unknown frame {other:?}: use ssp-r, ssp-l or pelvis"
+                "unknown frame {other:?}: use ssp-r, ssp-l, pelvis or floating"
             )),
         }
     }
@@ -187,6 +190,7 @@ impl Frame {
             Frame::SspR => "ssp-r",
             Frame::SspL => "ssp-l",
             Frame::Pelvis => "pelvis",
+            Frame::Floating => "floating",
         }
     }
 }
@@ -211,6 +215,56 @@ pub fn parse_q(s: &str) -> Result<JointVector, String> {
     Ok(q)
 }
 
+/// The dynamics of posture `q` with joint rates `qd` for the frame's model: the 17-joint control
+/// model of the stance foot (ssp-r, ssp-l) or the 25-coordinate floating model (floating), the
+/// root level (foot flat, pelvis level). `None` for the pelvis frame (kinematics only).
+/// `qd`: 19 joint rates in thesis order (the base at rest), or 25 floating coordinates.
+pub fn dynamics_json(
+    model: &RobotModel,
+    frame: Frame,
+    q: &JointVector,
+    qd: &[f64],
+) -> Result<Option<Value>, String> {
+    use aaubot_core::dynamics::{DofMatrix, DynData, DynKind, DynModel, MAX_DOF};
+    let kind = match frame {
+        Frame::SspR => DynKind::RightFoot,
+        Frame::SspL => DynKind::LeftFoot,
+        Frame::Floating => DynKind::Floating,
+        Frame::Pelvis => return Ok(None),
+    };
+    let dm = DynModel::new(model, kind);
+    let n = dm.dof();
+    let mut v = [0.0; MAX_DOF];
+    match qd.len() {
+        NUM_JOINTS => {
+            for (k, j) in dm.coordinate_joints().iter().enumerate() {
+                v[dm.base_dof() + k] = qd[*j];
+            }
+        }
+        len if len == n => v[..n].copy_from_slice(qd),
+        len => {
+            return Err(format!(
+                "--qd needs {NUM_JOINTS} joint rates (or {n} coordinates for this model), got {len}"
+            ));
+        }
+    }
+    let mut data = DynData::default();
+    let mut m = DofMatrix::zeros(n);
+    dm.crba(q, &mut data, &mut m);
+    let (mut cor, mut grav) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+    let level = aaubot_core::DMat3::IDENTITY;
+    dm.velocity_term(&level, q, &v[..n], &mut data, &mut cor[..n]);
+    dm.gravity_term(&level, q, &mut data, &mut grav[..n]);
+    let rows: Vec<Vec<f64>> = (0..n).map(|r| m.a[r][..n].to_vec()).collect();
+    Ok(Some(json!({
+        "coordinates": dm.coordinate_names(),
+        "mass_matrix": rows,
+        "coriolis": cor[..n].to_vec(),
+        "gravity": grav[..n].to_vec(),
+        "qd": v[..n].to_vec(),
+    })))
+}
+
 /// The geometry of posture `q`, as `aaubot inspect --json` prints it.
 pub fn inspect_json(model: &RobotModel, q: &JointVector, frame: Frame) -> Value {
     // Kinematics in the stance foot's world (ground z = sole height), then into `frame`.
@@ -227,7 +281,7 @@ pub fn inspect_json(model: &RobotModel, q: &JointVector, frame: Frame) -> Value 
     let hull = support_polygon(model, &d, ground_z, 1e-3);
     let margin = signed_distance(&hull, gcom.truncate());
     let to_frame = match frame {
-        Frame::Pelvis => d.link_pose(LINK_PELVIS).inverse(),
+        Frame::Pelvis | Frame::Floating => d.link_pose(LINK_PELVIS).inverse(),
         _ => Pose::IDENTITY,
     };
     let tp = |p: DVec3| v3(to_frame.transform_point(p));

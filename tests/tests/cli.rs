@@ -169,3 +169,40 @@ fn bench_json_reports_the_model_keys() {
         assert!(t > 0.0 && t.is_finite(), "{key} = {t}");
     }
 }
+
+#[test]
+fn inspect_reports_the_dynamic_terms_of_each_model() {
+    let q = "0,0,0.2,-0.4,0.2,0,0,0,0,-0.2,0.4,-0.2,0,0,0,0,0.1,0.3,-0.3";
+    for (frame, n) in [("ssp-r", 17), ("ssp-l", 17), ("floating", 25)] {
+        let (code, out, err) = aaubot(&[
+            "inspect",
+            "--q",
+            q,
+            "--frame",
+            frame,
+            "--json",
+            "--qd",
+            "0,0.1,0,0.2,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let v: Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["coordinates"].as_array().unwrap().len(), n);
+        let m = v["mass_matrix"].as_array().unwrap();
+        assert_eq!(m.len(), n);
+        for r in 0..n {
+            for c in 0..n {
+                assert_eq!(m[r][c], m[c][r], "{frame}: symmetric");
+            }
+        }
+        assert_eq!(v["coriolis"].as_array().unwrap().len(), n);
+        assert_eq!(v["gravity"].as_array().unwrap().len(), n);
+    }
+    let (_, out, _) = aaubot(&["inspect", "--frame", "floating", "--json"]);
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["coordinates"][0], "base_vx");
+    // The base's vertical force at rest carries the whole weight: m g = 64.2 * 9.82.
+    assert!((v["gravity"][2].as_f64().unwrap() - 64.2 * 9.82).abs() < 1e-9);
+    let (code, _, err) = aaubot(&["inspect", "--qd", "1,2"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("19"), "{err}");
+}
