@@ -229,6 +229,8 @@ impl Inertia {
         );
         let t = ei.transpose();
         let i = DMat3::from_cols(x.rot(t.x_axis), x.rot(t.y_axis), x.rot(t.z_axis)).transpose();
+        // Keep it exactly symmetric (rounding of the two rotations differs by an ulp).
+        let i = (i + i.transpose()) * 0.5;
         let r = x.r;
         // -skew(r) skew(h) - skew(h) skew(r) - m skew(r)^2, with skew(a) skew(b) = b a^T - (a.b) 1.
         let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
