@@ -44,6 +44,7 @@ pub mod io;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod plant;
 pub mod support;
 pub mod trajectory;
 

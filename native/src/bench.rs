@@ -347,6 +347,49 @@ impl Dynamics {
     }
 }
 
+/// One plant step of the standing robot with the joints held (dynamics, contact, gears,
+/// friction).
+pub struct PlantStep {
+    plant: aaubot_core::plant::Plant,
+    state: aaubot_core::plant::PlantState,
+    reference: JointVector,
+}
+
+impl PlantStep {
+    /// The thesis robot standing at the zero pose, settled for 0.2 s.
+    pub fn new() -> Self {
+        let model = RobotModel::thesis();
+        let mut plant =
+            aaubot_core::plant::Plant::new(&model, aaubot_core::plant::PlantSettings::default())
+                .expect("default settings are valid");
+        let mut state = plant.standing(&[0.0; NUM_JOINTS]);
+        let reference = state.q;
+        for _ in 0..400 {
+            let i = plant.hold_currents(&state, &reference, 2.0, 0.01);
+            plant.step(&mut state, &i);
+        }
+        Self {
+            plant,
+            state,
+            reference,
+        }
+    }
+
+    /// One step.
+    pub fn run(&mut self) -> f64 {
+        let i = self
+            .plant
+            .hold_currents(&self.state, &self.reference, 2.0, 0.01);
+        self.plant.step(&mut self.state, black_box(&i)).com.z
+    }
+}
+
+impl Default for PlantStep {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 /// Median time per call of `f` in microseconds: batches of calls for about `budget` in all.
 pub fn median_us(budget: Duration, mut f: impl FnMut(usize)) -> f64 {
     // Calibrate a batch to about 2 ms.
@@ -413,6 +456,14 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         "floating_m_bias_us",
         median_us(budget, |i| {
             black_box(d.run(i));
+        }),
+    ));
+    let _ = writeln!(progress, "bench: plant_step_us ...");
+    let mut ps = PlantStep::new();
+    out.push((
+        "plant_step_us",
+        median_us(budget, |_| {
+            black_box(ps.run());
         }),
     ));
     let _ = writeln!(progress, "bench: sosm_decode_mb_s ...");

@@ -206,3 +206,22 @@ fn inspect_reports_the_dynamic_terms_of_each_model() {
     assert_eq!(code, 2);
     assert!(err.contains("19"), "{err}");
 }
+
+#[test]
+fn sim_hold_stands_and_a_push_falls() {
+    let (code, out, err) = aaubot(&["sim", "--hold", "2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["fell"], false);
+    let weight = v["weight_n"].as_f64().unwrap();
+    assert!((v["total_normal_force_n"].as_f64().unwrap() - weight).abs() < 0.01 * weight);
+    assert!(v["com_drift_m"].as_f64().unwrap() < 0.002);
+    let (code, out, _) = aaubot(&["sim", "--hold", "3", "--push", "1.5", "--json"]);
+    assert_eq!(code, 0);
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["fell"], true);
+    assert!(v["fall"].as_str().is_some());
+    let (code, _, err) = aaubot(&["sim"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--hold"), "{err}");
+}

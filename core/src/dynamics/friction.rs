@@ -261,3 +261,159 @@ mod tests {
         assert_eq!((tau_f[0], qdd[0]), (-4.0, -4.0));
     }
 }
+
+/// [`coupled_friction`] from M itself instead of M^-1, for the plant's step. The holding friction
+/// of step 3 is computed through the Schur complement: with the undecided joints U held still,
+/// the other coordinates F move by M_FF a_F = r_F, and the friction that holds U is
+/// tau_hold = r_U - M_UF a_F, the same value as (M^-1[U,U])^-1 theta_ddot_t[U] (tested), at the
+/// cost of one Cholesky factorisation of M_FF instead of an inverse of M. Step 5 solves M theta_ddot
+/// = tau_j - tau_l - tau_f with one factorisation of M.
+pub fn coupled_friction_with_mass(
+    m: &DofMatrix,
+    qd_prev: &[f64],
+    qd: &[f64],
+    tau_j: &[f64],
+    tau_l: &[f64],
+    coeffs: &[JointFriction],
+    tau_f: &mut [f64],
+    qdd: &mut [f64],
+) -> bool {
+    let n = m.n;
+    let mut undecided = [false; MAX_DOF];
+    for i in 0..n {
+        let c = &coeffs[i];
+        if qd[i] != 0.0 && sign(qd[i]) == sign(qd_prev[i]) {
+            tau_f[i] = sign(qd[i]) * c.coulomb + qd[i] * c.viscous;
+        } else {
+            tau_f[i] = 0.0;
+            undecided[i] = true;
+        }
+    }
+    let r: [f64; MAX_DOF] = core::array::from_fn(|i| {
+        if i < n {
+            tau_j[i] - tau_l[i] - tau_f[i]
+        } else {
+            0.0
+        }
+    });
+    let u = heapless_list::List::from_mask(&undecided, n);
+    let free_mask: [bool; MAX_DOF] = core::array::from_fn(|i| i < n && !undecided[i]);
+    let f = heapless_list::List::from_mask(&free_mask, n);
+    // M_FF a_F = r_F.
+    let mut mff = DofMatrix::zeros(f.len());
+    let mut rf = [0.0; MAX_DOF];
+    for (a, &i) in f.iter().enumerate() {
+        for (b, &k) in f.iter().enumerate() {
+            mff.a[a][b] = m.a[i][k];
+        }
+        rf[a] = r[i];
+    }
+    let mut af = [0.0; MAX_DOF];
+    if f.len() > 0 && mff.solve_spd(&rf, &mut af).is_none() {
+        return false;
+    }
+    for &i in u.iter() {
+        let c = &coeffs[i];
+        let limit = c.coulomb + c.stiction;
+        let coupling: f64 = f.iter().enumerate().map(|(b, &k)| m.a[i][k] * af[b]).sum();
+        let h = r[i] - coupling;
+        tau_f[i] = if h.abs() > limit {
+            if qd[i] == 0.0 {
+                sign(h) * limit
+            } else {
+                sign(qd[i]) * c.coulomb + qd[i] * c.viscous
+            }
+        } else {
+            h
+        };
+    }
+    let net: [f64; MAX_DOF] = core::array::from_fn(|i| {
+        if i < n {
+            tau_j[i] - tau_l[i] - tau_f[i]
+        } else {
+            0.0
+        }
+    });
+    m.solve_spd(&net, qdd).is_some()
+}
+
+#[cfg(test)]
+mod mass_form_tests {
+    use super::*;
+    use crate::test_rng::Lcg;
+
+    #[test]
+    fn the_mass_form_equals_the_thesis_form() {
+        let mut rng = Lcg(17);
+        for _ in 0..200 {
+            let n = 2 + (rng.next_f64() * 10.0) as usize;
+            // A random SPD matrix: A A^T + n I.
+            let mut a = DofMatrix::zeros(n);
+            let mut m = DofMatrix::zeros(n);
+            for r in 0..n {
+                for c in 0..n {
+                    a.a[r][c] = rng.range(-1.0, 1.0);
+                }
+            }
+            for r in 0..n {
+                for c in 0..n {
+                    m.a[r][c] = (0..n).map(|k| a.a[r][k] * a.a[c][k]).sum::<f64>()
+                        + if r == c { 0.5 } else { 0.0 };
+                }
+            }
+            let mut minv = DofMatrix::zeros(n);
+            for c in 0..n {
+                let mut e = [0.0; MAX_DOF];
+                e[c] = 1.0;
+                let mut x = [0.0; MAX_DOF];
+                m.solve_spd(&e, &mut x).unwrap();
+                for r in 0..n {
+                    minv.a[r][c] = x[r];
+                }
+            }
+            let pick = |rng: &mut Lcg| match (rng.next_f64() * 3.0) as u8 {
+                0 => 0.0,
+                1 => rng.range(-1.0, 1.0),
+                _ => rng.range(-0.01, 0.01),
+            };
+            let qd: alloc::vec::Vec<f64> = (0..n).map(|_| pick(&mut rng)).collect();
+            let prev: alloc::vec::Vec<f64> = (0..n).map(|_| pick(&mut rng)).collect();
+            let tj: alloc::vec::Vec<f64> = (0..n).map(|_| rng.range(-8.0, 8.0)).collect();
+            let tl: alloc::vec::Vec<f64> = (0..n).map(|_| rng.range(-8.0, 8.0)).collect();
+            let c: alloc::vec::Vec<JointFriction> = (0..n)
+                .map(|_| JointFriction {
+                    viscous: rng.range(0.0, 2.0),
+                    coulomb: rng.range(0.0, 4.0),
+                    stiction: rng.range(0.0, 1.0),
+                })
+                .collect();
+            let (mut f1, mut a1) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+            let (mut f2, mut a2) = ([0.0; MAX_DOF], [0.0; MAX_DOF]);
+            coupled_friction(&minv, &prev, &qd, &tj, &tl, &c, &mut f1[..n], &mut a1[..n]);
+            assert!(coupled_friction_with_mass(
+                &m,
+                &prev,
+                &qd,
+                &tj,
+                &tl,
+                &c,
+                &mut f2[..n],
+                &mut a2[..n]
+            ));
+            for i in 0..n {
+                assert!(
+                    (f1[i] - f2[i]).abs() < 1e-8 * (1.0 + f1[i].abs()),
+                    "tau_f {i}: {} vs {}",
+                    f1[i],
+                    f2[i]
+                );
+                assert!(
+                    (a1[i] - a2[i]).abs() < 1e-8 * (1.0 + a1[i].abs()),
+                    "qdd {i}: {} vs {}",
+                    a1[i],
+                    a2[i]
+                );
+            }
+        }
+    }
+}

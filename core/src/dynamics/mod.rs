@@ -136,6 +136,8 @@ pub struct DynModel {
     coord_joints: Vec<usize>,
     gravity: f64,
     names: Vec<String>,
+    /// Body index of each link.
+    body_link: [usize; NUM_LINKS],
 }
 
 /// Workspace of one evaluation (per body velocity, acceleration, force, transform).
@@ -238,6 +240,7 @@ impl DynModel {
             coord_joints,
             gravity: model.gravity(),
             names,
+            body_link: index_of_link,
         }
     }
 
@@ -382,6 +385,42 @@ impl DynModel {
             let f0 = data.f[0];
             tau[..3].copy_from_slice(&f0.f.to_array());
             tau[3..6].copy_from_slice(&f0.n.to_array());
+        }
+    }
+
+    /// Body index of thesis link `k` in this tree.
+    pub fn body_of_link(&self, k: usize) -> usize {
+        self.body_link.get(k).copied().unwrap_or(0)
+    }
+
+    /// Spatial velocity of body `b` in its own frame, from the last RNEA / `mass_and_bias`.
+    pub fn body_velocity(data: &DynData, b: usize) -> Motion {
+        data.v[b]
+    }
+
+    /// Generalised forces of external forces on the bodies (`f_ext[b]` at body b's origin, in
+    /// body coordinates): J^T F, added to the right-hand side of M a = tau - bias. Uses the joint
+    /// transforms of the last `mass_and_bias` / `crba` / `rnea` call.
+    pub fn external_generalized(
+        &self,
+        data: &DynData,
+        f_ext: &[Force; NUM_LINKS],
+        tau: &mut [f64],
+    ) {
+        let mut f = *f_ext;
+        tau[..self.dof].fill(0.0);
+        for b in (1..self.bodies.len()).rev() {
+            let body = &self.bodies[b];
+            if let Some(k) = body.dof {
+                tau[k] = body.s.dot(&f[b]);
+            }
+            let p = body.parent.unwrap_or(0);
+            let fp = data.x[b].apply_force_transpose(&f[b]);
+            f[p] += fp;
+        }
+        if self.kind == DynKind::Floating {
+            tau[..3].copy_from_slice(&f[0].f.to_array());
+            tau[3..6].copy_from_slice(&f[0].n.to_array());
         }
     }
 

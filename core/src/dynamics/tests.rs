@@ -300,3 +300,55 @@ fn mass_and_bias_equals_crba_and_rnea() {
         assert_eq!(b1, b2);
     }
 }
+
+#[test]
+fn external_forces_map_by_virtual_work() {
+    // tau_k = F . dP/dq_k for a force F at a point P of the left foot (SSP-R model).
+    let m = RobotModel::thesis();
+    let dm = DynModel::new(&m, DynKind::RightFoot);
+    let mut rng = Lcg(9);
+    let foot = crate::model::LINK_LEFT_FOOT;
+    let local = DVec3::new(0.05, -0.02, -0.03);
+    let point = |q: &JointVector| {
+        let mut kd = KinematicsData::default();
+        forward_kinematics(&m, m.tree(Root::RightFoot), &Pose::IDENTITY, q, &mut kd);
+        (
+            kd.link_rotation[foot] * local + kd.link_anchor[foot],
+            kd.link_rotation[foot],
+        )
+    };
+    for _ in 0..20 {
+        let q = toes_flat(&random_q(&m, &mut rng));
+        let f = DVec3::new(
+            rng.range(-50.0, 50.0),
+            rng.range(-50.0, 50.0),
+            rng.range(-50.0, 50.0),
+        );
+        let (_, r) = point(&q);
+        let fb = r.transpose() * f;
+        let mut f_ext = [spatial::Force::default(); NUM_LINKS];
+        f_ext[dm.body_of_link(foot)] = spatial::Force {
+            n: local.cross(fb),
+            f: fb,
+        };
+        let mut data = DynData::default();
+        let mut mm = DofMatrix::zeros(17);
+        dm.crba(&q, &mut data, &mut mm);
+        let mut tau = [0.0; MAX_DOF];
+        dm.external_generalized(&data, &f_ext, &mut tau[..17]);
+        for (k, j) in dm.coordinate_joints().iter().enumerate() {
+            let h = 1e-6;
+            let (mut qp, mut qm) = (q, q);
+            qp[*j] += h;
+            qm[*j] -= h;
+            let dp = (point(&qp).0 - point(&qm).0) / (2.0 * h);
+            assert!(
+                (f.dot(dp) - tau[k]).abs() < 1e-5,
+                "joint {}: {} vs {}",
+                j + 1,
+                f.dot(dp),
+                tau[k]
+            );
+        }
+    }
+}

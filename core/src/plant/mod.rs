@@ -1,0 +1,685 @@
+//! The simulated robot (Sections 5.3.3, 5.4): a free-floating body on spring-damper ground
+//! contacts, driven through two-mass gears by DC motors, with joint and motor friction.
+//!
+//! The step is a chain of named stages (as MuJoCo's): kinematics of the contact corners, mass
+//! matrix and bias, contact forces, drive and friction torques, accelerations, then a
+//! semi-implicit Euler update (velocities first, then positions) at a fixed `dt`.
+//!
+//! - Dynamics: the floating model of [`crate::dynamics`] (pelvis + 19 joints): exact double
+//!   support, where the thesis blended two single-support mass matrices (Eq. 5.28).
+//! - Gears, Eq. (5.31)-(5.39): motor shaft I_m, torsion K_g and damping mu_g on the motor side,
+//!   efficiency eta_g towards the joint; motor torque = motors x k_t x i, the current clamped at
+//!   4 i_N (Eq. 6.16's absolute limit).
+//! - Friction, Section 5.3.2 / App. C: the motor-side share on the motor shaft (Eq. 5.21 per motor),
+//!   the joint-side share through the coupled stick-slip procedure.
+//! - Contact, Section 5.3.3: springs and dampers at the four corners of each sole, vertical and
+//!   horizontal; a corner's horizontal springs are anchored where it touched down and the anchor
+//!   slides when the tangential force exceeds mu x normal force.
+//! - Toes: the passive spring tau = -k_t theta (Eq. 5.12) and a little damping.
+
+pub mod sensors;
+
+use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
+use crate::dynamics::spatial::{Force, Motion};
+use crate::dynamics::{DofMatrix, DynData, DynKind, DynModel, MAX_DOF};
+use crate::kinematics::{JointVector, KinematicsData, Root, center_of_mass, forward_kinematics};
+use crate::math::Pose;
+use crate::model::{
+    LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_PELVIS, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, LINK_TORSO,
+    NUM_JOINTS, NUM_LINKS, RobotModel,
+};
+use crate::support::{Foot, foot_corners};
+use glam::{DMat3, DVec3};
+
+/// Settings of the plant that the thesis does not give (docs/model.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantSettings {
+    /// Integration step [s].
+    pub dt_s: f64,
+    /// Vertical contact stiffness per corner [N/m].
+    pub contact_stiffness_n_per_m: f64,
+    /// Vertical contact damping per corner [N s/m].
+    pub contact_damping_ns_per_m: f64,
+    /// Horizontal (anchor) stiffness per corner [N/m].
+    pub tangential_stiffness_n_per_m: f64,
+    /// Horizontal damping per corner [N s/m].
+    pub tangential_damping_ns_per_m: f64,
+    /// Coulomb friction coefficient of the sole on the floor.
+    pub ground_friction: f64,
+    /// Toe joint damping [Nm s/rad].
+    pub toe_damping_nms_per_rad: f64,
+    /// Added inertia (armature) of the toe joints [kg m^2]: the 0.17 kg toe link alone cannot
+    /// follow its stiff ground contact with a 2 kHz step (as MuJoCo's `armature` would fix).
+    pub toe_armature_kgm2: f64,
+    /// Switches for tests: joint and motor friction, gear damping, contact.
+    pub friction: bool,
+    /// Gear torsion damping mu_g on.
+    pub gear_damping: bool,
+    /// Ground contact on.
+    pub contact: bool,
+}
+
+/// A plant setting outside its domain.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InvalidSetting {
+    /// Field name in [`PlantSettings`].
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+}
+
+impl core::fmt::Display for InvalidSetting {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "plant setting {} = {} is out of range",
+            self.field, self.value
+        )
+    }
+}
+
+impl PlantSettings {
+    /// Checks every value: a step in (0, 10 ms], finite non-negative stiffness, damping, friction.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        if !(self.dt_s > 0.0 && self.dt_s <= 0.01) {
+            return Err(InvalidSetting {
+                field: "dt_s",
+                value: self.dt_s,
+            });
+        }
+        let fields = [
+            ("contact_stiffness_n_per_m", self.contact_stiffness_n_per_m),
+            ("contact_damping_ns_per_m", self.contact_damping_ns_per_m),
+            (
+                "tangential_stiffness_n_per_m",
+                self.tangential_stiffness_n_per_m,
+            ),
+            (
+                "tangential_damping_ns_per_m",
+                self.tangential_damping_ns_per_m,
+            ),
+            ("ground_friction", self.ground_friction),
+            ("toe_damping_nms_per_rad", self.toe_damping_nms_per_rad),
+            ("toe_armature_kgm2", self.toe_armature_kgm2),
+        ];
+        for (field, value) in fields {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(InvalidSetting { field, value });
+            }
+        }
+        if self.tangential_stiffness_n_per_m == 0.0 {
+            return Err(InvalidSetting {
+                field: "tangential_stiffness_n_per_m",
+                value: 0.0,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Default for PlantSettings {
+    fn default() -> Self {
+        Self {
+            dt_s: 0.0005,
+            contact_stiffness_n_per_m: 2.0e5,
+            contact_damping_ns_per_m: 300.0,
+            tangential_stiffness_n_per_m: 2.0e5,
+            tangential_damping_ns_per_m: 300.0,
+            ground_friction: 0.8,
+            toe_damping_nms_per_rad: 0.5,
+            toe_armature_kgm2: 0.01,
+            friction: true,
+            gear_damping: true,
+            contact: true,
+        }
+    }
+}
+
+/// One actuated joint's drive train.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Drive {
+    joint: usize,
+    gear_ratio: f64,
+    motors: f64,
+    torque_constant: f64,
+    current_limit_a: f64,
+    motor_inertia: f64,
+    motor_viscous: f64,
+    motor_coulomb: f64,
+}
+
+/// Everything that changes while stepping.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantState {
+    /// Time [s].
+    pub time_s: f64,
+    /// Pelvis pose in the world (origin at the pelvis centre).
+    pub base: Pose,
+    /// Pelvis linear and angular velocity in the pelvis frame.
+    pub base_velocity: Motion,
+    /// Joint angles [rad].
+    pub q: JointVector,
+    /// Joint rates [rad/s].
+    pub qd: JointVector,
+    /// Joint rates of the previous step (the stick-slip procedure compares them).
+    pub qd_prev: JointVector,
+    /// Motor angle relative to G theta: the gear torsion theta_delta per joint [rad] (motor side).
+    pub gear_torsion: JointVector,
+    /// Motor shaft rates [rad/s].
+    pub motor_rate: JointVector,
+    /// Contact anchors of the sole points (right foot: toe L, R, heel L, R, ball L, R; then the
+    /// left foot), `None` in the air.
+    pub anchors: [Option<(f64, f64)>; CORNERS],
+}
+
+/// Per-step outputs (forces and what the sensors see).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlantOutputs {
+    /// Corner contact forces, world [N].
+    pub corner_force_n: [DVec3; CORNERS],
+    /// Sum of vertical contact forces per foot [N] (right, left).
+    pub foot_normal_n: [f64; 2],
+    /// Centre of mass, world [m].
+    pub com: DVec3,
+}
+
+/// Why the robot is considered fallen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fall {
+    /// The pelvis centre below this height [m].
+    PelvisLow(f64),
+    /// The torso tilted more than 45 deg from upright [rad].
+    TorsoTilt(f64),
+    /// A link other than the feet and toes touches the ground (link number).
+    LinkOnGround(usize),
+    /// The state became non-finite.
+    NonFinite,
+}
+
+/// Contact points per foot: the four corners of Section 5.3.3 (toe front left/right on the toe,
+/// heel left/right on the foot) and two under the toe joint on the foot. The toe joint lies on the
+/// ground line (Appendix D); without points there the sole would fold at its passive toe hinge,
+/// held only by the toe spring.
+pub const PER_FOOT: usize = 6;
+/// Contact points of both feet.
+pub const CORNERS: usize = 2 * PER_FOOT;
+
+/// Joint rate below which the stick-slip procedure treats a joint as at rest [rad/s].
+pub const REST_RATE: f64 = 1e-4;
+
+/// The simulated robot.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    model: RobotModel,
+    dyn_model: DynModel,
+    settings: PlantSettings,
+    drives: [Option<Drive>; NUM_JOINTS],
+    joint_friction: JointFriction,
+    /// Corner offsets (zero-pose positions) and their links.
+    corners: [(usize, DVec3); CORNERS],
+    data: DynData,
+    kin: KinematicsData,
+}
+
+impl Plant {
+    /// A plant for `model`; settings outside their domain are refused.
+    pub fn new(model: &RobotModel, settings: PlantSettings) -> Result<Self, InvalidSetting> {
+        settings.validate()?;
+        Ok(Self::new_unchecked(model, settings))
+    }
+
+    fn new_unchecked(model: &RobotModel, settings: PlantSettings) -> Self {
+        let p = model.params();
+        let fr = &p.friction;
+        let share = fr.motor_side_share;
+        let eta = p.gear.efficiency;
+        let mut drives = [None; NUM_JOINTS];
+        for (j, slot) in drives.iter_mut().enumerate() {
+            if let Some(d) = model.drive(j) {
+                let g = d.total_gear_ratio;
+                *slot = Some(Drive {
+                    joint: j,
+                    gear_ratio: g,
+                    motors: f64::from(d.motors_per_joint),
+                    torque_constant: d.motor.torque_constant_nm_per_a,
+                    current_limit_a: 4.0 * d.motor.nominal_current_a,
+                    motor_inertia: d.motor_shaft_inertia_kgm2,
+                    // The motor-side share of App. C's joint-side friction, through the gear.
+                    motor_viscous: share * fr.viscous_nms_per_rad / (eta * g * g),
+                    motor_coulomb: share * fr.coulomb_nm / (eta * g),
+                });
+            }
+        }
+        let jf = JointFriction {
+            viscous: (1.0 - share) * fr.viscous_nms_per_rad,
+            coulomb: (1.0 - share) * fr.coulomb_nm,
+            stiction: (1.0 - share) * fr.stiction_nm,
+        };
+        // Corner positions at the zero pose and the links they sit on.
+        let mut zero = KinematicsData::default();
+        forward_kinematics(
+            model,
+            model.tree(Root::RightFoot),
+            &Pose::IDENTITY,
+            &[0.0; NUM_JOINTS],
+            &mut zero,
+        );
+        let mut corners = [(0, DVec3::ZERO); CORNERS];
+        let f = &p.foot;
+        for (fi, foot) in [Foot::Right, Foot::Left].into_iter().enumerate() {
+            let pts = foot_corners(model, &zero, foot);
+            let (toe, heel, toe_joint) = if fi == 0 {
+                (LINK_RIGHT_TOE, LINK_RIGHT_FOOT, 0)
+            } else {
+                (LINK_LEFT_TOE, LINK_LEFT_FOOT, 13)
+            };
+            for k in 0..4 {
+                corners[PER_FOOT * fi + k] = (if k < 2 { toe } else { heel }, pts[k]);
+            }
+            let tj = model.joint_zero_m[toe_joint];
+            corners[PER_FOOT * fi + 4] = (heel, tj + DVec3::new(0.0, f.half_width_m, f.sole_z_m));
+            corners[PER_FOOT * fi + 5] = (heel, tj + DVec3::new(0.0, -f.half_width_m, f.sole_z_m));
+        }
+        Self {
+            model: model.clone(),
+            dyn_model: DynModel::new(model, DynKind::Floating),
+            settings,
+            drives,
+            joint_friction: jf,
+            corners,
+            data: DynData::default(),
+            kin: KinematicsData::default(),
+        }
+    }
+
+    /// The model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &PlantSettings {
+        &self.settings
+    }
+
+    /// A state standing on both feet at the zero pose: soles on the ground, at rest, the gears
+    /// pre-loaded with the static torques so nothing jumps at t = 0.
+    pub fn standing(&self, q: &JointVector) -> PlantState {
+        let mut kin = KinematicsData::default();
+        forward_kinematics(
+            &self.model,
+            self.model.tree(Root::RightFoot),
+            &Pose::IDENTITY,
+            q,
+            &mut kin,
+        );
+        let sole = self.model.params().foot.sole_z_m;
+        // Put the right sole on the ground (z = 0 world) and express the pelvis pose.
+        let mut base = kin.link_pose(LINK_PELVIS);
+        base.translation.z -= sole;
+        let mut s = PlantState {
+            time_s: 0.0,
+            base,
+            base_velocity: Motion::default(),
+            q: *q,
+            qd: [0.0; NUM_JOINTS],
+            qd_prev: [0.0; NUM_JOINTS],
+            gear_torsion: [0.0; NUM_JOINTS],
+            motor_rate: [0.0; NUM_JOINTS],
+            anchors: [None; CORNERS],
+        };
+        // Corners that start on the ground are anchored where they are.
+        let placed = self.place(&s);
+        for c in 0..CORNERS {
+            let (link, zp) = self.corners[c];
+            let p = placed.point_on_link(&self.model, link, zp);
+            if p.z <= 1e-6 {
+                s.anchors[c] = Some((p.x, p.y));
+            }
+        }
+        s
+    }
+
+    /// Motor currents of the EPOS position mode holding `reference` joint angles: a PD on the
+    /// motor angle (G theta_ref against G theta + theta_delta, as the encoder sees it), gains on
+    /// the motor side, current limited to 2 i_N (Eq. 6.17).
+    pub fn hold_currents(
+        &self,
+        s: &PlantState,
+        reference: &JointVector,
+        kp_nm_per_rad: f64,
+        kd_nms_per_rad: f64,
+    ) -> JointVector {
+        let mut i = [0.0; NUM_JOINTS];
+        for j in 0..NUM_JOINTS {
+            if let Some(d) = self.drives[j] {
+                let motor_angle = d.gear_ratio * s.q[j] + s.gear_torsion[j];
+                let torque = kp_nm_per_rad * (d.gear_ratio * reference[j] - motor_angle)
+                    - kd_nms_per_rad * s.motor_rate[j];
+                let limit = 0.5 * d.current_limit_a;
+                i[j] = (torque / (d.motors * d.torque_constant)).clamp(-limit, limit);
+            }
+        }
+        i
+    }
+
+    fn place(&self, s: &PlantState) -> KinematicsData {
+        let mut kin = KinematicsData::default();
+        forward_kinematics(
+            &self.model,
+            self.model.tree(Root::Pelvis),
+            &s.base,
+            &s.q,
+            &mut kin,
+        );
+        kin
+    }
+
+    /// The gear torque on the joint side, Eq. (5.33)-(5.36): eta G (K_g theta_delta + mu_g
+    /// theta_delta_dot).
+    fn gear_torques(&self, s: &PlantState, d: &Drive) -> (f64, f64) {
+        let p = &self.model.params().gear;
+        let j = d.joint;
+        let twist_rate = s.motor_rate[j] - d.gear_ratio * s.qd[j];
+        let damping = if self.settings.gear_damping {
+            p.damping_nms_per_rad
+        } else {
+            0.0
+        };
+        let high = p.stiffness_nm_per_rad * s.gear_torsion[j] + damping * twist_rate;
+        (high, p.efficiency * d.gear_ratio * high)
+    }
+
+    /// Advances `s` by one step with motor currents `current_a` (per motor, thesis joint order;
+    /// passive toes ignored). Returns contact forces and the CoM.
+    pub fn step(&mut self, s: &mut PlantState, current_a: &JointVector) -> PlantOutputs {
+        let dt = self.settings.dt_s;
+        let n = self.dyn_model.dof();
+        let mut out = PlantOutputs::default();
+        // Stage 1: positions of links and contact corners.
+        forward_kinematics(
+            &self.model,
+            self.model.tree(Root::Pelvis),
+            &s.base,
+            &s.q,
+            &mut self.kin,
+        );
+        out.com = center_of_mass(&self.model, &self.kin);
+        // Stage 2: mass matrix and bias (also the bodies' velocities).
+        let mut nu = [0.0; MAX_DOF];
+        nu[..3].copy_from_slice(&s.base_velocity.v.to_array());
+        nu[3..6].copy_from_slice(&s.base_velocity.w.to_array());
+        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
+            nu[6 + k] = s.qd[*j];
+        }
+        let mut m = DofMatrix::zeros(n);
+        let mut bias = [0.0; MAX_DOF];
+        self.dyn_model.mass_and_bias(
+            &s.base.rotation,
+            &s.q,
+            &nu[..n],
+            &mut self.data,
+            &mut m,
+            &mut bias[..n],
+        );
+        // Stage 3: contact forces at the corners.
+        let mut f_ext = [Force::default(); NUM_LINKS];
+        if self.settings.contact {
+            for c in 0..CORNERS {
+                let (link, zp) = self.corners[c];
+                let r = self.kin.link_rotation[link];
+                let local = zp - self.model.link_anchor_zero_m[link];
+                let p = self.kin.point_on_link(&self.model, link, zp);
+                let b = self.dyn_model.body_of_link(link);
+                let vb = DynModel::body_velocity(&self.data, b);
+                let v = r * (vb.v + vb.w.cross(local));
+                let f = self.contact_force(c, p, v, &mut s.anchors[c]);
+                out.corner_force_n[c] = f;
+                out.foot_normal_n[c / PER_FOOT] += f.z;
+                let fb = r.transpose() * f;
+                f_ext[b] += Force {
+                    n: local.cross(fb),
+                    f: fb,
+                };
+            }
+        }
+        let mut tau = [0.0; MAX_DOF];
+        self.dyn_model
+            .external_generalized(&self.data, &f_ext, &mut tau[..n]);
+        // Stage 4: drive torques at the joints and the motor shafts' own dynamics. The gear's
+        // joint-side stiffness and damping, eta G^2 (mu_g + dt K_g), are far stiffer than light
+        // links (a foot, a toe) can follow with an explicit step: they go into the mass matrix's
+        // diagonal (linearly implicit Euler, (M + dt C) a = F), as does the toes' damping.
+        let mut motor_acc = [0.0; NUM_JOINTS];
+        let gear = self.model.params().gear.clone();
+        let damping_g = if self.settings.gear_damping {
+            gear.damping_nms_per_rad
+        } else {
+            0.0
+        };
+        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
+            let j = *j;
+            match self.drives[j] {
+                Some(d) => {
+                    let (high, low) = self.gear_torques(s, &d);
+                    // The part of the gear torque that follows this step's joint rate change.
+                    let c = gear.efficiency
+                        * d.gear_ratio
+                        * d.gear_ratio
+                        * (damping_g + dt * gear.stiffness_nm_per_rad);
+                    m.a[6 + k][6 + k] += dt * c;
+                    tau[6 + k] += low;
+                    let i = current_a[j].clamp(-d.current_limit_a, d.current_limit_a);
+                    let i = if i.is_finite() { i } else { 0.0 };
+                    let tm = d.motors * d.torque_constant * i;
+                    // Eq. (5.31) with the motor-side friction of Eq. (5.21) on the shaft alone.
+                    let w = s.motor_rate[j];
+                    let net = tm - high;
+                    let fric = if !self.settings.friction {
+                        0.0
+                    } else if w != 0.0 {
+                        d.motor_viscous * w + d.motor_coulomb * w.signum()
+                    } else {
+                        net.clamp(-d.motor_coulomb, d.motor_coulomb)
+                    };
+                    let mut acc = (net - fric) / d.motor_inertia;
+                    // A shaft that would reverse within the step sticks instead (Coulomb).
+                    if w != 0.0
+                        && (w + acc * dt).signum() != w.signum()
+                        && (net.abs() <= d.motor_coulomb)
+                    {
+                        acc = -w / dt;
+                    }
+                    motor_acc[j] = acc;
+                }
+                None => {
+                    // Passive toe: spring (Eq. 5.12) and damping.
+                    tau[6 + k] += -self.model.params().toe_spring_nm_per_rad * s.q[j]
+                        - self.settings.toe_damping_nms_per_rad * s.qd[j];
+                    m.a[6 + k][6 + k] += self.settings.toe_armature_kgm2
+                        + dt * (self.settings.toe_damping_nms_per_rad
+                            + dt * self.model.params().toe_spring_nm_per_rad);
+                }
+            }
+        }
+        // Stage 5: accelerations, with the joint-side stick-slip friction.
+        let mut acc = [0.0; MAX_DOF];
+        if self.settings.friction {
+            let mut coeffs = [JointFriction {
+                viscous: 0.0,
+                coulomb: 0.0,
+                stiction: 0.0,
+            }; MAX_DOF];
+            let mut rates = [0.0; MAX_DOF];
+            let mut prev = [0.0; MAX_DOF];
+            for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
+                if self.drives[*j].is_some() {
+                    coeffs[6 + k] = self.joint_friction;
+                }
+                // Below this rate a joint counts as at rest: floating point never gives exactly 0.
+                let rest = |v: f64| if v.abs() < REST_RATE { 0.0 } else { v };
+                rates[6 + k] = rest(s.qd[*j]);
+                prev[6 + k] = rest(s.qd_prev[*j]);
+            }
+            for k in 0..6 {
+                // The base is frictionless and always "moving": never held by friction.
+                rates[k] = 1.0;
+                prev[k] = 1.0;
+            }
+            let mut tau_f = [0.0; MAX_DOF];
+            coupled_friction_with_mass(
+                &m,
+                &prev[..n],
+                &rates[..n],
+                &tau[..n],
+                &bias[..n],
+                &coeffs[..n],
+                &mut tau_f[..n],
+                &mut acc[..n],
+            );
+        } else {
+            let rhs: [f64; MAX_DOF] =
+                core::array::from_fn(|k| if k < n { tau[k] - bias[k] } else { 0.0 });
+            let _ = m.solve_spd(&rhs, &mut acc);
+        }
+        // Stage 6: semi-implicit Euler: velocities, then positions.
+        let bv = &mut s.base_velocity;
+        bv.v += DVec3::new(acc[0], acc[1], acc[2]) * dt;
+        bv.w += DVec3::new(acc[3], acc[4], acc[5]) * dt;
+        s.base.translation += s.base.rotation * bv.v * dt;
+        s.base.rotation = orthonormalize(&(s.base.rotation * exp_so3(bv.w * dt)));
+        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
+            let j = *j;
+            s.qd_prev[j] = s.qd[j];
+            let new_rate = s.qd[j] + acc[6 + k] * dt;
+            // Friction stops a joint within the step rather than reversing it: it rests, and the
+            // next step's stick-slip decides whether it starts again.
+            let reversed = self.settings.friction
+                && self.drives[j].is_some()
+                && s.qd[j] != 0.0
+                && new_rate.signum() != s.qd[j].signum();
+            s.qd[j] = if reversed { 0.0 } else { new_rate };
+            if let Some(d) = self.drives[j] {
+                s.motor_rate[j] += motor_acc[j] * dt;
+                // Eq. (5.39): theta_delta_dot = theta_m_dot - G theta_dot.
+                s.gear_torsion[j] += (s.motor_rate[j] - d.gear_ratio * s.qd[j]) * dt;
+            }
+            s.q[j] += s.qd[j] * dt;
+        }
+        s.time_s += dt;
+        out
+    }
+
+    /// Force of the ground on a corner at `p` moving at `v`, updating its anchor.
+    fn contact_force(
+        &self,
+        _c: usize,
+        p: DVec3,
+        v: DVec3,
+        anchor: &mut Option<(f64, f64)>,
+    ) -> DVec3 {
+        let st = &self.settings;
+        if p.z >= 0.0 {
+            *anchor = None;
+            return DVec3::ZERO;
+        }
+        let fz = (-st.contact_stiffness_n_per_m * p.z - st.contact_damping_ns_per_m * v.z).max(0.0);
+        let a = anchor.get_or_insert((p.x, p.y));
+        let mut ft = glam::DVec2::new(
+            -st.tangential_stiffness_n_per_m * (p.x - a.0) - st.tangential_damping_ns_per_m * v.x,
+            -st.tangential_stiffness_n_per_m * (p.y - a.1) - st.tangential_damping_ns_per_m * v.y,
+        );
+        let limit = st.ground_friction * fz;
+        if ft.length() > limit {
+            // Slip: the anchor follows so that the spring force sits on the friction cone.
+            ft = if ft.length() > 0.0 {
+                ft * (limit / ft.length())
+            } else {
+                ft
+            };
+            let spring = glam::DVec2::new(
+                ft.x + st.tangential_damping_ns_per_m * v.x,
+                ft.y + st.tangential_damping_ns_per_m * v.y,
+            ) / st.tangential_stiffness_n_per_m;
+            *a = (p.x + spring.x, p.y + spring.y);
+        }
+        DVec3::new(ft.x, ft.y, fz)
+    }
+
+    /// Whether the robot has fallen in state `s`.
+    pub fn fall(&self, s: &PlantState) -> Option<Fall> {
+        if !(s.base.translation.is_finite() && s.q.iter().all(|x| x.is_finite())) {
+            return Some(Fall::NonFinite);
+        }
+        let kin = self.place(s);
+        let pelvis_z = kin.link_anchor[LINK_PELVIS].z;
+        if pelvis_z < 0.45 {
+            return Some(Fall::PelvisLow(pelvis_z));
+        }
+        let up = kin.link_rotation[LINK_TORSO].z_axis;
+        let tilt = libm::acos(up.z.clamp(-1.0, 1.0));
+        if tilt > core::f64::consts::FRAC_PI_4 {
+            return Some(Fall::TorsoTilt(tilt));
+        }
+        for k in 0..NUM_LINKS {
+            let foot = matches!(
+                k,
+                LINK_RIGHT_TOE | LINK_RIGHT_FOOT | LINK_LEFT_FOOT | LINK_LEFT_TOE | 2 | 12
+            );
+            if !foot && kin.link_com[k].z < 0.05 {
+                return Some(Fall::LinkOnGround(k + 1));
+            }
+        }
+        None
+    }
+
+    /// Total energy: kinetic + gravitational potential + gear springs + toe springs [J].
+    pub fn energy(&mut self, s: &PlantState) -> f64 {
+        let n = self.dyn_model.dof();
+        let mut nu = [0.0; MAX_DOF];
+        nu[..3].copy_from_slice(&s.base_velocity.v.to_array());
+        nu[3..6].copy_from_slice(&s.base_velocity.w.to_array());
+        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
+            nu[6 + k] = s.qd[*j];
+        }
+        let mut m = DofMatrix::zeros(n);
+        self.dyn_model.crba(&s.q, &mut self.data, &mut m);
+        let mut mv = [0.0; MAX_DOF];
+        m.mul_vec(&nu, &mut mv);
+        let kinetic = 0.5 * (0..n).map(|k| nu[k] * mv[k]).sum::<f64>();
+        let kin = self.place(s);
+        let potential =
+            self.model.total_mass_kg * self.model.gravity() * center_of_mass(&self.model, &kin).z;
+        let p = self.model.params();
+        let mut springs = 0.0;
+        for j in 0..NUM_JOINTS {
+            if let Some(d) = self.drives[j] {
+                springs +=
+                    0.5 * p.gear.stiffness_nm_per_rad * s.gear_torsion[j] * s.gear_torsion[j];
+                springs += 0.5 * d.motor_inertia * s.motor_rate[j] * s.motor_rate[j];
+            } else {
+                springs += 0.5 * p.toe_spring_nm_per_rad * s.q[j] * s.q[j];
+            }
+        }
+        kinetic + potential + springs
+    }
+}
+
+/// exp of a rotation vector (Rodrigues).
+fn exp_so3(w: DVec3) -> DMat3 {
+    let th = w.length();
+    if th < 1e-12 {
+        return DMat3::IDENTITY;
+    }
+    DMat3::from_axis_angle(w / th, th)
+}
+
+/// Re-orthonormalises a rotation (Gram-Schmidt on its columns).
+fn orthonormalize(r: &DMat3) -> DMat3 {
+    let x = r.x_axis.normalize();
+    let y = (r.y_axis - x * x.dot(r.y_axis)).normalize();
+    DMat3::from_cols(x, y, x.cross(y))
+}
+
+#[cfg(test)]
+mod tests;
