@@ -38,6 +38,42 @@ fn sign(x: f64) -> f64 {
     }
 }
 
+/// Step 1: viscous + Coulomb friction of the joints moving on in the same direction; the others
+/// are marked undecided (friction 0 for now).
+fn moving_friction(
+    n: usize,
+    qd_prev: &[f64],
+    qd: &[f64],
+    coeffs: &[JointFriction],
+    tau_f: &mut [f64],
+) -> [bool; MAX_DOF] {
+    let mut undecided = [false; MAX_DOF];
+    for i in 0..n {
+        let c = &coeffs[i];
+        if qd[i] != 0.0 && sign(qd[i]) == sign(qd_prev[i]) {
+            tau_f[i] = sign(qd[i]) * c.coulomb + qd[i] * c.viscous;
+        } else {
+            tau_f[i] = 0.0;
+            undecided[i] = true;
+        }
+    }
+    undecided
+}
+
+/// Step 4 for one undecided joint with holding friction `h`: break away (against `h`), keep
+/// reversing (viscous + Coulomb), or hold.
+fn decide(h: f64, limit: f64, qd: f64, c: &JointFriction) -> f64 {
+    if h.abs() > limit {
+        if qd == 0.0 {
+            sign(h) * limit
+        } else {
+            sign(qd) * c.coulomb + qd * c.viscous
+        }
+    } else {
+        h
+    }
+}
+
 /// Solves `a x = b` (size `n`, dense, partial pivoting) in place; `false` if singular.
 fn solve_dense(a: &mut [[f64; MAX_DOF]; MAX_DOF], b: &mut [f64; MAX_DOF], n: usize) -> bool {
     for col in 0..n {
@@ -79,16 +115,7 @@ pub fn coupled_friction(
 ) {
     let n = minv.n;
     // 1. Joints moving on in the same direction.
-    let mut undecided = [false; MAX_DOF];
-    for i in 0..n {
-        let c = &coeffs[i];
-        if qd[i] != 0.0 && sign(qd[i]) == sign(qd_prev[i]) {
-            tau_f[i] = sign(qd[i]) * c.coulomb + qd[i] * c.viscous;
-        } else {
-            tau_f[i] = 0.0;
-            undecided[i] = true;
-        }
-    }
+    let undecided = moving_friction(n, qd_prev, qd, coeffs, tau_f);
     // 2. Acceleration of the torques known so far.
     let net: [f64; MAX_DOF] = core::array::from_fn(|i| {
         if i < n {
@@ -119,15 +146,7 @@ pub fn coupled_friction(
         } else {
             f64::INFINITY * sign(acc[i])
         };
-        tau_f[i] = if h.abs() > limit {
-            if qd[i] == 0.0 {
-                sign(h) * limit
-            } else {
-                sign(qd[i]) * c.coulomb + qd[i] * c.viscous
-            }
-        } else {
-            h
-        };
+        tau_f[i] = decide(h, limit, qd[i], c);
     }
     // 5. Accelerations.
     let net: [f64; MAX_DOF] = core::array::from_fn(|i| {
@@ -279,16 +298,7 @@ pub fn coupled_friction_with_mass(
     qdd: &mut [f64],
 ) -> bool {
     let n = m.n;
-    let mut undecided = [false; MAX_DOF];
-    for i in 0..n {
-        let c = &coeffs[i];
-        if qd[i] != 0.0 && sign(qd[i]) == sign(qd_prev[i]) {
-            tau_f[i] = sign(qd[i]) * c.coulomb + qd[i] * c.viscous;
-        } else {
-            tau_f[i] = 0.0;
-            undecided[i] = true;
-        }
-    }
+    let undecided = moving_friction(n, qd_prev, qd, coeffs, tau_f);
     let r: [f64; MAX_DOF] = core::array::from_fn(|i| {
         if i < n {
             tau_j[i] - tau_l[i] - tau_f[i]
@@ -317,15 +327,7 @@ pub fn coupled_friction_with_mass(
         let limit = c.coulomb + c.stiction;
         let coupling: f64 = f.iter().enumerate().map(|(b, &k)| m.a[i][k] * af[b]).sum();
         let h = r[i] - coupling;
-        tau_f[i] = if h.abs() > limit {
-            if qd[i] == 0.0 {
-                sign(h) * limit
-            } else {
-                sign(qd[i]) * c.coulomb + qd[i] * c.viscous
-            }
-        } else {
-            h
-        };
+        tau_f[i] = decide(h, limit, qd[i], c);
     }
     let net: [f64; MAX_DOF] = core::array::from_fn(|i| {
         if i < n {

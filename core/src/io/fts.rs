@@ -329,13 +329,7 @@ pub fn check_overload(w: &Wrench, max_load: &Vec6) -> Result<(), Overload> {
 mod tests {
     use super::*;
     use crate::model::RobotParams;
-    use crate::test_rng::Lcg;
 
-    fn gauss(rng: &mut Lcg) -> f64 {
-        // Box-Muller.
-        let (u, v) = (rng.next_f64().max(1e-300), rng.next_f64());
-        libm::sqrt(-2.0 * libm::log(u)) * libm::cos(core::f64::consts::TAU * v)
-    }
 
     #[test]
     fn inverse_times_matrix_is_identity() {
@@ -358,75 +352,28 @@ mod tests {
 
     #[test]
     fn calibration_recovers_the_matrix_it_generated_the_data_from() {
-        // Appendix A's procedure on simulated data: Table A.1's load cases through the right
-        // FTS's true matrix (A.5), strain noise, least squares (A.2), then the test loads.
+        // Appendix A's procedure on simulated data: load cases through the right FTS's true
+        // matrix (A.5), strain noise, least squares (A.2), then Table A.1's test loads.
         let p = RobotParams::thesis();
         let truth = p.fts.calibration_right;
-        let to_strain = invert(&truth).unwrap();
         let g = p.gravity_mps2;
-        let mut rng = Lcg(99);
         // The printed cases alone do not determine the matrix (rank 5, see calibration_with_roll).
-        let printed: alloc::vec::Vec<Vec6> = table_a1_calibration()
-            .map(|c| applied_wrench(&c, g))
-            .collect();
-        let printed_v: alloc::vec::Vec<Vec6> =
-            printed.iter().map(|f| mat_vec(&to_strain, f)).collect();
+        let printed: alloc::vec::Vec<Vec6> = table_a1_calibration().map(|c| applied_wrench(&c, g)).collect();
+        assert_eq!(printed.len(), 36);
+        let to_strain = invert(&truth).unwrap();
+        let printed_v: alloc::vec::Vec<Vec6> = printed.iter().map(|f| mat_vec(&to_strain, f)).collect();
         assert_eq!(least_squares(&printed, &printed_v), Err(Singular));
-        let (mut fs, mut vs) = (alloc::vec::Vec::new(), alloc::vec::Vec::new());
-        for case in calibration_with_roll(10.0) {
-            let f = applied_wrench(&case, g);
-            let v = mat_vec(&to_strain, &f);
-            // Noise: 0.5 % of the signal plus 0.5 um/m.
-            let noisy: Vec6 = core::array::from_fn(|k| {
-                v[k] * (1.0 + 0.005 * gauss(&mut rng)) + 0.5 * gauss(&mut rng)
-            });
-            fs.push(f);
-            vs.push(noisy);
-        }
-        assert_eq!(fs.len(), 72);
-        let est = least_squares(&fs, &vs).unwrap();
-        // Test loads: RMS deviation per axis in percent, as Table A.2 reports.
-        let (mut applied, mut computed) = (alloc::vec::Vec::new(), alloc::vec::Vec::new());
-        for case in table_a1_test() {
-            let f = applied_wrench(&case, g);
-            let v = mat_vec(&to_strain, &f);
-            let w = wrench_from_strain(&est, &v, &[0.0; 6]);
-            applied.push(f);
-            computed.push([
-                w.force_n.x,
-                w.force_n.y,
-                w.force_n.z,
-                w.moment_nm.x,
-                w.moment_nm.y,
-                w.moment_nm.z,
-            ]);
-        }
-        let rms = rms_deviation_percent(&applied, &computed);
-        for (k, r) in rms.iter().enumerate() {
-            assert!(*r < 5.0, "axis {k}: {r:.2} %");
-        }
-        // The library's report does the same.
-        let report = simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap();
-        assert_eq!(report.cases, 72);
-        assert!(
-            report.rms_percent.iter().all(|r| *r < 5.0),
-            "{:?}",
-            report.rms_percent
-        );
-        assert_eq!(
-            simulate_calibration(&truth, g, 0.0, 0.0, 0.0, 7),
-            Err(Singular)
-        );
-        let exact_report = simulate_calibration(&truth, g, 10.0, 0.0, 0.0, 7).unwrap();
-        assert!(exact_report.max_relative_error < 1e-9);
-        // Without noise the matrix comes back exactly.
-        let clean: alloc::vec::Vec<Vec6> = fs.iter().map(|f| mat_vec(&to_strain, f)).collect();
-        let exact = least_squares(&fs, &clean).unwrap();
-        for r in 0..6 {
-            for c in 0..6 {
-                assert!((exact[r][c] - truth[r][c]).abs() < 1e-9, "({r},{c})");
-            }
-        }
+        assert_eq!(simulate_calibration(&truth, g, 0.0, 0.0, 0.0, 7), Err(Singular));
+        // With the tilted situations: exact without noise, within a few percent with 0.5 %.
+        let exact = simulate_calibration(&truth, g, 10.0, 0.0, 0.0, 7).unwrap();
+        assert_eq!(exact.cases, 72);
+        assert!(exact.max_relative_error < 1e-9, "{}", exact.max_relative_error);
+        let noisy = simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap();
+        assert!(noisy.rms_percent.iter().all(|r| *r < 5.0), "{:?}", noisy.rms_percent);
+        assert!(noisy.max_relative_error < 0.05, "{}", noisy.max_relative_error);
+        // Same seed, same result; another seed, another noise.
+        assert_eq!(simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap(), noisy);
+        assert_ne!(simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 8).unwrap(), noisy);
     }
 
     #[test]

@@ -390,6 +390,17 @@ impl Plant {
         (high, p.efficiency * d.gear_ratio * high)
     }
 
+    /// The floating model's velocity coordinates of `s`: pelvis linear, angular, then the joints.
+    pub fn generalized_velocity(&self, s: &PlantState) -> [f64; MAX_DOF] {
+        let mut nu = [0.0; MAX_DOF];
+        nu[..3].copy_from_slice(&s.base_velocity.v.to_array());
+        nu[3..6].copy_from_slice(&s.base_velocity.w.to_array());
+        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
+            nu[6 + k] = s.qd[*j];
+        }
+        nu
+    }
+
     /// Advances `s` by one step with motor currents `current_a` (per motor, thesis joint order;
     /// passive toes ignored). Returns contact forces and the CoM.
     pub fn step(&mut self, s: &mut PlantState, current_a: &JointVector) -> PlantOutputs {
@@ -406,12 +417,7 @@ impl Plant {
         );
         out.com = center_of_mass(&self.model, &self.kin);
         // Stage 2: mass matrix and bias (also the bodies' velocities).
-        let mut nu = [0.0; MAX_DOF];
-        nu[..3].copy_from_slice(&s.base_velocity.v.to_array());
-        nu[3..6].copy_from_slice(&s.base_velocity.w.to_array());
-        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
-            nu[6 + k] = s.qd[*j];
-        }
+        let nu = self.generalized_velocity(s);
         let mut m = DofMatrix::zeros(n);
         let mut bias = [0.0; MAX_DOF];
         self.dyn_model.mass_and_bias(
@@ -636,12 +642,7 @@ impl Plant {
     /// Total energy: kinetic + gravitational potential + gear springs + toe springs [J].
     pub fn energy(&mut self, s: &PlantState) -> f64 {
         let n = self.dyn_model.dof();
-        let mut nu = [0.0; MAX_DOF];
-        nu[..3].copy_from_slice(&s.base_velocity.v.to_array());
-        nu[3..6].copy_from_slice(&s.base_velocity.w.to_array());
-        for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
-            nu[6 + k] = s.qd[*j];
-        }
+        let nu = self.generalized_velocity(s);
         let mut m = DofMatrix::zeros(n);
         self.dyn_model.crba(&s.q, &mut self.data, &mut m);
         let mut mv = [0.0; MAX_DOF];
