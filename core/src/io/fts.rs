@@ -330,7 +330,6 @@ mod tests {
     use super::*;
     use crate::model::RobotParams;
 
-
     #[test]
     fn inverse_times_matrix_is_identity() {
         let c = RobotParams::thesis().fts.calibration_right;
@@ -358,22 +357,46 @@ mod tests {
         let truth = p.fts.calibration_right;
         let g = p.gravity_mps2;
         // The printed cases alone do not determine the matrix (rank 5, see calibration_with_roll).
-        let printed: alloc::vec::Vec<Vec6> = table_a1_calibration().map(|c| applied_wrench(&c, g)).collect();
+        let printed: alloc::vec::Vec<Vec6> = table_a1_calibration()
+            .map(|c| applied_wrench(&c, g))
+            .collect();
         assert_eq!(printed.len(), 36);
         let to_strain = invert(&truth).unwrap();
-        let printed_v: alloc::vec::Vec<Vec6> = printed.iter().map(|f| mat_vec(&to_strain, f)).collect();
+        let printed_v: alloc::vec::Vec<Vec6> =
+            printed.iter().map(|f| mat_vec(&to_strain, f)).collect();
         assert_eq!(least_squares(&printed, &printed_v), Err(Singular));
-        assert_eq!(simulate_calibration(&truth, g, 0.0, 0.0, 0.0, 7), Err(Singular));
+        assert_eq!(
+            simulate_calibration(&truth, g, 0.0, 0.0, 0.0, 7),
+            Err(Singular)
+        );
         // With the tilted situations: exact without noise, within a few percent with 0.5 %.
         let exact = simulate_calibration(&truth, g, 10.0, 0.0, 0.0, 7).unwrap();
         assert_eq!(exact.cases, 72);
-        assert!(exact.max_relative_error < 1e-9, "{}", exact.max_relative_error);
+        assert!(
+            exact.max_relative_error < 1e-9,
+            "{}",
+            exact.max_relative_error
+        );
         let noisy = simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap();
-        assert!(noisy.rms_percent.iter().all(|r| *r < 5.0), "{:?}", noisy.rms_percent);
-        assert!(noisy.max_relative_error < 0.05, "{}", noisy.max_relative_error);
+        assert!(
+            noisy.rms_percent.iter().all(|r| *r < 5.0),
+            "{:?}",
+            noisy.rms_percent
+        );
+        assert!(
+            noisy.max_relative_error < 0.05,
+            "{}",
+            noisy.max_relative_error
+        );
         // Same seed, same result; another seed, another noise.
-        assert_eq!(simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap(), noisy);
-        assert_ne!(simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 8).unwrap(), noisy);
+        assert_eq!(
+            simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 7).unwrap(),
+            noisy
+        );
+        assert_ne!(
+            simulate_calibration(&truth, g, 10.0, 0.005, 0.5, 8).unwrap(),
+            noisy
+        );
     }
 
     #[test]
