@@ -283,3 +283,20 @@ fn momentum_about_the_com_is_constant_without_external_forces() {
         "angular {l0} -> {l1}"
     );
 }
+
+#[test]
+fn stepping_is_deterministic() {
+    let m = RobotModel::thesis();
+    let run = || {
+        let mut plant = Plant::new(&m, PlantSettings::default()).unwrap();
+        let mut s = plant.standing(&[0.0; NUM_JOINTS]);
+        let reference = s.q;
+        s.base_velocity.v.x = 0.05;
+        for _ in 0..1000 {
+            let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
+            plant.step(&mut s, &i);
+        }
+        s
+    };
+    assert_eq!(run(), run(), "same inputs, same state, bit for bit");
+}
