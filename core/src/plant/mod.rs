@@ -12,9 +12,10 @@
 //!   4 i_N (Eq. 6.16's absolute limit).
 //! - Friction, Section 5.3.2 / App. C: the motor-side share on the motor shaft (Eq. 5.21 per motor),
 //!   the joint-side share through the coupled stick-slip procedure.
-//! - Contact, Section 5.3.3: springs and dampers at the four corners of each sole, vertical and
-//!   horizontal; a corner's horizontal springs are anchored where it touched down and the anchor
-//!   slides when the tangential force exceeds mu x normal force.
+//! - Contact, Section 5.3.3: springs and dampers at the four corners of each sole (and two points
+//!   under the toe joint, [`PER_FOOT`]), vertical and horizontal; a corner's horizontal springs
+//!   are anchored where it touched down and the anchor slides when the tangential force exceeds
+//!   mu x normal force.
 //! - Toes: the passive spring tau = -k_t theta (Eq. 5.12) and a little damping.
 
 pub mod sensors;
