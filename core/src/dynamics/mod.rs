@@ -206,7 +206,21 @@ impl DynModel {
         } else {
             Vec::new()
         };
-        for st in &tree.steps {
+        for (n, st) in tree.steps.iter().enumerate() {
+            let is_leaf = tree.steps[n + 1..]
+                .iter()
+                .all(|later| later.parent != st.child);
+            if locked(st.joint) && is_leaf {
+                // A locked leaf (a control model's toe) is welded into its parent: one body fewer
+                // in every pass. Its frame at the flat toe is the parent's, shifted.
+                let parent = index_of_link[st.parent];
+                let mut x = Transform::about_axis(st.axis, 1.0, 0.0, DVec3::ZERO);
+                x.r = st.joint_in_parent + x.rot(st.child_anchor_from_joint);
+                let welded = link_inertia(st.child).to_parent(&x);
+                bodies[parent].inertia += welded;
+                index_of_link[st.child] = parent;
+                continue;
+            }
             let dof = if locked(st.joint) {
                 None
             } else {
@@ -378,6 +392,10 @@ impl DynModel {
                 tau[k] = body.s.dot(&data.f[b]);
             }
             let p = body.parent.unwrap_or(0);
+            // A fixed root carries whatever reaches it; nothing reads its force.
+            if p == 0 && self.kind != DynKind::Floating {
+                continue;
+            }
             let fp = data.x[b].apply_force_transpose(&data.f[b]);
             data.f[p] += fp;
         }
@@ -388,7 +406,8 @@ impl DynModel {
         }
     }
 
-    /// Body index of thesis link `k` in this tree.
+    /// Body index of thesis link `k` in this tree. A control model's toe is welded into its foot,
+    /// so its index is the foot's (forces on it are then given at the foot body's origin).
     pub fn body_of_link(&self, k: usize) -> usize {
         self.body_link.get(k).copied().unwrap_or(0)
     }
@@ -438,8 +457,13 @@ impl DynModel {
         for b in 0..self.bodies.len() {
             data.ic[b] = self.bodies[b].inertia;
         }
+        let floating = self.kind == DynKind::Floating;
         for b in (1..self.bodies.len()).rev() {
             let p = self.bodies[b].parent.unwrap_or(0);
+            // A fixed root's composite inertia is never used.
+            if p == 0 && !floating {
+                continue;
+            }
             let up = data.ic[b].to_parent(&data.x[b]);
             data.ic[p] += up;
         }
@@ -451,6 +475,9 @@ impl DynModel {
             m.a[i][i] = self.bodies[b].s.dot(&f);
             let mut j = b;
             while let Some(p) = self.bodies[j].parent {
+                if p == 0 && !floating {
+                    break;
+                }
                 f = data.x[j].apply_force_transpose(&f);
                 j = p;
                 if j == 0 {
@@ -462,7 +489,7 @@ impl DynModel {
                     m.a[k][i] = v;
                 }
             }
-            if self.kind == DynKind::Floating && j == 0 {
+            if floating && j == 0 {
                 // Coupling with the base: the force in base coordinates, [linear; angular].
                 let col = [f.f.x, f.f.y, f.f.z, f.n.x, f.n.y, f.n.z];
                 for (r, v) in col.iter().enumerate() {
