@@ -45,6 +45,7 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod plant;
+pub mod scene;
 pub mod support;
 pub mod trajectory;
 

@@ -364,6 +364,20 @@ impl Plant {
         i
     }
 
+    /// Where every link of state `s` is in the world (FK from the pelvis pose).
+    pub fn kinematics(&self, s: &PlantState) -> KinematicsData {
+        self.place(s)
+    }
+
+    /// World positions of the contact points ([`PER_FOOT`] per foot, right foot first) for the
+    /// placed links `kin` (from [`Plant::kinematics`]).
+    pub fn contact_points(&self, kin: &KinematicsData) -> [DVec3; CORNERS] {
+        core::array::from_fn(|c| {
+            let (link, zp) = self.corners[c];
+            kin.point_on_link(&self.model, link, zp)
+        })
+    }
+
     fn place(&self, s: &PlantState) -> KinematicsData {
         let mut kin = KinematicsData::default();
         forward_kinematics(
