@@ -13,6 +13,7 @@ pub mod params;
 pub mod plot;
 pub mod report;
 pub mod search;
+pub mod sketch;
 
 use args::{OptSpec, parse, usage};
 use std::io::Write;
@@ -312,6 +313,34 @@ const SIM_OPTS: &[OptSpec] = &[
     JSON,
     PARAMS,
 ];
+const SCENE_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "source",
+        short: None,
+        takes_value: true,
+        help: "trajectory (the planned gait replayed kinematically, default) or stand (the simulated robot holding its joints)",
+    },
+    OptSpec {
+        name: "t",
+        short: None,
+        takes_value: true,
+        help: "time in seconds (default 0)",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters for --source trajectory",
+    },
+    OptSpec {
+        name: "png",
+        short: None,
+        takes_value: true,
+        help: "write a wireframe sketch (side, front, top) to FILE",
+    },
+    JSON,
+    PARAMS,
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -335,6 +364,15 @@ pub fn help_text() -> String {
      \x20                                         the model for Pinocchio / ROS (URDF) or MuJoCo (MJCF)\n\
      \x20 sim      --hold SECONDS [--push M_S] [--json]\n\
      \x20                                         stand on both feet with the joints held; fall, forces, drift\n\
+     \x20 search   --grid a|b|c [--gait FILE] [--json]\n\
+     \x20                                         the gait searches of Section 7.4 (A, B) and ours (C)\n\
+     \x20 trajectory [--gait FILE] [--csv FILE] [--plot DIR] [--rate HZ] [--json]\n\
+     \x20                                         the static gait: verdict, margin, references, figures\n\
+     \x20 scene    [--source trajectory|stand] [--t S] [--png FILE] [--json]\n\
+     \x20                                         what the renderer draws at time t, and a wireframe sketch\n\
+     \x20 decode   can|fts|imu [FILE]              device frames to JSON (EPOS/CANopen, Lorenz, Xsens)\n\
+     \x20 encode   can|fts|imu ...                 device frames from JSON\n\
+     \x20 fts-calibration [--json]               the calibration of Appendix A on simulated loads\n\
      \x20 bench    [--json] [--seconds S]         median time per call of the key loops\n\
      \x20 help                                    this text\n\n\
      Units are SI (m, kg, rad). Joint numbers and names follow the thesis (Table 7.2).\n"
@@ -357,6 +395,7 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "trajectory" => cmd_trajectory(rest, out, err),
         "decode" => cmd_decode(rest, out, err),
         "sim" => cmd_sim(rest, out, err),
+        "scene" => cmd_scene(rest, out),
         "fts-calibration" => cmd_fts_calibration(rest, out),
         "encode" => cmd_encode(rest, out, err),
         "help" | "--help" | "-h" => {
@@ -931,6 +970,88 @@ fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliEr
         )
         .map_err(io)
     }
+}
+
+fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
+    use aaubot_core::scene::Scene;
+    let a = parse("scene", argv, SCENE_OPTS).map_err(CliError::Usage)?;
+    no_positionals("scene", &a, SCENE_OPTS)?;
+    let model = load(&a)?;
+    let t = number(&a, "t", 0.0, 0.0, 3600.0)?;
+    let (scene, what) = match a.value("source").unwrap_or("trajectory") {
+        "trajectory" => {
+            let gait = load_gait(a.value("gait"))?;
+            let plan = aaubot_core::trajectory::GaitPlan::new(&model, &gait)
+                .map_err(|e| CliError::Failed(e.to_string()))?;
+            let mut kin = aaubot_core::kinematics::KinematicsData::default();
+            // Limits are not checked here (a huge negative margin): the scene shows the posture
+            // even where the gait is invalid; `aaubot trajectory` gives the verdict.
+            if let Err(i) = plan.sample(t, -1e9, &mut kin) {
+                if !matches!(i.reason, aaubot_core::trajectory::InvalidReason::Margin(_)) {
+                    return Err(CliError::Failed(format!(
+                        "no posture at t = {t:.2} s: {}",
+                        i.reason
+                    )));
+                }
+            }
+            let sole = model.params().foot.sole_z_m;
+            let scene = Scene::from_kinematics(&model, &kin, t, sole)
+                .map_err(|e| CliError::Failed(e.to_string()))?;
+            (
+                scene,
+                "planned trajectory, replayed kinematically (no dynamics)",
+            )
+        }
+        "stand" => {
+            use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings};
+            let mut plant = Plant::new(&model, PlantSettings::default())
+                .map_err(|e| CliError::Failed(e.to_string()))?;
+            let mut s = plant.standing(&[0.0; aaubot_core::model::NUM_JOINTS]);
+            let reference = s.q;
+            let mut last = PlantOutputs::default();
+            let steps = (t / plant.settings().dt_s).round() as usize;
+            for _ in 0..steps.max(1) {
+                let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
+                last = plant.step(&mut s, &i);
+            }
+            let scene = Scene::from_plant(&plant, &s, &last)
+                .map_err(|e| CliError::Failed(e.to_string()))?;
+            (scene, "simulated plant, joints held")
+        }
+        other => {
+            return Err(CliError::Usage(format!(
+                "--source must be trajectory or stand, got {other:?}\n{}",
+                usage(SCENE_OPTS)
+            )));
+        }
+    };
+    if let Some(path) = a.value("png") {
+        let caption = format!("t = {:.2} s, {what}", scene.time_s);
+        sketch::sketch(&scene, 400, &caption)
+            .save(std::path::Path::new(path))
+            .map_err(|e| CliError::Failed(format!("{path}: cannot write: {e}")))?;
+    }
+    if a.has("json") {
+        let mut v = sketch::scene_json(&scene);
+        v["source"] = serde_json::Value::from(what);
+        let _ = writeln!(out, "{v}");
+    } else {
+        let com = scene
+            .marker(aaubot_core::scene::MarkerKind::Com)
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "scene at t = {:.2} s ({what}): {} link boxes, {} support polygon points, CoM ({:.3}, {:.3}, {:.3}) m, {} contact forces",
+            scene.time_s,
+            scene.links.len(),
+            scene.support_polygon_m.len(),
+            com.x,
+            com.y,
+            com.z,
+            scene.contact_forces.len()
+        );
+    }
+    Ok(())
 }
 
 fn cmd_sim(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {

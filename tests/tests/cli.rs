@@ -225,3 +225,47 @@ fn sim_hold_stands_and_a_push_falls() {
     assert_eq!(code, 2);
     assert!(err.contains("--hold"), "{err}");
 }
+
+#[test]
+fn scene_describes_what_the_renderer_draws() {
+    let (code, out, err) = aaubot(&["scene", "--t", "5", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["links"].as_array().unwrap().len(), 20);
+    assert_eq!(v["bones"].as_array().unwrap().len(), 19);
+    assert!(v["source"].as_str().unwrap().contains("kinematically"));
+    assert!(v["support_polygon_m"].as_array().unwrap().len() >= 3);
+    let com = vec3(&v["markers"]["com"]);
+    let gcom = vec3(&v["markers"]["gcom"]);
+    assert_eq!([com[0], com[1]], [gcom[0], gcom[1]]);
+    // The simulated robot stands on its contact forces, and a sketch is written.
+    let dir = scratch_dir("scene");
+    let png = dir.join("stand.png");
+    let (code, out, err) = aaubot(&[
+        "scene",
+        "--source",
+        "stand",
+        "--t",
+        "0.5",
+        "--json",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let fz: f64 = v["contact_forces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["force_n"][2].as_f64().unwrap())
+        .sum();
+    assert!((fz - 64.2 * 9.81).abs() < 0.05 * 64.2 * 9.81, "{fz}");
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    // Bad input: usage errors with the reason.
+    let (code, _, err) = aaubot(&["scene", "--source", "moon"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--source"), "{err}");
+    let (code, _, err) = aaubot(&["scene", "--t", "nan"]);
+    assert_eq!(code, 2, "{err}");
+}
