@@ -11,6 +11,7 @@ pub mod export;
 pub mod figures;
 pub mod params;
 pub mod plot;
+pub mod render;
 pub mod report;
 pub mod search;
 pub mod sketch;
@@ -341,6 +342,52 @@ const SCENE_OPTS: &[OptSpec] = &[
     JSON,
     PARAMS,
 ];
+const RENDER_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "walk (default: the planned gait, replayed kinematically) or stand",
+    },
+    OptSpec {
+        name: "seconds",
+        short: None,
+        takes_value: true,
+        help: "scenario time to render (default: one gait cycle; 2 s for stand)",
+    },
+    OptSpec {
+        name: "fps",
+        short: None,
+        takes_value: true,
+        help: "frames per second of scenario time (default 5)",
+    },
+    OptSpec {
+        name: "size",
+        short: None,
+        takes_value: true,
+        help: "frame size WxH in pixels (default 1280x720)",
+    },
+    OptSpec {
+        name: "camera",
+        short: None,
+        takes_value: true,
+        help: "front, side, top or follow (default follow)",
+    },
+    OptSpec {
+        name: "out",
+        short: None,
+        takes_value: true,
+        help: "folder for frame_00000.png ... and contact_sheet.png",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters for the walk scenario",
+    },
+    JSON,
+    PARAMS,
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -370,6 +417,8 @@ pub fn help_text() -> String {
      \x20                                         the static gait: verdict, margin, references, figures\n\
      \x20 scene    [--source trajectory|stand] [--t S] [--png FILE] [--json]\n\
      \x20                                         what the renderer draws at time t, and a wireframe sketch\n\
+     \x20 render   [--scenario walk|stand] [--seconds S] [--fps F] [--size WxH] [--camera front|side|top|follow] --out DIR\n\
+     \x20                                         PNG frames drawn offscreen (no window, no GPU needed) + contact sheet\n\
      \x20 decode   can|fts|imu [FILE]              device frames to JSON (EPOS/CANopen, Lorenz, Xsens)\n\
      \x20 encode   can|fts|imu ...                 device frames from JSON\n\
      \x20 fts-calibration [--json]               the calibration of Appendix A on simulated loads\n\
@@ -396,6 +445,7 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "decode" => cmd_decode(rest, out, err),
         "sim" => cmd_sim(rest, out, err),
         "scene" => cmd_scene(rest, out),
+        "render" => cmd_render(rest, out, err),
         "fts-calibration" => cmd_fts_calibration(rest, out),
         "encode" => cmd_encode(rest, out, err),
         "help" | "--help" | "-h" => {
@@ -970,6 +1020,69 @@ fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliEr
         )
         .map_err(io)
     }
+}
+
+fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("render", argv, RENDER_OPTS).map_err(CliError::Usage)?;
+    no_positionals("render", &a, RENDER_OPTS)?;
+    let Some(out_dir) = a.value("out") else {
+        return Err(CliError::Usage(format!(
+            "`aaubot render` needs --out DIR\n{}",
+            usage(RENDER_OPTS)
+        )));
+    };
+    let camera_name = a.value("camera").unwrap_or("follow");
+    let camera = aaubot_viewer::CameraPreset::parse(camera_name).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--camera must be front, side, top or follow, got {camera_name:?}"
+        ))
+    })?;
+    let size = a.value("size").unwrap_or("1280x720");
+    let (width, height) = size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+        .filter(|(w, h)| (16..=8192).contains(w) && (16..=8192).contains(h))
+        .ok_or_else(|| {
+            CliError::Usage(format!(
+                "--size {size:?}: give WxH, each 16..8192 pixels (e.g. 1280x720)"
+            ))
+        })?;
+    let fps = number(&a, "fps", 5.0, 0.1, 240.0)?;
+    let seconds = match a.value("seconds") {
+        Some(_) => Some(number(&a, "seconds", 1.0, 0.0, 3600.0)?),
+        None => None,
+    };
+    let model = load(&a)?;
+    let gait = load_gait(a.value("gait"))?;
+    let job = render::RenderJob {
+        scenario: a.value("scenario").unwrap_or("walk"),
+        seconds,
+        fps,
+        width,
+        height,
+        camera,
+        out_dir: std::path::Path::new(out_dir),
+    };
+    let report = render::render_frames(&model, &gait, &job, err).map_err(CliError::Failed)?;
+    let fps_rendered = report.frames as f64 / report.render_s.max(1e-9);
+    if a.has("json") {
+        let v = serde_json::json!({
+            "frames": report.frames,
+            "seconds": report.seconds,
+            "source": report.source,
+            "adapter": report.adapter,
+            "render_fps": fps_rendered,
+            "out": out_dir,
+        });
+        let _ = writeln!(out, "{v}");
+    } else {
+        let _ = writeln!(
+            out,
+            "{} frames ({:.1} s of {}) in {out_dir}/ with contact_sheet.png; {:.1} frames/s on {}",
+            report.frames, report.seconds, report.source, fps_rendered, report.adapter
+        );
+    }
+    Ok(())
 }
 
 fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {

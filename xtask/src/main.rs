@@ -3,6 +3,9 @@
 //! - `test`: formatting, clippy with `-D warnings`, every test of the workspace, and a build of
 //!   the core for a bare-metal target (`thumbv7em-none-eabihf`) proving it is `no_std`. Installs
 //!   the rustup target and components when missing.
+//!   Installs Mesa's CPU Vulkan driver (lavapipe) when no Vulkan driver is present, so the frame
+//!   tests render the same way on every machine without a GPU.
+//! - `bless`: regenerates the reference frames in `tests/golden/` on purpose.
 //! - `bench`: the criterion benches and `aaubot bench --json` (release).
 //! - `web`: the browser page (arrives with the Web issue).
 
@@ -16,10 +19,11 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("test") => test(),
         Some("bench") => bench(),
+        Some("bless") => bless(),
         Some("web") => Err("`cargo xtask web` (build and serve the browser page) arrives with the Web issue; \
                             until then use the `aaubot` CLI: cargo run --release -p aaubot-native -- help"
             .to_string()),
-        _ => Err("usage: cargo xtask test | bench | web".to_string()),
+        _ => Err("usage: cargo xtask test | bless | bench | web".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -32,10 +36,19 @@ fn main() -> ExitCode {
 
 /// Runs a command, echoing it, and fails with its name if it fails.
 fn run(program: &str, args: &[&str]) -> Result<(), String> {
+    run_env(program, args, &[])
+}
+
+/// [`run`] with extra environment variables.
+fn run_env(program: &str, args: &[&str], env: &[(&str, &str)]) -> Result<(), String> {
     eprintln!("xtask: $ {program} {}", args.join(" "));
     let t = Instant::now();
-    let status = Command::new(program)
-        .args(args)
+    let mut cmd = Command::new(program);
+    cmd.args(args).envs(env.iter().copied());
+    if let Some(dir) = RUNTIME_DIR.get() {
+        cmd.env("XDG_RUNTIME_DIR", dir);
+    }
+    let status = cmd
         .status()
         .map_err(|e| format!("cannot start {program}: {e}"))?;
     eprintln!("xtask:   ({:.1} s)", t.elapsed().as_secs_f64());
@@ -73,9 +86,70 @@ fn ensure_toolchain() -> Result<(), String> {
     Ok(())
 }
 
+/// Installs lavapipe (Debian `mesa-vulkan-drivers`) when no Vulkan driver is registered and apt
+/// is there. Without it wgpu falls back to OpenGL (llvmpipe), which also renders, slightly
+/// differently; the reference frames are made with lavapipe.
+fn ensure_software_vulkan() {
+    let icd_dirs = ["/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d"];
+    let has_driver = icd_dirs
+        .iter()
+        .any(|d| std::fs::read_dir(d).is_ok_and(|mut entries| entries.next().is_some()));
+    if has_driver || output("apt-get", &["--version"]).is_none() {
+        return;
+    }
+    let sudo = output("id", &["-u"]).is_some_and(|u| u.trim() != "0");
+    let install = |args: &[&str]| {
+        if sudo {
+            let mut all = vec!["apt-get"];
+            all.extend_from_slice(args);
+            run("sudo", &all)
+        } else {
+            run("apt-get", args)
+        }
+    };
+    let ok = install(&["update", "-qq"])
+        .and_then(|_| install(&["install", "-y", "-qq", "mesa-vulkan-drivers"]));
+    if let Err(e) = ok {
+        eprintln!("xtask: could not install lavapipe ({e}); frames will render with OpenGL");
+    }
+}
+
+/// A private runtime folder for the children (set only where none exists) silences a harmless
+/// lavapipe warning.
+static RUNTIME_DIR: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+
+fn ensure_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let dir = std::env::temp_dir().join("aaubot-xdg-runtime");
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        let _ = RUNTIME_DIR.set(dir);
+    }
+}
+
+fn bless() -> Result<(), String> {
+    ensure_software_vulkan();
+    ensure_runtime_dir();
+    run_env(
+        "cargo",
+        &["test", "-p", "aaubot-tests", "--test", "frames"],
+        &[("AAUBOT_BLESS", "1")],
+    )?;
+    eprintln!("xtask: reference frames rewritten in tests/golden/; look at them, then commit");
+    Ok(())
+}
+
 fn test() -> Result<(), String> {
     let t = Instant::now();
     ensure_toolchain()?;
+    ensure_software_vulkan();
+    ensure_runtime_dir();
     run("cargo", &["fmt", "--all", "--check"])?;
     run(
         "cargo",

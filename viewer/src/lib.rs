@@ -1,0 +1,12 @@
+//! aaubot-viewer: the wgpu scene renderer of AAU-BOT1. It draws a [`aaubot_core::scene::Scene`]
+//! into any texture view: a window surface, an egui paint callback or an offscreen texture
+//! ([`offscreen::Offscreen`], used by `aaubot render` and the frame tests, with no window and no
+//! display). No platform code lives here.
+
+pub mod camera;
+pub mod offscreen;
+pub mod renderer;
+
+pub use camera::{CameraPreset, CameraView, OrbitCamera};
+pub use offscreen::{Offscreen, RenderError};
+pub use renderer::SceneRenderer;

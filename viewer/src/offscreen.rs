@@ -1,0 +1,228 @@
+//! Offscreen rendering with no window and no display: frames into a texture, read back as RGBA.
+//! Without a GPU, wgpu picks Mesa's CPU drivers (lavapipe for Vulkan, llvmpipe for GL).
+
+use crate::camera::CameraView;
+use crate::renderer::{DEPTH_FORMAT, SceneRenderer};
+use aaubot_core::scene::Scene;
+
+/// Colour format of offscreen frames (sRGB-encoded 8-bit RGBA, what PNG files hold).
+pub const FRAME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+/// Multisampling of offscreen frames (lavapipe and llvmpipe both support 4).
+pub const SAMPLES: u32 = 4;
+
+/// Why offscreen rendering could not start.
+#[derive(Debug)]
+pub enum RenderError {
+    /// No adapter at all (no GPU and no Mesa CPU driver): install `mesa-vulkan-drivers`.
+    NoAdapter(String),
+    /// The adapter refused a device.
+    NoDevice(String),
+    /// The size is zero or beyond the adapter's limit.
+    BadSize {
+        /// Requested width [px].
+        width: u32,
+        /// Requested height [px].
+        height: u32,
+        /// The adapter's largest 2-D texture side [px].
+        max: u32,
+    },
+    /// Reading the frame back failed.
+    Readback(String),
+}
+
+impl std::fmt::Display for RenderError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RenderError::NoAdapter(e) => write!(
+                f,
+                "no graphics adapter ({e}); without a GPU install Mesa's CPU driver: apt-get install mesa-vulkan-drivers"
+            ),
+            RenderError::NoDevice(e) => write!(f, "the graphics adapter refused a device: {e}"),
+            RenderError::BadSize { width, height, max } => {
+                write!(
+                    f,
+                    "frame size {width}x{height}: each side must be 1..={max}"
+                )
+            }
+            RenderError::Readback(e) => write!(f, "reading the frame back failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// A device, the renderer and offscreen targets of one size.
+pub struct Offscreen {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    renderer: SceneRenderer,
+    msaa: wgpu::TextureView,
+    color: wgpu::Texture,
+    color_view: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    padded_row: u32,
+    adapter: wgpu::AdapterInfo,
+}
+
+impl Offscreen {
+    /// Opens the default adapter (a GPU if there is one, else a CPU driver) for frames of
+    /// `width` x `height` pixels.
+    pub fn new(width: u32, height: u32) -> Result<Self, RenderError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter =
+            pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
+                .or_else(|_| {
+                    pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+                        force_fallback_adapter: true,
+                        ..Default::default()
+                    }))
+                })
+                .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+        let max = adapter.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::BadSize { width, height, max });
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("aaubot offscreen"),
+            required_limits:
+                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| RenderError::NoDevice(e.to_string()))?;
+        let renderer = SceneRenderer::new(&device, FRAME_FORMAT, SAMPLES);
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
+        let texture = |label: &str, format, samples, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let msaa = texture(
+            "msaa",
+            FRAME_FORMAT,
+            SAMPLES,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        )
+        .create_view(&Default::default());
+        let color = texture(
+            "frame",
+            FRAME_FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
+        let color_view = color.create_view(&Default::default());
+        let depth = texture(
+            "depth",
+            DEPTH_FORMAT,
+            SAMPLES,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        )
+        .create_view(&Default::default());
+        let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded_row = (4 * width).div_ceil(align) * align;
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: u64::from(padded_row) * u64::from(height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        Ok(Self {
+            adapter: adapter.get_info(),
+            device,
+            queue,
+            renderer,
+            msaa,
+            color,
+            color_view,
+            depth,
+            readback,
+            width,
+            height,
+            padded_row,
+        })
+    }
+
+    /// Name and backend of the adapter in use, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.
+    pub fn adapter_name(&self) -> String {
+        format!("{} ({:?})", self.adapter.name, self.adapter.backend)
+    }
+
+    /// Frame size (width, height) [px].
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// Renders `scene` from `camera`; returns tightly packed sRGB RGBA rows, top row first.
+    pub fn render(&mut self, scene: &Scene, camera: &CameraView) -> Result<Vec<u8>, RenderError> {
+        let aspect = self.width as f32 / self.height as f32;
+        self.renderer
+            .prepare(&self.device, &self.queue, scene, camera, aspect);
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        self.renderer.render(
+            &mut encoder,
+            &self.msaa,
+            Some(&self.color_view),
+            &self.depth,
+        );
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.color,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &self.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(self.padded_row),
+                    rows_per_image: Some(self.height),
+                },
+            },
+            wgpu::Extent3d {
+                width: self.width,
+                height: self.height,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.queue.submit([encoder.finish()]);
+        let slice = self.readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let mut rgba = Vec::with_capacity((4 * self.width * self.height) as usize);
+        {
+            let data = self
+                .readback
+                .get_mapped_range(..)
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            for row in data.chunks(self.padded_row as usize) {
+                rgba.extend_from_slice(&row[..(4 * self.width) as usize]);
+            }
+        }
+        self.readback.unmap();
+        Ok(rgba)
+    }
+}
