@@ -484,5 +484,51 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         black_box(can.run());
     });
     out.push(("can_decode_mframes_s", can.frames.len() as f64 / us));
+    let _ = writeln!(progress, "bench: headless_fps_720p ...");
+    match headless_frames(budget) {
+        Ok((fps, cpu_ms)) => {
+            out.push(("headless_fps_720p", fps));
+            out.push(("renderer_cpu_ms", cpu_ms));
+        }
+        Err(e) => {
+            let _ = writeln!(progress, "bench: headless_fps_720p skipped: {e}");
+        }
+    }
     out
+}
+
+/// Offscreen 1280x720 frames of the walking scene (render + readback): median frames per
+/// second and the renderer's median CPU time per frame [ms].
+pub fn headless_frames(budget: Duration) -> Result<(f64, f64), String> {
+    let model = RobotModel::thesis();
+    let mut run = crate::render::ScenarioRun::new(
+        "walk",
+        &model,
+        &aaubot_core::trajectory::GaitParams::default(),
+    )?;
+    let scenes: Vec<_> = (0..16)
+        .map(|k| run.scene_at(k as f64 * 1.5))
+        .collect::<Result<_, _>>()?;
+    let mut off = aaubot_viewer::Offscreen::new(1280, 720).map_err(|e| e.to_string())?;
+    let (mut frame_s, mut cpu_s) = (Vec::new(), Vec::new());
+    let start = Instant::now();
+    let mut k = 0;
+    while start.elapsed() < budget || frame_s.len() < 8 {
+        let scene = &scenes[k % scenes.len()];
+        let cam =
+            aaubot_viewer::OrbitCamera::preset(aaubot_viewer::CameraPreset::Follow, scene).view();
+        let t = Instant::now();
+        black_box(off.render(scene, &cam).map_err(|e| e.to_string())?);
+        // The first frames compile pipelines; leave them out.
+        if k >= 2 {
+            frame_s.push(t.elapsed().as_secs_f64());
+            cpu_s.push(off.last_cpu_s());
+        }
+        k += 1;
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok((1.0 / median(&mut frame_s), 1e3 * median(&mut cpu_s)))
 }

@@ -72,7 +72,7 @@ impl OrbitCamera {
         let target = Vec3::new(p.x as f32, p.y as f32, (0.5 * (bottom + top)) as f32);
         let height = (top - bottom).max((hi - lo).truncate().length()) as f32;
         let fov = 0.7f32;
-        let distance_m = (0.5 * 1.25 * height / (0.5 * fov).tan()).max(1.0);
+        let distance_m = (0.5 * 1.4 * height / (0.5 * fov).tan()).max(1.0);
         let (azimuth_rad, elevation_rad) = match preset {
             CameraPreset::Front => (0.0, 0.12),
             CameraPreset::Side => (-std::f32::consts::FRAC_PI_2, 0.12),

@@ -66,6 +66,7 @@ pub struct Offscreen {
     height: u32,
     padded_row: u32,
     adapter: wgpu::AdapterInfo,
+    last_cpu_s: f64,
 }
 
 impl Offscreen {
@@ -154,12 +155,19 @@ impl Offscreen {
             width,
             height,
             padded_row,
+            last_cpu_s: 0.0,
         })
     }
 
     /// Name and backend of the adapter in use, e.g. `llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan)`.
     pub fn adapter_name(&self) -> String {
         format!("{} ({:?})", self.adapter.name, self.adapter.backend)
+    }
+
+    /// CPU time of the last frame's preparation and command recording (before the driver
+    /// rasterises) [s]: the renderer's own cost.
+    pub fn last_cpu_s(&self) -> f64 {
+        self.last_cpu_s
     }
 
     /// Frame size (width, height) [px].
@@ -169,6 +177,7 @@ impl Offscreen {
 
     /// Renders `scene` from `camera`; returns tightly packed sRGB RGBA rows, top row first.
     pub fn render(&mut self, scene: &Scene, camera: &CameraView) -> Result<Vec<u8>, RenderError> {
+        let cpu = std::time::Instant::now();
         let aspect = self.width as f32 / self.height as f32;
         self.renderer
             .prepare(&self.device, &self.queue, scene, camera, aspect);
@@ -200,7 +209,9 @@ impl Offscreen {
                 depth_or_array_layers: 1,
             },
         );
-        self.queue.submit([encoder.finish()]);
+        let commands = encoder.finish();
+        self.last_cpu_s = cpu.elapsed().as_secs_f64();
+        self.queue.submit([commands]);
         let slice = self.readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
