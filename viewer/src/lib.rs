@@ -3,9 +3,11 @@
 //! ([`offscreen::Offscreen`], used by `aaubot render` and the frame tests, with no window and no
 //! display). No platform code lives here.
 
+pub mod app;
 pub mod camera;
 pub mod offscreen;
 pub mod renderer;
+pub mod scenario;
 
 pub use camera::{CameraPreset, CameraView, OrbitCamera};
 pub use offscreen::{Offscreen, RenderError};

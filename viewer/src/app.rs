@@ -1,0 +1,364 @@
+//! The egui application shared by the desktop window and the web page: playback of a scenario
+//! over a recorded history, the gait parameter panel (generated from the parameter struct) and
+//! live plots. Rendering the 3-D view is the renderer's job; the app only holds the scenes.
+//!
+//! Keyboard: Space play/pause, Right arrow one step, R reset (see [`SHORTCUTS`]).
+
+use crate::scenario::{SCENARIOS, ScenarioRun};
+use aaubot_core::model::RobotModel;
+use aaubot_core::scene::{MarkerKind, Scene};
+use aaubot_core::trajectory::GaitParams;
+
+/// The documented keyboard shortcuts (key, action).
+pub const SHORTCUTS: &[(&str, &str)] = &[
+    ("Space", "play / pause"),
+    ("Right arrow", "one step (paused)"),
+    ("R", "reset to t = 0"),
+];
+
+/// Scenario time between recorded scenes [s].
+pub const RECORD_DT_S: f64 = 0.05;
+
+/// Playback speeds offered, as factors of real time.
+pub const SPEEDS: [f64; 9] = [
+    1.0 / 32.0,
+    1.0 / 16.0,
+    1.0 / 8.0,
+    0.25,
+    0.5,
+    1.0,
+    2.0,
+    4.0,
+    8.0,
+];
+
+/// The application state.
+pub struct App {
+    model: RobotModel,
+    gait: GaitParams,
+    scenario: String,
+    run: Option<ScenarioRun>,
+    /// Recorded scenes, every [`RECORD_DT_S`] of scenario time.
+    history: Vec<Scene>,
+    /// Index of the scene shown.
+    cursor: usize,
+    /// Playing (advancing scenario time with the wall clock).
+    pub playing: bool,
+    /// Playback speed factor.
+    pub speed: f64,
+    /// Scenario time not yet recorded [s].
+    pending_s: f64,
+    /// What stopped the run or was refused, shown until the next action.
+    pub message: Option<String>,
+    /// Text of each gait parameter being edited.
+    edits: Vec<(String, String)>,
+}
+
+impl Default for App {
+    fn default() -> Self {
+        Self::new(RobotModel::thesis(), GaitParams::default())
+    }
+}
+
+impl App {
+    /// An app showing the `walk` scenario of `gait`.
+    pub fn new(model: RobotModel, gait: GaitParams) -> Self {
+        let mut app = Self {
+            model,
+            gait,
+            scenario: "walk".into(),
+            run: None,
+            history: Vec::new(),
+            cursor: 0,
+            playing: false,
+            speed: 1.0,
+            pending_s: 0.0,
+            message: None,
+            edits: Vec::new(),
+        };
+        app.refresh_edits();
+        app.reset();
+        app
+    }
+
+    /// The gait parameters in use.
+    pub fn gait(&self) -> &GaitParams {
+        &self.gait
+    }
+
+    /// The scene shown now, if any.
+    pub fn scene(&self) -> Option<&Scene> {
+        self.history.get(self.cursor)
+    }
+
+    /// Recorded scenes.
+    pub fn history_len(&self) -> usize {
+        self.history.len()
+    }
+
+    /// Restarts the scenario at t = 0 (with the current parameters).
+    pub fn reset(&mut self) {
+        self.history.clear();
+        self.cursor = 0;
+        self.pending_s = 0.0;
+        match ScenarioRun::new(&self.scenario, &self.model, &self.gait) {
+            Ok(run) => {
+                self.run = Some(run);
+                self.record_next();
+            }
+            Err(e) => self.stop(e),
+        }
+    }
+
+    fn stop(&mut self, why: String) {
+        self.playing = false;
+        self.message = Some(why);
+    }
+
+    /// Computes and records the next scene; pauses with a message when the scenario fails.
+    fn record_next(&mut self) {
+        let Some(run) = self.run.as_mut() else {
+            return;
+        };
+        let t = self.history.len() as f64 * RECORD_DT_S;
+        match run.scene_at(t) {
+            Ok(scene) => {
+                self.history.push(scene);
+                self.cursor = self.history.len() - 1;
+            }
+            Err(e) => {
+                self.run = None;
+                self.stop(e);
+            }
+        }
+    }
+
+    /// One recorded step forward: replays the history if the cursor is behind, else computes.
+    pub fn step_once(&mut self) {
+        if self.cursor + 1 < self.history.len() {
+            self.cursor += 1;
+        } else {
+            self.record_next();
+        }
+    }
+
+    /// Advances playback by `wall_s` seconds of wall time at the current speed.
+    pub fn advance(&mut self, wall_s: f64) {
+        if !self.playing || !wall_s.is_finite() || wall_s <= 0.0 {
+            return;
+        }
+        self.pending_s += wall_s * self.speed;
+        while self.pending_s >= RECORD_DT_S && self.playing {
+            self.pending_s -= RECORD_DT_S;
+            self.step_once();
+        }
+    }
+
+    /// Sets gait parameter `name` from the text `value`; on any problem the parameters stay as
+    /// they were and the message says why.
+    pub fn set_gait_parameter(&mut self, name: &str, value: &str) -> Result<(), String> {
+        let result = self.try_set(name, value);
+        match &result {
+            Ok(()) => {
+                self.message = None;
+                self.reset();
+            }
+            Err(e) => self.message = Some(e.clone()),
+        }
+        self.refresh_edits();
+        result
+    }
+
+    fn try_set(&mut self, name: &str, value: &str) -> Result<(), String> {
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("{name}: {value:?} is not a number"))?;
+        if !v.is_finite() {
+            return Err(format!("{name}: {value:?} is not a finite number"));
+        }
+        let mut json = serde_json::to_value(&self.gait).map_err(|e| e.to_string())?;
+        let slot = json
+            .get_mut(name)
+            .ok_or_else(|| format!("{name}: no such gait parameter"))?;
+        *slot = serde_json::Value::from(v);
+        let gait: GaitParams = serde_json::from_value(json).map_err(|e| format!("{name}: {e}"))?;
+        gait.validate().map_err(|e| format!("{name} = {v}: {e}"))?;
+        // A plan that cannot be built (a leg cannot reach) is refused too.
+        ScenarioRun::new(&self.scenario, &self.model, &gait)
+            .map_err(|e| format!("{name} = {v}: {e}"))?;
+        self.gait = gait;
+        Ok(())
+    }
+
+    /// The numeric fields of the gait parameters, generated from the struct itself.
+    fn refresh_edits(&mut self) {
+        let json = serde_json::to_value(&self.gait).unwrap_or_default();
+        self.edits = json
+            .as_object()
+            .map(|o| {
+                o.iter()
+                    .filter_map(|(k, v)| v.as_f64().map(|x| (k.clone(), format!("{x}"))))
+                    .collect()
+            })
+            .unwrap_or_default();
+    }
+
+    fn choose_scenario(&mut self, name: &str) {
+        if self.scenario != name {
+            self.scenario = name.to_string();
+            self.message = None;
+            self.reset();
+        }
+    }
+
+    fn shortcuts(&mut self, ui: &egui::Ui) {
+        let (space, right, r) = ui.input(|i| {
+            (
+                i.key_pressed(egui::Key::Space),
+                i.key_pressed(egui::Key::ArrowRight),
+                i.key_pressed(egui::Key::R),
+            )
+        });
+        // Typing into a parameter field must not toggle playback.
+        if ui.memory(|m| m.focused().is_some()) {
+            return;
+        }
+        if space {
+            self.playing = !self.playing;
+        }
+        if right && !self.playing {
+            self.step_once();
+        }
+        if r {
+            self.reset();
+        }
+    }
+
+    /// Draws the app into `ui` and handles its input; `wall_dt_s` is the time since the last
+    /// frame.
+    pub fn ui(&mut self, ui: &mut egui::Ui, wall_dt_s: f64) {
+        self.shortcuts(ui);
+        self.advance(wall_dt_s);
+        self.playback_bar(ui);
+        if let Some(m) = &self.message {
+            ui.colored_label(egui::Color32::from_rgb(190, 30, 30), m);
+        }
+        ui.separator();
+        ui.columns(2, |cols| {
+            self.parameter_panel(&mut cols[0]);
+            self.plots(&mut cols[1]);
+        });
+        ui.separator();
+        ui.collapsing("Keyboard shortcuts", |ui| {
+            for (k, what) in SHORTCUTS {
+                ui.label(format!("{k}: {what}"));
+            }
+        });
+        if self.playing {
+            ui.ctx().request_repaint();
+        }
+    }
+
+    fn playback_bar(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let mut chosen = self.scenario.clone();
+            egui::ComboBox::from_label("Scenario")
+                .selected_text(chosen.clone())
+                .show_ui(ui, |ui| {
+                    for (name, what) in SCENARIOS {
+                        ui.selectable_value(&mut chosen, name.to_string(), *name)
+                            .on_hover_text(*what);
+                    }
+                });
+            self.choose_scenario(&chosen);
+            if ui
+                .button(if self.playing { "Pause" } else { "Play" })
+                .clicked()
+            {
+                self.playing = !self.playing;
+            }
+            if ui.button("Step").clicked() {
+                self.playing = false;
+                self.step_once();
+            }
+            if ui.button("Reset").clicked() {
+                self.message = None;
+                self.reset();
+            }
+            let mut k = SPEEDS
+                .iter()
+                .position(|s| (*s - self.speed).abs() < 1e-12)
+                .unwrap_or(5);
+            let label = |s: f64| {
+                if s < 1.0 {
+                    format!("1/{:.0}x", 1.0 / s)
+                } else {
+                    format!("{s:.0}x")
+                }
+            };
+            ui.add(
+                egui::Slider::new(&mut k, 0..=SPEEDS.len() - 1)
+                    .text("Speed")
+                    .custom_formatter(|v, _| label(SPEEDS[(v as usize).min(SPEEDS.len() - 1)])),
+            );
+            self.speed = SPEEDS[k];
+        });
+        if !self.history.is_empty() {
+            let last = self.history.len() - 1;
+            let mut c = self.cursor;
+            ui.add(
+                egui::Slider::new(&mut c, 0..=last)
+                    .text("Time")
+                    .custom_formatter(|v, _| format!("{:.2} s", v * RECORD_DT_S)),
+            );
+            if c != self.cursor {
+                self.playing = false;
+                self.cursor = c;
+            }
+        }
+    }
+
+    fn parameter_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Gait (Table 7.1)");
+        let mut apply: Option<(String, String)> = None;
+        egui::Grid::new("gait").num_columns(2).show(ui, |ui| {
+            for (name, text) in &mut self.edits {
+                let label = ui.label(name.as_str());
+                let r = ui
+                    .add(egui::TextEdit::singleline(text).desired_width(90.0))
+                    .labelled_by(label.id);
+                if r.lost_focus() {
+                    apply = Some((name.clone(), text.clone()));
+                }
+                ui.end_row();
+            }
+        });
+        if let Some((name, value)) = apply {
+            let _ = self.set_gait_parameter(&name, &value);
+        }
+    }
+
+    fn plots(&self, ui: &mut egui::Ui) {
+        use egui_plot::{Line, Plot, PlotPoints};
+        ui.heading("CoM over time");
+        let series = |f: &dyn Fn(&Scene) -> f64| -> PlotPoints {
+            self.history
+                .iter()
+                .map(|s| [s.time_s, f(s)])
+                .collect::<Vec<_>>()
+                .into()
+        };
+        let com = |s: &Scene, axis: usize| s.marker(MarkerKind::Com).map_or(f64::NAN, |p| p[axis]);
+        Plot::new("com")
+            .height(180.0)
+            .legend(egui_plot::Legend::default())
+            .x_axis_label("t [s]")
+            .y_axis_label("[m]")
+            .show(ui, |p| {
+                p.line(Line::new("CoM x", series(&|s| com(s, 0))));
+                p.line(Line::new("CoM y", series(&|s| com(s, 1))));
+                p.line(Line::new("CoM z", series(&|s| com(s, 2))));
+            });
+    }
+}

@@ -1,0 +1,119 @@
+//! Scenarios: what produces the scene at each time, for `aaubot render`, the app and the tests.
+
+use aaubot_core::kinematics::KinematicsData;
+use aaubot_core::model::{NUM_JOINTS, RobotModel};
+use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
+use aaubot_core::scene::Scene;
+use aaubot_core::trajectory::{GaitParams, GaitPlan, InvalidReason};
+
+/// The scenarios `aaubot render` and `aaubot view` know.
+pub const SCENARIOS: &[(&str, &str)] = &[
+    (
+        "walk",
+        "the planned static gait, replayed kinematically (no dynamics until the Control issue lands)",
+    ),
+    (
+        "stand",
+        "the simulated robot standing with every joint held",
+    ),
+];
+
+/// Produces the scene of a scenario at increasing times.
+pub enum ScenarioRun {
+    /// Kinematic replay of the gait plan.
+    Walk {
+        /// The plan.
+        plan: Box<GaitPlan>,
+        /// Sole height (the ground).
+        ground_z_m: f64,
+    },
+    /// The plant holding its joints.
+    Stand {
+        /// The plant.
+        plant: Box<Plant>,
+        /// Its state.
+        state: Box<PlantState>,
+        /// Outputs of the last step.
+        last: Box<PlantOutputs>,
+    },
+}
+
+impl ScenarioRun {
+    /// Starts scenario `name` (see [`SCENARIOS`]).
+    pub fn new(name: &str, model: &RobotModel, gait: &GaitParams) -> Result<Self, String> {
+        match name {
+            "walk" => {
+                let plan = GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
+                Ok(ScenarioRun::Walk {
+                    plan: Box::new(plan),
+                    ground_z_m: model.params().foot.sole_z_m,
+                })
+            }
+            "stand" => {
+                let plant =
+                    Plant::new(model, PlantSettings::default()).map_err(|e| e.to_string())?;
+                let state = plant.standing(&[0.0; NUM_JOINTS]);
+                Ok(ScenarioRun::Stand {
+                    plant: Box::new(plant),
+                    state: Box::new(state),
+                    last: Box::default(),
+                })
+            }
+            other => {
+                let names: Vec<&str> = SCENARIOS.iter().map(|s| s.0).collect();
+                Err(format!(
+                    "unknown scenario {other:?}; known: {}",
+                    names.join(", ")
+                ))
+            }
+        }
+    }
+
+    /// How the scenario is computed, for the output.
+    pub fn describe(&self) -> &'static str {
+        match self {
+            ScenarioRun::Walk { .. } => SCENARIOS[0].1,
+            ScenarioRun::Stand { .. } => SCENARIOS[1].1,
+        }
+    }
+
+    /// Natural length [s]: one gait cycle, or 2 s of standing.
+    pub fn default_seconds(&self) -> f64 {
+        match self {
+            ScenarioRun::Walk { plan, .. } => plan.cycle_s(),
+            ScenarioRun::Stand { .. } => 2.0,
+        }
+    }
+
+    /// The scene at time `t` (not before the previous call's time).
+    pub fn scene_at(&mut self, t: f64) -> Result<Scene, String> {
+        match self {
+            ScenarioRun::Walk { plan, ground_z_m } => {
+                let mut kin = KinematicsData::default();
+                // Limits are not checked (a huge negative margin): the scene shows the posture
+                // even where the gait is invalid; only an unreachable posture stops it.
+                if let Err(i) = plan.sample(t, -1e9, &mut kin)
+                    && !matches!(i.reason, InvalidReason::Margin(_))
+                {
+                    return Err(format!("no posture at t = {t:.2} s: {}", i.reason));
+                }
+                Scene::from_kinematics(plan.model(), &kin, t, *ground_z_m)
+                    .map_err(|e| e.to_string())
+            }
+            ScenarioRun::Stand { plant, state, last } => {
+                let reference = [0.0; NUM_JOINTS];
+                while state.time_s < t - 0.5 * plant.settings().dt_s {
+                    let i = plant.hold_currents(state, &reference, 2.0, 0.01);
+                    **last = plant.step(state, &i);
+                    if let Some(f) = plant.fall(state) {
+                        return Err(format!(
+                            "the robot fell at t = {:.2} s: {f:?}",
+                            state.time_s
+                        ));
+                    }
+                }
+                Scene::from_plant(plant, state, last).map_err(|e| e.to_string())
+            }
+        }
+    }
+}

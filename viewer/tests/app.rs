@@ -1,0 +1,91 @@
+//! The app driven through its widgets by label (egui_kittest): play/pause, stepping, a parameter
+//! changed through its text field, and bad values refused with a message and nothing lost.
+
+use aaubot_viewer::app::App;
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+fn harness() -> Harness<'static, App> {
+    // 1/60 s of wall time per frame, as a 60 Hz display.
+    Harness::new_ui_state(|ui, app: &mut App| app.ui(ui, 1.0 / 60.0), App::default())
+}
+
+#[test]
+fn play_pause_and_step() {
+    let mut h = harness();
+    h.run_steps(2);
+    assert!(!h.state().playing);
+    let recorded = h.state().history_len();
+    h.get_by_label("Play").click();
+    h.run_steps(30);
+    assert!(h.state().playing, "the Play button starts playback");
+    assert!(
+        h.state().history_len() > recorded,
+        "playing records new scenes"
+    );
+    h.get_by_label("Pause").click();
+    h.run_steps(2);
+    assert!(!h.state().playing);
+    let before = h.state().history_len();
+    h.get_by_label("Step").click();
+    h.run_steps(1);
+    assert_eq!(h.state().history_len(), before + 1, "Step adds one scene");
+    // Space toggles playback.
+    h.key_press(egui::Key::Space);
+    h.run_steps(1);
+    assert!(h.state().playing);
+    h.get_by_label("Reset").click();
+    h.run_steps(1);
+    assert_eq!(h.state().history_len(), 1);
+}
+
+#[test]
+fn a_parameter_field_changes_the_gait_and_bad_values_are_refused() {
+    let mut h = harness();
+    h.run_steps(2);
+    let before = h.state().gait().clone();
+    // A valid value: the pelvis height rises by 1 cm.
+    let field = h.get_by_label("pelvis_height_min_m");
+    field.focus();
+    field.type_text("5"); // appended: 0.81 -> 0.815
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    let after = h.state().gait().clone();
+    assert!(
+        (after.pelvis_height_min_m - 0.815).abs() < 1e-12,
+        "{} -> {}",
+        before.pelvis_height_min_m,
+        after.pelvis_height_min_m
+    );
+    // Not a number: refused with a message, parameters unchanged.
+    let field = h.get_by_label("pelvis_y_factor");
+    field.focus();
+    field.type_text("abc");
+    h.run_steps(1);
+    h.key_press(egui::Key::Enter);
+    h.run_steps(2);
+    assert_eq!(h.state().gait(), &after);
+    let msg = h.state().message.clone().unwrap_or_default();
+    assert!(msg.contains("not a number"), "{msg}");
+    h.get_by_label_contains("not a number");
+}
+
+#[test]
+fn out_of_range_values_are_refused_through_the_api_too() {
+    let mut app = App::default();
+    let before = app.gait().clone();
+    let e = app
+        .set_gait_parameter("pelvis_height_min_m", "-1")
+        .unwrap_err();
+    assert!(e.contains("pelvis_height_min_m"), "{e}");
+    assert_eq!(app.gait(), &before);
+    assert!(
+        app.set_gait_parameter("no_such", "1")
+            .unwrap_err()
+            .contains("no such")
+    );
+    assert!(app.set_gait_parameter("pelvis_y_factor", "inf").is_err());
+    assert_eq!(app.gait(), &before);
+    assert!(app.scene().is_some(), "the running state is untouched");
+}
