@@ -385,6 +385,12 @@ const RENDER_OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "JSON gait parameters for the walk scenario",
     },
+    OptSpec {
+        name: "overlay",
+        short: None,
+        takes_value: false,
+        help: "draw the app's panels (playback, gait parameters, plots) into the frames",
+    },
     JSON,
     PARAMS,
 ];
@@ -417,7 +423,7 @@ pub fn help_text() -> String {
      \x20                                         the static gait: verdict, margin, references, figures\n\
      \x20 scene    [--source trajectory|stand] [--t S] [--png FILE] [--json]\n\
      \x20                                         what the renderer draws at time t, and a wireframe sketch\n\
-     \x20 render   [--scenario walk|stand] [--seconds S] [--fps F] [--size WxH] [--camera front|side|top|follow] --out DIR\n\
+     \x20 render   [--scenario walk|stand] [--seconds S] [--fps F] [--size WxH] [--camera front|side|top|follow] [--overlay] --out DIR\n\
      \x20                                         PNG frames drawn offscreen (no window, no GPU needed) + contact sheet\n\
      \x20 decode   can|fts|imu [FILE]              device frames to JSON (EPOS/CANopen, Lorenz, Xsens)\n\
      \x20 encode   can|fts|imu ...                 device frames from JSON\n\
@@ -1062,6 +1068,7 @@ fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
         height,
         camera,
         out_dir: std::path::Path::new(out_dir),
+        overlay: a.has("overlay"),
     };
     let report = render::render_frames(&model, &gait, &job, err).map_err(CliError::Failed)?;
     let fps_rendered = report.frames as f64 / report.render_s.max(1e-9);

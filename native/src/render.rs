@@ -76,6 +76,8 @@ pub struct RenderJob<'a> {
     pub camera: aaubot_viewer::CameraPreset,
     /// Output folder.
     pub out_dir: &'a Path,
+    /// Draw the app's panels over the 3-D view.
+    pub overlay: bool,
 }
 
 /// What a render produced.
@@ -102,23 +104,42 @@ pub fn render_frames(
 ) -> Result<RenderReport, String> {
     let mut run = ScenarioRun::new(job.scenario, model, gait)?;
     let seconds = job.seconds.unwrap_or_else(|| run.default_seconds());
+    let source = run.describe();
     let n = ((seconds * job.fps).floor() as usize + 1).max(1);
     std::fs::create_dir_all(job.out_dir)
         .map_err(|e| format!("{}: cannot create: {e}", job.out_dir.display()))?;
     let mut off =
         aaubot_viewer::Offscreen::new(job.width, job.height).map_err(|e| e.to_string())?;
+    // With --overlay the app drives the scenario, so the panels and the picture agree.
+    let mut app = job.overlay.then(|| {
+        let mut app = aaubot_viewer::app::App::new(model.clone(), gait.clone());
+        app.set_scenario(job.scenario);
+        app
+    });
+    let ctx = egui::Context::default();
     let mut trails = Trails::new(400);
     let every = n.div_ceil(16).max(1);
     let mut thumbs = Vec::new();
     let mut render_s = 0.0;
     for k in 0..n {
         let t = k as f64 / job.fps;
-        let mut scene = run.scene_at(t)?;
+        let mut scene = match app.as_mut() {
+            Some(app) => app.seek(t).cloned().ok_or_else(|| {
+                app.message
+                    .clone()
+                    .unwrap_or_else(|| format!("the scenario stopped before t = {t:.2} s"))
+            })?,
+            None => run.scene_at(t)?,
+        };
         trails.push(&scene);
         trails.fill(&mut scene);
         let cam = aaubot_viewer::OrbitCamera::preset(job.camera, &scene).view();
         let started = std::time::Instant::now();
-        let rgba = off.render(&scene, &cam).map_err(|e| e.to_string())?;
+        let rgba = match app.as_mut() {
+            Some(app) => off.render_with_overlay(&scene, &cam, &ctx, &mut |ui| app.ui(ui, 0.0)),
+            None => off.render(&scene, &cam),
+        }
+        .map_err(|e| e.to_string())?;
         render_s += started.elapsed().as_secs_f64();
         let path = job.out_dir.join(format!("frame_{k:05}.png"));
         std::fs::write(&path, rgba_png(job.width, job.height, &rgba))
@@ -141,6 +162,6 @@ pub fn render_frames(
         seconds,
         render_s,
         adapter: off.adapter_name(),
-        source: run.describe(),
+        source,
     })
 }

@@ -269,3 +269,117 @@ fn scene_describes_what_the_renderer_draws() {
     let (code, _, err) = aaubot(&["scene", "--t", "nan"]);
     assert_eq!(code, 2, "{err}");
 }
+
+#[test]
+fn render_writes_frames_a_contact_sheet_and_an_overlay() {
+    let dir = scratch_dir("render");
+    let plain = dir.join("plain");
+    let (code, out, err) = aaubot(&[
+        "render",
+        "--scenario",
+        "stand",
+        "--seconds",
+        "0.2",
+        "--fps",
+        "10",
+        "--size",
+        "160x120",
+        "--camera",
+        "front",
+        "--json",
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["frames"], 3);
+    assert!(v["adapter"].as_str().unwrap().len() > 2);
+    for f in [
+        "frame_00000.png",
+        "frame_00001.png",
+        "frame_00002.png",
+        "contact_sheet.png",
+    ] {
+        let bytes = std::fs::read(plain.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert_eq!(&bytes[1..4], b"PNG", "{f}");
+    }
+    // The overlay draws the app's panels over the top-left of the picture.
+    let over = dir.join("overlay");
+    let (code, _, err) = aaubot(&[
+        "render",
+        "--scenario",
+        "stand",
+        "--seconds",
+        "0",
+        "--size",
+        "800x480",
+        "--camera",
+        "front",
+        "--overlay",
+        "--out",
+        over.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = aaubot(&[
+        "render",
+        "--scenario",
+        "stand",
+        "--seconds",
+        "0",
+        "--size",
+        "800x480",
+        "--camera",
+        "front",
+        "--out",
+        plain.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let read = |p: std::path::PathBuf| {
+        let decoder = png::Decoder::new(std::io::Cursor::new(std::fs::read(p).unwrap()));
+        let mut r = decoder.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size().unwrap()];
+        r.next_frame(&mut buf).unwrap();
+        buf
+    };
+    let (a, b) = (
+        read(over.join("frame_00000.png")),
+        read(plain.join("frame_00000.png")),
+    );
+    let changed = |x0: usize, x1: usize, y0: usize, y1: usize| {
+        let mut n = 0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = 4 * (y * 800 + x);
+                n += usize::from(a[i..i + 3] != b[i..i + 3]);
+            }
+        }
+        n as f64 / ((x1 - x0) * (y1 - y0)) as f64
+    };
+    assert!(changed(0, 100, 0, 60) > 0.5, "panel area unchanged");
+    assert!(
+        changed(760, 800, 440, 480) < 0.01,
+        "the overlay spilled over the whole frame"
+    );
+    // Bad input: usage errors that say what was wrong.
+    for (args, what) in [
+        (vec!["render", "--out", "/tmp/x", "--size", "0x0"], "--size"),
+        (
+            vec!["render", "--out", "/tmp/x", "--camera", "under"],
+            "--camera",
+        ),
+        (vec!["render"], "--out"),
+    ] {
+        let (code, _, err) = aaubot(&args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(err.contains(what), "{args:?}: {err}");
+    }
+    let (code, _, err) = aaubot(&[
+        "render",
+        "--scenario",
+        "moon",
+        "--out",
+        dir.join("m").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(err.contains("unknown scenario"), "{err}");
+}

@@ -91,6 +91,25 @@ impl App {
         self.history.get(self.cursor)
     }
 
+    /// Shows the scenario at time `t` (snapped to the recording's [`RECORD_DT_S`]), computing
+    /// the scenes up to it; `None` when the scenario stopped before (the message says why).
+    pub fn seek(&mut self, t: f64) -> Option<&Scene> {
+        let target = libm_round(t.max(0.0) / RECORD_DT_S);
+        while self.history.len() <= target && self.run.is_some() {
+            self.record_next();
+        }
+        if self.history.len() <= target {
+            return None;
+        }
+        self.cursor = target;
+        self.scene()
+    }
+
+    /// Switches to scenario `name` (see [`SCENARIOS`]) and restarts.
+    pub fn set_scenario(&mut self, name: &str) {
+        self.choose_scenario(name);
+    }
+
     /// Recorded scenes.
     pub fn history_len(&self) -> usize {
         self.history.len()
@@ -198,7 +217,7 @@ impl App {
             .as_object()
             .map(|o| {
                 o.iter()
-                    .filter_map(|(k, v)| v.as_f64().map(|x| (k.clone(), format!("{x}"))))
+                    .filter_map(|(k, v)| v.as_f64().map(|x| (k.clone(), short_number(x))))
                     .collect()
             })
             .unwrap_or_default();
@@ -360,5 +379,20 @@ impl App {
                 p.line(Line::new("CoM y", series(&|s| com(s, 1))));
                 p.line(Line::new("CoM z", series(&|s| com(s, 2))));
             });
+    }
+}
+
+fn libm_round(x: f64) -> usize {
+    if x.is_finite() { x.round() as usize } else { 0 }
+}
+
+/// `x` with at most 9 decimals and no trailing zeros (0.06999999999999999 shows as 0.07).
+fn short_number(x: f64) -> String {
+    let s = format!("{x:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s.is_empty() || s == "-" {
+        "0".into()
+    } else {
+        s.to_string()
     }
 }

@@ -52,6 +52,9 @@ impl std::fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
+/// egui panels to draw over a frame: the context and the function that draws them.
+type Overlay<'a> = (&'a egui::Context, &'a mut dyn FnMut(&mut egui::Ui));
+
 /// A device, the renderer and offscreen targets of one size.
 pub struct Offscreen {
     device: wgpu::Device,
@@ -67,6 +70,8 @@ pub struct Offscreen {
     padded_row: u32,
     adapter: wgpu::AdapterInfo,
     last_cpu_s: f64,
+    /// egui's renderer for overlays, created on first use.
+    egui: Option<egui_wgpu::Renderer>,
 }
 
 impl Offscreen {
@@ -156,6 +161,7 @@ impl Offscreen {
             height,
             padded_row,
             last_cpu_s: 0.0,
+            egui: None,
         })
     }
 
@@ -177,6 +183,27 @@ impl Offscreen {
 
     /// Renders `scene` from `camera`; returns tightly packed sRGB RGBA rows, top row first.
     pub fn render(&mut self, scene: &Scene, camera: &CameraView) -> Result<Vec<u8>, RenderError> {
+        self.render_frame(scene, camera, None)
+    }
+
+    /// [`Offscreen::render`] with egui panels drawn over the 3-D view: `ui` draws into a window
+    /// frame at the top left (the app's panels, for `aaubot render --overlay`).
+    pub fn render_with_overlay(
+        &mut self,
+        scene: &Scene,
+        camera: &CameraView,
+        ctx: &egui::Context,
+        ui: &mut dyn FnMut(&mut egui::Ui),
+    ) -> Result<Vec<u8>, RenderError> {
+        self.render_frame(scene, camera, Some((ctx, ui)))
+    }
+
+    fn render_frame(
+        &mut self,
+        scene: &Scene,
+        camera: &CameraView,
+        overlay: Option<Overlay<'_>>,
+    ) -> Result<Vec<u8>, RenderError> {
         let cpu = std::time::Instant::now();
         let aspect = self.width as f32 / self.height as f32;
         self.renderer
@@ -188,6 +215,9 @@ impl Offscreen {
             Some(&self.color_view),
             &self.depth,
         );
+        if let Some((ctx, ui)) = overlay {
+            self.draw_egui(&mut encoder, ctx, ui);
+        }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: &self.color,
@@ -212,6 +242,68 @@ impl Offscreen {
         let commands = encoder.finish();
         self.last_cpu_s = cpu.elapsed().as_secs_f64();
         self.queue.submit([commands]);
+        self.read_back()
+    }
+
+    /// Runs one egui pass of `ui` and paints it over the resolved frame.
+    fn draw_egui(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        ctx: &egui::Context,
+        ui: &mut dyn FnMut(&mut egui::Ui),
+    ) {
+        let size = egui::vec2(self.width as f32, self.height as f32);
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, size)),
+            ..Default::default()
+        };
+        let full = ctx.run_ui(input, |root| {
+            egui::Frame::window(root.style()).show(root, |panel| {
+                panel.set_max_width(0.45 * size.x);
+                ui(panel);
+            });
+        });
+        let egui_renderer = self.egui.get_or_insert_with(|| {
+            egui_wgpu::Renderer::new(&self.device, FRAME_FORMAT, Default::default())
+        });
+        // Every delta must be applied (and drained): egui checks it in debug builds.
+        let mut textures = full.textures_delta;
+        for (id, deltas) in textures.set.drain() {
+            for delta in &deltas {
+                egui_renderer.update_texture(&self.device, &self.queue, id, delta);
+            }
+        }
+        let jobs = ctx.tessellate(full.shapes, full.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [self.width, self.height],
+            pixels_per_point: full.pixels_per_point,
+        };
+        egui_renderer.update_buffers(&self.device, &self.queue, encoder, &jobs, &screen);
+        {
+            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("egui overlay"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Load,
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            egui_renderer.render(&mut pass.forget_lifetime(), &jobs, &screen);
+        }
+        for id in textures.free.drain() {
+            egui_renderer.free_texture(&id);
+        }
+    }
+
+    fn read_back(&mut self) -> Result<Vec<u8>, RenderError> {
         let slice = self.readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
