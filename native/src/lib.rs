@@ -15,6 +15,7 @@ pub mod render;
 pub mod report;
 pub mod search;
 pub mod sketch;
+pub mod view;
 
 use args::{OptSpec, parse, usage};
 use std::io::Write;
@@ -394,6 +395,33 @@ const RENDER_OPTS: &[OptSpec] = &[
     JSON,
     PARAMS,
 ];
+const VIEW_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "walk (default) or stand",
+    },
+    OptSpec {
+        name: "camera",
+        short: None,
+        takes_value: true,
+        help: "front, side, top or follow (default follow)",
+    },
+    OptSpec {
+        name: "frames",
+        short: None,
+        takes_value: true,
+        help: "close after N frames (smoke tests)",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters",
+    },
+    PARAMS,
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -423,6 +451,7 @@ pub fn help_text() -> String {
      \x20                                         the static gait: verdict, margin, references, figures\n\
      \x20 scene    [--source trajectory|stand] [--t S] [--png FILE] [--json]\n\
      \x20                                         what the renderer draws at time t, and a wireframe sketch\n\
+     \x20 view     [--scenario walk|stand] [--camera ...]  the app in a desktop window (needs a display)\n\
      \x20 render   [--scenario walk|stand] [--seconds S] [--fps F] [--size WxH] [--camera front|side|top|follow] [--overlay] --out DIR\n\
      \x20                                         PNG frames drawn offscreen (no window, no GPU needed) + contact sheet\n\
      \x20 decode   can|fts|imu [FILE]              device frames to JSON (EPOS/CANopen, Lorenz, Xsens)\n\
@@ -452,6 +481,7 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "sim" => cmd_sim(rest, out, err),
         "scene" => cmd_scene(rest, out),
         "render" => cmd_render(rest, out, err),
+        "view" => cmd_view(rest, out),
         "fts-calibration" => cmd_fts_calibration(rest, out),
         "encode" => cmd_encode(rest, out, err),
         "help" | "--help" | "-h" => {
@@ -1089,6 +1119,34 @@ fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
             report.frames, report.seconds, report.source, fps_rendered, report.adapter
         );
     }
+    Ok(())
+}
+
+fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("view", argv, VIEW_OPTS).map_err(CliError::Usage)?;
+    no_positionals("view", &a, VIEW_OPTS)?;
+    let camera_name = a.value("camera").unwrap_or("follow");
+    let camera = aaubot_viewer::CameraPreset::parse(camera_name).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--camera must be front, side, top or follow, got {camera_name:?}"
+        ))
+    })?;
+    let frames = match a.value("frames") {
+        Some(_) => Some(number(&a, "frames", 1.0, 1.0, 1e9)? as u64),
+        None => None,
+    };
+    let scenario = a.value("scenario").unwrap_or("walk");
+    if !render::SCENARIOS.iter().any(|s| s.0 == scenario) {
+        return Err(CliError::Usage(format!(
+            "unknown scenario {scenario:?}; known: walk, stand"
+        )));
+    }
+    let model = load(&a)?;
+    let gait = load_gait(a.value("gait"))?;
+    let mut app = aaubot_viewer::app::App::new(model, gait);
+    app.set_scenario(scenario);
+    let drawn = view::run_window(app, camera, frames).map_err(CliError::Failed)?;
+    let _ = writeln!(out, "view: {drawn} frames drawn");
     Ok(())
 }
 

@@ -266,41 +266,16 @@ impl Offscreen {
         let egui_renderer = self.egui.get_or_insert_with(|| {
             egui_wgpu::Renderer::new(&self.device, FRAME_FORMAT, Default::default())
         });
-        // Every delta must be applied (and drained): egui checks it in debug builds.
-        let mut textures = full.textures_delta;
-        for (id, deltas) in textures.set.drain() {
-            for delta in &deltas {
-                egui_renderer.update_texture(&self.device, &self.queue, id, delta);
-            }
-        }
-        let jobs = ctx.tessellate(full.shapes, full.pixels_per_point);
-        let screen = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [self.width, self.height],
-            pixels_per_point: full.pixels_per_point,
-        };
-        egui_renderer.update_buffers(&self.device, &self.queue, encoder, &jobs, &screen);
-        {
-            let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("egui overlay"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.color_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            egui_renderer.render(&mut pass.forget_lifetime(), &jobs, &screen);
-        }
-        for id in textures.free.drain() {
-            egui_renderer.free_texture(&id);
-        }
+        paint_egui(
+            egui_renderer,
+            &self.device,
+            &self.queue,
+            encoder,
+            &self.color_view,
+            ctx,
+            full,
+            [self.width, self.height],
+        );
     }
 
     fn read_back(&mut self) -> Result<Vec<u8>, RenderError> {
@@ -327,5 +302,55 @@ impl Offscreen {
         }
         self.readback.unmap();
         Ok(rgba)
+    }
+}
+
+/// Paints one egui pass (`full`, from `ctx.run_ui`) over `target` (which keeps its contents):
+/// applies and drains the texture changes, uploads the meshes and records the draw. Shared by
+/// offscreen overlays and the desktop window.
+pub fn paint_egui(
+    egui_renderer: &mut egui_wgpu::Renderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    encoder: &mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    ctx: &egui::Context,
+    full: egui::FullOutput,
+    size_in_pixels: [u32; 2],
+) {
+    // Every delta must be applied (and drained): egui checks it in debug builds.
+    let mut textures = full.textures_delta;
+    for (id, deltas) in textures.set.drain() {
+        for delta in &deltas {
+            egui_renderer.update_texture(device, queue, id, delta);
+        }
+    }
+    let jobs = ctx.tessellate(full.shapes, full.pixels_per_point);
+    let screen = egui_wgpu::ScreenDescriptor {
+        size_in_pixels,
+        pixels_per_point: full.pixels_per_point,
+    };
+    egui_renderer.update_buffers(device, queue, encoder, &jobs, &screen);
+    {
+        let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("egui"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        egui_renderer.render(&mut pass.forget_lifetime(), &jobs, &screen);
+    }
+    for id in textures.free.drain() {
+        egui_renderer.free_texture(&id);
     }
 }
