@@ -360,7 +360,6 @@ impl App {
 
     fn plots(&self, ui: &mut egui::Ui) {
         use egui_plot::{Line, Plot, PlotPoints};
-        ui.heading("CoM over time");
         let series = |f: &dyn Fn(&Scene) -> f64| -> PlotPoints {
             self.history
                 .iter()
@@ -369,16 +368,42 @@ impl App {
                 .into()
         };
         let com = |s: &Scene, axis: usize| s.marker(MarkerKind::Com).map_or(f64::NAN, |p| p[axis]);
+        // Both plots share the time axis: zooming or panning one moves the other.
+        let link = egui::Id::unique("aaubot time axis");
+        ui.label("CoM [m]");
         Plot::new("com")
-            .height(180.0)
+            .height(140.0)
             .legend(egui_plot::Legend::default())
-            .x_axis_label("t [s]")
-            .y_axis_label("[m]")
+            .link_axis(link, [true, false])
             .show(ui, |p| {
                 p.line(Line::new("CoM x", series(&|s| com(s, 0))));
                 p.line(Line::new("CoM y", series(&|s| com(s, 1))));
                 p.line(Line::new("CoM z", series(&|s| com(s, 2))));
             });
+        ui.label("stability margin [mm] (GCoM to the support polygon's edge, Figure 7.1)");
+        Plot::new("margin")
+            .height(110.0)
+            .link_axis(link, [true, false])
+            .x_axis_label("t [s]")
+            .show(ui, |p| {
+                p.line(Line::new(
+                    "margin",
+                    series(&|s| 1e3 * stability_margin_m(s)),
+                ));
+            });
+    }
+}
+
+/// Signed distance of the GCoM to the support polygon's edge (positive inside) [m].
+pub fn stability_margin_m(scene: &Scene) -> f64 {
+    let hull: Vec<_> = scene
+        .support_polygon_m
+        .iter()
+        .map(|p| p.truncate())
+        .collect();
+    match scene.marker(MarkerKind::Gcom) {
+        Some(g) if !hull.is_empty() => aaubot_core::support::signed_distance(&hull, g.truncate()),
+        _ => f64::NAN,
     }
 }
 

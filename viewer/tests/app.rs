@@ -89,3 +89,23 @@ fn out_of_range_values_are_refused_through_the_api_too() {
     assert_eq!(app.gait(), &before);
     assert!(app.scene().is_some(), "the running state is untouched");
 }
+
+#[test]
+fn the_margin_plot_reads_the_gait_plans_margin() {
+    use aaubot_core::model::RobotModel;
+    use aaubot_core::trajectory::{GaitParams, GaitPlan};
+    let mut app = App::default();
+    let scene = app.seek(5.0).unwrap().clone();
+    let m = aaubot_viewer::app::stability_margin_m(&scene);
+    // Independent: the plan's own margin at the same time.
+    let plan = GaitPlan::new(&RobotModel::thesis(), &GaitParams::default()).unwrap();
+    let gcom = scene
+        .marker(aaubot_core::scene::MarkerKind::Gcom)
+        .unwrap()
+        .truncate();
+    let expected = plan.margin(5.0, gcom);
+    assert!(
+        m > 0.0 && (m - expected).abs() < 2e-3,
+        "scene margin {m}, plan margin {expected}"
+    );
+}
