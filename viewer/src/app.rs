@@ -52,6 +52,8 @@ pub struct App {
     pub message: Option<String>,
     /// Text of each gait parameter being edited.
     edits: Vec<(String, String)>,
+    /// Text of each model parameter being edited, by JSON pointer (`/links/17/mass_kg`).
+    model_edits: std::collections::BTreeMap<String, String>,
 }
 
 impl Default for App {
@@ -75,6 +77,7 @@ impl App {
             pending_s: 0.0,
             message: None,
             edits: Vec::new(),
+            model_edits: Default::default(),
         };
         app.refresh_edits();
         app.reset();
@@ -210,6 +213,62 @@ impl App {
         Ok(())
     }
 
+    /// The robot model in use.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// Sets the model parameter at JSON pointer `path` (as in `aaubot model --json`'s `params`,
+    /// e.g. `/links/17/mass_kg`) from the text `value`. The model is rebuilt and validated; on
+    /// any problem it stays as it was and the message says why.
+    pub fn set_model_parameter(&mut self, path: &str, value: &str) -> Result<(), String> {
+        let result = self.try_set_model(path, value);
+        match &result {
+            Ok(()) => {
+                self.message = None;
+                self.reset();
+            }
+            Err(e) => self.message = Some(e.clone()),
+        }
+        self.model_edits.remove(path);
+        result
+    }
+
+    fn try_set_model(&mut self, path: &str, value: &str) -> Result<(), String> {
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("{path}: {value:?} is not a number"))?;
+        let mut json = serde_json::to_value(self.model.params()).map_err(|e| e.to_string())?;
+        let slot = json
+            .pointer_mut(path)
+            .filter(|s| s.is_number())
+            .ok_or_else(|| format!("{path}: no such numeric model parameter"))?;
+        *slot = serde_json::Value::from(v);
+        let params: aaubot_core::model::RobotParams =
+            serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
+        let model = RobotModel::new(params).map_err(|e| format!("{path} = {v}: {e}"))?;
+        ScenarioRun::new(&self.scenario, &model, &self.gait)
+            .map_err(|e| format!("{path} = {v}: {e}"))?;
+        self.model = model;
+        Ok(())
+    }
+
+    fn model_panel(&mut self, ui: &mut egui::Ui) {
+        let json = serde_json::to_value(self.model.params()).unwrap_or_default();
+        let mut apply = None;
+        ui.collapsing("Model parameters (as `aaubot model --json`)", |ui| {
+            egui::ScrollArea::vertical()
+                .max_height(260.0)
+                .show(ui, |ui| {
+                    value_ui(ui, "", &json, &mut self.model_edits, &mut apply);
+                });
+        });
+        if let Some((path, text)) = apply {
+            let _ = self.set_model_parameter(&path, &text);
+        }
+    }
+
     /// The numeric fields of the gait parameters, generated from the struct itself.
     fn refresh_edits(&mut self) {
         let json = serde_json::to_value(&self.gait).unwrap_or_default();
@@ -268,6 +327,7 @@ impl App {
             self.parameter_panel(&mut cols[0]);
             self.plots(&mut cols[1]);
         });
+        self.model_panel(ui);
         ui.separator();
         ui.collapsing("Keyboard shortcuts", |ui| {
             for (k, what) in SHORTCUTS {
@@ -419,5 +479,58 @@ fn short_number(x: f64) -> String {
         "0".into()
     } else {
         s.to_string()
+    }
+}
+
+/// The editor of one parameter value, recursively: objects and arrays fold, numbers are text
+/// fields (applied on Enter or focus loss), other values are shown as they are.
+fn value_ui(
+    ui: &mut egui::Ui,
+    path: &str,
+    value: &serde_json::Value,
+    edits: &mut std::collections::BTreeMap<String, String>,
+    apply: &mut Option<(String, String)>,
+) {
+    use serde_json::Value;
+    let children: Vec<(String, &Value)> = match value {
+        Value::Object(map) => map.iter().map(|(k, v)| (k.clone(), v)).collect(),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (i.to_string(), v))
+            .collect(),
+        _ => Vec::new(),
+    };
+    for (key, child) in children {
+        let p = format!("{path}/{key}");
+        match child {
+            Value::Number(n) => {
+                ui.horizontal(|ui| {
+                    let label = ui.label(key.as_str());
+                    let text = edits
+                        .entry(p.clone())
+                        .or_insert_with(|| short_number(n.as_f64().unwrap_or(f64::NAN)));
+                    let r = ui
+                        .add(egui::TextEdit::singleline(text).desired_width(90.0))
+                        .labelled_by(label.id);
+                    if r.lost_focus() {
+                        *apply = Some((p.clone(), text.clone()));
+                    }
+                });
+            }
+            Value::Object(_) | Value::Array(_) => {
+                // The link and joint names say more than their indices.
+                let title = child
+                    .get("name")
+                    .and_then(Value::as_str)
+                    .map_or(key.clone(), |n| format!("{key}: {n}"));
+                egui::CollapsingHeader::new(title)
+                    .id_salt(p.as_str())
+                    .show(ui, |ui| value_ui(ui, &p, child, edits, apply));
+            }
+            other => {
+                ui.label(format!("{key}: {other}"));
+            }
+        }
     }
 }

@@ -109,3 +109,33 @@ fn the_margin_plot_reads_the_gait_plans_margin() {
         "scene margin {m}, plan margin {expected}"
     );
 }
+
+#[test]
+fn model_parameters_are_edited_by_path_and_validated() {
+    let mut app = App::default();
+    // The torso (link 18, index 17) drawn one kilogram heavier: the model (which scales the
+    // drawing masses to the weighed total, docs/model.md) gives it a larger share.
+    let share = app.model().link_mass_kg[17];
+    let torso = app.model().params().links[17].mass_kg;
+    app.set_model_parameter("/links/17/mass_kg", &format!("{}", torso + 1.0))
+        .unwrap();
+    assert_eq!(app.model().params().links[17].mass_kg, torso + 1.0);
+    assert!(
+        app.model().link_mass_kg[17] > share + 0.5,
+        "{share} -> {}",
+        app.model().link_mass_kg[17]
+    );
+    let before = app.model().params().clone();
+    // A negative mass: refused by the model's validation, named, nothing changed.
+    let e = app
+        .set_model_parameter("/links/17/mass_kg", "-1")
+        .unwrap_err();
+    assert!(e.contains("mass"), "{e}");
+    assert_eq!(app.model().params(), &before);
+    assert!(
+        app.set_model_parameter("/links/17/name", "1").is_err(),
+        "only numbers are edited"
+    );
+    assert!(app.set_model_parameter("/no/such", "1").is_err());
+    assert!(app.scene().is_some());
+}
