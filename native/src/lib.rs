@@ -392,6 +392,12 @@ const RENDER_OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "draw the app's panels (playback, gait parameters, plots) into the frames",
     },
+    OptSpec {
+        name: "preset",
+        short: None,
+        takes_value: true,
+        help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
+    },
     JSON,
     PARAMS,
 ];
@@ -419,6 +425,12 @@ const VIEW_OPTS: &[OptSpec] = &[
         short: None,
         takes_value: true,
         help: "JSON gait parameters",
+    },
+    OptSpec {
+        name: "preset",
+        short: None,
+        takes_value: true,
+        help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
     },
     PARAMS,
 ];
@@ -1088,10 +1100,9 @@ fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
         Some(_) => Some(number(&a, "seconds", 1.0, 0.0, 3600.0)?),
         None => None,
     };
-    let model = load(&a)?;
-    let gait = load_gait(a.value("gait"))?;
+    let (model, gait, preset_scenario) = load_with_preset(&a)?;
     let job = render::RenderJob {
-        scenario: a.value("scenario").unwrap_or("walk"),
+        scenario: a.value("scenario").unwrap_or(preset_scenario.as_str()),
         seconds,
         fps,
         width,
@@ -1122,6 +1133,34 @@ fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     Ok(())
 }
 
+/// Model, gait and scenario from `--params`, `--gait` and then `--preset FILE` on top.
+fn load_with_preset(
+    a: &args::Args,
+) -> Result<
+    (
+        aaubot_core::model::RobotModel,
+        aaubot_core::trajectory::GaitParams,
+        String,
+    ),
+    CliError,
+> {
+    let model = load(a)?;
+    let gait = load_gait(a.value("gait"))?;
+    let Some(path) = a.value("preset") else {
+        return Ok((model, gait, "walk".to_string()));
+    };
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Failed(format!("{path}: cannot read: {e}")))?;
+    let mut app = aaubot_viewer::app::App::new(model, gait);
+    app.load_preset(&text)
+        .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+    Ok((
+        app.model().clone(),
+        app.gait().clone(),
+        app.scenario().to_string(),
+    ))
+}
+
 fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     let a = parse("view", argv, VIEW_OPTS).map_err(CliError::Usage)?;
     no_positionals("view", &a, VIEW_OPTS)?;
@@ -1135,14 +1174,13 @@ fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
         Some(_) => Some(number(&a, "frames", 1.0, 1.0, 1e9)? as u64),
         None => None,
     };
-    let scenario = a.value("scenario").unwrap_or("walk");
+    let (model, gait, preset_scenario) = load_with_preset(&a)?;
+    let scenario = a.value("scenario").unwrap_or(preset_scenario.as_str());
     if !render::SCENARIOS.iter().any(|s| s.0 == scenario) {
         return Err(CliError::Usage(format!(
             "unknown scenario {scenario:?}; known: walk, stand"
         )));
     }
-    let model = load(&a)?;
-    let gait = load_gait(a.value("gait"))?;
     let mut app = aaubot_viewer::app::App::new(model, gait);
     app.set_scenario(scenario);
     let drawn = view::run_window(app, camera, frames).map_err(CliError::Failed)?;

@@ -383,3 +383,39 @@ fn render_writes_frames_a_contact_sheet_and_an_overlay() {
     assert_eq!(code, 1);
     assert!(err.contains("unknown scenario"), "{err}");
 }
+
+#[test]
+fn render_takes_a_preset_and_refuses_a_bad_one_by_name() {
+    let dir = scratch_dir("preset");
+    let good = dir.join("stand.json");
+    std::fs::write(&good, r#"{"scenario": "stand"}"#).unwrap();
+    let (code, out, err) = aaubot(&[
+        "render",
+        "--preset",
+        good.to_str().unwrap(),
+        "--seconds",
+        "0",
+        "--size",
+        "64x48",
+        "--json",
+        "--out",
+        dir.join("f").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    assert!(v["source"].as_str().unwrap().contains("standing"), "{v}");
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"{"gait": {"pelvis_height_min_m": -1}}"#).unwrap();
+    let (code, _, err) = aaubot(&[
+        "render",
+        "--preset",
+        bad.to_str().unwrap(),
+        "--out",
+        dir.join("g").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("bad.json") && err.contains("pelvis_height_min_m"),
+        "{err}"
+    );
+}

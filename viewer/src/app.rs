@@ -32,6 +32,19 @@ pub const SPEEDS: [f64; 9] = [
     8.0,
 ];
 
+/// What a preset file holds: the scenario and every parameter (any subset; the rest keep the
+/// app's current values).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Preset {
+    /// Scenario name (see [`SCENARIOS`]).
+    pub scenario: Option<String>,
+    /// Gait parameters (any subset of the fields, as `--gait` files).
+    pub gait: Option<serde_json::Value>,
+    /// Model parameters (as `aaubot model --json`'s `params`).
+    pub model: Option<serde_json::Value>,
+}
+
 /// The application state.
 pub struct App {
     model: RobotModel,
@@ -211,6 +224,73 @@ impl App {
             .map_err(|e| format!("{name} = {v}: {e}"))?;
         self.gait = gait;
         Ok(())
+    }
+
+    /// The current scenario and parameters as a preset (JSON).
+    pub fn preset_json(&self) -> String {
+        let preset = Preset {
+            scenario: Some(self.scenario.clone()),
+            gait: serde_json::to_value(&self.gait).ok(),
+            model: serde_json::to_value(self.model.params()).ok(),
+        };
+        serde_json::to_string_pretty(&preset).unwrap_or_default()
+    }
+
+    /// Loads a preset (see [`Preset`]). A bad preset (not JSON, an unknown field, an invalid
+    /// value, an unknown scenario) is refused with the reason, and the running state is untouched.
+    pub fn load_preset(&mut self, text: &str) -> Result<(), String> {
+        let result = self.try_load_preset(text);
+        match &result {
+            Ok(()) => {
+                self.message = None;
+                self.refresh_edits();
+                self.model_edits.clear();
+                self.reset();
+            }
+            Err(e) => {
+                self.playing = false;
+                self.message = Some(format!("preset refused: {e}"));
+            }
+        }
+        result
+    }
+
+    fn try_load_preset(&mut self, text: &str) -> Result<(), String> {
+        let preset: Preset =
+            serde_json::from_str(text).map_err(|e| format!("not a valid preset: {e}"))?;
+        let model = match preset.model {
+            None => self.model.clone(),
+            Some(v) => {
+                let mut params =
+                    serde_json::to_value(self.model.params()).map_err(|e| e.to_string())?;
+                merge(&mut params, v);
+                let params: aaubot_core::model::RobotParams =
+                    serde_json::from_value(params).map_err(|e| format!("model: {e}"))?;
+                RobotModel::new(params).map_err(|e| format!("model: {e}"))?
+            }
+        };
+        let gait = match preset.gait {
+            None => self.gait.clone(),
+            Some(v) => {
+                let mut g = serde_json::to_value(&self.gait).map_err(|e| e.to_string())?;
+                merge(&mut g, v);
+                let gait: GaitParams =
+                    serde_json::from_value(g).map_err(|e| format!("gait: {e}"))?;
+                gait.validate().map_err(|e| format!("gait: {e}"))?;
+                gait
+            }
+        };
+        let scenario = preset.scenario.unwrap_or_else(|| self.scenario.clone());
+        ScenarioRun::new(&scenario, &model, &gait)?;
+        self.model = model;
+        self.gait = gait;
+        self.scenario = scenario;
+        Ok(())
+    }
+
+    /// The scenario shown.
+    pub fn scenario(&self) -> &str {
+        &self.scenario
     }
 
     /// The robot model in use.
@@ -532,5 +612,22 @@ fn value_ui(
                 ui.label(format!("{key}: {other}"));
             }
         }
+    }
+}
+
+/// Overlays `patch` on `base`: objects merge key by key, anything else replaces.
+fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
+    match (base, patch) {
+        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(&k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
     }
 }

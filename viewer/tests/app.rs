@@ -139,3 +139,53 @@ fn model_parameters_are_edited_by_path_and_validated() {
     assert!(app.set_model_parameter("/no/such", "1").is_err());
     assert!(app.scene().is_some());
 }
+
+#[test]
+fn presets_round_trip_and_bad_ones_change_nothing() {
+    let mut app = App::default();
+    app.set_gait_parameter("pelvis_height_min_m", "0.82")
+        .unwrap();
+    let saved = app.preset_json();
+    let mut other = App::default();
+    other.load_preset(&saved).unwrap();
+    assert_eq!(other.gait(), app.gait());
+    assert_eq!(other.model().params(), app.model().params());
+    // A subset: only the scenario and one gait value.
+    other
+        .load_preset(r#"{"scenario": "stand", "gait": {"pelvis_y_factor": 0.8}}"#)
+        .unwrap();
+    assert_eq!(other.gait().pelvis_y_factor, 0.8);
+    assert_eq!(other.gait().pelvis_height_min_m, 0.82);
+    // Bad presets: refused with the reason, nothing changed, the run paused.
+    let before = (
+        other.gait().clone(),
+        other.model().params().clone(),
+        other.history_len(),
+    );
+    for (bad, why) in [
+        ("{", "not a valid preset"),
+        (r#"{"colour": 1}"#, "unknown field"),
+        (r#"{"gait": {"pelvis_height_min_m": -3}}"#, "gait"),
+        (r#"{"model": {"links": 5}}"#, "model"),
+        (r#"{"scenario": "moon"}"#, "unknown scenario"),
+    ] {
+        let e = other.load_preset(bad).unwrap_err();
+        assert!(e.contains(why), "{bad}: {e}");
+        assert!(
+            other
+                .message
+                .as_deref()
+                .unwrap_or("")
+                .contains("preset refused")
+        );
+        assert!(!other.playing);
+        assert_eq!(
+            (
+                other.gait().clone(),
+                other.model().params().clone(),
+                other.history_len()
+            ),
+            before
+        );
+    }
+}
