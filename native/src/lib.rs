@@ -1079,12 +1079,7 @@ fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
             usage(RENDER_OPTS)
         )));
     };
-    let camera_name = a.value("camera").unwrap_or("follow");
-    let camera = aaubot_viewer::CameraPreset::parse(camera_name).ok_or_else(|| {
-        CliError::Usage(format!(
-            "--camera must be front, side, top or follow, got {camera_name:?}"
-        ))
-    })?;
+    let camera = camera_arg(&a)?;
     let size = a.value("size").unwrap_or("1280x720");
     let (width, height) = size
         .split_once('x')
@@ -1133,6 +1128,16 @@ fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     Ok(())
 }
 
+/// `--camera front|side|top|follow` (default follow).
+fn camera_arg(a: &args::Args) -> Result<aaubot_viewer::CameraPreset, CliError> {
+    let name = a.value("camera").unwrap_or("follow");
+    aaubot_viewer::CameraPreset::parse(name).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--camera must be front, side, top or follow, got {name:?}"
+        ))
+    })
+}
+
 /// Model, gait and scenario from `--params`, `--gait` and then `--preset FILE` on top.
 fn load_with_preset(
     a: &args::Args,
@@ -1164,12 +1169,7 @@ fn load_with_preset(
 fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     let a = parse("view", argv, VIEW_OPTS).map_err(CliError::Usage)?;
     no_positionals("view", &a, VIEW_OPTS)?;
-    let camera_name = a.value("camera").unwrap_or("follow");
-    let camera = aaubot_viewer::CameraPreset::parse(camera_name).ok_or_else(|| {
-        CliError::Usage(format!(
-            "--camera must be front, side, top or follow, got {camera_name:?}"
-        ))
-    })?;
+    let camera = camera_arg(&a)?;
     let frames = match a.value("frames") {
         Some(_) => Some(number(&a, "frames", 1.0, 1.0, 1e9)? as u64),
         None => None,
