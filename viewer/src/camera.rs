@@ -66,8 +66,13 @@ impl OrbitCamera {
     /// The preset around the robot of `scene`: looking at the middle of its boxes from far
     /// enough that the whole robot (and a margin) fits the vertical field of view.
     pub fn preset(preset: CameraPreset, scene: &Scene) -> Self {
-        let (lo, hi) = scene.bounds();
+        let (mut lo, mut hi) = scene.bounds();
         let p = scene.pelvis_m;
+        if !(lo.is_finite() && hi.is_finite()) {
+            // No links (an empty scene): frame a robot-sized region around the pelvis.
+            lo = p - aaubot_core::DVec3::new(0.3, 0.3, 0.9);
+            hi = p + aaubot_core::DVec3::new(0.3, 0.3, 0.9);
+        }
         let (bottom, top) = (scene.ground_z_m.min(lo.z), hi.z.max(p.z + 0.5));
         let target = Vec3::new(p.x as f32, p.y as f32, (0.5 * (bottom + top)) as f32);
         let height = (top - bottom).max((hi - lo).truncate().length()) as f32;

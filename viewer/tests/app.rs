@@ -189,3 +189,23 @@ fn presets_round_trip_and_bad_ones_change_nothing() {
         );
     }
 }
+
+#[test]
+fn cameras_frame_an_empty_scene_sensibly() {
+    use aaubot_core::scene::Scene;
+    use aaubot_viewer::{CameraPreset, OrbitCamera};
+    let empty = Scene::default();
+    for preset in [
+        CameraPreset::Front,
+        CameraPreset::Side,
+        CameraPreset::Top,
+        CameraPreset::Follow,
+    ] {
+        let cam = OrbitCamera::preset(preset, &empty);
+        assert!(
+            cam.distance_m.is_finite() && cam.distance_m > 0.5 && cam.distance_m < 10.0,
+            "{preset:?}: {cam:?}"
+        );
+        assert!(cam.view().view_projection(1.5).is_finite());
+    }
+}
