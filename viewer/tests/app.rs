@@ -209,3 +209,22 @@ fn cameras_frame_an_empty_scene_sensibly() {
         assert!(cam.view().view_projection(1.5).is_finite());
     }
 }
+
+#[test]
+fn the_speed_slider_changes_the_playback_speed() {
+    let mut h = harness();
+    h.run_steps(2);
+    assert_eq!(h.state().speed, 1.0);
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "Speed")
+        .focus();
+    h.run_steps(1);
+    h.key_press(egui::Key::ArrowRight);
+    h.run_steps(2);
+    assert_eq!(h.state().speed, 2.0, "one notch up from 1x is 2x");
+    h.get_by_role_and_label(egui::accesskit::Role::Slider, "Speed")
+        .focus();
+    h.run_steps(1);
+    h.key_press(egui::Key::ArrowLeft);
+    h.run_steps(2);
+    assert_eq!(h.state().speed, 1.0, "and one notch down is 1x again");
+}
