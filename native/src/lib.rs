@@ -1189,51 +1189,14 @@ fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    use aaubot_core::scene::Scene;
     let a = parse("scene", argv, SCENE_OPTS).map_err(CliError::Usage)?;
     no_positionals("scene", &a, SCENE_OPTS)?;
     let model = load(&a)?;
     let t = number(&a, "t", 0.0, 0.0, 3600.0)?;
-    let (scene, what) = match a.value("source").unwrap_or("trajectory") {
-        "trajectory" => {
-            let gait = load_gait(a.value("gait"))?;
-            let plan = aaubot_core::trajectory::GaitPlan::new(&model, &gait)
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            let mut kin = aaubot_core::kinematics::KinematicsData::default();
-            // Limits are not checked here (a huge negative margin): the scene shows the posture
-            // even where the gait is invalid; `aaubot trajectory` gives the verdict.
-            if let Err(i) = plan.sample(t, -1e9, &mut kin) {
-                if !matches!(i.reason, aaubot_core::trajectory::InvalidReason::Margin(_)) {
-                    return Err(CliError::Failed(format!(
-                        "no posture at t = {t:.2} s: {}",
-                        i.reason
-                    )));
-                }
-            }
-            let sole = model.params().foot.sole_z_m;
-            let scene = Scene::from_kinematics(&model, &kin, t, sole)
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            (
-                scene,
-                "planned trajectory, replayed kinematically (no dynamics)",
-            )
-        }
-        "stand" => {
-            use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings};
-            let mut plant = Plant::new(&model, PlantSettings::default())
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            let mut s = plant.standing(&[0.0; aaubot_core::model::NUM_JOINTS]);
-            let reference = s.q;
-            let mut last = PlantOutputs::default();
-            let steps = (t / plant.settings().dt_s).round() as usize;
-            for _ in 0..steps.max(1) {
-                let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
-                last = plant.step(&mut s, &i);
-            }
-            let scene = Scene::from_plant(&plant, &s, &last)
-                .map_err(|e| CliError::Failed(e.to_string()))?;
-            (scene, "simulated plant, joints held")
-        }
+    // `trajectory` is the render scenario `walk` (the planned gait replayed kinematically).
+    let scenario = match a.value("source").unwrap_or("trajectory") {
+        "trajectory" => "walk",
+        "stand" => "stand",
         other => {
             return Err(CliError::Usage(format!(
                 "--source must be trajectory or stand, got {other:?}\n{}",
@@ -1241,6 +1204,10 @@ fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             )));
         }
     };
+    let gait = load_gait(a.value("gait"))?;
+    let mut run = render::ScenarioRun::new(scenario, &model, &gait).map_err(CliError::Failed)?;
+    let scene = run.scene_at(t).map_err(CliError::Failed)?;
+    let what = run.describe();
     if let Some(path) = a.value("png") {
         let caption = format!("t = {:.2} s, {what}", scene.time_s);
         sketch::sketch(&scene, 400, &caption)

@@ -10,7 +10,8 @@ use aaubot_core::{DVec3, ik::PostureIk};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 
-fn v3(v: DVec3) -> Value {
+/// A vector as a JSON array [x, y, z].
+pub(crate) fn v3(v: DVec3) -> Value {
     json!([v.x, v.y, v.z])
 }
 

@@ -3,16 +3,13 @@
 //! the scene data and needs no GPU; the shaded pictures come from the wgpu renderer.
 
 use crate::plot::{Canvas, Rgb, colors};
+use crate::report::v3;
 use aaubot_core::DVec3;
 use aaubot_core::scene::{MarkerKind, SUPPORT_RGB, Scene};
 use serde_json::{Value, json};
 
 fn rgb8(c: [f32; 3]) -> Rgb {
     c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
-}
-
-fn v3(p: DVec3) -> Value {
-    json!([p.x, p.y, p.z])
 }
 
 /// The scene as JSON (every field of [`Scene`], SI units, world frame).

@@ -110,7 +110,7 @@ impl App {
     /// Shows the scenario at time `t` (snapped to the recording's [`RECORD_DT_S`]), computing
     /// the scenes up to it; `None` when the scenario stopped before (the message says why).
     pub fn seek(&mut self, t: f64) -> Option<&Scene> {
-        let target = libm_round(t.max(0.0) / RECORD_DT_S);
+        let target = record_index(t);
         while self.history.len() <= target && self.run.is_some() {
             self.record_next();
         }
@@ -547,8 +547,14 @@ pub fn stability_margin_m(scene: &Scene) -> f64 {
     }
 }
 
-fn libm_round(x: f64) -> usize {
-    if x.is_finite() { x.round() as usize } else { 0 }
+/// Index of the recorded scene nearest to time `t` (0 for negative or non-finite times).
+fn record_index(t: f64) -> usize {
+    let k = t / RECORD_DT_S;
+    if k.is_finite() && k > 0.0 {
+        k.round() as usize
+    } else {
+        0
+    }
 }
 
 /// `x` with at most 9 decimals and no trailing zeros (0.06999999999999999 shows as 0.07).

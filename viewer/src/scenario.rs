@@ -102,7 +102,8 @@ impl ScenarioRun {
             }
             ScenarioRun::Stand { plant, state, last } => {
                 let reference = [0.0; NUM_JOINTS];
-                while state.time_s < t - 0.5 * plant.settings().dt_s {
+                // At least one step: the contact forces (and their CoP) come from a step.
+                while state.time_s == 0.0 || state.time_s < t - 0.5 * plant.settings().dt_s {
                     let i = plant.hold_currents(state, &reference, 2.0, 0.01);
                     **last = plant.step(state, &i);
                     if let Some(f) = plant.fall(state) {

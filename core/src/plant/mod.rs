@@ -330,12 +330,10 @@ impl Plant {
             anchors: [None; CORNERS],
         };
         // Corners that start on the ground are anchored where they are.
-        let placed = self.place(&s);
-        for c in 0..CORNERS {
-            let (link, zp) = self.corners[c];
-            let p = placed.point_on_link(&self.model, link, zp);
+        let points = self.contact_points(&self.place(&s));
+        for (anchor, p) in s.anchors.iter_mut().zip(points) {
             if p.z <= 1e-6 {
-                s.anchors[c] = Some((p.x, p.y));
+                *anchor = Some((p.x, p.y));
             }
         }
         s
