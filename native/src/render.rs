@@ -114,6 +114,7 @@ pub fn render_frames(
     let mut app = job.overlay.then(|| {
         let mut app = aaubot_viewer::app::App::new(model.clone(), gait.clone());
         app.set_scenario(job.scenario);
+        app.set_camera(job.camera);
         app
     });
     let ctx = egui::Context::default();
@@ -136,7 +137,7 @@ pub fn render_frames(
         let cam = aaubot_viewer::OrbitCamera::preset(job.camera, &scene).view();
         let started = std::time::Instant::now();
         let rgba = match app.as_mut() {
-            Some(app) => off.render_with_overlay(&scene, &cam, &ctx, &mut |ui| app.ui(ui, 0.0)),
+            Some(app) => off.render_app(app, &ctx),
             None => off.render(&scene, &cam),
         }
         .map_err(|e| e.to_string())?;

@@ -1,11 +1,10 @@
-//! `aaubot view`: the app in a desktop window (winit + wgpu + egui). The 3-D view fills the
-//! window, following the pelvis; the app's panels float over it, as in `aaubot render --overlay`.
-//! Needs a display (X11 or Wayland); without one it says so and exits.
+//! `aaubot view`: the app in a desktop window (winit + wgpu + egui), laid out by `App::show`:
+//! controls on the right, the 3-D view (rendered by `Viewport3d` into a texture egui shows) in
+//! the middle. Needs a display (X11 or Wayland); without one it says so and exits.
 
 use aaubot_viewer::app::App;
 use aaubot_viewer::offscreen::paint_egui;
-use aaubot_viewer::renderer::{DEPTH_FORMAT, SceneRenderer};
-use aaubot_viewer::{CameraPreset, OrbitCamera};
+use aaubot_viewer::{CameraPreset, Viewport3d};
 use std::sync::Arc;
 use std::time::Instant;
 use winit::application::ApplicationHandler;
@@ -19,40 +18,19 @@ struct Gfx {
     device: wgpu::Device,
     queue: wgpu::Queue,
     config: wgpu::SurfaceConfiguration,
-    scene: SceneRenderer,
+    viewport: Viewport3d,
     egui_renderer: egui_wgpu::Renderer,
     egui_state: egui_winit::State,
-    depth: wgpu::TextureView,
 }
 
 struct Viewer {
     app: App,
     ctx: egui::Context,
-    camera: CameraPreset,
     gfx: Option<Gfx>,
     last: Instant,
     frames: u64,
     exit_after: Option<u64>,
     error: Option<String>,
-}
-
-fn depth_view(device: &wgpu::Device, width: u32, height: u32) -> wgpu::TextureView {
-    device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: Some("window depth"),
-            size: wgpu::Extent3d {
-                width: width.max(1),
-                height: height.max(1),
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&Default::default())
 }
 
 impl Viewer {
@@ -84,7 +62,7 @@ impl Viewer {
             .get_default_config(&adapter, size.width.max(1), size.height.max(1))
             .ok_or("the window surface is not supported by the adapter")?;
         surface.configure(&device, &config);
-        let scene = SceneRenderer::new(&device, config.format, 1);
+        let viewport = Viewport3d::new(&device);
         let egui_renderer = egui_wgpu::Renderer::new(&device, config.format, Default::default());
         let egui_state = egui_winit::State::new(
             self.ctx.clone(),
@@ -94,17 +72,15 @@ impl Viewer {
             None,
             Some(device.limits().max_texture_dimension_2d as usize),
         );
-        let depth = depth_view(&device, config.width, config.height);
         Ok(Gfx {
             window,
             surface,
             device,
             queue,
             config,
-            scene,
+            viewport,
             egui_renderer,
             egui_state,
-            depth,
         })
     }
 
@@ -116,12 +92,7 @@ impl Viewer {
         self.last = Instant::now();
         let input = g.egui_state.take_egui_input(&g.window);
         let app = &mut self.app;
-        let full = self.ctx.run_ui(input, |root| {
-            egui::Frame::window(root.style()).show(root, |panel| {
-                panel.set_max_width(560.0);
-                app.ui(panel, dt);
-            });
-        });
+        let full = self.ctx.run_ui(input, |root| app.show(root, dt));
         g.egui_state
             .handle_platform_output(&g.window, full.platform_output.clone());
         let frame = match g.surface.get_current_texture() {
@@ -135,11 +106,18 @@ impl Viewer {
         };
         let view = frame.texture.create_view(&Default::default());
         let mut encoder = g.device.create_command_encoder(&Default::default());
-        if let Some(scene) = self.app.scene() {
-            let camera = OrbitCamera::preset(self.camera, scene).view();
-            let aspect = g.config.width as f32 / g.config.height.max(1) as f32;
-            g.scene.prepare(&g.device, &g.queue, scene, &camera, aspect);
-            g.scene.render(&mut encoder, &view, None, &g.depth);
+        // The view's texture is sampled when egui paints below, so rendering it now shows
+        // this frame's scene (at the size the view had in this frame's layout).
+        if let (Some(scene), Some(camera)) = (self.app.scene(), self.app.camera_view()) {
+            let id = g.viewport.paint(
+                &g.device,
+                &g.queue,
+                &mut g.egui_renderer,
+                scene,
+                &camera,
+                self.app.view_request(),
+            );
+            self.app.set_view_texture(Some(id));
         }
         paint_egui(
             &mut g.egui_renderer,
@@ -187,7 +165,6 @@ impl ApplicationHandler for Viewer {
                     g.config.width = size.width.max(1);
                     g.config.height = size.height.max(1);
                     g.surface.configure(&g.device, &g.config);
-                    g.depth = depth_view(&g.device, g.config.width, g.config.height);
                 }
             }
             WindowEvent::RedrawRequested => self.redraw(event_loop),
@@ -204,14 +181,18 @@ impl ApplicationHandler for Viewer {
 
 /// Opens the window on `app` and runs until it is closed (or after `exit_after` frames, for
 /// smoke tests). Returns the number of frames drawn.
-pub fn run_window(app: App, camera: CameraPreset, exit_after: Option<u64>) -> Result<u64, String> {
+pub fn run_window(
+    mut app: App,
+    camera: CameraPreset,
+    exit_after: Option<u64>,
+) -> Result<u64, String> {
+    app.set_camera(camera);
     let event_loop = EventLoop::new().map_err(|e| {
         format!("cannot open a window ({e}); `aaubot view` needs a display: use `aaubot render` without one")
     })?;
     let mut viewer = Viewer {
         app,
         ctx: egui::Context::default(),
-        camera,
         gfx: None,
         last: Instant::now(),
         frames: 0,

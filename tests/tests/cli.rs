@@ -303,7 +303,7 @@ fn render_writes_frames_a_contact_sheet_and_an_overlay() {
         let bytes = std::fs::read(plain.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert_eq!(&bytes[1..4], b"PNG", "{f}");
     }
-    // The overlay draws the app's panels over the top-left of the picture.
+    // The overlay draws the whole app as its window shows it.
     let over = dir.join("overlay");
     let (code, _, err) = aaubot(&[
         "render",
@@ -355,10 +355,19 @@ fn render_writes_frames_a_contact_sheet_and_an_overlay() {
         }
         n as f64 / ((x1 - x0) * (y1 - y0)) as f64
     };
-    assert!(changed(0, 100, 0, 60) > 0.5, "panel area unchanged");
+    // The app's layout: controls on the right (dark panel over what was sky), the 3-D view on
+    // the left with the robot in it (right-leg green or left-leg blue pixels).
+    assert!(changed(700, 800, 0, 60) > 0.5, "panel area unchanged");
+    let robot_pixels = (0..480)
+        .flat_map(|y| (0..400).map(move |x| 4 * (y * 800 + x)))
+        .filter(|&i| {
+            let (r, g, b) = (i32::from(a[i]), i32::from(a[i + 1]), i32::from(a[i + 2]));
+            (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
+        })
+        .count();
     assert!(
-        changed(760, 800, 440, 480) < 0.01,
-        "the overlay spilled over the whole frame"
+        robot_pixels > 500,
+        "the 3-D view shows the robot ({robot_pixels} leg-coloured pixels)"
     );
     // Bad input: usage errors that say what was wrong.
     for (args, what) in [

@@ -1,9 +1,13 @@
 //! The egui application shared by the desktop window and the web page: playback of a scenario
 //! over a recorded history, the gait parameter panel (generated from the parameter struct) and
-//! live plots. Rendering the 3-D view is the renderer's job; the app only holds the scenes.
+//! live plots, the preset editor, and the 3-D view. [`App::show`] lays the window out: controls
+//! on the right, the 3-D view in the middle. The view is an image whose texture the host renders
+//! (with [`crate::viewport::Viewport3d`]) at the size the app asks for ([`App::view_request`]),
+//! from the camera the app chooses ([`App::camera_view`]); dragging orbits, scrolling zooms.
 //!
 //! Keyboard: Space play/pause, Right arrow one step, R reset (see [`SHORTCUTS`]).
 
+use crate::camera::{CameraPreset, CameraView, OrbitCamera};
 use crate::scenario::{SCENARIOS, ScenarioRun};
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::{MarkerKind, Scene};
@@ -67,7 +71,37 @@ pub struct App {
     edits: Vec<(String, String)>,
     /// Text of each model parameter being edited, by JSON pointer (`/links/17/mass_kg`).
     model_edits: std::collections::BTreeMap<String, String>,
+    /// The preset editor's text.
+    preset_text: String,
+    /// The 3-D view.
+    view: View3d,
 }
+
+/// The 3-D view's camera (a preset plus the user's orbit on top of it) and its texture.
+#[derive(Clone, Debug)]
+struct View3d {
+    preset: CameraPreset,
+    /// Orbit added by dragging [rad].
+    d_azimuth_rad: f32,
+    d_elevation_rad: f32,
+    /// Distance factor from scrolling (1 = the preset's framing).
+    zoom: f32,
+    /// The texture the host renders the view into, once it has one.
+    texture: Option<egui::TextureId>,
+    /// Pixel size the view occupied in the last frame.
+    wanted_px: [u32; 2],
+}
+
+/// Camera presets offered above the 3-D view.
+const CAMERAS: [(CameraPreset, &str); 4] = [
+    (CameraPreset::Follow, "Follow"),
+    (CameraPreset::Front, "Front"),
+    (CameraPreset::Side, "Side"),
+    (CameraPreset::Top, "Top"),
+];
+
+/// Orbit per dragged pixel [rad].
+const ORBIT_RAD_PER_PX: f32 = 0.008;
 
 impl Default for App {
     fn default() -> Self {
@@ -91,6 +125,15 @@ impl App {
             message: None,
             edits: Vec::new(),
             model_edits: Default::default(),
+            preset_text: String::new(),
+            view: View3d {
+                preset: CameraPreset::Follow,
+                d_azimuth_rad: 0.0,
+                d_elevation_rad: 0.0,
+                zoom: 1.0,
+                texture: None,
+                wanted_px: [960, 720],
+            },
         };
         app.refresh_edits();
         app.reset();
@@ -395,6 +438,114 @@ impl App {
 
     /// Draws the app into `ui` and handles its input; `wall_dt_s` is the time since the last
     /// frame.
+    /// Chooses a camera preset and forgets the user's orbit.
+    pub fn set_camera(&mut self, preset: CameraPreset) {
+        self.view.preset = preset;
+        self.view.d_azimuth_rad = 0.0;
+        self.view.d_elevation_rad = 0.0;
+        self.view.zoom = 1.0;
+    }
+
+    /// The camera of the 3-D view for the scene shown (none before the first scene).
+    pub fn camera_view(&self) -> Option<CameraView> {
+        let scene = self.scene()?;
+        let mut orbit = OrbitCamera::preset(self.view.preset, scene);
+        orbit.azimuth_rad += self.view.d_azimuth_rad;
+        orbit.elevation_rad = (orbit.elevation_rad + self.view.d_elevation_rad).clamp(-0.2, 1.5);
+        orbit.distance_m *= self.view.zoom;
+        Some(orbit.view())
+    }
+
+    /// Orbits the view by a pointer drag of `drag_px` and zooms by `scroll_px` of wheel
+    /// (positive: closer).
+    pub fn orbit(&mut self, drag_px: egui::Vec2, scroll_px: f32) {
+        if !(drag_px.is_finite() && scroll_px.is_finite()) {
+            return;
+        }
+        self.view.d_azimuth_rad -= drag_px.x * ORBIT_RAD_PER_PX;
+        self.view.d_elevation_rad += drag_px.y * ORBIT_RAD_PER_PX;
+        self.view.zoom = (self.view.zoom * (-scroll_px * 0.002).exp()).clamp(0.2, 5.0);
+    }
+
+    /// Pixel size the 3-D view wants its texture to have (what it occupied last frame).
+    pub fn view_request(&self) -> [u32; 2] {
+        self.view.wanted_px
+    }
+
+    /// Hands the app the texture the host renders the 3-D view into (`None`: no renderer, the
+    /// view says so instead).
+    pub fn set_view_texture(&mut self, texture: Option<egui::TextureId>) {
+        self.view.texture = texture;
+    }
+
+    /// The whole window (`root`, from `Context::run_ui`): controls on the right, the 3-D view
+    /// filling the rest.
+    pub fn show(&mut self, root: &mut egui::Ui, wall_dt_s: f64) {
+        // The controls take at most 560 points and never more than 45 % of a small window.
+        let controls = (0.45 * root.available_width()).min(560.0);
+        egui::Panel::right("controls")
+            .resizable(true)
+            .default_size(controls)
+            .show(root, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.ui(ui, wall_dt_s));
+            });
+        egui::CentralPanel::no_frame().show(root, |ui| self.view_3d(ui));
+    }
+
+    fn view_3d(&mut self, ui: &mut egui::Ui) {
+        let size = ui.available_size();
+        let ppp = ui.ctx().pixels_per_point();
+        self.view.wanted_px = [
+            (size.x * ppp).round().max(1.0) as u32,
+            (size.y * ppp).round().max(1.0) as u32,
+        ];
+        let rect = ui.max_rect();
+        let response = match self.view.texture {
+            Some(id) => ui.put(
+                rect,
+                egui::Image::new((id, size)).sense(egui::Sense::click_and_drag()),
+            ),
+            None => ui.put(
+                rect,
+                egui::Label::new("3-D view: no graphics renderer in this host")
+                    .sense(egui::Sense::click_and_drag()),
+            ),
+        };
+        if response.dragged() {
+            self.orbit(response.drag_delta(), 0.0);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.orbit(egui::Vec2::ZERO, scroll);
+            }
+        }
+        // Camera presets over the view's top-left corner.
+        let bar =
+            egui::Rect::from_min_size(rect.min + egui::vec2(8.0, 8.0), egui::vec2(360.0, 24.0));
+        ui.scope_builder(egui::UiBuilder::new().max_rect(bar), |ui| {
+            // A dark backing keeps the labels readable over the light sky.
+            egui::Frame::NONE
+                .fill(egui::Color32::from_black_alpha(170))
+                .corner_radius(4.0)
+                .inner_margin(4.0)
+                .show(ui, |ui| {
+                    ui.horizontal(|ui| {
+                        ui.colored_label(egui::Color32::WHITE, "Camera");
+                        for (preset, name) in CAMERAS {
+                            if ui
+                                .selectable_label(self.view.preset == preset, name)
+                                .clicked()
+                            {
+                                self.set_camera(preset);
+                            }
+                        }
+                    });
+                });
+        });
+    }
+
+    /// The panels (playback, parameters, plots, presets, shortcuts) into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui, wall_dt_s: f64) {
         self.shortcuts(ui);
         self.advance(wall_dt_s);
@@ -408,6 +559,7 @@ impl App {
             self.plots(&mut cols[1]);
         });
         self.model_panel(ui);
+        self.preset_panel(ui);
         ui.separator();
         ui.collapsing("Keyboard shortcuts", |ui| {
             for (k, what) in SHORTCUTS {
@@ -476,6 +628,66 @@ impl App {
                 self.cursor = c;
             }
         }
+    }
+
+    /// Save and load the whole configuration as JSON: copy it out, paste one in (a bad one is
+    /// refused with the field named, the running configuration untouched), and on the desktop
+    /// read or write a file.
+    fn preset_panel(&mut self, ui: &mut egui::Ui) {
+        ui.collapsing("Preset (JSON)", |ui| {
+            ui.horizontal(|ui| {
+                if ui.button("Show current").clicked() {
+                    self.preset_text = self.preset_json();
+                }
+                if ui.button("Apply preset").clicked() {
+                    let text = self.preset_text.clone();
+                    if self.load_preset(&text).is_ok() {
+                        self.message = Some("preset applied".into());
+                    }
+                }
+            });
+            #[cfg(not(target_arch = "wasm32"))]
+            self.preset_file_buttons(ui);
+            // Its own scroll area: a whole preset is hundreds of lines, which would otherwise
+            // push the buttons out of the panel.
+            egui::ScrollArea::vertical()
+                .id_salt("preset text")
+                .max_height(220.0)
+                .show(ui, |ui| {
+                    ui.add(
+                        egui::TextEdit::multiline(&mut self.preset_text)
+                            .code_editor()
+                            .desired_rows(6)
+                            .desired_width(f32::INFINITY)
+                            .hint_text("paste a preset here, then Apply"),
+                    );
+                });
+        });
+    }
+
+    /// Save / Load of `aaubot-preset.json` in the working directory (desktop only).
+    #[cfg(not(target_arch = "wasm32"))]
+    fn preset_file_buttons(&mut self, ui: &mut egui::Ui) {
+        const FILE: &str = "aaubot-preset.json";
+        ui.horizontal(|ui| {
+            if ui.button(format!("Save to {FILE}")).clicked() {
+                self.message = Some(match std::fs::write(FILE, self.preset_json()) {
+                    Ok(()) => format!("saved {FILE}"),
+                    Err(e) => format!("could not write {FILE}: {e}"),
+                });
+            }
+            if ui.button(format!("Load {FILE}")).clicked() {
+                match std::fs::read_to_string(FILE) {
+                    Ok(text) => {
+                        if self.load_preset(&text).is_ok() {
+                            self.preset_text = text;
+                            self.message = Some(format!("loaded {FILE}"));
+                        }
+                    }
+                    Err(e) => self.message = Some(format!("could not read {FILE}: {e}")),
+                }
+            }
+        });
     }
 
     fn parameter_panel(&mut self, ui: &mut egui::Ui) {

@@ -8,7 +8,9 @@ pub mod camera;
 pub mod offscreen;
 pub mod renderer;
 pub mod scenario;
+pub mod viewport;
 
 pub use camera::{CameraPreset, CameraView, OrbitCamera};
 pub use offscreen::{Offscreen, RenderError};
 pub use renderer::SceneRenderer;
+pub use viewport::Viewport3d;

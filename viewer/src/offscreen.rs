@@ -1,8 +1,10 @@
 //! Offscreen rendering with no window and no display: frames into a texture, read back as RGBA.
 //! Without a GPU, wgpu picks Mesa's CPU drivers (lavapipe for Vulkan, llvmpipe for GL).
 
+use crate::app::App;
 use crate::camera::CameraView;
 use crate::renderer::{DEPTH_FORMAT, SceneRenderer};
+use crate::viewport::Viewport3d;
 use aaubot_core::scene::Scene;
 
 /// Colour format of offscreen frames (sRGB-encoded 8-bit RGBA, what PNG files hold).
@@ -52,9 +54,6 @@ impl std::fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
-/// egui panels to draw over a frame: the context and the function that draws them.
-type Overlay<'a> = (&'a egui::Context, &'a mut dyn FnMut(&mut egui::Ui));
-
 /// A device, the renderer and offscreen targets of one size.
 pub struct Offscreen {
     device: wgpu::Device,
@@ -72,6 +71,8 @@ pub struct Offscreen {
     last_cpu_s: f64,
     /// egui's renderer for overlays, created on first use.
     egui: Option<egui_wgpu::Renderer>,
+    /// The app's 3-D view for [`Offscreen::render_app`], created on first use.
+    viewport: Option<Viewport3d>,
 }
 
 impl Offscreen {
@@ -162,6 +163,7 @@ impl Offscreen {
             padded_row,
             last_cpu_s: 0.0,
             egui: None,
+            viewport: None,
         })
     }
 
@@ -183,27 +185,10 @@ impl Offscreen {
 
     /// Renders `scene` from `camera`; returns tightly packed sRGB RGBA rows, top row first.
     pub fn render(&mut self, scene: &Scene, camera: &CameraView) -> Result<Vec<u8>, RenderError> {
-        self.render_frame(scene, camera, None)
+        self.render_frame(scene, camera)
     }
 
-    /// [`Offscreen::render`] with egui panels drawn over the 3-D view: `ui` draws into a window
-    /// frame at the top left (the app's panels, for `aaubot render --overlay`).
-    pub fn render_with_overlay(
-        &mut self,
-        scene: &Scene,
-        camera: &CameraView,
-        ctx: &egui::Context,
-        ui: &mut dyn FnMut(&mut egui::Ui),
-    ) -> Result<Vec<u8>, RenderError> {
-        self.render_frame(scene, camera, Some((ctx, ui)))
-    }
-
-    fn render_frame(
-        &mut self,
-        scene: &Scene,
-        camera: &CameraView,
-        overlay: Option<Overlay<'_>>,
-    ) -> Result<Vec<u8>, RenderError> {
+    fn render_frame(&mut self, scene: &Scene, camera: &CameraView) -> Result<Vec<u8>, RenderError> {
         let cpu = std::time::Instant::now();
         let aspect = self.width as f32 / self.height as f32;
         self.renderer
@@ -215,9 +200,12 @@ impl Offscreen {
             Some(&self.color_view),
             &self.depth,
         );
-        if let Some((ctx, ui)) = overlay {
-            self.draw_egui(&mut encoder, ctx, ui);
-        }
+        self.last_cpu_s = cpu.elapsed().as_secs_f64();
+        self.finish(encoder)
+    }
+
+    /// Copies the resolved frame out, submits `encoder` and reads the pixels back.
+    fn finish(&mut self, mut encoder: wgpu::CommandEncoder) -> Result<Vec<u8>, RenderError> {
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
                 texture: &self.color,
@@ -239,43 +227,62 @@ impl Offscreen {
                 depth_or_array_layers: 1,
             },
         );
-        let commands = encoder.finish();
-        self.last_cpu_s = cpu.elapsed().as_secs_f64();
-        self.queue.submit([commands]);
+        self.queue.submit([encoder.finish()]);
         self.read_back()
     }
 
-    /// Runs one egui pass of `ui` and paints it over the resolved frame.
-    fn draw_egui(
+    /// The whole app as its window shows it ([`App::show`]: controls on the right, the 3-D view
+    /// in the middle, from the app's own camera), for `aaubot render --overlay`.
+    pub fn render_app(
         &mut self,
-        encoder: &mut wgpu::CommandEncoder,
+        app: &mut App,
         ctx: &egui::Context,
-        ui: &mut dyn FnMut(&mut egui::Ui),
-    ) {
+    ) -> Result<Vec<u8>, RenderError> {
+        let cpu = std::time::Instant::now();
+        let egui_renderer = self.egui.get_or_insert_with(|| {
+            egui_wgpu::Renderer::new(&self.device, FRAME_FORMAT, Default::default())
+        });
+        let viewport = self
+            .viewport
+            .get_or_insert_with(|| Viewport3d::new(&self.device));
+        let (device, queue) = (&self.device, &self.queue);
+        let mut paint_view = |app: &mut App| {
+            if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
+                let id = viewport.paint(
+                    device,
+                    queue,
+                    egui_renderer,
+                    scene,
+                    &camera,
+                    app.view_request(),
+                );
+                app.set_view_texture(Some(id));
+            }
+        };
+        // The first frame needs a texture to lay out; later ones repaint it at the size the
+        // layout asked for, before egui samples it.
+        paint_view(app);
         let size = egui::vec2(self.width as f32, self.height as f32);
         let input = egui::RawInput {
             screen_rect: Some(egui::Rect::from_min_size(egui::Pos2::ZERO, size)),
             ..Default::default()
         };
-        let full = ctx.run_ui(input, |root| {
-            egui::Frame::window(root.style()).show(root, |panel| {
-                panel.set_max_width(0.45 * size.x);
-                ui(panel);
-            });
-        });
-        let egui_renderer = self.egui.get_or_insert_with(|| {
-            egui_wgpu::Renderer::new(&self.device, FRAME_FORMAT, Default::default())
-        });
+        let full = ctx.run_ui(input, |root| app.show(root, 0.0));
+        paint_view(app);
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        clear(&mut encoder, &self.color_view);
         paint_egui(
             egui_renderer,
             &self.device,
             &self.queue,
-            encoder,
+            &mut encoder,
             &self.color_view,
             ctx,
             full,
             [self.width, self.height],
         );
+        self.last_cpu_s = cpu.elapsed().as_secs_f64();
+        self.finish(encoder)
     }
 
     fn read_back(&mut self) -> Result<Vec<u8>, RenderError> {
@@ -353,4 +360,24 @@ pub fn paint_egui(
     for id in textures.free.drain() {
         egui_renderer.free_texture(&id);
     }
+}
+
+/// Clears `target` to the sky colour (the app's panels do not cover every pixel).
+fn clear(encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("clear"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: target,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(crate::renderer::SKY),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
 }

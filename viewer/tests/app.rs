@@ -228,3 +228,106 @@ fn the_speed_slider_changes_the_playback_speed() {
     h.run_steps(2);
     assert_eq!(h.state().speed, 1.0, "and one notch down is 1x again");
 }
+
+fn window_harness() -> Harness<'static, App> {
+    Harness::builder()
+        .with_size(egui::vec2(1280.0, 720.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui, 1.0 / 60.0), App::default())
+}
+
+#[test]
+fn the_window_layout_gives_the_3d_view_the_space_left_of_the_controls() {
+    let mut h = window_harness();
+    h.run_steps(3);
+    // Without a renderer the view says so instead of showing a blank image.
+    h.get_by_label("3-D view: no graphics renderer in this host");
+    let [w, hgt] = h.state().view_request();
+    assert!(
+        (500..=800).contains(&w) && (650..=720).contains(&hgt),
+        "the view is asked at the size it occupies left of a 560-point panel: {w}x{hgt}"
+    );
+    // The playback bar is in the same window.
+    h.get_by_label("Play");
+}
+
+#[test]
+fn camera_presets_and_dragging_move_the_eye() {
+    let mut h = window_harness();
+    h.run_steps(2);
+    let follow = h.state().camera_view().expect("a scene to look at");
+    h.get_by_label("Side").click();
+    h.run_steps(2);
+    let side = h.state().camera_view().unwrap();
+    assert!(
+        (side.eye - follow.eye).length() > 0.5,
+        "choosing Side moves the eye"
+    );
+    // The Side preset looks from -y: the eye's y is well below the target's.
+    assert!(side.eye.y < side.target.y - 1.0, "{side:?}");
+    let app = h.state_mut();
+    let target = side.target;
+    let distance = (side.eye - target).length();
+    app.orbit(egui::vec2(100.0, 0.0), 0.0);
+    let orbited = app.camera_view().unwrap();
+    assert!((orbited.eye - side.eye).length() > 0.3, "a drag orbits");
+    assert!(
+        ((orbited.eye - target).length() - distance).abs() < 1e-3,
+        "orbiting keeps the distance"
+    );
+    app.orbit(egui::Vec2::ZERO, 200.0);
+    let zoomed = app.camera_view().unwrap();
+    assert!(
+        (zoomed.eye - target).length() < 0.8 * distance,
+        "scrolling up comes closer"
+    );
+    app.orbit(egui::vec2(f32::NAN, 0.0), f32::NAN);
+    assert_eq!(app.camera_view().unwrap(), zoomed, "a NaN drag is ignored");
+    app.set_camera(aaubot_viewer::CameraPreset::Side);
+    assert_eq!(
+        app.camera_view().unwrap(),
+        side,
+        "a preset forgets the orbit"
+    );
+}
+
+#[test]
+fn the_preset_editor_applies_pasted_json_and_refuses_bad_json() {
+    let mut h = window_harness();
+    h.run_steps(2);
+    h.get_by_label("Preset (JSON)").click();
+    h.run_steps(2);
+    h.get_by_label("Show current").click();
+    h.run_steps(2);
+    let good = h.state().preset_json().replace("\"walk\"", "\"stand\"");
+    h.state_mut()
+        .load_preset("{\"scenario\": \"walk\"}")
+        .unwrap();
+    // Paste into the editor: replace its text with a preset choosing `stand`.
+    let editor = h.get_by_role(egui::accesskit::Role::MultilineTextInput);
+    editor.focus();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_role(egui::accesskit::Role::MultilineTextInput)
+        .type_text(&good);
+    h.run_steps(1);
+    h.get_by_label("Apply preset").click();
+    h.run_steps(2);
+    assert_eq!(h.state().scenario(), "stand", "{:?}", h.state().message);
+    assert_eq!(h.state().message.as_deref(), Some("preset applied"));
+    // Bad JSON: refused with a message, the scenario kept.
+    let editor = h.get_by_role(egui::accesskit::Role::MultilineTextInput);
+    editor.focus();
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::A);
+    h.run_steps(1);
+    h.get_by_role(egui::accesskit::Role::MultilineTextInput)
+        .type_text("{\"gait\": {\"step_length_m\": \"long\"}}");
+    h.run_steps(1);
+    // The long text scrolled the panel to its end: bring the button back before clicking.
+    h.get_by_label("Apply preset").scroll_to_me();
+    h.run_steps(2);
+    h.get_by_label("Apply preset").click();
+    h.run_steps(2);
+    assert_eq!(h.state().scenario(), "stand");
+    let msg = h.state().message.clone().unwrap_or_default();
+    assert!(msg.contains("preset refused"), "{msg}");
+}

@@ -1,0 +1,121 @@
+//! The 3-D view as an egui image. The scene is rendered (with depth and 4x MSAA, which an egui
+//! paint callback's pass does not have) into a texture of the view's size, and that texture is
+//! registered with egui's wgpu renderer. The app then shows it as an ordinary image, so the same
+//! `App::show` draws the robot in the desktop window, in the browser (eframe hands out its
+//! `egui_wgpu::Renderer`) and in any other egui-wgpu host.
+
+use crate::camera::CameraView;
+use crate::offscreen::{FRAME_FORMAT, SAMPLES};
+use crate::renderer::{DEPTH_FORMAT, SceneRenderer};
+use aaubot_core::scene::Scene;
+
+/// Colour, multisample and depth targets of one size.
+struct Targets {
+    size: [u32; 2],
+    msaa: wgpu::TextureView,
+    color: wgpu::TextureView,
+    depth: wgpu::TextureView,
+}
+
+impl Targets {
+    fn new(device: &wgpu::Device, size: [u32; 2]) -> Self {
+        let extent = wgpu::Extent3d {
+            width: size[0],
+            height: size[1],
+            depth_or_array_layers: 1,
+        };
+        let texture = |label: &str, format, samples, usage| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        Self {
+            size,
+            msaa: texture("view msaa", FRAME_FORMAT, SAMPLES, attach),
+            color: texture(
+                "view colour",
+                FRAME_FORMAT,
+                1,
+                attach | wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
+            depth: texture("view depth", DEPTH_FORMAT, SAMPLES, attach),
+        }
+    }
+}
+
+/// The scene renderer and the texture egui shows.
+pub struct Viewport3d {
+    renderer: SceneRenderer,
+    targets: Option<Targets>,
+    texture: Option<egui::TextureId>,
+}
+
+impl Viewport3d {
+    /// A viewport on `device` (the device egui's renderer uses).
+    pub fn new(device: &wgpu::Device) -> Self {
+        Self {
+            renderer: SceneRenderer::new(device, FRAME_FORMAT, SAMPLES),
+            targets: None,
+            texture: None,
+        }
+    }
+
+    /// Renders `scene` seen by `camera` into a texture of `size_px` (clamped to 1..=`max_side`
+    /// per side) and returns egui's id of it. Resizing keeps the id: egui's renderer is told
+    /// to sample the new texture.
+    pub fn paint(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        egui_renderer: &mut egui_wgpu::Renderer,
+        scene: &Scene,
+        camera: &CameraView,
+        size_px: [u32; 2],
+    ) -> egui::TextureId {
+        let max_side = device.limits().max_texture_dimension_2d;
+        let size = size_px.map(|s| s.clamp(1, max_side));
+        let resized = self.targets.as_ref().is_none_or(|t| t.size != size);
+        if resized {
+            self.targets = Some(Targets::new(device, size));
+        }
+        let targets = self.targets.as_ref().expect("targets were just made");
+        let aspect = size[0] as f32 / size[1] as f32;
+        self.renderer.prepare(device, queue, scene, camera, aspect);
+        let mut encoder = device.create_command_encoder(&Default::default());
+        self.renderer.render(
+            &mut encoder,
+            &targets.msaa,
+            Some(&targets.color),
+            &targets.depth,
+        );
+        queue.submit([encoder.finish()]);
+        let filter = wgpu::FilterMode::Linear;
+        match self.texture {
+            Some(id) if resized => {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    device,
+                    &targets.color,
+                    filter,
+                    id,
+                );
+                id
+            }
+            Some(id) => id,
+            None => {
+                let id = egui_renderer.register_native_texture(device, &targets.color, filter);
+                self.texture = Some(id);
+                id
+            }
+        }
+    }
+}
