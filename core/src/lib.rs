@@ -39,7 +39,9 @@ extern crate alloc;
 extern crate std;
 
 pub mod dynamics;
+pub mod estimator;
 pub mod ik;
+
 pub mod io;
 pub mod kinematics;
 pub mod math;

@@ -1,0 +1,1 @@
+//! The AAU-BOT1 filter of Section 8.3.
