@@ -33,7 +33,7 @@ pub trait ProcessModel {
 /// The observation model z = h(x, u) (Eq. 8.7).
 pub trait ObservationModel {
     /// Observation length.
-    fn len(&self) -> usize;
+    fn dimension(&self) -> usize;
     /// `z = h(x, u)`.
     fn observe(&self, x: &[f64], input: &[f64], z: &mut [f64]);
 }
@@ -281,7 +281,7 @@ impl Ukf {
     ) -> Result<StepInfo, UkfError> {
         let n = self.x.len();
         let m = self.r.nrows();
-        if z.len() != m || h.len() != m {
+        if z.len() != m || h.dimension() != m {
             return Err(UkfError::Dimension {
                 what: "observation",
                 expected: m,

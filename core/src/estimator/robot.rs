@@ -1,1 +1,405 @@
-//! The AAU-BOT1 filter of Section 8.3.
+//! The AAU-BOT1 filter of Section 8.3: 68 states (theta_dot_m, theta_delta, theta, theta_dot of
+//! the 17 actuated joints; theta_m = G theta + theta_delta is eliminated), 34 observations
+//! (motor angle and rate from the encoders), the motor currents as input.
+//!
+//! The process model is the control model's dynamics with the gear model (Eq. 5.31-5.39) over
+//! one control period h. As Section 8.2.3 prescribes, M and the load V + G are computed once per
+//! sample, at the mean, and shared by all 137 sigma points. Per sample, at the mean, we also
+//! decide each joint's friction regime (the dead zone of Section 8.3.3): a joint whose estimated
+//! rate was below `dead_zone_rad_s` counts as at rest, and the coupled stick-slip rule of Section
+//! 5.3.2 decides whether friction holds it (then it stays still in every sigma point) or it
+//! breaks away; moving joints get Coulomb friction with the mean's sign. That is what lets the
+//! filter estimate a velocity of exactly zero.
+//!
+//! The gear is stiff (eta G^2 K_g = 74 kNm/rad at the joint) against a 4 ms step, so the step is
+//! linearly implicit in the rates: the gear torque at the end of the step, K_g theta_delta(k+1) +
+//! mu_g theta_delta_dot(k+1), is eliminated through the motor equation, leaving
+//! (M/h + D) theta_dot(k+1) = M/h theta_dot(k) + eta G (K_g theta_delta + c a) - load - friction,
+//! with one matrix for all sigma points, factorised once per sample (docs/control.md).
+
+use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams};
+use crate::control::model::{ACTUATED_COUNT as N, Actuated, ControlModel};
+use crate::dynamics::DofMatrix;
+use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
+use crate::model::RobotModel;
+use nalgebra::{DMatrix, DVector};
+
+/// Number of states.
+pub const STATES: usize = 4 * N;
+/// Number of observations.
+pub const OBSERVATIONS: usize = 2 * N;
+
+/// Offsets of the state groups in the state vector (Eq. 8.1 without theta_m).
+const MOTOR_RATE: usize = 0;
+const TORSION: usize = N;
+const ANGLE: usize = 2 * N;
+const RATE: usize = 3 * N;
+
+/// Tuning of the filter, Eq. (8.15)-(8.18), and its sample time.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FilterSettings {
+    /// Sigma-point parameters (Eq. 8.17).
+    pub ukf: UkfParams,
+    /// Q per state group: motor rate, gear torsion, joint angle, joint rate (Eq. 8.15).
+    pub process_noise: [f64; 4],
+    /// R per observation group: motor angle, motor rate (Eq. 8.16).
+    pub observation_noise: [f64; 2],
+    /// P_xx(0) diagonal (Eq. 8.18).
+    pub initial_covariance: f64,
+    /// Dead zone of Section 8.3.3: a joint slower than this counts as at rest [rad/s].
+    pub dead_zone_rad_s: f64,
+    /// Sample time h [s] (250 Hz).
+    pub dt_s: f64,
+}
+
+impl Default for FilterSettings {
+    fn default() -> Self {
+        Self {
+            ukf: UkfParams::default(),
+            process_noise: [1e-6, 1e-6, 5e-7, 5e-5],
+            observation_noise: [1e-5, 5e-4],
+            initial_covariance: 1e-10,
+            dead_zone_rad_s: 1e-3,
+            dt_s: 1.0 / 250.0,
+        }
+    }
+}
+
+/// The process model with what it prepared at the mean.
+#[derive(Clone, Debug)]
+struct Process {
+    cm: ControlModel,
+    h: f64,
+    dead_zone: f64,
+    /// Double-support weight of the right model (Eq. 6.10), set per sample.
+    weight: f64,
+    /// M / h at the mean.
+    m_h: DofMatrix,
+    load: Actuated,
+    /// Joints held still by friction in this sample.
+    held: [bool; N],
+    /// Constant joint friction of the free joints (Coulomb with the mean's sign, or breakaway).
+    joint_friction: Actuated,
+    /// Viscous joint friction of moving joints (in the implicit matrix).
+    joint_viscous: Actuated,
+    /// Constant motor-side friction.
+    motor_friction: Actuated,
+    /// Per joint: c = mu_g + h K_g and I' = I_m/h + c + motor viscous.
+    c: Actuated,
+    inertia: Actuated,
+    /// Cholesky factor of (M/h + D) over the free joints, their indices.
+    factor: DofMatrix,
+    free: [usize; N],
+    free_count: usize,
+}
+
+impl Process {
+    fn new(cm: ControlModel, settings: &FilterSettings) -> Self {
+        let h = settings.dt_s;
+        let c = core::array::from_fn(|_| cm.gear_damping + h * cm.gear_stiffness);
+        let inertia = core::array::from_fn(|a| {
+            cm.drives[a].motor_inertia / h + c[a] + cm.drives[a].motor_viscous
+        });
+        Self {
+            cm,
+            h,
+            dead_zone: settings.dead_zone_rad_s,
+            weight: 1.0,
+            m_h: DofMatrix::zeros(N),
+            load: [0.0; N],
+            held: [false; N],
+            joint_friction: [0.0; N],
+            joint_viscous: [0.0; N],
+            motor_friction: [0.0; N],
+            c,
+            inertia,
+            factor: DofMatrix::zeros(N),
+            free: [0; N],
+            free_count: 0,
+        }
+    }
+
+    /// The gear torque on the motor side, K_g theta_delta + mu_g theta_delta_dot.
+    fn gear_torque(&self, a: usize, x: &[f64]) -> f64 {
+        let g = self.cm.drives[a].gear_ratio;
+        self.cm.gear_stiffness * x[TORSION + a]
+            + self.cm.gear_damping * (x[MOTOR_RATE + a] - g * x[RATE + a])
+    }
+
+    /// Motor torque of the commanded current (all motors of the joint).
+    fn motor_torque(&self, a: usize, current: f64) -> f64 {
+        let d = &self.cm.drives[a];
+        let i = current.clamp(-4.0 * d.nominal_current_a, 4.0 * d.nominal_current_a);
+        d.motors * d.torque_constant * i
+    }
+
+    /// a and b of w_m(k+1) = a + b theta_dot(k+1) (the motor equation solved for its rate).
+    fn motor_terms(&self, a: usize, x: &[f64], current: f64) -> (f64, f64) {
+        let d = &self.cm.drives[a];
+        let num = d.motor_inertia / self.h * x[MOTOR_RATE + a] + self.motor_torque(a, current)
+            - self.motor_friction[a]
+            - self.cm.gear_stiffness * x[TORSION + a];
+        (
+            num / self.inertia[a],
+            self.c[a] * d.gear_ratio / self.inertia[a],
+        )
+    }
+}
+
+impl ProcessModel for Process {
+    fn prepare(&mut self, mean: &[f64], u: &[f64]) {
+        let q: Actuated = core::array::from_fn(|a| mean[ANGLE + a]);
+        let qd: Actuated = core::array::from_fn(|a| mean[RATE + a]);
+        let mut m = DofMatrix::zeros(N);
+        let mut load = [0.0; N];
+        self.cm.blended(&q, &qd, self.weight, &mut m, &mut load);
+        self.load = load;
+        let eta = self.cm.gear_efficiency;
+        // Motor-side friction at the mean: Coulomb against the motion, or holding the shaft
+        // up to its Coulomb level when it rests.
+        for a in 0..N {
+            let d = &self.cm.drives[a];
+            let w = mean[MOTOR_RATE + a];
+            let net = self.motor_torque(a, u[a]) - self.gear_torque(a, mean);
+            self.motor_friction[a] = if libm::fabs(w) > self.dead_zone * d.gear_ratio {
+                d.motor_coulomb * w.signum()
+            } else {
+                net.clamp(-d.motor_coulomb, d.motor_coulomb)
+            };
+        }
+        // Joint friction regimes at the mean (Section 5.3.2 with the dead zone of 8.3.3).
+        let rates: Actuated = core::array::from_fn(|a| {
+            if libm::fabs(qd[a]) < self.dead_zone {
+                0.0
+            } else {
+                qd[a]
+            }
+        });
+        let drive: Actuated = core::array::from_fn(|a| {
+            eta * self.cm.drives[a].gear_ratio * self.gear_torque(a, mean)
+        });
+        let coeffs = [self.cm.joint_friction; N];
+        let mut tau_f = [0.0; N];
+        let mut acc = [0.0; N];
+        let solved = coupled_friction_with_mass(
+            &m, &rates, &rates, &drive, &load, &coeffs, &mut tau_f, &mut acc,
+        );
+        let JointFriction {
+            viscous,
+            coulomb,
+            stiction,
+        } = self.cm.joint_friction;
+        self.free_count = 0;
+        for a in 0..N {
+            let moving = rates[a] != 0.0;
+            self.held[a] = solved && !moving && libm::fabs(tau_f[a]) < coulomb + stiction;
+            self.joint_viscous[a] = if moving { viscous } else { 0.0 };
+            self.joint_friction[a] = if moving {
+                coulomb * rates[a].signum()
+            } else if self.held[a] {
+                0.0
+            } else {
+                tau_f[a]
+            };
+            if !self.held[a] {
+                self.free[self.free_count] = a;
+                self.free_count += 1;
+            }
+        }
+        // (M/h + D) over the free joints, D = eta G c (G - b) + viscous.
+        for r in 0..N {
+            for c in 0..N {
+                self.m_h.a[r][c] = m.a[r][c] / self.h;
+            }
+        }
+        let mut a_ff = DofMatrix::zeros(self.free_count);
+        for (i, &r) in self.free[..self.free_count].iter().enumerate() {
+            for (k, &c) in self.free[..self.free_count].iter().enumerate() {
+                a_ff.a[i][k] = self.m_h.a[r][c];
+            }
+            let g = self.cm.drives[r].gear_ratio;
+            let b = self.c[r] * g / self.inertia[r];
+            a_ff.a[i][i] += eta * g * self.c[r] * (g - b) + self.joint_viscous[r];
+        }
+        // M is positive definite and D >= 0: the factor exists for any physical model.
+        self.factor = a_ff
+            .cholesky()
+            .unwrap_or_else(|| DofMatrix::zeros(self.free_count));
+    }
+
+    fn propagate(&self, x: &mut [f64], u: &[f64]) {
+        let h = self.h;
+        let eta = self.cm.gear_efficiency;
+        let k_g = self.cm.gear_stiffness;
+        let mut motor = [(0.0, 0.0); N];
+        for a in 0..N {
+            motor[a] = self.motor_terms(a, x, u[a]);
+        }
+        // Right-hand side over the free joints.
+        let nf = self.free_count;
+        let mut rhs = [0.0; N];
+        for (i, &r) in self.free[..nf].iter().enumerate() {
+            let mut momentum = 0.0;
+            for c in 0..N {
+                momentum += self.m_h.a[r][c] * x[RATE + c];
+            }
+            let g = self.cm.drives[r].gear_ratio;
+            rhs[i] = momentum + eta * g * (k_g * x[TORSION + r] + self.c[r] * motor[r].0)
+                - self.load[r]
+                - self.joint_friction[r];
+        }
+        // Forward and back substitution with the shared factor.
+        let l = &self.factor;
+        let mut y = [0.0; N];
+        for i in 0..nf {
+            let s: f64 = (0..i).map(|k| l.a[i][k] * y[k]).sum();
+            y[i] = (rhs[i] - s) / l.a[i][i];
+        }
+        let mut new_rate = [0.0; N];
+        for i in (0..nf).rev() {
+            let s: f64 = (i + 1..nf).map(|k| l.a[k][i] * new_rate[k]).sum();
+            new_rate[i] = (y[i] - s) / l.a[i][i];
+        }
+        let mut rate = [0.0; N];
+        for (i, &r) in self.free[..nf].iter().enumerate() {
+            rate[r] = new_rate[i];
+        }
+        for a in 0..N {
+            let g = self.cm.drives[a].gear_ratio;
+            let (ma, mb) = motor[a];
+            let w_m = ma + mb * rate[a];
+            x[MOTOR_RATE + a] = w_m;
+            x[TORSION + a] += h * (w_m - g * rate[a]);
+            x[RATE + a] = rate[a];
+            x[ANGLE + a] += h * rate[a];
+        }
+    }
+}
+
+/// z = [G theta + theta_delta; theta_dot_m].
+#[derive(Clone, Debug)]
+struct Encoders {
+    gear: Actuated,
+}
+
+impl ObservationModel for Encoders {
+    fn dimension(&self) -> usize {
+        OBSERVATIONS
+    }
+    fn observe(&self, x: &[f64], _u: &[f64], z: &mut [f64]) {
+        for a in 0..N {
+            z[a] = self.gear[a] * x[ANGLE + a] + x[TORSION + a];
+            z[N + a] = x[MOTOR_RATE + a];
+        }
+    }
+}
+
+/// The AAU-BOT1 unscented Kalman estimator.
+#[derive(Clone, Debug)]
+pub struct RobotFilter {
+    ukf: Ukf,
+    process: Process,
+    encoders: Encoders,
+    z: [f64; OBSERVATIONS],
+}
+
+impl RobotFilter {
+    /// A filter for the nominal `model`, started at joint angles `q0` at rest with the gears
+    /// twisted by the static load (so the first samples do not see a jump).
+    pub fn new(
+        model: &RobotModel,
+        settings: &FilterSettings,
+        q0: &Actuated,
+        weight: f64,
+    ) -> Result<Self, UkfError> {
+        if !(settings.dt_s > 0.0 && settings.dt_s.is_finite()) {
+            return Err(UkfError::BadParams);
+        }
+        let mut cm = ControlModel::new(model);
+        let mut m = DofMatrix::zeros(N);
+        let mut load = [0.0; N];
+        cm.blended(q0, &[0.0; N], weight, &mut m, &mut load);
+        let mut x0 = DVector::zeros(STATES);
+        for a in 0..N {
+            x0[ANGLE + a] = q0[a];
+            // eta G K_g theta_delta = load.
+            x0[TORSION + a] =
+                load[a] / (cm.gear_efficiency * cm.drives[a].gear_ratio * cm.gear_stiffness);
+        }
+        let group = |g: usize| g / N;
+        let q = DMatrix::from_diagonal(&DVector::from_fn(STATES, |i, _| {
+            settings.process_noise[group(i)]
+        }));
+        let r = DMatrix::from_diagonal(&DVector::from_fn(OBSERVATIONS, |i, _| {
+            settings.observation_noise[i / N]
+        }));
+        let p0 = DMatrix::identity(STATES, STATES) * settings.initial_covariance;
+        let encoders = Encoders {
+            gear: core::array::from_fn(|a| cm.drives[a].gear_ratio),
+        };
+        let mut process = Process::new(cm, settings);
+        process.weight = weight;
+        Ok(Self {
+            ukf: Ukf::new(x0, p0, q, r, settings.ukf)?,
+            process,
+            encoders,
+            z: [0.0; OBSERVATIONS],
+        })
+    }
+
+    /// One sample: the currents applied since the last sample, the encoder readings now (motor
+    /// angle [rad], motor rate [rad/s]) and the double-support weight of the right model.
+    pub fn step(
+        &mut self,
+        currents: &Actuated,
+        motor_angle: &Actuated,
+        motor_rate: &Actuated,
+        weight: f64,
+    ) -> Result<StepInfo, UkfError> {
+        self.process.weight = weight;
+        self.z[..N].copy_from_slice(motor_angle);
+        self.z[N..].copy_from_slice(motor_rate);
+        let z = self.z;
+        self.ukf
+            .step(&mut self.process, &self.encoders, currents, &z)
+    }
+
+    /// Estimated joint angles theta [rad].
+    pub fn angles(&self) -> Actuated {
+        core::array::from_fn(|a| self.ukf.state()[ANGLE + a])
+    }
+
+    /// Estimated joint rates theta_dot [rad/s].
+    pub fn rates(&self) -> Actuated {
+        core::array::from_fn(|a| self.ukf.state()[RATE + a])
+    }
+
+    /// Estimated gear torsion theta_delta [rad] (motor side).
+    pub fn torsion(&self) -> Actuated {
+        core::array::from_fn(|a| self.ukf.state()[TORSION + a])
+    }
+
+    /// Estimated motor rates [rad/s].
+    pub fn motor_rates(&self) -> Actuated {
+        core::array::from_fn(|a| self.ukf.state()[MOTOR_RATE + a])
+    }
+
+    /// Joints that friction held still in the last sample (dead zone).
+    pub fn held(&self) -> [bool; N] {
+        self.process.held
+    }
+
+    /// The whole state and its covariance.
+    pub fn ukf(&self) -> &Ukf {
+        &self.ukf
+    }
+
+    /// Sigma points per step (2 x 68 + 1 = 137).
+    pub fn sigma_points(&self) -> usize {
+        self.ukf.sigma_points()
+    }
+}
+
+#[cfg(test)]
+mod tests;

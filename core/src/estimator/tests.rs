@@ -21,7 +21,7 @@ struct LinearObs {
 }
 
 impl ObservationModel for LinearObs {
-    fn len(&self) -> usize {
+    fn dimension(&self) -> usize {
         self.c.nrows()
     }
     fn observe(&self, x: &[f64], _u: &[f64], z: &mut [f64]) {
@@ -163,7 +163,7 @@ impl ProcessModel for Square {
 }
 struct Direct;
 impl ObservationModel for Direct {
-    fn len(&self) -> usize {
+    fn dimension(&self) -> usize {
         1
     }
     fn observe(&self, x: &[f64], _u: &[f64], z: &mut [f64]) {
