@@ -1,0 +1,107 @@
+//! The balance controller of Section 6.4: two PI loops on the error between the planned and
+//! the estimated balance point (GCoM / ZMP), x acting on the waist pitch theta_16 and y on the
+//! waist roll theta_17, as corrections added to their references. Each correction is limited;
+//! while it is at its limit the integrator holds (anti-windup).
+//!
+//! The signs come from the model: at construction the controller measures how the GCoM moves
+//! per radian of theta_16 and theta_17 in the gait's first posture (`sensitivity`), so a
+//! positive x error always leans the torso the way that moves the GCoM forward.
+
+/// Gains and limits (not in the thesis: docs/control.md).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BalanceSettings {
+    /// On or off.
+    pub enabled: bool,
+    /// Proportional gain per axis (x, y) [rad/m].
+    pub kp_rad_per_m: [f64; 2],
+    /// Integral gain per axis (x, y) [rad/(m s)].
+    pub ki_rad_per_m_s: [f64; 2],
+    /// Largest correction of theta_16 and theta_17 [rad].
+    pub limit_rad: f64,
+}
+
+impl Default for BalanceSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            kp_rad_per_m: [1.0, 1.0],
+            ki_rad_per_m_s: [4.0, 4.0],
+            limit_rad: 0.1,
+        }
+    }
+}
+
+/// The two PI loops.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BalanceController {
+    settings: BalanceSettings,
+    /// Sign of d(GCoM x)/d(theta_16) and d(GCoM y)/d(theta_17).
+    sign: [f64; 2],
+    integral: [f64; 2],
+    output: [f64; 2],
+}
+
+impl BalanceController {
+    /// A controller whose torso moves the balance point by `sensitivity` = (dx/dtheta_16,
+    /// dy/dtheta_17) [m/rad].
+    pub fn new(settings: BalanceSettings, sensitivity: [f64; 2]) -> Self {
+        Self {
+            settings,
+            sign: sensitivity.map(|s| if s < 0.0 { -1.0 } else { 1.0 }),
+            integral: [0.0; 2],
+            output: [0.0; 2],
+        }
+    }
+
+    /// The corrections (theta_16, theta_17) [rad] for reference and estimated balance points
+    /// (x, y) [m], one sample of `dt`. A non-finite input keeps the last output.
+    pub fn step(&mut self, reference: [f64; 2], estimate: [f64; 2], dt: f64) -> [f64; 2] {
+        if !self.settings.enabled {
+            return [0.0; 2];
+        }
+        for k in 0..2 {
+            let e = reference[k] - estimate[k];
+            if !e.is_finite() {
+                continue;
+            }
+            let limit = self.settings.limit_rad;
+            let candidate = self.integral[k] + e * dt;
+            let raw = self.sign[k]
+                * (self.settings.kp_rad_per_m[k] * e + self.settings.ki_rad_per_m_s[k] * candidate);
+            let limited = raw.clamp(-limit, limit);
+            // Anti-windup: integrate only while the output is inside its limits.
+            if limited == raw {
+                self.integral[k] = candidate;
+            }
+            self.output[k] = limited;
+        }
+        self.output
+    }
+
+    /// The last corrections.
+    pub fn output(&self) -> [f64; 2] {
+        self.output
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_constant_error_integrates_to_the_limit_and_holds() {
+        let mut b = BalanceController::new(BalanceSettings::default(), [0.07, -0.07]);
+        let mut out = [0.0; 2];
+        for _ in 0..2500 {
+            out = b.step([0.01, 0.01], [0.0, 0.0], 0.004);
+        }
+        // x: positive sensitivity -> positive correction; y: negative sensitivity -> negative.
+        assert!((out[0] - 0.1).abs() < 1e-12 && (out[1] + 0.1).abs() < 1e-12, "{out:?}");
+        // Anti-windup: once the error reverses the output leaves the limit at once.
+        let back = b.step([-0.01, -0.01], [0.0, 0.0], 0.004);
+        assert!(back[0] < 0.1 && back[1] > -0.1, "{back:?}");
+        // NaN keeps the last output.
+        assert_eq!(b.step([f64::NAN, 0.0], [0.0, f64::NAN], 0.004), back);
+    }
+}

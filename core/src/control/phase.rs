@@ -1,0 +1,175 @@
+//! The phase estimator (Section 6.5) and the ZMP estimator (Section 6.2).
+//!
+//! Phase, Eq. (6.14): the vertical foot forces against thresholds, with hysteresis so impacts
+//! and lift-offs do not flicker. With the left FTS defective (the real robot's state, on by
+//! default) the left force is what the right one leaves of the weight, m g - F_z,r: in static
+//! gait the feet carry the whole weight. Eq. (6.13)'s height rule is the option
+//! [`phase_from_heights`].
+//!
+//! ZMP: the measured CoP where a sensor can see it (both feet with both sensors; the right foot
+//! alone in SSP-R), else the model's GCoM from the estimated angles, as Section 6.2 describes.
+//! With the left sensor defective the right CoP is not the robot's ZMP in double support (half
+//! the weight is on the unmeasured foot), so double support uses the GCoM then (docs/control.md).
+
+use crate::trajectory::SupportPhase;
+
+/// Thresholds of the phase estimator.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhaseSettings {
+    /// A foot counts as loaded above this fraction of the weight.
+    pub on_fraction: f64,
+    /// ... and as unloaded below this one (hysteresis).
+    pub off_fraction: f64,
+    /// The left FTS is defective (Section 6.2): its force is inferred.
+    pub left_fts_defective: bool,
+}
+
+impl Default for PhaseSettings {
+    fn default() -> Self {
+        Self {
+            on_fraction: 0.15,
+            off_fraction: 0.05,
+            left_fts_defective: true,
+        }
+    }
+}
+
+/// Eq. (6.14) with hysteresis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseEstimator {
+    settings: PhaseSettings,
+    weight_n: f64,
+    loaded: [bool; 2],
+}
+
+impl PhaseEstimator {
+    /// For a robot of weight `weight_n`, starting in `phase`.
+    pub fn new(settings: PhaseSettings, weight_n: f64, phase: SupportPhase) -> Self {
+        let loaded = match phase {
+            SupportPhase::DoubleSupport => [true, true],
+            SupportPhase::RightSupport => [true, false],
+            SupportPhase::LeftSupport => [false, true],
+        };
+        Self {
+            settings,
+            weight_n,
+            loaded,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &PhaseSettings {
+        &self.settings
+    }
+
+    /// The phase for measured vertical forces (right, left) [N]; the left one is ignored when
+    /// its sensor is defective. Non-finite forces keep the last phase.
+    pub fn update(&mut self, right_n: f64, left_n: f64) -> SupportPhase {
+        let left_n = if self.settings.left_fts_defective {
+            self.weight_n - right_n
+        } else {
+            left_n
+        };
+        for (k, f) in [right_n, left_n].into_iter().enumerate() {
+            if !f.is_finite() {
+                continue;
+            }
+            let fraction = f / self.weight_n;
+            if self.loaded[k] && fraction < self.settings.off_fraction {
+                self.loaded[k] = false;
+            } else if !self.loaded[k] && fraction > self.settings.on_fraction {
+                self.loaded[k] = true;
+            }
+        }
+        self.phase()
+    }
+
+    /// The current phase (both unloaded, e.g. a fall, reads as double support).
+    pub fn phase(&self) -> SupportPhase {
+        match self.loaded {
+            [true, false] => SupportPhase::RightSupport,
+            [false, true] => SupportPhase::LeftSupport,
+            _ => SupportPhase::DoubleSupport,
+        }
+    }
+}
+
+/// Eq. (6.13) reduced to the static gait's three phases: a foot whose toe and heel are both
+/// below `threshold_m` stands on the ground. Heights (right toe, right heel, left toe, left
+/// heel) [m].
+pub fn phase_from_heights(z: [f64; 4], threshold_m: f64) -> SupportPhase {
+    let right = z[0] < threshold_m && z[1] < threshold_m;
+    let left = z[2] < threshold_m && z[3] < threshold_m;
+    match (right, left) {
+        (true, false) => SupportPhase::RightSupport,
+        (false, true) => SupportPhase::LeftSupport,
+        _ => SupportPhase::DoubleSupport,
+    }
+}
+
+/// Where the balance point came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ZmpSource {
+    /// CoP measured by the force-torque sensors.
+    Measured,
+    /// The model's GCoM from the estimated joint angles.
+    ModelGcom,
+}
+
+/// The ZMP estimator's choice (Section 6.2) for the estimated phase.
+pub fn zmp_source(phase: SupportPhase, left_fts_defective: bool) -> ZmpSource {
+    match (phase, left_fts_defective) {
+        (SupportPhase::RightSupport, _) => ZmpSource::Measured,
+        (_, false) => ZmpSource::Measured,
+        (_, true) => ZmpSource::ModelGcom,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn forces_give_the_phase_with_hysteresis() {
+        let w = 630.0;
+        let mut p = PhaseEstimator::new(
+            PhaseSettings {
+                left_fts_defective: false,
+                ..Default::default()
+            },
+            w,
+            SupportPhase::DoubleSupport,
+        );
+        assert_eq!(p.update(0.5 * w, 0.5 * w), SupportPhase::DoubleSupport);
+        // Unloading the right foot: still double support at 8 % (above the off threshold).
+        assert_eq!(p.update(0.08 * w, 0.92 * w), SupportPhase::DoubleSupport);
+        assert_eq!(p.update(0.02 * w, 0.98 * w), SupportPhase::LeftSupport);
+        // Touch-down: 10 % is below the on threshold, 20 % is above.
+        assert_eq!(p.update(0.10 * w, 0.90 * w), SupportPhase::LeftSupport);
+        assert_eq!(p.update(0.20 * w, 0.80 * w), SupportPhase::DoubleSupport);
+        assert_eq!(p.update(f64::NAN, f64::NAN), SupportPhase::DoubleSupport);
+    }
+
+    #[test]
+    fn a_defective_left_sensor_is_replaced_by_the_weight_balance() {
+        let w = 630.0;
+        let mut p = PhaseEstimator::new(PhaseSettings::default(), w, SupportPhase::DoubleSupport);
+        // The left reading is garbage; the right one decides both.
+        assert_eq!(p.update(w, -1e6), SupportPhase::RightSupport);
+        assert_eq!(p.update(0.5 * w, 1e6), SupportPhase::DoubleSupport);
+        assert_eq!(p.update(0.0, 0.0), SupportPhase::LeftSupport);
+        assert_eq!(zmp_source(SupportPhase::LeftSupport, true), ZmpSource::ModelGcom);
+        assert_eq!(zmp_source(SupportPhase::DoubleSupport, true), ZmpSource::ModelGcom);
+        assert_eq!(zmp_source(SupportPhase::RightSupport, true), ZmpSource::Measured);
+        assert_eq!(zmp_source(SupportPhase::DoubleSupport, false), ZmpSource::Measured);
+    }
+
+    #[test]
+    fn heights_give_the_phase() {
+        assert_eq!(phase_from_heights([0.0, 0.0, 0.05, 0.05], 0.005), SupportPhase::RightSupport);
+        assert_eq!(phase_from_heights([0.05, 0.0, 0.0, 0.0], 0.005), SupportPhase::LeftSupport);
+        assert_eq!(phase_from_heights([0.0; 4], 0.005), SupportPhase::DoubleSupport);
+    }
+}

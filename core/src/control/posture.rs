@@ -1,0 +1,297 @@
+//! The posture controller of Section 6.3: computed torque (Eq. 6.1) with the two single-support
+//! models blended in double support (6.8-6.10), an LQR with integral action and feedforward on
+//! the decoupled double integrators (6.2-6.6), friction compensation (6.11), and the conversion
+//! of joint torques to motor currents with the saturation of Eq. (6.17).
+
+use super::lqr::{JointGains, JointWeights, LqrError, joint_gains};
+use super::model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DriveConsts};
+use crate::dynamics::DofMatrix;
+use crate::model::RobotModel;
+
+/// The friction compensation of Eq. (6.11).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionCompensation {
+    /// On or off.
+    pub enabled: bool,
+    /// Coulomb estimate tau_c of the whole drive, joint side [Nm] (App. C: 10.19).
+    pub coulomb_nm: f64,
+    /// Viscous estimate mu [Nm s/rad] (App. C: 5.28).
+    pub viscous_nms_per_rad: f64,
+    /// epsilon_1: a joint faster than this counts as moving [rad/s].
+    pub epsilon_rate_rad_s: f64,
+    /// epsilon_2: an error larger than this starts the joint [rad].
+    pub epsilon_error_rad: f64,
+}
+
+impl Default for FrictionCompensation {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            coulomb_nm: 10.19,
+            viscous_nms_per_rad: 5.28,
+            epsilon_rate_rad_s: 2e-3,
+            epsilon_error_rad: 1e-3,
+        }
+    }
+}
+
+impl FrictionCompensation {
+    /// Eq. (6.11) for one joint at rate `qd` with error `e = theta - theta_ref`.
+    pub fn torque(&self, qd: f64, e: f64) -> f64 {
+        if !self.enabled {
+            0.0
+        } else if libm::fabs(qd) > self.epsilon_rate_rad_s {
+            qd.signum() * self.coulomb_nm + self.viscous_nms_per_rad * qd
+        } else if libm::fabs(e) > self.epsilon_error_rad {
+            -e.signum() * self.coulomb_nm
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Tuning of the posture controller (not given in the thesis: docs/control.md).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PostureSettings {
+    /// LQR weights of the leg joints (2-13).
+    pub legs: JointWeights,
+    /// LQR weights of the waist joints (15-17).
+    pub waist: JointWeights,
+    /// LQR weights of the arm joints (18-19).
+    pub arms: JointWeights,
+    /// Feedforward gain on the reference acceleration theta_ddot_ref.
+    pub feedforward: f64,
+    /// Friction compensation (6.11).
+    pub friction: FrictionCompensation,
+    /// Current limit as a multiple of the nominal current (Eq. 6.17: 2).
+    pub current_limit_factor: f64,
+    /// Add the reflected motor-shaft inertia G I_m v to the current (the control model has no
+    /// motors; at G = 300 it is several kg m^2 per joint).
+    pub motor_inertia: bool,
+}
+
+impl Default for PostureSettings {
+    fn default() -> Self {
+        let w = JointWeights {
+            angle: 2500.0,
+            rate: 40.0,
+            integral: 10000.0,
+            effort: 1.0,
+        };
+        Self {
+            legs: w,
+            waist: w,
+            arms: w,
+            feedforward: 1.0,
+            friction: FrictionCompensation::default(),
+            current_limit_factor: 2.0,
+            motor_inertia: true,
+        }
+    }
+}
+
+/// What the controller wants of each joint in one sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PostureOutput {
+    /// The exogenous acceleration v [rad/s^2].
+    pub acceleration: Actuated,
+    /// Joint torque of Eq. (6.1)/(6.10) with friction compensation [Nm].
+    pub torque_nm: Actuated,
+    /// Motor current per motor, saturated [A].
+    pub current_a: Actuated,
+    /// The current was limited.
+    pub saturated: [bool; N],
+}
+
+/// The computed-torque posture controller.
+#[derive(Clone, Debug)]
+pub struct PostureController {
+    cm: ControlModel,
+    settings: PostureSettings,
+    gains: [JointGains; N],
+    integral: Actuated,
+    m: DofMatrix,
+}
+
+impl PostureController {
+    /// The controller of the nominal `model`; the gains come from the LQR weights.
+    pub fn new(model: &RobotModel, settings: PostureSettings) -> Result<Self, LqrError> {
+        let (legs, waist, arms) = (
+            joint_gains(&settings.legs)?,
+            joint_gains(&settings.waist)?,
+            joint_gains(&settings.arms)?,
+        );
+        let gains = core::array::from_fn(|a| match ACTUATED[a] {
+            14..=16 => waist,
+            17 | 18 => arms,
+            _ => legs,
+        });
+        Ok(Self {
+            cm: ControlModel::new(model),
+            settings,
+            gains,
+            integral: [0.0; N],
+            m: DofMatrix::zeros(N),
+        })
+    }
+
+    /// The gains in use, per actuated joint.
+    pub fn gains(&self) -> &[JointGains; N] {
+        &self.gains
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &PostureSettings {
+        &self.settings
+    }
+
+    /// Forgets the integral action.
+    pub fn reset(&mut self) {
+        self.integral = [0.0; N];
+    }
+
+    /// One sample of period `dt`: references (angle, rate, acceleration), the estimated angles
+    /// and rates, and the right model's weight `w`.
+    pub fn step(
+        &mut self,
+        q_ref: &Actuated,
+        qd_ref: &Actuated,
+        qdd_ref: &Actuated,
+        q: &Actuated,
+        qd: &Actuated,
+        w: f64,
+        dt: f64,
+    ) -> PostureOutput {
+        let mut out = PostureOutput::default();
+        // The LQR on the decoupled double integrators, Eq. (6.4), with feedforward.
+        for a in 0..N {
+            let g = &self.gains[a];
+            let e = q[a] - q_ref[a];
+            out.acceleration[a] = self.settings.feedforward * qdd_ref[a]
+                - g.kp * e
+                - g.kd * (qd[a] - qd_ref[a])
+                - g.ki * self.integral[a];
+        }
+        // Computed torque, Eq. (6.1) and (6.10).
+        let mut load = [0.0; N];
+        self.cm.blended(q, qd, w, &mut self.m, &mut load);
+        for a in 0..N {
+            let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * out.acceleration[b]).sum();
+            let friction = self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
+            out.torque_nm[a] = inertial + load[a] + friction;
+        }
+        for a in 0..N {
+            let d = &self.cm.drives[a];
+            let inertia = if self.settings.motor_inertia {
+                d.motor_inertia * d.gear_ratio * out.acceleration[a]
+            } else {
+                0.0
+            };
+            let raw = torque_to_current(d, self.cm.gear_efficiency, out.torque_nm[a], inertia);
+            let limit = self.settings.current_limit_factor * d.nominal_current_a;
+            let i = if raw.is_finite() { raw.clamp(-limit, limit) } else { 0.0 };
+            out.saturated[a] = i != raw;
+            out.current_a[a] = i;
+            // Anti-windup: no integration while the current is limited.
+            if !out.saturated[a] {
+                self.integral[a] += (q[a] - q_ref[a]) * dt;
+            }
+        }
+        out
+    }
+}
+
+/// The motor current per motor that gives joint torque `torque` through gear ratio G,
+/// efficiency eta, k_t and the joint's motors, plus the motor-shaft torque `motor_extra`
+/// (e.g. accelerating the rotor): i = (tau / (eta G) + extra) / (n k_t).
+pub fn torque_to_current(d: &DriveConsts, efficiency: f64, torque: f64, motor_extra: f64) -> f64 {
+    (torque / (efficiency * d.gear_ratio) + motor_extra) / (d.motors * d.torque_constant)
+}
+
+/// The joint torque of current `i` per motor in steady state: eta G n k_t i.
+pub fn current_to_torque(d: &DriveConsts, efficiency: f64, i: f64) -> f64 {
+    efficiency * d.gear_ratio * d.motors * d.torque_constant * i
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn torque_current_torque_round_trips_and_dual_motors_halve_the_current() {
+        let model = RobotModel::thesis();
+        let cm = ControlModel::new(&model);
+        for d in &cm.drives {
+            for tau in [-120.0, -3.0, 0.0, 0.5, 80.0] {
+                let i = torque_to_current(d, cm.gear_efficiency, tau, 0.0);
+                let back = current_to_torque(d, cm.gear_efficiency, i);
+                assert!((back - tau).abs() < 1e-12 * (1.0 + tau.abs()), "{tau} -> {i} -> {back}");
+            }
+        }
+        // Knee (joint 4, dual motors) vs the same drive with one motor.
+        let knee = cm.drives[ACTUATED.iter().position(|&j| j == 3).unwrap()];
+        assert_eq!(knee.motors, 2.0);
+        let single = DriveConsts { motors: 1.0, ..knee };
+        let i2 = torque_to_current(&knee, 0.82, 50.0, 0.0);
+        let i1 = torque_to_current(&single, 0.82, 50.0, 0.0);
+        assert!((i1 - 2.0 * i2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn friction_compensation_follows_eq_6_11() {
+        let f = FrictionCompensation::default();
+        assert_eq!(f.torque(0.1, 0.0), 10.19 + 0.528);
+        assert_eq!(f.torque(-0.1, 0.0), -10.19 - 0.528);
+        // At rest it pushes towards the reference: theta below theta_ref -> positive.
+        assert_eq!(f.torque(0.0, -0.01), 10.19);
+        assert_eq!(f.torque(0.0, 0.01), -10.19);
+        assert_eq!(f.torque(1e-4, 1e-4), 0.0);
+        let off = FrictionCompensation {
+            enabled: false,
+            ..f
+        };
+        assert_eq!(off.torque(1.0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn the_current_saturates_at_twice_nominal_and_stops_the_integrator() {
+        let model = RobotModel::thesis();
+        let mut c = PostureController::new(&model, PostureSettings::default()).unwrap();
+        let q = [0.0; N];
+        let mut far = [0.0; N];
+        far[2] = 1.0; // a 57 deg step on the right knee: the current must limit
+        for _ in 0..10 {
+            let out = c.step(&far, &q, &q, &q, &q, 1.0, 0.004);
+            for a in 0..N {
+                let limit = 2.0 * c.cm.drives[a].nominal_current_a;
+                assert!(out.current_a[a].abs() <= limit + 1e-12);
+            }
+            assert!(out.saturated[2]);
+        }
+        assert_eq!(c.integral[2], 0.0, "anti-windup");
+        // NaN estimates give zero current, never NaN.
+        let nan = [f64::NAN; N];
+        let out = c.step(&q, &q, &q, &nan, &q, 1.0, 0.004);
+        assert!(out.current_a.iter().all(|i| i.is_finite()));
+    }
+
+    #[test]
+    fn computed_torque_at_rest_is_the_gravity_load() {
+        // With zero error and zero acceleration the torque is G(theta) (+ no friction at rest).
+        let model = RobotModel::thesis();
+        let mut c = PostureController::new(&model, PostureSettings::default()).unwrap();
+        let mut q = [0.0; N];
+        q[3] = 0.3; // right hip pitch
+        let zero = [0.0; N];
+        let out = c.step(&q, &zero, &zero, &q, &zero, 1.0, 0.004);
+        let mut m = DofMatrix::zeros(N);
+        let mut load = [0.0; N];
+        ControlModel::new(&model).blended(&q, &zero, 1.0, &mut m, &mut load);
+        for a in 0..N {
+            assert!((out.torque_nm[a] - load[a]).abs() < 1e-9, "{a}");
+        }
+        assert!(load.iter().any(|t| t.abs() > 1.0), "the legs carry weight");
+    }
+}
