@@ -48,6 +48,7 @@ pub mod kinematics;
 pub mod math;
 pub mod model;
 pub mod plant;
+pub mod scenario;
 pub mod scene;
 pub mod support;
 pub mod trajectory;

@@ -13,6 +13,7 @@ pub mod params;
 pub mod plot;
 pub mod render;
 pub mod report;
+pub mod run;
 pub mod search;
 pub mod sketch;
 pub mod view;
@@ -434,6 +435,63 @@ const VIEW_OPTS: &[OptSpec] = &[
     },
     PARAMS,
 ];
+const RUN_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "scenario name (see --list; default ideal)",
+    },
+    OptSpec {
+        name: "list",
+        short: None,
+        takes_value: false,
+        help: "name the scenarios",
+    },
+    OptSpec {
+        name: "seconds",
+        short: None,
+        takes_value: true,
+        help: "simulated time (default 30: one gait cycle)",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "control rate in Hz (default 250; 400 and 500 as Appendix B)",
+    },
+    OptSpec {
+        name: "json",
+        short: None,
+        takes_value: true,
+        help: "write the report as JSON to FILE (- for standard output)",
+    },
+    OptSpec {
+        name: "csv",
+        short: None,
+        takes_value: true,
+        help: "write the telemetry (every control sample) to FILE",
+    },
+    OptSpec {
+        name: "plots",
+        short: None,
+        takes_value: true,
+        help: "write Figures 9.1-9.4 and 8.5-8.7 of the run into DIR",
+    },
+    OptSpec {
+        name: "hash",
+        short: None,
+        takes_value: false,
+        help: "print the plant state hash at the end (compares native and wasm runs)",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters",
+    },
+    PARAMS,
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -491,6 +549,7 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "trajectory" => cmd_trajectory(rest, out, err),
         "decode" => cmd_decode(rest, out, err),
         "sim" => cmd_sim(rest, out, err),
+        "run" => cmd_run(rest, out, err),
         "scene" => cmd_scene(rest, out),
         "render" => cmd_render(rest, out, err),
         "view" => cmd_view(rest, out),
@@ -1233,6 +1292,57 @@ fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
             com.z,
             scene.contact_forces.len()
         );
+    }
+    Ok(())
+}
+
+fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("run", argv, RUN_OPTS).map_err(CliError::Usage)?;
+    no_positionals("run", &a, RUN_OPTS)?;
+    if a.has("list") {
+        return write!(out, "{}", run::list_text()).map_err(io);
+    }
+    let name = a.value("scenario").unwrap_or("ideal");
+    let spec = aaubot_core::scenario::scenario(name).ok_or_else(|| {
+        CliError::Usage(format!("unknown scenario {name:?}\n{}", run::list_text()))
+    })?;
+    let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
+    let rate = number(&a, "rate", 250.0, 10.0, 2000.0)?;
+    let model = load(&a)?;
+    let mut settings = aaubot_core::scenario::LoopSettings {
+        control_rate_hz: rate,
+        ..Default::default()
+    };
+    settings.gait = load_gait(a.value("gait"))?;
+    let (run, report) =
+        run::run_scenario(&model, spec, &settings, seconds, err).map_err(CliError::Failed)?;
+    if let Some(path) = a.value("csv") {
+        std::fs::write(path, run::csv(&run))
+            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+    }
+    if let Some(dir) = a.value("plots") {
+        let files = run::figures(&run, std::path::Path::new(dir))
+            .map_err(|e| CliError::Failed(format!("{dir}: {e}")))?;
+        let _ = writeln!(err, "figures: {}", files.join(", "));
+    }
+    let json =
+        serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
+    match a.value("json") {
+        Some("-") => writeln!(out, "{json}").map_err(io)?,
+        Some(path) => std::fs::write(path, json + "\n")
+            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?,
+        None => {}
+    }
+    if a.value("json") != Some("-") {
+        write!(out, "{}", run::summary(&report)).map_err(io)?;
+    }
+    if a.has("hash") {
+        writeln!(
+            out,
+            "state hash {:016x}",
+            aaubot_core::scenario::state_hash(run.state())
+        )
+        .map_err(io)?;
     }
     Ok(())
 }

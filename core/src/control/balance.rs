@@ -19,15 +19,21 @@ pub struct BalanceSettings {
     pub ki_rad_per_m_s: [f64; 2],
     /// Largest correction of theta_16 and theta_17 [rad].
     pub limit_rad: f64,
+    /// Time constant of a first-order low-pass on the estimated balance point [s] (0: none).
+    /// Section 6.4 filters the controller because the ZMP jumps whenever a joint starts to
+    /// move; the measured CoP does the same, and fed back unfiltered through the heavy torso it
+    /// makes the loop oscillate.
+    pub filter_time_constant_s: f64,
 }
 
 impl Default for BalanceSettings {
     fn default() -> Self {
         Self {
             enabled: true,
-            kp_rad_per_m: [1.0, 1.0],
-            ki_rad_per_m_s: [4.0, 4.0],
+            kp_rad_per_m: [0.5, 0.5],
+            ki_rad_per_m_s: [3.0, 3.0],
             limit_rad: 0.1,
+            filter_time_constant_s: 0.3,
         }
     }
 }
@@ -40,6 +46,8 @@ pub struct BalanceController {
     sign: [f64; 2],
     integral: [f64; 2],
     output: [f64; 2],
+    /// Low-passed balance point, once the first sample arrived.
+    filtered: Option<[f64; 2]>,
 }
 
 impl BalanceController {
@@ -51,6 +59,7 @@ impl BalanceController {
             sign: sensitivity.map(|s| if s < 0.0 { -1.0 } else { 1.0 }),
             integral: [0.0; 2],
             output: [0.0; 2],
+            filtered: None,
         }
     }
 
@@ -59,6 +68,22 @@ impl BalanceController {
     pub fn step(&mut self, reference: [f64; 2], estimate: [f64; 2], dt: f64) -> [f64; 2] {
         if !self.settings.enabled {
             return [0.0; 2];
+        }
+        let tau = self.settings.filter_time_constant_s;
+        let estimate = match self.filtered {
+            Some(mut f) if tau > 0.0 => {
+                let a = dt / (tau + dt);
+                for k in 0..2 {
+                    if estimate[k].is_finite() {
+                        f[k] += a * (estimate[k] - f[k]);
+                    }
+                }
+                f
+            }
+            _ => estimate,
+        };
+        if estimate.iter().all(|v| v.is_finite()) {
+            self.filtered = Some(estimate);
         }
         for k in 0..2 {
             let e = reference[k] - estimate[k];
@@ -91,13 +116,20 @@ mod tests {
 
     #[test]
     fn a_constant_error_integrates_to_the_limit_and_holds() {
-        let mut b = BalanceController::new(BalanceSettings::default(), [0.07, -0.07]);
+        let settings = BalanceSettings {
+            filter_time_constant_s: 0.0,
+            ..Default::default()
+        };
+        let mut b = BalanceController::new(settings, [0.07, -0.07]);
         let mut out = [0.0; 2];
         for _ in 0..2500 {
             out = b.step([0.01, 0.01], [0.0, 0.0], 0.004);
         }
         // x: positive sensitivity -> positive correction; y: negative sensitivity -> negative.
-        assert!((out[0] - 0.1).abs() < 1e-12 && (out[1] + 0.1).abs() < 1e-12, "{out:?}");
+        assert!(
+            (out[0] - 0.1).abs() < 1e-12 && (out[1] + 0.1).abs() < 1e-12,
+            "{out:?}"
+        );
         // Anti-windup: once the error reverses the output leaves the limit at once.
         let back = b.step([-0.01, -0.01], [0.0, 0.0], 0.004);
         assert!(back[0] < 0.1 && back[1] > -0.1, "{back:?}");

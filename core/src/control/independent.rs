@@ -193,12 +193,15 @@ mod tests {
     #[test]
     fn the_stance_ankle_is_an_inverted_pendulum_and_the_loops_are_stable() {
         let model = RobotModel::thesis();
-        let c = IndependentController::new(&model, IndependentSettings::default(), &[0.0; N])
-            .unwrap();
+        let c =
+            IndependentController::new(&model, IndependentSettings::default(), &[0.0; N]).unwrap();
         let ankle_pitch = ACTUATED.iter().position(|&j| j == 2).unwrap();
         let d = c.design()[ankle_pitch];
         // The whole robot above the right ankle: m g l ~ 64 kg x 9.81 x ~0.9 m.
-        assert!(d.gravity_stiffness > 300.0 && d.gravity_stiffness < 800.0, "{d:?}");
+        assert!(
+            d.gravity_stiffness > 300.0 && d.gravity_stiffness < 800.0,
+            "{d:?}"
+        );
         assert!(d.inertia > 30.0, "{d:?}");
         // Left ankle pitch (joint 13) hangs in the swing leg: a pendulum.
         let left_ankle = ACTUATED.iter().position(|&j| j == 12).unwrap();

@@ -160,16 +160,37 @@ mod tests {
         assert_eq!(p.update(w, -1e6), SupportPhase::RightSupport);
         assert_eq!(p.update(0.5 * w, 1e6), SupportPhase::DoubleSupport);
         assert_eq!(p.update(0.0, 0.0), SupportPhase::LeftSupport);
-        assert_eq!(zmp_source(SupportPhase::LeftSupport, true), ZmpSource::ModelGcom);
-        assert_eq!(zmp_source(SupportPhase::DoubleSupport, true), ZmpSource::ModelGcom);
-        assert_eq!(zmp_source(SupportPhase::RightSupport, true), ZmpSource::Measured);
-        assert_eq!(zmp_source(SupportPhase::DoubleSupport, false), ZmpSource::Measured);
+        assert_eq!(
+            zmp_source(SupportPhase::LeftSupport, true),
+            ZmpSource::ModelGcom
+        );
+        assert_eq!(
+            zmp_source(SupportPhase::DoubleSupport, true),
+            ZmpSource::ModelGcom
+        );
+        assert_eq!(
+            zmp_source(SupportPhase::RightSupport, true),
+            ZmpSource::Measured
+        );
+        assert_eq!(
+            zmp_source(SupportPhase::DoubleSupport, false),
+            ZmpSource::Measured
+        );
     }
 
     #[test]
     fn heights_give_the_phase() {
-        assert_eq!(phase_from_heights([0.0, 0.0, 0.05, 0.05], 0.005), SupportPhase::RightSupport);
-        assert_eq!(phase_from_heights([0.05, 0.0, 0.0, 0.0], 0.005), SupportPhase::LeftSupport);
-        assert_eq!(phase_from_heights([0.0; 4], 0.005), SupportPhase::DoubleSupport);
+        assert_eq!(
+            phase_from_heights([0.0, 0.0, 0.05, 0.05], 0.005),
+            SupportPhase::RightSupport
+        );
+        assert_eq!(
+            phase_from_heights([0.05, 0.0, 0.0, 0.0], 0.005),
+            SupportPhase::LeftSupport
+        );
+        assert_eq!(
+            phase_from_heights([0.0; 4], 0.005),
+            SupportPhase::DoubleSupport
+        );
     }
 }

@@ -75,9 +75,9 @@ pub struct PostureSettings {
 impl Default for PostureSettings {
     fn default() -> Self {
         let w = JointWeights {
-            angle: 2500.0,
-            rate: 40.0,
-            integral: 10000.0,
+            angle: 10000.0,
+            rate: 100.0,
+            integral: 50000.0,
             effort: 1.0,
         };
         Self {
@@ -191,7 +191,11 @@ impl PostureController {
             };
             let raw = torque_to_current(d, self.cm.gear_efficiency, out.torque_nm[a], inertia);
             let limit = self.settings.current_limit_factor * d.nominal_current_a;
-            let i = if raw.is_finite() { raw.clamp(-limit, limit) } else { 0.0 };
+            let i = if raw.is_finite() {
+                raw.clamp(-limit, limit)
+            } else {
+                0.0
+            };
             out.saturated[a] = i != raw;
             out.current_a[a] = i;
             // Anti-windup: no integration while the current is limited.
@@ -227,13 +231,19 @@ mod tests {
             for tau in [-120.0, -3.0, 0.0, 0.5, 80.0] {
                 let i = torque_to_current(d, cm.gear_efficiency, tau, 0.0);
                 let back = current_to_torque(d, cm.gear_efficiency, i);
-                assert!((back - tau).abs() < 1e-12 * (1.0 + tau.abs()), "{tau} -> {i} -> {back}");
+                assert!(
+                    (back - tau).abs() < 1e-12 * (1.0 + tau.abs()),
+                    "{tau} -> {i} -> {back}"
+                );
             }
         }
         // Knee (joint 4, dual motors) vs the same drive with one motor.
         let knee = cm.drives[ACTUATED.iter().position(|&j| j == 3).unwrap()];
         assert_eq!(knee.motors, 2.0);
-        let single = DriveConsts { motors: 1.0, ..knee };
+        let single = DriveConsts {
+            motors: 1.0,
+            ..knee
+        };
         let i2 = torque_to_current(&knee, 0.82, 50.0, 0.0);
         let i1 = torque_to_current(&single, 0.82, 50.0, 0.0);
         assert!((i1 - 2.0 * i2).abs() < 1e-12);

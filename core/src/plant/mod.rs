@@ -189,7 +189,10 @@ pub struct PlantOutputs {
 pub enum Fall {
     /// The pelvis centre below this height [m].
     PelvisLow(f64),
-    /// The torso tilted more than 45 deg from upright [rad].
+    /// The pelvis (planned level) tilted more than 45 deg from upright [rad].
+    PelvisTilt(f64),
+    /// The torso tilted more than 70 deg from upright [rad] (the gait itself leans it up to
+    /// theta_17,max = 36 deg, plus the balance correction).
     TorsoTilt(f64),
     /// A link other than the feet and toes touches the ground (link number).
     LinkOnGround(usize),
@@ -635,10 +638,14 @@ impl Plant {
         if pelvis_z < 0.45 {
             return Some(Fall::PelvisLow(pelvis_z));
         }
-        let up = kin.link_rotation[LINK_TORSO].z_axis;
-        let tilt = libm::acos(up.z.clamp(-1.0, 1.0));
-        if tilt > core::f64::consts::FRAC_PI_4 {
-            return Some(Fall::TorsoTilt(tilt));
+        let tilt = |link: usize| libm::acos(kin.link_rotation[link].z_axis.z.clamp(-1.0, 1.0));
+        let pelvis = tilt(LINK_PELVIS);
+        if pelvis > core::f64::consts::FRAC_PI_4 {
+            return Some(Fall::PelvisTilt(pelvis));
+        }
+        let torso = tilt(LINK_TORSO);
+        if torso > 70f64.to_radians() {
+            return Some(Fall::TorsoTilt(torso));
         }
         for k in 0..NUM_LINKS {
             let foot = matches!(

@@ -1,0 +1,911 @@
+//! The closed loop and the system-test scenarios of Chapter 9.
+//!
+//! The plant runs at its physics rate (2 kHz); the estimator and the controllers run at the
+//! control rate (250 Hz), seeing only sensor readings: encoder counts and speeds, the FTS strain
+//! signals (through the calibration and the start-up zero point) and the currents they command
+//! themselves. Never the plant state. Each scenario is one gait cycle (30 s, two steps) from
+//! double support with the GCoM over the right foot; its perturbation changes the plant only,
+//! the controller and the filter keep the nominal model, as in the thesis.
+
+use crate::control::balance::{BalanceController, BalanceSettings};
+use crate::control::independent::{IndependentController, IndependentSettings};
+use crate::control::model::{ACTUATED, ACTUATED_COUNT as N, Actuated, actuated_of, to_joints};
+use crate::control::phase::{PhaseEstimator, PhaseSettings, ZmpSource, zmp_source};
+use crate::control::posture::{PostureController, PostureSettings};
+use crate::estimator::robot::{FilterSettings, RobotFilter};
+use crate::io::fts::wrench_from_strain;
+use crate::kinematics::{
+    JointVector, KinematicsData, Root, center_of_mass, cop_from_wrench, forward_kinematics,
+};
+use crate::math::Pose;
+use crate::model::{LINK_TORSO, NUM_JOINTS, RobotModel};
+use crate::plant::sensors::{SensorReadings, SensorSettings, Sensors};
+use crate::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
+use crate::support::double_support_weight;
+use crate::trajectory::{GaitParams, GaitPlan, ReferenceSample, SupportPhase};
+use alloc::format;
+use alloc::string::{String, ToString};
+use alloc::vec::Vec;
+use glam::{DMat3, DVec2, DVec3};
+
+/// Where the mass the drawings miss (Section 5.3.1, about 6 kg) is put in the plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MassPlacement {
+    /// Over thighs, shins and torso by their mass (the nominal model).
+    Nominal,
+    /// All in the torso: about 4 kg moves from the legs to the torso.
+    Torso,
+    /// All in the thighs and shins: about 2 kg moves from the torso to the legs.
+    Legs,
+}
+
+/// Which posture controller closes the loop.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Computed torque + LQR (Section 6.3).
+    ComputedTorque,
+    /// Independent joint LQRs (Appendix E).
+    IndependentJoint,
+}
+
+/// How a scenario's plant differs from the nominal model.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Perturbation {
+    /// Mass distribution (Section 9.1).
+    pub mass: MassPlacement,
+    /// Gear stiffness K_g factor (Section 8.4: x10, /10).
+    pub gear_stiffness_factor: f64,
+    /// Coulomb friction factor (Section 9.2.3: +-10 %).
+    pub coulomb_factor: f64,
+}
+
+impl Default for Perturbation {
+    fn default() -> Self {
+        Self {
+            mass: MassPlacement::Nominal,
+            gear_stiffness_factor: 1.0,
+            coulomb_factor: 1.0,
+        }
+    }
+}
+
+/// A named system test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScenarioSpec {
+    /// Name for `aaubot run --scenario`.
+    pub name: &'static str,
+    /// One line on what it tests.
+    pub what: &'static str,
+    /// The plant's perturbation.
+    pub perturbation: Perturbation,
+    /// The controller.
+    pub controller: ControllerKind,
+}
+
+const fn spec(
+    name: &'static str,
+    what: &'static str,
+    mass: MassPlacement,
+    gear: f64,
+    coulomb: f64,
+    controller: ControllerKind,
+) -> ScenarioSpec {
+    ScenarioSpec {
+        name,
+        what,
+        perturbation: Perturbation {
+            mass,
+            gear_stiffness_factor: gear,
+            coulomb_factor: coulomb,
+        },
+        controller,
+    }
+}
+
+/// The scenarios of Chapter 9 and the Appendix E controller.
+pub const SCENARIOS: [ScenarioSpec; 8] = [
+    spec(
+        "ideal",
+        "nominal plant (Section 9.2.1)",
+        MassPlacement::Nominal,
+        1.0,
+        1.0,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "mass-to-torso",
+        "the missing mass all in the torso: ~4 kg from the legs (9.2.2)",
+        MassPlacement::Torso,
+        1.0,
+        1.0,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "mass-to-legs",
+        "the missing mass all in the legs: ~2 kg from the torso (9.2.2)",
+        MassPlacement::Legs,
+        1.0,
+        1.0,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "gear-stiff-x10",
+        "gear stiffness K_g x 10 (8.4)",
+        MassPlacement::Nominal,
+        10.0,
+        1.0,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "gear-stiff-div10",
+        "gear stiffness K_g / 10 (8.4)",
+        MassPlacement::Nominal,
+        0.1,
+        1.0,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "coulomb-plus10",
+        "Coulomb friction +10 % (9.2.3)",
+        MassPlacement::Nominal,
+        1.0,
+        1.1,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "coulomb-minus10",
+        "Coulomb friction -10 % (9.2.3)",
+        MassPlacement::Nominal,
+        1.0,
+        0.9,
+        ControllerKind::ComputedTorque,
+    ),
+    spec(
+        "independent-joint",
+        "nominal plant, the independent-joint LQRs of Appendix E",
+        MassPlacement::Nominal,
+        1.0,
+        1.0,
+        ControllerKind::IndependentJoint,
+    ),
+];
+
+/// The scenario called `name`.
+pub fn scenario(name: &str) -> Option<&'static ScenarioSpec> {
+    SCENARIOS.iter().find(|s| s.name == name)
+}
+
+/// Every setting of a closed-loop run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopSettings {
+    /// Control rate [Hz] (250; 400 and 500 on request).
+    pub control_rate_hz: f64,
+    /// The gait.
+    pub gait: GaitParams,
+    /// Estimator tuning (its `dt_s` is set from the control rate).
+    pub filter: FilterSettings,
+    /// Posture controller.
+    pub posture: PostureSettings,
+    /// Appendix E controller.
+    pub independent: IndependentSettings,
+    /// Balance controller.
+    pub balance: BalanceSettings,
+    /// Phase estimator (and the defective left FTS flag).
+    pub phase: PhaseSettings,
+    /// Plant.
+    pub plant: PlantSettings,
+    /// Sensor noise.
+    pub sensors: SensorSettings,
+}
+
+impl Default for LoopSettings {
+    fn default() -> Self {
+        Self {
+            control_rate_hz: 250.0,
+            gait: GaitParams::default(),
+            filter: FilterSettings::default(),
+            posture: PostureSettings::default(),
+            independent: IndependentSettings::default(),
+            balance: BalanceSettings::default(),
+            phase: PhaseSettings::default(),
+            plant: PlantSettings::default(),
+            sensors: SensorSettings::default(),
+        }
+    }
+}
+
+/// One control sample of telemetry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Telemetry {
+    /// Time [s].
+    pub time_s: f64,
+    /// Reference angles with the balance corrections [rad].
+    pub q_ref: Actuated,
+    /// True joint angles (plant) [rad].
+    pub q: Actuated,
+    /// Estimated joint angles [rad].
+    pub q_est: Actuated,
+    /// True and estimated joint rates [rad/s].
+    pub qd: Actuated,
+    /// Estimated joint rates [rad/s].
+    pub qd_est: Actuated,
+    /// Commanded current per motor [A].
+    pub current_a: Actuated,
+    /// Balance corrections of theta_16, theta_17 [rad].
+    pub compensation_rad: [f64; 2],
+    /// Planned GCoM (x, y) [m].
+    pub gcom_ref: [f64; 2],
+    /// True GCoM of the plant (x, y) [m].
+    pub gcom: [f64; 2],
+    /// The balance point the controller used (x, y) [m] and where it came from.
+    pub zmp_est: [f64; 2],
+    /// Its source.
+    pub zmp_source: ZmpSource,
+    /// Estimated and planned phase.
+    pub phase: SupportPhase,
+    /// Planned phase.
+    pub phase_plan: SupportPhase,
+    /// Right model weight w.
+    pub weight: f64,
+    /// Vertical foot forces of the plant (right, left) [N].
+    pub foot_force_n: [f64; 2],
+    /// Signed distance of the true GCoM to the true support polygon [m].
+    pub margin_m: f64,
+    /// Pelvis position in the world [m].
+    pub pelvis_m: [f64; 3],
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LoopError {
+    /// The gait, the model or a setting was refused.
+    Setup(String),
+}
+
+impl core::fmt::Display for LoopError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LoopError::Setup(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// The model of the plant for a perturbation of the nominal `model`.
+pub fn perturbed_model(model: &RobotModel, p: &Perturbation) -> Result<RobotModel, String> {
+    let mut params = model.params().clone();
+    match p.mass {
+        MassPlacement::Nominal => {}
+        MassPlacement::Torso | MassPlacement::Legs => {
+            let torso = p.mass == MassPlacement::Torso;
+            for (k, l) in params.links.iter_mut().enumerate() {
+                if l.mass_corrected {
+                    l.mass_corrected = (k == LINK_TORSO) == torso;
+                }
+            }
+        }
+    }
+    if !(p.gear_stiffness_factor > 0.0 && p.gear_stiffness_factor.is_finite()) {
+        return Err(format!(
+            "gear stiffness factor {} must be > 0",
+            p.gear_stiffness_factor
+        ));
+    }
+    if !(p.coulomb_factor >= 0.0 && p.coulomb_factor.is_finite()) {
+        return Err(format!("Coulomb factor {} must be >= 0", p.coulomb_factor));
+    }
+    params.gear.stiffness_nm_per_rad *= p.gear_stiffness_factor;
+    params.friction.coulomb_nm *= p.coulomb_factor;
+    RobotModel::new(params).map_err(|e| e.to_string())
+}
+
+/// The posture controller in use.
+#[derive(Clone, Debug)]
+enum Posture {
+    ComputedTorque(PostureController),
+    Independent(IndependentController),
+}
+
+/// The closed loop.
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    spec: ScenarioSpec,
+    settings: LoopSettings,
+    model: RobotModel,
+    plan: GaitPlan,
+    refs: Vec<ReferenceSample>,
+    plant: Plant,
+    state: PlantState,
+    out: PlantOutputs,
+    sensors: Sensors,
+    fts_zero: [[f64; 6]; 2],
+    filter: RobotFilter,
+    posture: Posture,
+    balance: BalanceController,
+    phase: PhaseEstimator,
+    substeps: usize,
+    tick: usize,
+    /// Currents applied since the last sample (the filter's input).
+    current: Actuated,
+    kin: KinematicsData,
+    /// Telemetry, one entry per control sample.
+    pub telemetry: Vec<Telemetry>,
+    fell: Option<String>,
+    filter_faults: usize,
+}
+
+impl ClosedLoop {
+    /// Sets up scenario `spec` with `settings` on the nominal `model`.
+    pub fn new(
+        model: &RobotModel,
+        spec: &ScenarioSpec,
+        settings: &LoopSettings,
+    ) -> Result<Self, LoopError> {
+        let setup = |e: String| LoopError::Setup(e);
+        let rate = settings.control_rate_hz;
+        if !(rate >= 10.0 && rate <= 2000.0) {
+            return Err(setup(format!(
+                "control rate {rate} Hz must be in 10..=2000"
+            )));
+        }
+        let plan =
+            GaitPlan::new(model, &settings.gait).map_err(|e| setup(format!("gait: {e:?}")))?;
+        let refs = plan
+            .reference(rate)
+            .map_err(|e| setup(format!("gait reference: {e:?}")))?;
+        let plant_model = perturbed_model(model, &spec.perturbation).map_err(setup)?;
+        let mut plant_settings = settings.plant;
+        let substeps = libm::round(1.0 / (rate * plant_settings.dt_s)).max(1.0) as usize;
+        plant_settings.dt_s = 1.0 / (rate * substeps as f64);
+        let plant = Plant::new(&plant_model, plant_settings).map_err(|e| setup(e.to_string()))?;
+        let q0 = refs[0].sample.q;
+        let state = plant.standing(&q0);
+        let sensors = Sensors::new(&plant, settings.sensors);
+        let fts_zero = sensors.fts_zero();
+        let mut filter_settings = settings.filter;
+        filter_settings.dt_s = 1.0 / rate;
+        let w0 = 1.0;
+        let filter = RobotFilter::new(model, &filter_settings, &actuated_of(&q0), w0)
+            .map_err(|e| setup(e.to_string()))?;
+        let posture = match spec.controller {
+            ControllerKind::ComputedTorque => Posture::ComputedTorque(
+                PostureController::new(model, settings.posture)
+                    .map_err(|e| setup(e.to_string()))?,
+            ),
+            ControllerKind::IndependentJoint => {
+                // Designed in the single-support posture of the middle of the SSP-R.
+                let t =
+                    0.5 * (settings.gait.step_s() + settings.gait.dsp_s()) + settings.gait.step_s();
+                let k = ((t * rate) as usize).min(refs.len() - 1);
+                Posture::Independent(
+                    IndependentController::new(
+                        model,
+                        settings.independent,
+                        &actuated_of(&refs[k].sample.q),
+                    )
+                    .map_err(|e| setup(e.to_string()))?,
+                )
+            }
+        };
+        let balance = BalanceController::new(settings.balance, torso_sensitivity(model, &q0));
+        let weight_n = model.total_mass_kg * model.gravity();
+        let phase = PhaseEstimator::new(settings.phase, weight_n, SupportPhase::DoubleSupport);
+        Ok(Self {
+            spec: *spec,
+            settings: settings.clone(),
+            model: model.clone(),
+            plan,
+            refs,
+            plant,
+            state,
+            out: PlantOutputs::default(),
+            sensors,
+            fts_zero,
+            filter,
+            posture,
+            balance,
+            phase,
+            substeps,
+            tick: 0,
+            current: [0.0; N],
+            kin: KinematicsData::default(),
+            telemetry: Vec::new(),
+            fell: None,
+            filter_faults: 0,
+        })
+    }
+
+    /// The scenario.
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &LoopSettings {
+        &self.settings
+    }
+
+    /// The plant state now.
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The gait plan.
+    pub fn plan(&self) -> &GaitPlan {
+        &self.plan
+    }
+
+    /// Simulated time [s].
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 / self.settings.control_rate_hz
+    }
+
+    /// Why the robot fell, if it did.
+    pub fn fell(&self) -> Option<&str> {
+        self.fell.as_deref()
+    }
+
+    /// Samples the filter refused (its estimate was kept).
+    pub fn filter_faults(&self) -> usize {
+        self.filter_faults
+    }
+
+    /// The reference sample of tick `k` (the gait repeats every cycle).
+    fn reference(&self, k: usize) -> ReferenceSample {
+        let n = self.refs.len();
+        let cycles = k / n;
+        let mut r = self.refs[k % n].clone();
+        r.sample.gcom.x += cycles as f64 * self.settings.gait.step_length_m;
+        r
+    }
+
+    /// One control sample: read the sensors, estimate, control, and run the plant for one
+    /// control period. Returns `false` once the robot has fallen (nothing more happens).
+    pub fn step(&mut self) -> bool {
+        if self.fell.is_some() {
+            return false;
+        }
+        let rate = self.settings.control_rate_hz;
+        let dt = 1.0 / rate;
+        let t = self.time_s();
+        let reading = self.sensors.read(&self.plant, &self.state, &self.out);
+        let (motor_angle, motor_rate) = encoders(&self.model, &reading);
+        // Phase from the foot forces the FTS measure.
+        let wrenches = self.wrenches(&reading);
+        let phase = self
+            .phase
+            .update(wrenches[0].force_n.z, wrenches[1].force_n.z);
+        let reference = self.reference(self.tick);
+        let (right_toe, left_toe) = self.plan.feet(t);
+        // The model GCoM from the previous estimate decides the weight (Eq. 6.15).
+        let q_prev = self.filter.angles();
+        let weight = match phase {
+            SupportPhase::RightSupport => 1.0,
+            SupportPhase::LeftSupport => 0.0,
+            SupportPhase::DoubleSupport => {
+                let g = self.model_gcom(&q_prev, right_toe, left_toe, 0.5);
+                double_support_weight(
+                    g,
+                    &self.plan.foot_outline(right_toe),
+                    &self.plan.foot_outline(left_toe),
+                )
+            }
+        };
+        // Estimation.
+        if self.tick > 0 {
+            match self
+                .filter
+                .step(&self.current, &motor_angle, &motor_rate, weight)
+            {
+                Ok(_) => {}
+                Err(_) => self.filter_faults += 1,
+            }
+        }
+        let q_est = self.filter.angles();
+        let qd_est = self.filter.rates();
+        // ZMP estimate and balance.
+        let left_defective = self.settings.phase.left_fts_defective;
+        let mut source = zmp_source(phase, left_defective);
+        let gcom_est = self.model_gcom(&q_est, right_toe, left_toe, weight);
+        let zmp = match source {
+            ZmpSource::Measured => {
+                match self.measured_cop(&q_est, &wrenches, phase, right_toe, left_toe) {
+                    Some(p) => p,
+                    None => {
+                        source = ZmpSource::ModelGcom;
+                        gcom_est
+                    }
+                }
+            }
+            ZmpSource::ModelGcom => gcom_est,
+        };
+        let gcom_ref = reference.sample.gcom;
+        let comp = self
+            .balance
+            .step([gcom_ref.x, gcom_ref.y], [zmp.x, zmp.y], dt);
+        // Posture control.
+        let mut q_ref = actuated_of(&reference.sample.q);
+        let qd_ref = actuated_of(&reference.qd);
+        let qdd_ref = actuated_of(&reference.qdd);
+        q_ref[ACTUATED.iter().position(|&j| j == 15).unwrap_or(13)] += comp[0];
+        q_ref[ACTUATED.iter().position(|&j| j == 16).unwrap_or(14)] += comp[1];
+        let current = match &mut self.posture {
+            Posture::ComputedTorque(c) => {
+                c.step(&q_ref, &qd_ref, &qdd_ref, &q_est, &qd_est, weight, dt)
+                    .current_a
+            }
+            Posture::Independent(c) => c.step(&q_ref, &qd_ref, &q_est, &qd_est, dt).0,
+        };
+        self.current = current;
+        // The plant for one control period.
+        let full: JointVector = to_joints(&current);
+        for _ in 0..self.substeps {
+            self.out = self.plant.step(&mut self.state, &full);
+        }
+        self.tick += 1;
+        // Telemetry of the sample (with the plant state at its end).
+        let true_q = actuated_of(&self.state.q);
+        let gcom = self.out.com.truncate();
+        let margin = self.true_margin();
+        let pelvis = self.state.base.translation;
+        self.telemetry.push(Telemetry {
+            time_s: t,
+            q_ref,
+            q: true_q,
+            q_est,
+            qd: actuated_of(&self.state.qd),
+            qd_est,
+            current_a: current,
+            compensation_rad: comp,
+            gcom_ref: [gcom_ref.x, gcom_ref.y],
+            gcom: [gcom.x, gcom.y],
+            zmp_est: [zmp.x, zmp.y],
+            zmp_source: source,
+            phase,
+            phase_plan: self.plan.phase(t),
+            weight,
+            foot_force_n: self.out.foot_normal_n,
+            margin_m: margin,
+            pelvis_m: pelvis.to_array(),
+        });
+        if let Some(f) = self.plant.fall(&self.state) {
+            self.fell = Some(format!("{f:?} at t = {:.2} s", self.time_s()));
+            return false;
+        }
+        true
+    }
+
+    /// Runs until `seconds` of simulated time (or a fall), calling `progress` with the time
+    /// reached every simulated second.
+    pub fn run(&mut self, seconds: f64, progress: &mut dyn FnMut(f64)) {
+        let ticks = libm::round(seconds * self.settings.control_rate_hz) as usize;
+        let per_second = self.settings.control_rate_hz as usize;
+        while self.tick < ticks {
+            if !self.step() {
+                break;
+            }
+            if self.tick % per_second.max(1) == 0 {
+                progress(self.time_s());
+            }
+        }
+    }
+
+    /// Wrenches of both FTS from their strain signals, with the start-up zero point.
+    fn wrenches(&self, r: &SensorReadings) -> [crate::kinematics::Wrench; 2] {
+        let p = self.model.params();
+        [
+            wrench_from_strain(
+                &p.fts.calibration_right,
+                &r.fts_strain[0],
+                &self.fts_zero[0],
+            ),
+            wrench_from_strain(&p.fts.calibration_left, &r.fts_strain[1], &self.fts_zero[1]),
+        ]
+    }
+
+    /// The model's GCoM for estimated angles, the stance foot (right if `w` >= 0.5) at its
+    /// planned place.
+    fn model_gcom(&mut self, q: &Actuated, right_toe: DVec3, left_toe: DVec3, w: f64) -> DVec2 {
+        self.place(q, right_toe, left_toe, w);
+        center_of_mass(&self.model, &self.kin).truncate()
+    }
+
+    fn place(&mut self, q: &Actuated, right_toe: DVec3, left_toe: DVec3, w: f64) {
+        let full = to_joints(q);
+        let (root, toe) = if w >= 0.5 {
+            (Root::RightFoot, right_toe)
+        } else {
+            (Root::LeftFoot, left_toe)
+        };
+        forward_kinematics(
+            &self.model,
+            self.model.tree(root),
+            &Pose::new(DMat3::IDENTITY, toe),
+            &full,
+            &mut self.kin,
+        );
+    }
+
+    /// The CoP the sensors can see, in the world: both feet with both sensors, the right foot
+    /// alone in SSP-R. `None` when the loaded sensors read no vertical force.
+    fn measured_cop(
+        &mut self,
+        q: &Actuated,
+        w: &[crate::kinematics::Wrench; 2],
+        phase: SupportPhase,
+        right_toe: DVec3,
+        left_toe: DVec3,
+    ) -> Option<DVec2> {
+        let weight = if phase == SupportPhase::LeftSupport {
+            0.0
+        } else {
+            1.0
+        };
+        self.place(q, right_toe, left_toe, weight);
+        let p = self.model.params();
+        let min = 0.02 * self.model.total_mass_kg * self.model.gravity();
+        let mut sum = DVec2::ZERO;
+        let mut fz = 0.0;
+        let feet: &[(usize, usize, usize)] = if self.settings.phase.left_fts_defective {
+            &[(0, 1, crate::model::LINK_RIGHT_FOOT)]
+        } else {
+            &[
+                (0, 1, crate::model::LINK_RIGHT_FOOT),
+                (1, 12, crate::model::LINK_LEFT_FOOT),
+            ]
+        };
+        for &(f, ankle, link) in feet {
+            let rot = self.kin.link_rotation[link];
+            let centre = self.kin.joint_origin[ankle]
+                - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
+            // The gait world's ground is z = 0 (toe joints on the ground, Appendix D).
+            if let Some((x, y)) = cop_from_wrench(&w[f], centre.z, min) {
+                let at = centre + rot * DVec3::new(x, y, 0.0);
+                sum += at.truncate() * w[f].force_n.z;
+                fz += w[f].force_n.z;
+            }
+        }
+        (fz > min).then(|| sum / fz)
+    }
+
+    /// Signed distance of the plant's GCoM to its support polygon [m].
+    fn true_margin(&self) -> f64 {
+        let kin = self.plant.kinematics(&self.state);
+        let points = self.plant.contact_points(&kin);
+        let touching: Vec<DVec2> = points
+            .iter()
+            .zip(self.out.corner_force_n.iter())
+            .filter(|(_, f)| f.z > 1.0)
+            .map(|(p, _)| p.truncate())
+            .collect();
+        if touching.len() < 3 {
+            return -1.0;
+        }
+        let hull = crate::support::convex_hull(&touching);
+        crate::support::signed_distance(&hull, self.out.com.truncate())
+    }
+
+    /// The report of the run so far; `wall_seconds` is the caller's clock.
+    pub fn report(&self, wall_seconds: f64) -> Report {
+        Report::of(self, wall_seconds)
+    }
+}
+
+/// How the GCoM moves per radian of waist pitch (x) and roll (y) at posture `q` [m/rad].
+fn torso_sensitivity(model: &RobotModel, q: &JointVector) -> [f64; 2] {
+    let mut kin = KinematicsData::default();
+    let gcom = |q: &JointVector, kin: &mut KinematicsData| {
+        forward_kinematics(model, model.tree(Root::RightFoot), &Pose::IDENTITY, q, kin);
+        center_of_mass(model, kin)
+    };
+    let h = 1e-3;
+    let base = gcom(q, &mut kin);
+    let mut qx = *q;
+    qx[15] += h;
+    let mut qy = *q;
+    qy[16] += h;
+    [
+        (gcom(&qx, &mut kin).x - base.x) / h,
+        (gcom(&qy, &mut kin).y - base.y) / h,
+    ]
+}
+
+/// Motor angle [rad] (middle of the count) and rate [rad/s] from the encoder readings.
+pub fn encoders(model: &RobotModel, r: &SensorReadings) -> (Actuated, Actuated) {
+    let qc = f64::from(model.params().sensors.encoder_quadcounts_per_rev);
+    let angle = core::array::from_fn(|a| {
+        (f64::from(r.encoder_qc[ACTUATED[a]]) + 0.5) * core::f64::consts::TAU / qc
+    });
+    let rate = core::array::from_fn(|a| {
+        f64::from(r.motor_rpm[ACTUATED[a]]) * core::f64::consts::TAU / 60.0
+    });
+    (angle, rate)
+}
+
+/// The figures of a run (the JSON report of `aaubot run`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Report {
+    /// Scenario name.
+    pub scenario: String,
+    /// Simulated time [s].
+    pub seconds: f64,
+    /// No fall and the contact pattern as planned.
+    pub completed: bool,
+    /// Whether the robot fell.
+    pub fell: bool,
+    /// Why and when it fell.
+    pub fall_reason: Option<String>,
+    /// Whether the feet touched the ground as planned in the middle of every phase.
+    pub contact_as_planned: bool,
+    /// Names of the actuated joints, in report order.
+    pub joints: Vec<String>,
+    /// Largest |reference - actual| per actuated joint [deg].
+    pub max_tracking_error_deg: Vec<f64>,
+    /// The largest of them [deg].
+    pub max_tracking_error_deg_all: f64,
+    /// RMS of the UKF's angle error per joint [rad].
+    pub ukf_rms_angle_error_rad: Vec<f64>,
+    /// The largest of them [rad].
+    pub ukf_rms_angle_error_rad_all: f64,
+    /// Smallest signed distance of the actual GCoM to the actual support polygon [m].
+    pub min_stability_margin_m: f64,
+    /// Peak |current| / i_N per joint.
+    pub peak_current_over_nominal: Vec<f64>,
+    /// Time spent in each estimated phase [s].
+    pub phase_seconds: PhaseSeconds,
+    /// Largest balance corrections of theta_16 and theta_17 [deg].
+    pub max_compensation_deg: [f64; 2],
+    /// How far the pelvis moved forward [m].
+    pub pelvis_advance_m: f64,
+    /// Samples the filter refused.
+    pub filter_faults: usize,
+    /// Control rate [Hz].
+    pub control_rate_hz: f64,
+    /// Wall-clock time of the run [s].
+    pub wall_seconds: f64,
+}
+
+/// Seconds per estimated phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PhaseSeconds {
+    /// Double support.
+    pub double_support: f64,
+    /// On the left foot.
+    pub left_support: f64,
+    /// On the right foot.
+    pub right_support: f64,
+}
+
+impl Report {
+    fn of(run: &ClosedLoop, wall_seconds: f64) -> Self {
+        let tel = &run.telemetry;
+        let dt = 1.0 / run.settings.control_rate_hz;
+        let mut max_err = [0.0f64; N];
+        let mut ukf2 = [0.0f64; N];
+        let mut peak = [0.0f64; N];
+        let mut phases = PhaseSeconds::default();
+        let mut margin = f64::INFINITY;
+        let mut comp = [0.0f64; 2];
+        let cm = crate::control::model::ControlModel::new(&run.model);
+        for s in tel {
+            for a in 0..N {
+                max_err[a] = max_err[a].max(libm::fabs(s.q_ref[a] - s.q[a]));
+                ukf2[a] += (s.q_est[a] - s.q[a]) * (s.q_est[a] - s.q[a]);
+                peak[a] = peak[a].max(libm::fabs(s.current_a[a]) / cm.drives[a].nominal_current_a);
+            }
+            match s.phase {
+                SupportPhase::DoubleSupport => phases.double_support += dt,
+                SupportPhase::LeftSupport => phases.left_support += dt,
+                SupportPhase::RightSupport => phases.right_support += dt,
+            }
+            margin = margin.min(s.margin_m);
+            for k in 0..2 {
+                comp[k] = comp[k].max(libm::fabs(s.compensation_rad[k]).to_degrees());
+            }
+        }
+        let n = tel.len().max(1) as f64;
+        let max_tracking_error_deg: Vec<f64> = max_err.iter().map(|e| e.to_degrees()).collect();
+        let ukf: Vec<f64> = ukf2.iter().map(|s| libm::sqrt(s / n)).collect();
+        let contact = contact_as_planned(run);
+        let fell = run.fell.is_some();
+        let advance = match (tel.first(), tel.last()) {
+            (Some(a), Some(b)) => b.pelvis_m[0] - a.pelvis_m[0],
+            _ => 0.0,
+        };
+        Self {
+            scenario: run.spec.name.to_string(),
+            seconds: run.time_s(),
+            completed: !fell && contact,
+            fell,
+            fall_reason: run.fell.clone(),
+            contact_as_planned: contact,
+            joints: ACTUATED.iter().map(|&j| run.model.joint_label(j)).collect(),
+            max_tracking_error_deg_all: max_tracking_error_deg.iter().copied().fold(0.0, f64::max),
+            max_tracking_error_deg,
+            ukf_rms_angle_error_rad_all: ukf.iter().copied().fold(0.0, f64::max),
+            ukf_rms_angle_error_rad: ukf,
+            min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
+            peak_current_over_nominal: peak.to_vec(),
+            phase_seconds: phases,
+            max_compensation_deg: comp,
+            pelvis_advance_m: advance,
+            filter_faults: run.filter_faults,
+            control_rate_hz: run.settings.control_rate_hz,
+            wall_seconds,
+        }
+    }
+}
+
+/// In the middle of every planned phase reached, the plant's feet carry load as planned: both
+/// in double support, only the stance foot in single support (5 % of the weight as threshold).
+fn contact_as_planned(run: &ClosedLoop) -> bool {
+    let tel = &run.telemetry;
+    if tel.is_empty() {
+        return false;
+    }
+    let g = &run.settings.gait;
+    let (step, dsp) = (g.step_s(), g.dsp_s());
+    let threshold = 0.05 * run.model.total_mass_kg * run.model.gravity();
+    let checks = [
+        (0.5 * dsp, [true, true]),
+        (dsp + 0.5 * (step - dsp), [false, true]),
+        (step + 0.5 * dsp, [true, true]),
+        (step + dsp + 0.5 * (step - dsp), [true, false]),
+    ];
+    let end = run.time_s();
+    let rate = run.settings.control_rate_hz;
+    let cycle = g.cycle_s();
+    let mut k = 0;
+    loop {
+        for (t, expect) in checks {
+            let t = t + k as f64 * cycle;
+            if t >= end {
+                return true;
+            }
+            let i = ((t * rate) as usize).min(tel.len() - 1);
+            let f = tel[i].foot_force_n;
+            let loaded = [f[0] > threshold, f[1] > threshold];
+            if loaded != expect {
+                return false;
+            }
+        }
+        k += 1;
+    }
+}
+
+/// A state hash of the plant (FNV-1a over the bits of time, base pose and joint angles), the
+/// same on every platform that runs the core (libm everywhere).
+pub fn state_hash(s: &PlantState) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: f64| {
+        for b in x.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    eat(s.time_s);
+    for v in s.base.translation.to_array() {
+        eat(v);
+    }
+    for c in [
+        s.base.rotation.x_axis,
+        s.base.rotation.y_axis,
+        s.base.rotation.z_axis,
+    ] {
+        for v in c.to_array() {
+            eat(v);
+        }
+    }
+    for j in 0..NUM_JOINTS {
+        eat(s.q[j]);
+        eat(s.qd[j]);
+    }
+    h
+}

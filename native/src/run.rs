@@ -1,0 +1,329 @@
+//! `aaubot run`: the closed-loop scenarios of Chapter 9 (core::scenario) with a report, CSV
+//! telemetry and the figures of Sections 8.4 and 9.2.
+
+use crate::plot::{Axes, Canvas, colors, legend};
+use aaubot_core::control::model::ACTUATED_COUNT;
+use aaubot_core::model::RobotModel;
+use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry};
+use aaubot_core::trajectory::SupportPhase;
+use std::io::Write;
+use std::path::Path;
+
+/// Runs `spec` for `seconds`, writing a progress line per simulated second to `progress`.
+pub fn run_scenario(
+    model: &RobotModel,
+    spec: &ScenarioSpec,
+    settings: &LoopSettings,
+    seconds: f64,
+    progress: &mut dyn Write,
+) -> Result<(ClosedLoop, Report), String> {
+    let started = std::time::Instant::now();
+    let mut run = ClosedLoop::new(model, spec, settings).map_err(|e| e.to_string())?;
+    run.run(seconds, &mut |t| {
+        let _ = write!(progress, "\rrun {}: {t:.0} / {seconds:.0} s", spec.name);
+        let _ = progress.flush();
+    });
+    let _ = writeln!(progress);
+    let report = run.report(started.elapsed().as_secs_f64());
+    Ok((run, report))
+}
+
+/// The list printed by `aaubot run --list`.
+pub fn list_text() -> String {
+    let mut s =
+        String::from("scenarios (one gait cycle, 30 s, from double support on the right foot):\n");
+    for sc in &SCENARIOS {
+        s.push_str(&format!("  {:<18} {}\n", sc.name, sc.what));
+    }
+    s
+}
+
+/// A one-paragraph summary of a report.
+pub fn summary(r: &Report) -> String {
+    let worst = r
+        .max_tracking_error_deg
+        .iter()
+        .enumerate()
+        .fold(
+            (0, 0.0),
+            |acc, (i, e)| if *e > acc.1 { (i, *e) } else { acc },
+        );
+    format!(
+        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m; phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
+        r.scenario,
+        if r.completed {
+            "COMPLETED"
+        } else if r.fell {
+            "FELL"
+        } else {
+            "NOT COMPLETED (contact pattern off plan)"
+        },
+        r.seconds,
+        r.fall_reason
+            .as_ref()
+            .map(|f| format!(" ({f})"))
+            .unwrap_or_default(),
+        r.max_tracking_error_deg_all,
+        r.joints.get(worst.0).cloned().unwrap_or_default(),
+        r.ukf_rms_angle_error_rad_all,
+        r.min_stability_margin_m * 1e3,
+        r.peak_current_over_nominal
+            .iter()
+            .copied()
+            .fold(0.0, f64::max),
+        r.max_compensation_deg[0],
+        r.max_compensation_deg[1],
+        r.pelvis_advance_m,
+        r.phase_seconds.double_support,
+        r.phase_seconds.left_support,
+        r.phase_seconds.right_support,
+        r.wall_seconds,
+        r.seconds / r.wall_seconds.max(1e-9),
+    )
+}
+
+/// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
+/// then balance, GCoM, ZMP estimate, phase, weight and foot forces.
+pub fn csv(run: &ClosedLoop) -> String {
+    let model = run.plant().model();
+    let names: Vec<String> = aaubot_core::control::model::ACTUATED
+        .iter()
+        .map(|&j| model.joint_label(j))
+        .collect();
+    let mut s = String::from("t_s");
+    for n in &names {
+        s.push_str(&format!(",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a"));
+    }
+    s.push_str(",comp16_rad,comp17_rad,gcom_ref_x_m,gcom_ref_y_m,gcom_x_m,gcom_y_m,zmp_est_x_m,zmp_est_y_m,phase,weight,force_right_n,force_left_n,margin_m\n");
+    for t in &run.telemetry {
+        s.push_str(&format!("{:.4}", t.time_s));
+        for a in 0..ACTUATED_COUNT {
+            s.push_str(&format!(
+                ",{:.6e},{:.6e},{:.6e},{:.5}",
+                t.q_ref[a], t.q[a], t.q_est[a], t.current_a[a]
+            ));
+        }
+        s.push_str(&format!(
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{:.4},{:.2},{:.2},{:.5}\n",
+            t.compensation_rad[0],
+            t.compensation_rad[1],
+            t.gcom_ref[0],
+            t.gcom_ref[1],
+            t.gcom[0],
+            t.gcom[1],
+            t.zmp_est[0],
+            t.zmp_est[1],
+            phase_name(t.phase),
+            t.weight,
+            t.foot_force_n[0],
+            t.foot_force_n[1],
+            t.margin_m
+        ));
+    }
+    s
+}
+
+fn phase_name(p: SupportPhase) -> &'static str {
+    match p {
+        SupportPhase::DoubleSupport => "DSP",
+        SupportPhase::LeftSupport => "SSP-L",
+        SupportPhase::RightSupport => "SSP-R",
+    }
+}
+
+/// A grid of one small plot per actuated joint: `series` gives (label, colour, values).
+fn joint_grid(
+    run: &ClosedLoop,
+    title: &str,
+    unit: &str,
+    series: &dyn Fn(&Telemetry, usize) -> Vec<f64>,
+    labels: &[(&str, [u8; 3])],
+    path: &Path,
+) -> std::io::Result<()> {
+    let tel = &run.telemetry;
+    let model = run.plant().model();
+    let (cols, rows) = (4, 5);
+    let (cw, ch) = (300.0, 170.0);
+    let mut c = Canvas::new(
+        (cols as f64 * cw) as usize + 20,
+        (rows as f64 * ch) as usize + 40,
+    );
+    c.text(20.0, 8.0, title, colors::BLACK, 1);
+    let t: Vec<f64> = tel.iter().map(|s| s.time_s).collect();
+    let t_end = t.last().copied().unwrap_or(1.0).max(1e-3);
+    for a in 0..ACTUATED_COUNT {
+        let (col, row) = (a % cols, a / cols);
+        let rect = (
+            col as f64 * cw + 55.0,
+            row as f64 * ch + 45.0,
+            cw - 75.0,
+            ch - 60.0,
+        );
+        let values: Vec<Vec<f64>> = (0..labels.len())
+            .map(|k| tel.iter().map(|s| series(s, a)[k]).collect())
+            .collect();
+        let lo = values
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let hi = values
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max);
+        let pad = 0.08 * (hi - lo).max(1e-9);
+        let axes = Axes::new(rect, (0.0, t_end), (lo - pad, hi + pad));
+        let j = aaubot_core::control::model::ACTUATED[a];
+        axes.draw_frame(&mut c, &model.joint_label(j), "t [s]", unit);
+        for (k, (_, color)) in labels.iter().enumerate() {
+            axes.series(&mut c, &t, &values[k], *color, 1.2);
+        }
+        if a == 0 {
+            legend(&mut c, &axes, labels);
+        }
+    }
+    c.save(path)
+}
+
+/// The figures of a run into `dir`: Figures 9.1-9.4 and 8.5-8.7.
+pub fn figures(run: &ClosedLoop, dir: &Path) -> std::io::Result<Vec<String>> {
+    std::fs::create_dir_all(dir)?;
+    let name = run.spec().name;
+    let mut written = Vec::new();
+    let mut save = |file: &str, f: &dyn Fn(&Path) -> std::io::Result<()>| -> std::io::Result<()> {
+        let p = dir.join(file);
+        f(&p)?;
+        written.push(p.display().to_string());
+        Ok(())
+    };
+    let deg = |x: f64| x.to_degrees();
+    save("fig9_1_joint_angles.png", &|p| {
+        joint_grid(
+            run,
+            &format!("Figure 9.1 ({name}): joint angle reference (red) and actual (blue) [deg]"),
+            "deg",
+            &|s, a| vec![deg(s.q_ref[a]), deg(s.q[a])],
+            &[("reference", colors::RED), ("actual", colors::BLUE)],
+            p,
+        )
+    })?;
+    save("fig9_2_tracking_error.png", &|p| {
+        joint_grid(
+            run,
+            &format!("Figure 9.2 ({name}): tracking error reference - actual [deg]"),
+            "deg",
+            &|s, a| vec![deg(s.q_ref[a] - s.q[a])],
+            &[("error", colors::BLUE)],
+            p,
+        )
+    })?;
+    save("fig9_3_balance.png", &|p| balance_figure(run, p))?;
+    save("fig9_4_currents.png", &|p| {
+        let cm = aaubot_core::control::model::ControlModel::new(run.plant().model());
+        let nominal: Vec<f64> = cm.drives.iter().map(|d| d.nominal_current_a).collect();
+        joint_grid(
+            run,
+            &format!(
+                "Figure 9.4 ({name}): motor current / i_N (blue) and joint rate [rad/s] (green)"
+            ),
+            "",
+            &|s, a| vec![s.current_a[a] / nominal[a], s.qd[a]],
+            &[("i / i_N", colors::BLUE), ("rate", colors::GREEN)],
+            p,
+        )
+    })?;
+    save("fig8_5_ukf_angles.png", &|p| {
+        joint_grid(
+            run,
+            &format!("Figure 8.5 ({name}): true (blue) and estimated (red) joint angles [deg]"),
+            "deg",
+            &|s, a| vec![deg(s.q[a]), deg(s.q_est[a])],
+            &[("true", colors::BLUE), ("estimate", colors::RED)],
+            p,
+        )
+    })?;
+    save("fig8_6_ukf_rates.png", &|p| {
+        joint_grid(
+            run,
+            &format!("Figure 8.6 ({name}): true (blue) and estimated (red) joint rates [rad/s]"),
+            "rad/s",
+            &|s, a| vec![s.qd[a], s.qd_est[a]],
+            &[("true", colors::BLUE), ("estimate", colors::RED)],
+            p,
+        )
+    })?;
+    save("fig8_7_ukf_error.png", &|p| {
+        joint_grid(
+            run,
+            &format!("Figure 8.7 ({name}): estimation error of the joint angles [mrad]"),
+            "mrad",
+            &|s, a| vec![1e3 * (s.q_est[a] - s.q[a])],
+            &[("error", colors::BLUE)],
+            p,
+        )
+    })?;
+    Ok(written)
+}
+
+/// Figure 9.3: planned GCoM, actual GCoM and the controller's balance point per axis, with the
+/// compensation angles below.
+fn balance_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
+    let tel = &run.telemetry;
+    let t: Vec<f64> = tel.iter().map(|s| s.time_s).collect();
+    let t_end = t.last().copied().unwrap_or(1.0).max(1e-3);
+    let mut c = Canvas::new(1000, 760);
+    c.text(20.0, 8.0, &format!("Figure 9.3 ({}): balance. GCoM planned (red), actual (blue), balance point used (green) [m]; compensation [deg]", run.spec().name), colors::BLACK, 1);
+    for k in 0..2 {
+        let axis = ["x", "y"][k];
+        let r = |s: &Telemetry| s.gcom_ref[k];
+        let a = |s: &Telemetry| s.gcom[k];
+        let z = |s: &Telemetry| s.zmp_est[k];
+        let all: Vec<f64> = tel.iter().flat_map(|s| [r(s), a(s), z(s)]).collect();
+        let lo = all.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = all.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let axes = Axes::new(
+            (70.0, 40.0 + k as f64 * 370.0, 900.0, 200.0),
+            (0.0, t_end),
+            (lo - 0.01, hi + 0.01),
+        );
+        axes.draw_frame(&mut c, &format!("GCoM {axis}"), "t [s]", "m");
+        for (f, color) in [
+            (&r as &dyn Fn(&Telemetry) -> f64, colors::RED),
+            (&a, colors::BLUE),
+            (&z, colors::GREEN),
+        ] {
+            let v: Vec<f64> = tel.iter().map(f).collect();
+            axes.series(&mut c, &t, &v, color, 1.2);
+        }
+        legend(
+            &mut c,
+            &axes,
+            &[
+                ("planned", colors::RED),
+                ("actual", colors::BLUE),
+                ("used", colors::GREEN),
+            ],
+        );
+        let comp: Vec<f64> = tel
+            .iter()
+            .map(|s| s.compensation_rad[k].to_degrees())
+            .collect();
+        let m = comp.iter().copied().map(f64::abs).fold(0.1, f64::max);
+        let axes = Axes::new(
+            (70.0, 280.0 + k as f64 * 370.0, 900.0, 90.0),
+            (0.0, t_end),
+            (-1.1 * m, 1.1 * m),
+        );
+        axes.draw_frame(
+            &mut c,
+            &format!("compensation theta_{} [deg]", 16 + k),
+            "t [s]",
+            "deg",
+        );
+        axes.series(&mut c, &t, &comp, colors::BLUE, 1.2);
+    }
+    c.save(path)
+}
