@@ -316,6 +316,8 @@ pub struct ClosedLoop {
     model: RobotModel,
     plan: GaitPlan,
     refs: Vec<ReferenceSample>,
+    /// Planned ZMP (x, y) of each reference sample: what a measured CoP is compared with.
+    planned_zmp: Vec<DVec2>,
     plant: Plant,
     state: PlantState,
     out: PlantOutputs,
@@ -390,6 +392,7 @@ impl ClosedLoop {
             }
         };
         let balance = BalanceController::new(settings.balance, torso_sensitivity(model, &q0));
+        let planned_zmp = planned_zmp(model, &plan, &refs, rate);
         let weight_n = model.total_mass_kg * model.gravity();
         let phase = PhaseEstimator::new(settings.phase, weight_n, SupportPhase::DoubleSupport);
         Ok(Self {
@@ -398,6 +401,7 @@ impl ClosedLoop {
             model: model.clone(),
             plan,
             refs,
+            planned_zmp,
             plant,
             state,
             out: PlantOutputs::default(),
@@ -466,6 +470,14 @@ impl ClosedLoop {
         r
     }
 
+    /// The planned ZMP at tick `k` (the gait repeats every cycle, a stride further on).
+    fn planned_zmp_at(&self, k: usize) -> DVec2 {
+        let n = self.planned_zmp.len();
+        let mut p = self.planned_zmp[k % n];
+        p.x += (k / n) as f64 * self.settings.gait.step_length_m;
+        p
+    }
+
     /// One control sample: read the sensors, estimate, control, and run the plant for one
     /// control period. Returns `false` once the robot has fallen (nothing more happens).
     pub fn step(&mut self) -> bool {
@@ -479,9 +491,13 @@ impl ClosedLoop {
         let (motor_angle, motor_rate) = encoders(&self.model, &reading);
         // Phase from the foot forces the FTS measure.
         let wrenches = self.wrenches(&reading);
-        let phase = self
-            .phase
-            .update(wrenches[0].force_n.z, wrenches[1].force_n.z);
+        // Before the first plant step there are no contact forces to read: keep the initial
+        // phase (double support).
+        let phase = if self.tick == 0 {
+            self.phase.phase()
+        } else {
+            self.phase.update(wrenches[0].force_n.z, wrenches[1].force_n.z)
+        };
         let reference = self.reference(self.tick);
         let (right_toe, left_toe) = self.plan.feet(t);
         // The model GCoM from the previous estimate decides the weight (Eq. 6.15).
@@ -698,6 +714,42 @@ impl ClosedLoop {
     }
 }
 
+/// The planned ZMP of each reference sample by the cart-table model, ZMP = GCoM - (z_c / g)
+/// a_c (Eq. 2.9 without the rate of angular momentum): the CoM from the posture on its planned
+/// stance foot, its acceleration by central differences over the periodic cycle.
+fn planned_zmp(model: &RobotModel, plan: &GaitPlan, refs: &[ReferenceSample], rate: f64) -> Vec<DVec2> {
+    let mut kin = KinematicsData::default();
+    let com: Vec<DVec3> = refs
+        .iter()
+        .map(|r| {
+            let t = r.sample.time_s;
+            let (right, left) = plan.feet(t);
+            let (root, toe) = match plan.phase(t) {
+                SupportPhase::LeftSupport => (Root::LeftFoot, left),
+                _ => (Root::RightFoot, right),
+            };
+            forward_kinematics(model, model.tree(root), &Pose::new(DMat3::IDENTITY, toe), &r.sample.q, &mut kin);
+            center_of_mass(model, &kin)
+        })
+        .collect();
+    let n = com.len();
+    let stride = plan.params().step_length_m;
+    // Neighbours across the cycle's ends are a stride apart in x.
+    let at = |i: isize| {
+        let k = i.rem_euclid(n as isize) as usize;
+        let shift = i.div_euclid(n as isize) as f64 * stride;
+        com[k] + DVec3::new(shift, 0.0, 0.0)
+    };
+    let g = model.gravity();
+    (0..n as isize)
+        .map(|i| {
+            let c = at(i);
+            let a = (at(i + 1) - 2.0 * c + at(i - 1)) * rate * rate;
+            DVec2::new(c.x - c.z / g * a.x, c.y - c.z / g * a.y)
+        })
+        .collect()
+}
+
 /// How the GCoM moves per radian of waist pitch (x) and roll (y) at posture `q` [m/rad].
 fn torso_sensitivity(model: &RobotModel, q: &JointVector) -> [f64; 2] {
     let mut kin = KinematicsData::default();
@@ -909,3 +961,6 @@ pub fn state_hash(s: &PlantState) -> u64 {
     }
     h
 }
+
+#[cfg(test)]
+mod tests;

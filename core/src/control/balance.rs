@@ -19,11 +19,15 @@ pub struct BalanceSettings {
     pub ki_rad_per_m_s: [f64; 2],
     /// Largest correction of theta_16 and theta_17 [rad].
     pub limit_rad: f64,
-    /// Time constant of a first-order low-pass on the estimated balance point [s] (0: none).
+    /// Time constant of a first-order low-pass on the balance error [s] (0: none).
     /// Section 6.4 filters the controller because the ZMP jumps whenever a joint starts to
     /// move; the measured CoP does the same, and fed back unfiltered through the heavy torso it
     /// makes the loop oscillate.
     pub filter_time_constant_s: f64,
+    /// The loops start this long after the run [s]: the robot starts at rest on a gait that is
+    /// already moving, and the first second's CoP shows that start-up acceleration, not the
+    /// balance (integrating it leaves the correction at its limit).
+    pub start_delay_s: f64,
 }
 
 impl Default for BalanceSettings {
@@ -34,6 +38,7 @@ impl Default for BalanceSettings {
             ki_rad_per_m_s: [3.0, 3.0],
             limit_rad: 0.1,
             filter_time_constant_s: 0.3,
+            start_delay_s: 1.0,
         }
     }
 }
@@ -46,8 +51,10 @@ pub struct BalanceController {
     sign: [f64; 2],
     integral: [f64; 2],
     output: [f64; 2],
-    /// Low-passed balance point, once the first sample arrived.
+    /// Low-passed balance error, once the first sample arrived.
     filtered: Option<[f64; 2]>,
+    /// Time since the start [s].
+    elapsed_s: f64,
 }
 
 impl BalanceController {
@@ -60,6 +67,7 @@ impl BalanceController {
             integral: [0.0; 2],
             output: [0.0; 2],
             filtered: None,
+            elapsed_s: 0.0,
         }
     }
 
@@ -69,24 +77,31 @@ impl BalanceController {
         if !self.settings.enabled {
             return [0.0; 2];
         }
+        self.elapsed_s += dt;
+        // The error is filtered, not the estimate alone: a filtered estimate lags a moving
+        // reference (the GCoM moves 7 cm/s in double support) and the lag integrates.
         let tau = self.settings.filter_time_constant_s;
-        let estimate = match self.filtered {
+        let raw_error = [reference[0] - estimate[0], reference[1] - estimate[1]];
+        let error = match self.filtered {
             Some(mut f) if tau > 0.0 => {
                 let a = dt / (tau + dt);
                 for k in 0..2 {
-                    if estimate[k].is_finite() {
-                        f[k] += a * (estimate[k] - f[k]);
+                    if raw_error[k].is_finite() {
+                        f[k] += a * (raw_error[k] - f[k]);
                     }
                 }
                 f
             }
-            _ => estimate,
+            _ => raw_error,
         };
-        if estimate.iter().all(|v| v.is_finite()) {
-            self.filtered = Some(estimate);
+        if error.iter().all(|v| v.is_finite()) {
+            self.filtered = Some(error);
+        }
+        if self.elapsed_s < self.settings.start_delay_s {
+            return self.output;
         }
         for k in 0..2 {
-            let e = reference[k] - estimate[k];
+            let e = error[k];
             if !e.is_finite() {
                 continue;
             }
@@ -118,6 +133,7 @@ mod tests {
     fn a_constant_error_integrates_to_the_limit_and_holds() {
         let settings = BalanceSettings {
             filter_time_constant_s: 0.0,
+            start_delay_s: 0.0,
             ..Default::default()
         };
         let mut b = BalanceController::new(settings, [0.07, -0.07]);
