@@ -496,7 +496,8 @@ impl ClosedLoop {
         let phase = if self.tick == 0 {
             self.phase.phase()
         } else {
-            self.phase.update(wrenches[0].force_n.z, wrenches[1].force_n.z)
+            self.phase
+                .update(wrenches[0].force_n.z, wrenches[1].force_n.z)
         };
         let reference = self.reference(self.tick);
         let (right_toe, left_toe) = self.plan.feet(t);
@@ -688,6 +689,18 @@ impl ClosedLoop {
                 fz += w[f].force_n.z;
             }
         }
+        // Double support with the left sensor defective: the left foot carries what the right
+        // one does not (static gait: the feet carry the weight), taken at its sole's centre.
+        // The force split is the measurement that matters: it places the balance point
+        // between the feet, and the unknown left CoP only errs in proportion to its share.
+        if self.settings.phase.left_fts_defective && phase == SupportPhase::DoubleSupport {
+            let weight_n = self.model.total_mass_kg * self.model.gravity();
+            let left_n = (weight_n - fz).max(0.0);
+            let outline = self.plan.foot_outline(left_toe);
+            let centre = outline.iter().copied().sum::<DVec2>() / outline.len().max(1) as f64;
+            sum += centre * left_n;
+            fz += left_n;
+        }
         (fz > min).then(|| sum / fz)
     }
 
@@ -717,7 +730,12 @@ impl ClosedLoop {
 /// The planned ZMP of each reference sample by the cart-table model, ZMP = GCoM - (z_c / g)
 /// a_c (Eq. 2.9 without the rate of angular momentum): the CoM from the posture on its planned
 /// stance foot, its acceleration by central differences over the periodic cycle.
-fn planned_zmp(model: &RobotModel, plan: &GaitPlan, refs: &[ReferenceSample], rate: f64) -> Vec<DVec2> {
+fn planned_zmp(
+    model: &RobotModel,
+    plan: &GaitPlan,
+    refs: &[ReferenceSample],
+    rate: f64,
+) -> Vec<DVec2> {
     let mut kin = KinematicsData::default();
     let com: Vec<DVec3> = refs
         .iter()
@@ -728,7 +746,13 @@ fn planned_zmp(model: &RobotModel, plan: &GaitPlan, refs: &[ReferenceSample], ra
                 SupportPhase::LeftSupport => (Root::LeftFoot, left),
                 _ => (Root::RightFoot, right),
             };
-            forward_kinematics(model, model.tree(root), &Pose::new(DMat3::IDENTITY, toe), &r.sample.q, &mut kin);
+            forward_kinematics(
+                model,
+                model.tree(root),
+                &Pose::new(DMat3::IDENTITY, toe),
+                &r.sample.q,
+                &mut kin,
+            );
             center_of_mass(model, &kin)
         })
         .collect();

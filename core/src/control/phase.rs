@@ -6,10 +6,12 @@
 //! gait the feet carry the whole weight. Eq. (6.13)'s height rule is the option
 //! [`phase_from_heights`].
 //!
-//! ZMP: the measured CoP where a sensor can see it (both feet with both sensors; the right foot
-//! alone in SSP-R), else the model's GCoM from the estimated angles, as Section 6.2 describes.
-//! With the left sensor defective the right CoP is not the robot's ZMP in double support (half
-//! the weight is on the unmeasured foot), so double support uses the GCoM then (docs/control.md).
+//! ZMP: the measured CoP where a sensor can see it, else the model's GCoM from the estimated
+//! angles, as Section 6.2 describes: with both sensors always measured; with the left one
+//! defective, measured in SSP-R and in double support, the model GCoM in SSP-L. In double
+//! support the right CoP alone is not the robot's ZMP (part of the weight is on the unmeasured
+//! foot): the closed loop adds the left foot's share, weight minus the right force, at the left
+//! sole's centre (docs/control.md).
 
 use crate::trajectory::SupportPhase;
 
@@ -121,9 +123,8 @@ pub enum ZmpSource {
 /// The ZMP estimator's choice (Section 6.2) for the estimated phase.
 pub fn zmp_source(phase: SupportPhase, left_fts_defective: bool) -> ZmpSource {
     match (phase, left_fts_defective) {
-        (SupportPhase::RightSupport, _) => ZmpSource::Measured,
-        (_, false) => ZmpSource::Measured,
-        (_, true) => ZmpSource::ModelGcom,
+        (SupportPhase::LeftSupport, true) => ZmpSource::ModelGcom,
+        _ => ZmpSource::Measured,
     }
 }
 

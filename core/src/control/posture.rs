@@ -76,7 +76,7 @@ impl Default for PostureSettings {
     fn default() -> Self {
         let w = JointWeights {
             angle: 10000.0,
-            rate: 100.0,
+            rate: 200.0,
             integral: 50000.0,
             effort: 1.0,
         };

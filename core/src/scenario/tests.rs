@@ -12,11 +12,26 @@ fn debug_mass() {
         let q = run.refs[k].sample.q;
         let (_, left) = run.plan.feet(t);
         let mut kin = KinematicsData::default();
-        forward_kinematics(&model, model.tree(Root::LeftFoot), &Pose::new(DMat3::IDENTITY, left), &q, &mut kin);
+        forward_kinematics(
+            &model,
+            model.tree(Root::LeftFoot),
+            &Pose::new(DMat3::IDENTITY, left),
+            &q,
+            &mut kin,
+        );
         let a = center_of_mass(&model, &kin);
-        forward_kinematics(&pm, pm.tree(Root::LeftFoot), &Pose::new(DMat3::IDENTITY, left), &q, &mut kin);
+        forward_kinematics(
+            &pm,
+            pm.tree(Root::LeftFoot),
+            &Pose::new(DMat3::IDENTITY, left),
+            &q,
+            &mut kin,
+        );
         let b = center_of_mass(&pm, &kin);
         out.push((t, a.y, b.y, b.y - a.y));
     }
-    panic!("{out:?} masses nominal {:?} plant {:?}", model.link_mass_kg, pm.link_mass_kg);
+    panic!(
+        "{out:?} masses nominal {:?} plant {:?}",
+        model.link_mass_kg, pm.link_mass_kg
+    );
 }
