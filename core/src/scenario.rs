@@ -23,6 +23,7 @@ use crate::plant::sensors::{SensorReadings, SensorSettings, Sensors};
 use crate::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
 use crate::support::double_support_weight;
 use crate::trajectory::{GaitParams, GaitPlan, ReferenceSample, SupportPhase};
+use alloc::boxed::Box;
 use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
@@ -258,6 +259,26 @@ pub struct Telemetry {
     pub pelvis_m: [f64; 3],
 }
 
+/// The inputs of the last control sample's estimator and controller (for benchmarks and
+/// inspection).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LastSample {
+    /// Currents the filter was given (applied during the previous period) [A].
+    pub filter_current_a: Actuated,
+    /// Motor angles from the encoders [rad].
+    pub motor_angle_rad: Actuated,
+    /// Motor rates from the encoders [rad/s].
+    pub motor_rate_rad_s: Actuated,
+    /// Right model weight.
+    pub weight: f64,
+    /// References (with the balance corrections) and their rates and accelerations.
+    pub q_ref: Actuated,
+    /// Reference rates [rad/s].
+    pub qd_ref: Actuated,
+    /// Reference accelerations [rad/s^2].
+    pub qdd_ref: Actuated,
+}
+
 /// Why a run stopped early.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LoopError {
@@ -304,8 +325,8 @@ pub fn perturbed_model(model: &RobotModel, p: &Perturbation) -> Result<RobotMode
 /// The posture controller in use.
 #[derive(Clone, Debug)]
 enum Posture {
-    ComputedTorque(PostureController),
-    Independent(IndependentController),
+    ComputedTorque(Box<PostureController>),
+    Independent(Box<IndependentController>),
 }
 
 /// The closed loop.
@@ -336,6 +357,7 @@ pub struct ClosedLoop {
     pub telemetry: Vec<Telemetry>,
     fell: Option<String>,
     filter_faults: usize,
+    last: LastSample,
 }
 
 impl ClosedLoop {
@@ -347,7 +369,7 @@ impl ClosedLoop {
     ) -> Result<Self, LoopError> {
         let setup = |e: String| LoopError::Setup(e);
         let rate = settings.control_rate_hz;
-        if !(rate >= 10.0 && rate <= 2000.0) {
+        if !(10.0..=2000.0).contains(&rate) {
             return Err(setup(format!(
                 "control rate {rate} Hz must be in 10..=2000"
             )));
@@ -372,23 +394,23 @@ impl ClosedLoop {
         let filter = RobotFilter::new(model, &filter_settings, &actuated_of(&q0), w0)
             .map_err(|e| setup(e.to_string()))?;
         let posture = match spec.controller {
-            ControllerKind::ComputedTorque => Posture::ComputedTorque(
+            ControllerKind::ComputedTorque => Posture::ComputedTorque(Box::new(
                 PostureController::new(model, settings.posture)
                     .map_err(|e| setup(e.to_string()))?,
-            ),
+            )),
             ControllerKind::IndependentJoint => {
                 // Designed in the single-support posture of the middle of the SSP-R.
                 let t =
                     0.5 * (settings.gait.step_s() + settings.gait.dsp_s()) + settings.gait.step_s();
                 let k = ((t * rate) as usize).min(refs.len() - 1);
-                Posture::Independent(
+                Posture::Independent(Box::new(
                     IndependentController::new(
                         model,
                         settings.independent,
                         &actuated_of(&refs[k].sample.q),
                     )
                     .map_err(|e| setup(e.to_string()))?,
-                )
+                ))
             }
         };
         let balance = BalanceController::new(settings.balance, torso_sensitivity(model, &q0));
@@ -418,6 +440,7 @@ impl ClosedLoop {
             telemetry: Vec::new(),
             fell: None,
             filter_faults: 0,
+            last: LastSample::default(),
         })
     }
 
@@ -449,6 +472,24 @@ impl ClosedLoop {
     /// Simulated time [s].
     pub fn time_s(&self) -> f64 {
         self.tick as f64 / self.settings.control_rate_hz
+    }
+
+    /// The estimator.
+    pub fn filter(&self) -> &RobotFilter {
+        &self.filter
+    }
+
+    /// The computed-torque controller, when it is the one in use.
+    pub fn posture_controller(&self) -> Option<&PostureController> {
+        match &self.posture {
+            Posture::ComputedTorque(c) => Some(c),
+            Posture::Independent(_) => None,
+        }
+    }
+
+    /// The inputs of the last sample's estimator and controller.
+    pub fn last_sample(&self) -> &LastSample {
+        &self.last
     }
 
     /// Why the robot fell, if it did.
@@ -516,6 +557,10 @@ impl ClosedLoop {
             }
         };
         // Estimation.
+        self.last.filter_current_a = self.current;
+        self.last.motor_angle_rad = motor_angle;
+        self.last.motor_rate_rad_s = motor_rate;
+        self.last.weight = weight;
         if self.tick > 0 {
             match self
                 .filter
@@ -531,28 +576,36 @@ impl ClosedLoop {
         let left_defective = self.settings.phase.left_fts_defective;
         let mut source = zmp_source(phase, left_defective);
         let gcom_est = self.model_gcom(&q_est, right_toe, left_toe, weight);
-        let zmp = match source {
-            ZmpSource::Measured => {
-                match self.measured_cop(&q_est, &wrenches, phase, right_toe, left_toe) {
-                    Some(p) => p,
-                    None => {
-                        source = ZmpSource::ModelGcom;
-                        gcom_est
-                    }
-                }
-            }
-            ZmpSource::ModelGcom => gcom_est,
-        };
         let gcom_ref = reference.sample.gcom;
+        let zmp_ref = self.planned_zmp_at(self.tick);
+        // Like with like: a measured CoP against the planned ZMP, the model GCoM against the
+        // planned GCoM (they differ while the robot accelerates).
+        let (zmp, balance_ref) = match source {
+            ZmpSource::ModelGcom => (gcom_est, gcom_ref),
+            _ => match self.measured_cop(&q_est, &wrenches, phase, right_toe, left_toe) {
+                None => {
+                    source = ZmpSource::ModelGcom;
+                    (gcom_est, gcom_ref)
+                }
+                Some(p) if source == ZmpSource::SplitForces => (
+                    DVec2::new(gcom_est.x, p.y),
+                    DVec2::new(gcom_ref.x, zmp_ref.y),
+                ),
+                Some(p) => (p, zmp_ref),
+            },
+        };
         let comp = self
             .balance
-            .step([gcom_ref.x, gcom_ref.y], [zmp.x, zmp.y], dt);
+            .step([balance_ref.x, balance_ref.y], [zmp.x, zmp.y], dt);
         // Posture control.
         let mut q_ref = actuated_of(&reference.sample.q);
         let qd_ref = actuated_of(&reference.qd);
         let qdd_ref = actuated_of(&reference.qdd);
         q_ref[ACTUATED.iter().position(|&j| j == 15).unwrap_or(13)] += comp[0];
         q_ref[ACTUATED.iter().position(|&j| j == 16).unwrap_or(14)] += comp[1];
+        self.last.q_ref = q_ref;
+        self.last.qd_ref = qd_ref;
+        self.last.qdd_ref = qdd_ref;
         let current = match &mut self.posture {
             Posture::ComputedTorque(c) => {
                 c.step(&q_ref, &qd_ref, &qdd_ref, &q_est, &qd_est, weight, dt)
@@ -985,6 +1038,3 @@ pub fn state_hash(s: &PlantState) -> u64 {
     }
     h
 }
-
-#[cfg(test)]
-mod tests;

@@ -390,6 +390,81 @@ impl Default for PlantStep {
     }
 }
 
+/// One estimator step and one controller step of the ideal scenario, from the state it has
+/// 8 s into the gait (single support on the left foot: every joint of the right leg moving).
+pub struct ControlStep {
+    filter: aaubot_core::estimator::robot::RobotFilter,
+    controller: aaubot_core::control::posture::PostureController,
+    last: aaubot_core::scenario::LastSample,
+}
+
+impl ControlStep {
+    /// Runs the ideal scenario for 8 s to get there (about a second of set-up).
+    pub fn new() -> Self {
+        let model = RobotModel::thesis();
+        let spec = aaubot_core::scenario::scenario("ideal").expect("the ideal scenario exists");
+        let mut run = aaubot_core::scenario::ClosedLoop::new(&model, spec, &Default::default())
+            .expect("the ideal scenario sets up");
+        run.run(8.0, &mut |_| {});
+        Self {
+            filter: run.filter().clone(),
+            controller: run
+                .posture_controller()
+                .expect("ideal uses computed torque")
+                .clone(),
+            last: run.last_sample().clone(),
+        }
+    }
+
+    /// One UKF step (68 states, 137 sigma points) on a copy of the filter.
+    pub fn ukf(&mut self) -> f64 {
+        let l = &self.last;
+        let _ = self.filter.step(
+            black_box(&l.filter_current_a),
+            &l.motor_angle_rad,
+            &l.motor_rate_rad_s,
+            l.weight,
+        );
+        self.filter.angles()[0]
+    }
+
+    /// One posture controller step (blended M and load, LQR, friction compensation, currents).
+    pub fn controller(&mut self) -> f64 {
+        let l = &self.last;
+        let q = self.filter.angles();
+        let qd = self.filter.rates();
+        self.controller
+            .step(
+                &l.q_ref,
+                &l.qd_ref,
+                &l.qdd_ref,
+                black_box(&q),
+                &qd,
+                l.weight,
+                0.004,
+            )
+            .current_a[0]
+    }
+}
+
+impl Default for ControlStep {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Wall time of the ideal scenario's whole gait cycle (30 s) [s].
+pub fn scenario_ideal_s() -> f64 {
+    let model = RobotModel::thesis();
+    let spec = aaubot_core::scenario::scenario("ideal").expect("the ideal scenario exists");
+    let started = Instant::now();
+    let mut run = aaubot_core::scenario::ClosedLoop::new(&model, spec, &Default::default())
+        .expect("the ideal scenario sets up");
+    run.run(30.0, &mut |_| {});
+    black_box(run.time_s());
+    started.elapsed().as_secs_f64()
+}
+
 /// Median time per call of `f` in microseconds: batches of calls for about `budget` in all.
 pub fn median_us(budget: Duration, mut f: impl FnMut(usize)) -> f64 {
     // Calibrate a batch to about 2 ms.
@@ -466,6 +541,22 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
             black_box(ps.run());
         }),
     ));
+    let _ = writeln!(progress, "bench: ukf_step_us, controller_step_us ...");
+    let mut cs = ControlStep::new();
+    out.push((
+        "ukf_step_us",
+        median_us(budget, |_| {
+            black_box(cs.ukf());
+        }),
+    ));
+    out.push((
+        "controller_step_us",
+        median_us(budget, |_| {
+            black_box(cs.controller());
+        }),
+    ));
+    let _ = writeln!(progress, "bench: scenario_ideal_s ...");
+    out.push(("scenario_ideal_s", scenario_ideal_s()));
     let _ = writeln!(progress, "bench: sosm_decode_mb_s ...");
     let sosm = SosmDecode::new();
     let us = median_us(budget, |_| {

@@ -485,6 +485,12 @@ const RUN_OPTS: &[OptSpec] = &[
         help: "print the plant state hash at the end (compares native and wasm runs)",
     },
     OptSpec {
+        name: "seed",
+        short: None,
+        takes_value: true,
+        help: "seed of the sensor noise (default 1)",
+    },
+    OptSpec {
         name: "gait",
         short: None,
         takes_value: true,
@@ -1314,6 +1320,7 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
         ..Default::default()
     };
     settings.gait = load_gait(a.value("gait"))?;
+    settings.sensors.seed = number(&a, "seed", 1.0, 1.0, 1e15)? as u64;
     let (run, report) =
         run::run_scenario(&model, spec, &settings, seconds, err).map_err(CliError::Failed)?;
     if let Some(path) = a.value("csv") {

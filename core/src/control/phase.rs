@@ -8,10 +8,10 @@
 //!
 //! ZMP: the measured CoP where a sensor can see it, else the model's GCoM from the estimated
 //! angles, as Section 6.2 describes: with both sensors always measured; with the left one
-//! defective, measured in SSP-R and in double support, the model GCoM in SSP-L. In double
-//! support the right CoP alone is not the robot's ZMP (part of the weight is on the unmeasured
-//! foot): the closed loop adds the left foot's share, weight minus the right force, at the left
-//! sole's centre (docs/control.md).
+//! defective, measured in SSP-R, the model GCoM in SSP-L, and in double support
+//! [`ZmpSource::SplitForces`]: the right CoP alone is not the robot's ZMP there (part of the
+//! weight is on the unmeasured foot), but the split of the weight between the feet is measured
+//! (docs/control.md).
 
 use crate::trajectory::SupportPhase;
 
@@ -116,6 +116,10 @@ pub fn phase_from_heights(z: [f64; 4], threshold_m: f64) -> SupportPhase {
 pub enum ZmpSource {
     /// CoP measured by the force-torque sensors.
     Measured,
+    /// Double support with the left sensor defective: y from the force split (the right CoP
+    /// and the left foot's inferred share at its sole centre), x from the model GCoM (the sole
+    /// is 0.28 m long: where on it the left share acts is unknown; 0.12 m wide across).
+    SplitForces,
     /// The model's GCoM from the estimated joint angles.
     ModelGcom,
 }
@@ -124,6 +128,7 @@ pub enum ZmpSource {
 pub fn zmp_source(phase: SupportPhase, left_fts_defective: bool) -> ZmpSource {
     match (phase, left_fts_defective) {
         (SupportPhase::LeftSupport, true) => ZmpSource::ModelGcom,
+        (SupportPhase::DoubleSupport, true) => ZmpSource::SplitForces,
         _ => ZmpSource::Measured,
     }
 }

@@ -28,6 +28,15 @@ pub trait ProcessModel {
     fn prepare(&mut self, _mean: &[f64], _input: &[f64]) {}
     /// Propagates one sigma point in place.
     fn propagate(&self, x: &mut [f64], input: &[f64]);
+    /// Whether, once prepared, the propagation is affine in the state (x -> F x + c). Then
+    /// the minus points are the mirror images of the plus points and the mean maps onto the
+    /// predicted mean, so the filter propagates n + 1 points instead of 2n + 1 and sums the
+    /// covariance over n deviations: the same numbers (to rounding) at half the cost. The
+    /// AAU-BOT1 process model is affine once M, the load and the friction regimes are fixed at
+    /// the mean (Section 8.2.3).
+    fn affine(&self) -> bool {
+        false
+    }
 }
 
 /// The observation model z = h(x, u) (Eq. 8.7).
@@ -36,6 +45,13 @@ pub trait ObservationModel {
     fn dimension(&self) -> usize;
     /// `z = h(x, u)`.
     fn observe(&self, x: &[f64], input: &[f64], z: &mut [f64]);
+    /// If h is linear, z = H x, the rows of H as (state index, coefficient) lists. The filter
+    /// then forms P_xz = P H^T and P_zz = H P H^T + R from the predicted covariance directly:
+    /// the same numbers as redrawn sigma points give (exactly, for a linear h), without the
+    /// second factorisation and the n x (2n+1) x m products. `None`: use the sigma points.
+    fn linear_rows(&self) -> Option<&[Vec<(usize, f64)>]> {
+        None
+    }
 }
 
 /// The sigma-point spread and weighting, Eq. (8.3) and (8.6).
@@ -298,43 +314,112 @@ impl Ukf {
         self.spread_sigma_points(&mean, &l);
         // 2. Propagation, Eq. (8.4), with the shared work done once at the mean.
         f.prepare(self.x.as_slice(), u);
-        for i in 0..2 * n + 1 {
+        let affine = f.affine();
+        let propagated = if affine { n + 1 } else { 2 * n + 1 };
+        for i in 0..propagated {
             f.propagate(self.sigma.column_mut(i).as_mut_slice(), u);
+        }
+        if affine {
+            // X_{i+n} = 2 X_0 - X_i for an affine map.
+            for i in 1..=n {
+                for r in 0..n {
+                    self.sigma[(r, i + n)] = 2.0 * self.sigma[(r, 0)] - self.sigma[(r, i)];
+                }
+            }
         }
         if !self.sigma.iter().all(|v| v.is_finite()) {
             return Err(UkfError::NonFinite("a propagated sigma point"));
         }
         // 3. Predicted mean, Eq. (8.5), and covariance, Eq. (8.9).
-        let x_pred = weighted_mean(&self.sigma, &self.weights);
-        let dx = deviations(&self.sigma, &x_pred);
-        let dxw = weighted_columns(&dx, &self.weights);
-        let p_pred = &dxw * dx.transpose() + &self.q;
-        let dxw = if self.params.redraw {
-            let l = cholesky_regularised(&p_pred, &mut info, "P_xx(k|k-1)")?.l();
-            self.spread_sigma_points(&x_pred, &l);
-            weighted_columns(&deviations(&self.sigma, &x_pred), &self.weights)
+        let (x_pred, spread) = if affine {
+            let x_pred: DVector<f64> = self.sigma.column(0).into_owned();
+            let spread = self.spread_covariance_affine(&x_pred);
+            (x_pred, spread)
         } else {
-            dxw
+            let x_pred = weighted_mean(&self.sigma, &self.weights);
+            let spread = self.spread_covariance(&x_pred);
+            (x_pred, spread)
         };
-        // 4.-5. Observations of the propagated points and their mean, Eq. (8.7)-(8.8).
-        let mut zi = Vec::from_iter(core::iter::repeat_n(0.0, m));
-        for i in 0..2 * n + 1 {
-            h.observe(self.sigma.column(i).as_slice(), u, &mut zi);
-            self.zs.set_column(i, &DVector::from_column_slice(&zi));
-        }
-        let z_pred = weighted_mean(&self.zs, &self.weights);
-        // 6. Innovation covariance and cross correlation, Eq. (8.10)-(8.11).
-        let dz = deviations(&self.zs, &z_pred);
-        let pzz = &weighted_columns(&dz, &self.weights) * dz.transpose() + &self.r;
-        let pxz = &dxw * dz.transpose();
-        // 7. Gain, Eq. (8.12): K = P_xz P_zz^-1, through the Cholesky factor of P_zz.
+        let p_pred = spread + &self.q;
+        // 4.-6. Predicted observation and its covariances, Eq. (8.7)-(8.11).
+        let (z_pred, pzz, pxz) = match h.linear_rows() {
+            Some(rows) if self.params.redraw => {
+                let mut z_pred = DVector::zeros(m);
+                let mut pxz = DMatrix::zeros(n, m);
+                for (r, row) in rows.iter().enumerate() {
+                    for &(state, c) in row {
+                        z_pred[r] += c * x_pred[state];
+                        for i in 0..n {
+                            pxz[(i, r)] += c * p_pred[(i, state)];
+                        }
+                    }
+                }
+                let mut pzz = self.r.clone();
+                for (r, row) in rows.iter().enumerate() {
+                    for &(state, c) in row {
+                        for k in 0..m {
+                            pzz[(r, k)] += c * pxz[(state, k)];
+                        }
+                    }
+                }
+                (z_pred, pzz, pxz)
+            }
+            _ => {
+                if self.params.redraw {
+                    let l = cholesky_regularised(&p_pred, &mut info, "P_xx(k|k-1)")?.l();
+                    self.spread_sigma_points(&x_pred, &l);
+                }
+                let mut zi = Vec::from_iter(core::iter::repeat_n(0.0, m));
+                for i in 0..2 * n + 1 {
+                    h.observe(self.sigma.column(i).as_slice(), u, &mut zi);
+                    self.zs.set_column(i, &DVector::from_column_slice(&zi));
+                }
+                let z_pred = weighted_mean(&self.zs, &self.weights);
+                let dx = deviations(&self.sigma, &x_pred);
+                let dz = deviations(&self.zs, &z_pred);
+                let pzz = &weighted_columns(&dz, &self.weights) * dz.transpose() + &self.r;
+                let pxz = &weighted_columns(&dx, &self.weights) * dz.transpose();
+                (z_pred, pzz, pxz)
+            }
+        };
+        // 7.-9. Gain and update, Eq. (8.12)-(8.14), through the Cholesky factor L of P_zz:
+        // with Y = L^-1 P_xz^T, K P_zz K^T = Y^T Y and K (z - z_pred) = Y^T L^-1 (z - z_pred).
         let lzz = cholesky_regularised(&pzz, &mut info, "P_zz")?;
-        let k = lzz.solve(&pxz.transpose()).transpose();
-        // 8.-9. Update, Eq. (8.13)-(8.14).
-        let innovation = DVector::from_column_slice(z) - &z_pred;
-        let x_new = &x_pred + &k * innovation;
-        let mut p_new = &p_pred - &k * pzz * k.transpose();
-        symmetrise(&mut p_new);
+        let l = lzz.l_dirty();
+        // Y row by row (each row is n long and contiguous): forward substitution on all n
+        // right-hand sides at once; the innovation rides along as an extra column.
+        let mut y = Vec::from_iter(core::iter::repeat_n(0.0, m * n));
+        let mut nu: Vec<f64> = z.iter().zip(z_pred.iter()).map(|(a, b)| a - b).collect();
+        for i in 0..m {
+            let (done, rest) = y.split_at_mut(i * n);
+            let yi = &mut rest[..n];
+            yi.copy_from_slice(pxz.column(i).as_slice());
+            let mut nui = nu[i];
+            for k in 0..i {
+                let lik = l[(i, k)];
+                axpy(yi, -lik, &done[k * n..(k + 1) * n]);
+                nui -= lik * nu[k];
+            }
+            let d = 1.0 / l[(i, i)];
+            for v in yi.iter_mut() {
+                *v *= d;
+            }
+            nu[i] = nui * d;
+        }
+        let mut x_new = x_pred;
+        for i in 0..m {
+            axpy(x_new.as_mut_slice(), nu[i], &y[i * n..(i + 1) * n]);
+        }
+        // P -= Y^T Y as rank-one updates of the upper triangle (contiguous column parts).
+        let mut p_new = p_pred;
+        for i in 0..m {
+            let yi = &y[i * n..(i + 1) * n];
+            for c in 0..n {
+                let col = &mut p_new.column_mut(c);
+                axpy(&mut col.as_mut_slice()[..=c], -yi[c], &yi[..=c]);
+            }
+        }
+        mirror_upper(&mut p_new);
         if !(x_new.iter().chain(p_new.iter()).all(|v| v.is_finite())) {
             return Err(UkfError::NonFinite("the estimate"));
         }
@@ -345,6 +430,48 @@ impl Ukf {
 }
 
 impl Ukf {
+    /// Eq. (8.9) without Q: sum of w_c,i (X_i - x)(X_i - x)^T over the sigma points. The
+    /// deviations are laid out state by state (each row contiguous over the 2n + 1 points), and
+    /// only the lower triangle is summed, as dot products.
+    fn spread_covariance(&self, mean: &DVector<f64>) -> DMatrix<f64> {
+        let n = mean.len();
+        let count = self.sigma.ncols();
+        let mut rows = Vec::from_iter(core::iter::repeat_n(0.0, n * count));
+        let mut weighted = rows.clone();
+        for i in 0..count {
+            let w = self.weights.cov(i);
+            let col = self.sigma.column(i);
+            for r in 0..n {
+                let d = col[r] - mean[r];
+                rows[r * count + i] = d;
+                weighted[r * count + i] = w * d;
+            }
+        }
+        gram_lower(&weighted, &rows, n, count, 1.0)
+    }
+}
+
+/// Row `r` of a state-major buffer of `count` columns.
+fn row(v: &[f64], r: usize, count: usize) -> &[f64] {
+    &v[r * count..(r + 1) * count]
+}
+
+impl Ukf {
+    /// Eq. (8.9) without Q for an affine process model: 2 w_1 sum over the n plus points of
+    /// (X_i - X_0)(X_i - X_0)^T (the minus points add the same; the 0th point adds nothing).
+    fn spread_covariance_affine(&self, mean: &DVector<f64>) -> DMatrix<f64> {
+        let n = mean.len();
+        let w = 2.0 * self.weights.other;
+        let mut rows = Vec::from_iter(core::iter::repeat_n(0.0, n * n));
+        for i in 0..n {
+            let col = self.sigma.column(i + 1);
+            for r in 0..n {
+                rows[r * n + i] = col[r] - mean[r];
+            }
+        }
+        gram_lower(&rows, &rows, n, n, w)
+    }
+
     /// Eq. (8.2): the mean, and the mean +- the columns of sqrt(n + lambda) L (L L^T = P).
     fn spread_sigma_points(&mut self, mean: &DVector<f64>, l: &DMatrix<f64>) {
         let n = mean.len();
@@ -387,6 +514,114 @@ fn weighted_columns(d: &DMatrix<f64>, w: &Weights) -> DMatrix<f64> {
         c *= w.cov(i);
     }
     out
+}
+
+/// Dot product in four independent lanes (so the compiler can vectorise it without
+/// reassociating).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// scale A B^T for the symmetric case (A B^T = B A^T): `a` and `b` hold `n` rows of `count`
+/// values each; the lower triangle is summed in 2 x 2 blocks (each loaded value serves two
+/// products) and mirrored.
+fn gram_lower(a: &[f64], b: &[f64], n: usize, count: usize, scale: f64) -> DMatrix<f64> {
+    let mut p = DMatrix::zeros(n, n);
+    let mut r = 0;
+    while r + 1 < n {
+        let (a0, a1) = (row(a, r, count), row(a, r + 1, count));
+        let mut c = 0;
+        while c < r {
+            let [p00, p01, p10, p11] = block_dots(a0, a1, row(b, c, count), row(b, c + 1, count));
+            p[(r, c)] = scale * p00;
+            p[(r, c + 1)] = scale * p01;
+            p[(r + 1, c)] = scale * p10;
+            p[(r + 1, c + 1)] = scale * p11;
+            c += 2;
+        }
+        // The diagonal block's remaining entries.
+        for c in c..=r + 1 {
+            p[(r + 1, c)] = scale * dot(a1, row(b, c, count));
+            if c <= r {
+                p[(r, c)] = scale * dot(a0, row(b, c, count));
+            }
+        }
+        r += 2;
+    }
+    if r < n {
+        let ar = row(a, r, count);
+        for c in 0..=r {
+            p[(r, c)] = scale * dot(ar, row(b, c, count));
+        }
+    }
+    mirror_lower(&mut p);
+    p
+}
+
+/// The four dot products of rows a0, a1 with rows b0, b1, in two lanes each.
+fn block_dots(a0: &[f64], a1: &[f64], b0: &[f64], b1: &[f64]) -> [f64; 4] {
+    let mut acc = [[0.0; 2]; 4];
+    let n = a0.len() / 2 * 2;
+    for k in (0..n).step_by(2) {
+        for l in 0..2 {
+            let (x0, x1, y0, y1) = (a0[k + l], a1[k + l], b0[k + l], b1[k + l]);
+            acc[0][l] += x0 * y0;
+            acc[1][l] += x0 * y1;
+            acc[2][l] += x1 * y0;
+            acc[3][l] += x1 * y1;
+        }
+    }
+    let mut out = [0.0; 4];
+    for (o, a) in out.iter_mut().zip(acc) {
+        *o = a[0] + a[1];
+    }
+    for k in n..a0.len() {
+        out[0] += a0[k] * b0[k];
+        out[1] += a0[k] * b1[k];
+        out[2] += a1[k] * b0[k];
+        out[3] += a1[k] * b1[k];
+    }
+    out
+}
+
+/// y += a x.
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (v, u) in y.iter_mut().zip(x) {
+        *v += a * u;
+    }
+}
+
+/// Copies the upper triangle onto the lower one.
+fn mirror_upper(p: &mut DMatrix<f64>) {
+    let n = p.nrows();
+    for c in 0..n {
+        for r in c + 1..n {
+            p[(r, c)] = p[(c, r)];
+        }
+    }
+}
+
+/// Copies the lower triangle onto the upper one.
+fn mirror_lower(p: &mut DMatrix<f64>) {
+    let n = p.nrows();
+    for c in 0..n {
+        for r in c + 1..n {
+            p[(c, r)] = p[(r, c)];
+        }
+    }
 }
 
 fn symmetrise(p: &mut DMatrix<f64>) {

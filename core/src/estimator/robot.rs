@@ -92,6 +92,9 @@ struct Process {
     factor: DofMatrix,
     free: [usize; N],
     free_count: usize,
+    /// Propagate all 2n + 1 points even though the model is affine (for the test that the
+    /// shortcut changes nothing).
+    full_sigma: bool,
 }
 
 impl Process {
@@ -117,6 +120,7 @@ impl Process {
             factor: DofMatrix::zeros(N),
             free: [0; N],
             free_count: 0,
+            full_sigma: false,
         }
     }
 
@@ -228,6 +232,10 @@ impl ProcessModel for Process {
             .unwrap_or_else(|| DofMatrix::zeros(self.free_count));
     }
 
+    fn affine(&self) -> bool {
+        !self.full_sigma
+    }
+
     fn propagate(&self, x: &mut [f64], u: &[f64]) {
         let h = self.h;
         let eta = self.cm.gear_efficiency;
@@ -277,10 +285,24 @@ impl ProcessModel for Process {
     }
 }
 
-/// z = [G theta + theta_delta; theta_dot_m].
+/// z = [G theta + theta_delta; theta_dot_m], linear.
 #[derive(Clone, Debug)]
 struct Encoders {
     gear: Actuated,
+    rows: alloc::vec::Vec<alloc::vec::Vec<(usize, f64)>>,
+}
+
+impl Encoders {
+    fn new(gear: Actuated) -> Self {
+        let mut rows = alloc::vec::Vec::with_capacity(OBSERVATIONS);
+        for a in 0..N {
+            rows.push(alloc::vec![(ANGLE + a, gear[a]), (TORSION + a, 1.0)]);
+        }
+        for a in 0..N {
+            rows.push(alloc::vec![(MOTOR_RATE + a, 1.0)]);
+        }
+        Self { gear, rows }
+    }
 }
 
 impl ObservationModel for Encoders {
@@ -292,6 +314,9 @@ impl ObservationModel for Encoders {
             z[a] = self.gear[a] * x[ANGLE + a] + x[TORSION + a];
             z[N + a] = x[MOTOR_RATE + a];
         }
+    }
+    fn linear_rows(&self) -> Option<&[alloc::vec::Vec<(usize, f64)>]> {
+        Some(&self.rows)
     }
 }
 
@@ -335,9 +360,7 @@ impl RobotFilter {
             settings.observation_noise[i / N]
         }));
         let p0 = DMatrix::identity(STATES, STATES) * settings.initial_covariance;
-        let encoders = Encoders {
-            gear: core::array::from_fn(|a| cm.drives[a].gear_ratio),
-        };
+        let encoders = Encoders::new(core::array::from_fn(|a| cm.drives[a].gear_ratio));
         let mut process = Process::new(cm, settings);
         process.weight = weight;
         Ok(Self {
@@ -393,6 +416,12 @@ impl RobotFilter {
     /// The whole state and its covariance.
     pub fn ukf(&self) -> &Ukf {
         &self.ukf
+    }
+
+    /// Propagate every sigma point instead of using the affine shortcut (same numbers, twice
+    /// the work; for tests and comparisons).
+    pub fn set_full_sigma_points(&mut self, full: bool) {
+        self.process.full_sigma = full;
     }
 
     /// Sigma points per step (2 x 68 + 1 = 137).

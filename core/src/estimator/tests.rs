@@ -1,13 +1,19 @@
 use super::*;
 use alloc::vec;
+use alloc::vec::Vec;
 
 /// x(k) = A x(k-1) + B u(k-1).
 struct Linear {
     a: DMatrix<f64>,
     b: DMatrix<f64>,
+    /// Declare the model affine (the filter's shortcut) or not (every sigma point).
+    affine: bool,
 }
 
 impl ProcessModel for Linear {
+    fn affine(&self) -> bool {
+        self.affine
+    }
     fn propagate(&self, x: &mut [f64], u: &[f64]) {
         let next =
             &self.a * DVector::from_column_slice(x) + &self.b * DVector::from_column_slice(u);
@@ -15,9 +21,21 @@ impl ProcessModel for Linear {
     }
 }
 
-/// z = C x.
+/// z = C x, optionally declaring itself linear.
 struct LinearObs {
     c: DMatrix<f64>,
+    rows: Option<Vec<Vec<(usize, f64)>>>,
+}
+
+impl LinearObs {
+    fn declared(mut self) -> Self {
+        self.rows = Some(
+            (0..self.c.nrows())
+                .map(|r| (0..self.c.ncols()).map(|k| (k, self.c[(r, k)])).collect())
+                .collect(),
+        );
+        self
+    }
 }
 
 impl ObservationModel for LinearObs {
@@ -26,6 +44,9 @@ impl ObservationModel for LinearObs {
     }
     fn observe(&self, x: &[f64], _u: &[f64], z: &mut [f64]) {
         z.copy_from_slice((&self.c * DVector::from_column_slice(x)).as_slice());
+    }
+    fn linear_rows(&self) -> Option<&[Vec<(usize, f64)>]> {
+        self.rows.as_deref()
     }
 }
 
@@ -47,7 +68,16 @@ fn linear_system(seed: &mut u64) -> (Linear, LinearObs, DMatrix<f64>, DMatrix<f6
     let c = DMatrix::from_fn(3, n, |_, _| noise(seed));
     let q = DMatrix::from_diagonal(&DVector::from_fn(n, |i, _| 1e-3 * (1.0 + i as f64)));
     let r = DMatrix::from_diagonal(&DVector::from_fn(3, |i, _| 1e-2 * (2.0 + i as f64)));
-    (Linear { a, b }, LinearObs { c }, q, r)
+    (
+        Linear {
+            a,
+            b,
+            affine: false,
+        },
+        LinearObs { c, rows: None },
+        q,
+        r,
+    )
 }
 
 /// The textbook linear Kalman filter, written independently of the UKF.
@@ -71,8 +101,18 @@ fn kalman_step(
 
 /// Largest difference of estimate and covariance from the Kalman filter's over 60 steps.
 fn difference_from_kalman(params: UkfParams, with_process_noise: bool) -> f64 {
+    difference_from_kalman_with(params, with_process_noise, false, false)
+}
+
+fn difference_from_kalman_with(
+    params: UkfParams,
+    with_process_noise: bool,
+    declared: bool,
+    affine: bool,
+) -> f64 {
     let mut seed = 0x1234_5678_9abc_def1;
     let (sys, obs, mut q, r) = linear_system(&mut seed);
+    let obs = if declared { obs.declared() } else { obs };
     if !with_process_noise {
         q.fill(0.0);
     }
@@ -84,6 +124,7 @@ fn difference_from_kalman(params: UkfParams, with_process_noise: bool) -> f64 {
     let mut sys_f = Linear {
         a: sys.a.clone(),
         b: sys.b.clone(),
+        affine,
     };
     let mut worst: f64 = 0.0;
     for _ in 0..60 {
@@ -123,6 +164,32 @@ fn on_a_linear_model_it_equals_the_linear_kalman_filter() {
         assert!(
             d < 1e-9,
             "UKF and Kalman filter differ by {d:e} ({params:?})"
+        );
+    }
+}
+
+#[test]
+fn declared_linear_observations_and_affine_processes_give_the_same_filter() {
+    for params in [
+        UkfParams::default(),
+        UkfParams {
+            alpha: 1.0,
+            beta: 0.0,
+            kappa: 0.0,
+            redraw: true,
+        },
+    ] {
+        for affine in [false, true] {
+            let d = difference_from_kalman_with(params, true, true, affine);
+            assert!(
+                d < 1e-9,
+                "linear path (affine {affine}) differs from the Kalman filter by {d:e}"
+            );
+        }
+        let d = difference_from_kalman_with(params, true, false, true);
+        assert!(
+            d < 1e-9,
+            "affine shortcut differs from the Kalman filter by {d:e}"
         );
     }
 }

@@ -20,6 +20,16 @@ fn encoders(model: &RobotModel, r: &crate::plant::sensors::SensorReadings) -> (A
 /// first posture with the drives' position loop, moving the waist and an arm, and returns the
 /// filter's worst and RMS angle errors and the RMS error of the naive estimate theta_m / G [rad].
 fn hold_and_estimate(seconds: f64, gear_factor: f64) -> (f64, f64, f64) {
+    hold_and_estimate_with(seconds, gear_factor, false).0
+}
+
+/// [`hold_and_estimate`], optionally with every sigma point propagated; also the final
+/// estimate.
+fn hold_and_estimate_with(
+    seconds: f64,
+    gear_factor: f64,
+    full_sigma: bool,
+) -> ((f64, f64, f64), Actuated) {
     let model = RobotModel::thesis();
     let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
     let q0 = plan.target(0.0);
@@ -32,6 +42,7 @@ fn hold_and_estimate(seconds: f64, gear_factor: f64) -> (f64, f64, f64) {
     let mut sensors = Sensors::new(&plant, SensorSettings::default());
     let settings = FilterSettings::default();
     let mut filter = RobotFilter::new(&model, &settings, &actuated_of(&q0), 1.0).unwrap();
+    filter.set_full_sigma_points(full_sigma);
     let steps = libm::round(settings.dt_s / plant.settings().dt_s) as usize;
     let mut worst: f64 = 0.0;
     let mut sum2 = 0.0;
@@ -64,7 +75,10 @@ fn hold_and_estimate(seconds: f64, gear_factor: f64) -> (f64, f64, f64) {
             count += 1.0;
         }
     }
-    (worst, libm::sqrt(sum2 / count), libm::sqrt(naive2 / count))
+    (
+        (worst, libm::sqrt(sum2 / count), libm::sqrt(naive2 / count)),
+        filter.angles(),
+    )
 }
 
 fn plan_ik(plan: &GaitPlan, target: &crate::ik::PostureTarget) -> crate::kinematics::JointVector {
@@ -98,4 +112,20 @@ fn the_filter_copes_with_gears_ten_times_stiffer_or_softer() {
         worst < 1.5e-2 && rms < 4e-3,
         "/10: worst {worst:e}, rms {rms:e}"
     );
+}
+
+#[test]
+fn the_affine_shortcut_gives_the_full_unscented_filter() {
+    // Once M, the load and the friction regimes are fixed at the mean the process model is
+    // affine: n + 1 propagated points must give what 2n + 1 give.
+    let (_, short) = hold_and_estimate_with(0.5, 1.0, false);
+    let (_, full) = hold_and_estimate_with(0.5, 1.0, true);
+    for a in 0..short.len() {
+        assert!(
+            (short[a] - full[a]).abs() < 1e-9,
+            "joint {a}: {} vs {}",
+            short[a],
+            full[a]
+        );
+    }
 }
