@@ -172,7 +172,7 @@ mod tests {
         );
         assert_eq!(
             zmp_source(SupportPhase::DoubleSupport, true),
-            ZmpSource::ModelGcom
+            ZmpSource::SplitForces
         );
         assert_eq!(
             zmp_source(SupportPhase::RightSupport, true),
