@@ -67,5 +67,25 @@ fn dynamics(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, fk_com, ik_legs, trajectory_eval, codecs, dynamics);
+fn control(c: &mut Criterion) {
+    let mut cs = aaubot_native::bench::ControlStep::new();
+    c.bench_function("ukf_step_68_states", |b| b.iter(|| black_box(cs.ukf())));
+    c.bench_function("controller_step", |b| b.iter(|| black_box(cs.controller())));
+    let mut g = c.benchmark_group("scenario");
+    g.sample_size(10);
+    g.bench_function("ideal_30s", |b| {
+        b.iter(|| black_box(aaubot_native::bench::scenario_ideal_s()))
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    fk_com,
+    ik_legs,
+    trajectory_eval,
+    codecs,
+    dynamics,
+    control
+);
 criterion_main!(benches);

@@ -428,3 +428,92 @@ fn render_takes_a_preset_and_refuses_a_bad_one_by_name() {
         "{err}"
     );
 }
+
+#[test]
+fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
+    let (code, out, err) = aaubot(&["run", "--list"]);
+    assert_eq!(code, 0, "{err}");
+    for name in [
+        "ideal",
+        "mass-to-torso",
+        "mass-to-legs",
+        "gear-stiff-x10",
+        "gear-stiff-div10",
+        "coulomb-plus10",
+        "coulomb-minus10",
+        "independent-joint",
+    ] {
+        assert!(out.contains(name), "{name} missing from\n{out}");
+    }
+    let dir = scratch_dir("run");
+    let csv = dir.join("t.csv");
+    let plots = dir.join("plots");
+    let (code, out, err) = aaubot(&[
+        "run",
+        "--scenario",
+        "ideal",
+        "--seconds",
+        "2",
+        "--json",
+        "-",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("run ideal"), "progress on stderr: {err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    for key in [
+        "scenario",
+        "completed",
+        "fell",
+        "max_tracking_error_deg",
+        "max_tracking_error_deg_all",
+        "ukf_rms_angle_error_rad",
+        "min_stability_margin_m",
+        "peak_current_over_nominal",
+        "phase_seconds",
+        "wall_seconds",
+    ] {
+        assert!(!v[key].is_null(), "report lacks {key}: {out}");
+    }
+    assert_eq!(v["scenario"], "ideal");
+    assert_eq!(v["max_tracking_error_deg"].as_array().unwrap().len(), 17);
+    assert!((v["seconds"].as_f64().unwrap() - 2.0).abs() < 1e-9);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 500, "a row per 250 Hz sample");
+    assert!(text.starts_with("t_s,j02_right_ankle_roll_ref_rad"));
+    for f in [
+        "fig9_1_joint_angles.png",
+        "fig9_2_tracking_error.png",
+        "fig9_3_balance.png",
+        "fig9_4_currents.png",
+        "fig8_5_ukf_angles.png",
+        "fig8_6_ukf_rates.png",
+        "fig8_7_ukf_error.png",
+    ] {
+        let bytes = std::fs::read(plots.join(f)).unwrap();
+        assert_eq!(&bytes[1..4], b"PNG", "{f}");
+    }
+    // The hash is printed and repeats (the run is deterministic).
+    let (_, a, _) = aaubot(&["run", "--seconds", "1", "--hash"]);
+    let (_, b, _) = aaubot(&["run", "--seconds", "1", "--hash"]);
+    let hash = |s: &str| {
+        s.lines()
+            .find(|l| l.starts_with("state hash"))
+            .map(str::to_string)
+    };
+    assert!(hash(&a).is_some(), "{a}");
+    assert_eq!(hash(&a), hash(&b));
+    // Bad input: clear usage errors.
+    for (args, what) in [
+        (vec!["run", "--scenario", "moonwalk"], "unknown scenario"),
+        (vec!["run", "--seconds", "-1"], "--seconds"),
+        (vec!["run", "--rate", "abc"], "--rate"),
+    ] {
+        let (code, _, err) = aaubot(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(what), "{args:?}: {err}");
+    }
+}

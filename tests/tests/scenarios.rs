@@ -1,0 +1,173 @@
+//! The system test of Chapter 9: every scenario runs one gait cycle (30 s) in the closed loop
+//! (UKF + computed torque + balance, the controller seeing only sensor readings) and its report
+//! is checked against the thesis's figures. One test per scenario.
+
+use aaubot_core::model::RobotModel;
+use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, scenario};
+
+fn run(name: &str, seconds: f64) -> Report {
+    let model = RobotModel::thesis();
+    let spec = scenario(name).unwrap_or_else(|| panic!("scenario {name}"));
+    let mut run = ClosedLoop::new(&model, spec, &LoopSettings::default()).expect("sets up");
+    run.run(seconds, &mut |_| {});
+    run.report(0.0)
+}
+
+/// What every Chapter 9 scenario must show: the whole cycle, no fall, the contact pattern as
+/// planned, the robot a stride further on, the current never beyond 2 i_N (Eq. 6.17).
+fn assert_walked(r: &Report) {
+    assert!(
+        r.completed,
+        "{}: {:?}, contact as planned {}",
+        r.scenario, r.fall_reason, r.contact_as_planned
+    );
+    assert!(
+        (r.seconds - 30.0).abs() < 1e-9,
+        "{}: {} s",
+        r.scenario,
+        r.seconds
+    );
+    assert!(!r.fell);
+    assert!(
+        (r.pelvis_advance_m - 0.30).abs() < 0.02,
+        "{}: advanced {} m",
+        r.scenario,
+        r.pelvis_advance_m
+    );
+    assert!(
+        r.min_stability_margin_m > 0.0,
+        "{}: margin {}",
+        r.scenario,
+        r.min_stability_margin_m
+    );
+    for (j, p) in r.peak_current_over_nominal.iter().enumerate() {
+        assert!(
+            *p <= 2.0 + 1e-9,
+            "{}: {} at {p} i_N",
+            r.scenario,
+            r.joints[j]
+        );
+    }
+    // Every phase of the cycle was seen by the phase estimator.
+    let ph = r.phase_seconds;
+    assert!(
+        ph.double_support > 6.0 && ph.left_support > 6.0 && ph.right_support > 6.0,
+        "{ph:?}"
+    );
+    assert_eq!(r.filter_faults, 0);
+}
+
+#[test]
+fn ideal_tracks_within_two_degrees() {
+    let r = run("ideal", 30.0);
+    assert_walked(&r);
+    // Section 9.2.1: "the error is never larger than 2 deg".
+    assert!(
+        r.max_tracking_error_deg_all < 2.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+    assert!(
+        r.ukf_rms_angle_error_rad_all < 1e-3,
+        "{:?}",
+        r.ukf_rms_angle_error_rad
+    );
+}
+
+#[test]
+fn mass_to_torso_changes_the_tracking_insignificantly() {
+    // Section 9.2.2: 4 kg from the legs to the torso.
+    let r = run("mass-to-torso", 30.0);
+    assert_walked(&r);
+    assert!(
+        r.max_tracking_error_deg_all < 2.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+}
+
+#[test]
+fn mass_to_legs_changes_the_tracking_insignificantly() {
+    let r = run("mass-to-legs", 30.0);
+    assert_walked(&r);
+    assert!(
+        r.max_tracking_error_deg_all < 2.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+}
+
+#[test]
+fn gears_ten_times_stiffer_the_ukf_follows() {
+    // Section 8.4: the filter keeps the nominal stiffness.
+    let r = run("gear-stiff-x10", 30.0);
+    assert_walked(&r);
+    assert!(
+        r.ukf_rms_angle_error_rad_all < 3e-3,
+        "{:?}",
+        r.ukf_rms_angle_error_rad
+    );
+    assert!(
+        r.max_tracking_error_deg_all < 2.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+}
+
+#[test]
+fn gears_ten_times_softer_the_ukf_follows() {
+    // The softer gear twists 10 x more under load than the filter's model says: the estimate
+    // stays within a degree RMS (0.73 deg measured), the tracking within 4 deg.
+    let r = run("gear-stiff-div10", 30.0);
+    assert_walked(&r);
+    assert!(
+        r.ukf_rms_angle_error_rad_all < 0.02,
+        "{:?}",
+        r.ukf_rms_angle_error_rad
+    );
+    assert!(
+        r.max_tracking_error_deg_all < 4.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+}
+
+#[test]
+fn coulomb_ten_percent_up_still_walks() {
+    let r = run("coulomb-plus10", 30.0);
+    assert_walked(&r);
+    assert!(
+        r.max_tracking_error_deg_all < 4.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+}
+
+#[test]
+fn coulomb_ten_percent_down_still_walks_with_the_arms_fluctuating() {
+    // Section 9.2.3: too much compensation makes light joints move on their own; here the arms.
+    let r = run("coulomb-minus10", 30.0);
+    assert_walked(&r);
+    assert!(
+        r.max_tracking_error_deg_all < 6.0,
+        "{:?}",
+        r.max_tracking_error_deg
+    );
+    let leg_max = r.max_tracking_error_deg[..12]
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    assert!(leg_max < 2.5, "legs {:?}", &r.max_tracking_error_deg[..12]);
+}
+
+#[test]
+fn the_independent_joint_controller_fails_where_computed_torque_walks() {
+    // Appendix E / Section 6.3: without decoupling the robot does not finish the cycle.
+    let r = run("independent-joint", 30.0);
+    assert!(r.fell && !r.completed, "{r:?}");
+    assert!(
+        r.seconds > 5.0,
+        "it stands and starts walking: {} s",
+        r.seconds
+    );
+}
