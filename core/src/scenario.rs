@@ -459,6 +459,11 @@ impl ClosedLoop {
         &self.state
     }
 
+    /// The plant's outputs of its last step (contact forces, CoM).
+    pub fn outputs(&self) -> &PlantOutputs {
+        &self.out
+    }
+
     /// The plant.
     pub fn plant(&self) -> &Plant {
         &self.plant

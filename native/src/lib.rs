@@ -349,7 +349,7 @@ const RENDER_OPTS: &[OptSpec] = &[
         name: "scenario",
         short: None,
         takes_value: true,
-        help: "walk (default: the planned gait, replayed kinematically) or stand",
+        help: "walk (default: the planned gait, replayed kinematically), stand, or a closed-loop scenario of `aaubot run --list` (the simulated robot walking)",
     },
     OptSpec {
         name: "seconds",
@@ -407,7 +407,7 @@ const VIEW_OPTS: &[OptSpec] = &[
         name: "scenario",
         short: None,
         takes_value: true,
-        help: "walk (default) or stand",
+        help: "walk (default), stand, or a closed-loop scenario of `aaubot run --list`",
     },
     OptSpec {
         name: "camera",
@@ -1241,9 +1241,12 @@ fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     };
     let (model, gait, preset_scenario) = load_with_preset(&a)?;
     let scenario = a.value("scenario").unwrap_or(preset_scenario.as_str());
-    if !render::SCENARIOS.iter().any(|s| s.0 == scenario) {
+    let known = render::scenarios();
+    if !known.iter().any(|s| s.0 == scenario) {
+        let names: Vec<&str> = known.iter().map(|s| s.0).collect();
         return Err(CliError::Usage(format!(
-            "unknown scenario {scenario:?}; known: walk, stand"
+            "unknown scenario {scenario:?}; known: {}",
+            names.join(", ")
         )));
     }
     let mut app = aaubot_viewer::app::App::new(model, gait);

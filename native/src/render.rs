@@ -4,7 +4,7 @@
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::Trails;
 use aaubot_core::trajectory::GaitParams;
-pub use aaubot_viewer::scenario::{SCENARIOS, ScenarioRun};
+pub use aaubot_viewer::scenario::{SCENARIOS, ScenarioRun, scenarios};
 use std::path::Path;
 
 /// Encodes RGBA rows as PNG bytes.
@@ -91,7 +91,7 @@ pub struct RenderReport {
     /// Adapter name.
     pub adapter: String,
     /// How the scenario was computed.
-    pub source: &'static str,
+    pub source: String,
 }
 
 /// Renders a scenario to numbered PNG frames and `contact_sheet.png`; `progress` gets a line

@@ -8,7 +8,7 @@
 //! Keyboard: Space play/pause, Right arrow one step, R reset (see [`SHORTCUTS`]).
 
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
-use crate::scenario::{SCENARIOS, ScenarioRun};
+use crate::scenario::{ScenarioRun, scenarios};
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::{MarkerKind, Scene};
 use aaubot_core::trajectory::GaitParams;
@@ -41,7 +41,7 @@ pub const SPEEDS: [f64; 9] = [
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Preset {
-    /// Scenario name (see [`SCENARIOS`]).
+    /// Scenario name (see [`scenarios`]).
     pub scenario: Option<String>,
     /// Gait parameters (any subset of the fields, as `--gait` files).
     pub gait: Option<serde_json::Value>,
@@ -164,7 +164,7 @@ impl App {
         self.scene()
     }
 
-    /// Switches to scenario `name` (see [`SCENARIOS`]) and restarts.
+    /// Switches to scenario `name` (see [`scenarios`]) and restarts.
     pub fn set_scenario(&mut self, name: &str) {
         self.choose_scenario(name);
     }
@@ -577,9 +577,9 @@ impl App {
             egui::ComboBox::from_label("Scenario")
                 .selected_text(chosen.clone())
                 .show_ui(ui, |ui| {
-                    for (name, what) in SCENARIOS {
-                        ui.selectable_value(&mut chosen, name.to_string(), *name)
-                            .on_hover_text(*what);
+                    for (name, what) in scenarios() {
+                        ui.selectable_value(&mut chosen, name.to_string(), name)
+                            .on_hover_text(what);
                     }
                 });
             self.choose_scenario(&chosen);

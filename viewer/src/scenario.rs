@@ -3,20 +3,36 @@
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::model::{NUM_JOINTS, RobotModel};
 use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
+use aaubot_core::scenario::{ClosedLoop, LoopSettings};
 use aaubot_core::scene::Scene;
 use aaubot_core::trajectory::{GaitParams, GaitPlan, InvalidReason};
 
-/// The scenarios `aaubot render` and `aaubot view` know.
+/// The kinematic and standing scenarios; [`scenarios`] adds the closed-loop ones.
 pub const SCENARIOS: &[(&str, &str)] = &[
     (
         "walk",
-        "the planned static gait, replayed kinematically (no dynamics until the Control issue lands)",
+        "the planned static gait, replayed kinematically (no dynamics)",
     ),
     (
         "stand",
         "the simulated robot standing with every joint held",
     ),
 ];
+
+/// Every scenario `aaubot render`, `aaubot view` and the app know: [`SCENARIOS`], then the
+/// closed-loop system tests of Chapter 9 (`core::scenario::SCENARIOS`: the simulated robot
+/// walking under the UKF, computed torque and balance control).
+pub fn scenarios() -> Vec<(&'static str, &'static str)> {
+    SCENARIOS
+        .iter()
+        .copied()
+        .chain(
+            aaubot_core::scenario::SCENARIOS
+                .iter()
+                .map(|s| (s.name, s.what)),
+        )
+        .collect()
+}
 
 /// Produces the scene of a scenario at increasing times.
 pub enum ScenarioRun {
@@ -27,6 +43,8 @@ pub enum ScenarioRun {
         /// Sole height (the ground).
         ground_z_m: f64,
     },
+    /// The closed loop of a Chapter 9 scenario.
+    Closed(Box<ClosedLoop>),
     /// The plant holding its joints.
     Stand {
         /// The plant.
@@ -59,8 +77,17 @@ impl ScenarioRun {
                     last: Box::default(),
                 })
             }
+            other if aaubot_core::scenario::scenario(other).is_some() => {
+                let spec = aaubot_core::scenario::scenario(other).expect("checked");
+                let settings = LoopSettings {
+                    gait: gait.clone(),
+                    ..Default::default()
+                };
+                let run = ClosedLoop::new(model, spec, &settings).map_err(|e| e.to_string())?;
+                Ok(ScenarioRun::Closed(Box::new(run)))
+            }
             other => {
-                let names: Vec<&str> = SCENARIOS.iter().map(|s| s.0).collect();
+                let names: Vec<&str> = scenarios().iter().map(|s| s.0).collect();
                 Err(format!(
                     "unknown scenario {other:?}; known: {}",
                     names.join(", ")
@@ -70,10 +97,15 @@ impl ScenarioRun {
     }
 
     /// How the scenario is computed, for the output.
-    pub fn describe(&self) -> &'static str {
+    pub fn describe(&self) -> String {
         match self {
-            ScenarioRun::Walk { .. } => SCENARIOS[0].1,
-            ScenarioRun::Stand { .. } => SCENARIOS[1].1,
+            ScenarioRun::Walk { .. } => SCENARIOS[0].1.to_string(),
+            ScenarioRun::Stand { .. } => SCENARIOS[1].1.to_string(),
+            ScenarioRun::Closed(run) => format!(
+                "the simulated robot in the closed loop (UKF + computed torque + balance at {:.0} Hz): {}",
+                run.settings().control_rate_hz,
+                run.spec().what
+            ),
         }
     }
 
@@ -81,6 +113,7 @@ impl ScenarioRun {
     pub fn default_seconds(&self) -> f64 {
         match self {
             ScenarioRun::Walk { plan, .. } => plan.cycle_s(),
+            ScenarioRun::Closed(run) => run.plan().cycle_s(),
             ScenarioRun::Stand { .. } => 2.0,
         }
     }
@@ -98,6 +131,17 @@ impl ScenarioRun {
                     return Err(format!("no posture at t = {t:.2} s: {}", i.reason));
                 }
                 Scene::from_kinematics(plan.model(), &kin, t, *ground_z_m)
+                    .map_err(|e| e.to_string())
+            }
+            ScenarioRun::Closed(run) => {
+                // At least one control sample, then every sample up to t.
+                while run.telemetry.is_empty() || run.time_s() < t - 1e-9 {
+                    if !run.step() {
+                        let why = run.fell().unwrap_or("the run stopped").to_string();
+                        return Err(format!("the robot fell: {why}"));
+                    }
+                }
+                Scene::from_plant(run.plant(), run.state(), run.outputs())
                     .map_err(|e| e.to_string())
             }
             ScenarioRun::Stand { plant, state, last } => {

@@ -331,3 +331,23 @@ fn the_preset_editor_applies_pasted_json_and_refuses_bad_json() {
     let msg = h.state().message.clone().unwrap_or_default();
     assert!(msg.contains("preset refused"), "{msg}");
 }
+
+#[test]
+fn the_closed_loop_scenarios_play_in_the_app() {
+    let mut h = harness();
+    h.run_steps(1);
+    h.state_mut().set_scenario("ideal");
+    assert_eq!(h.state().scenario(), "ideal");
+    assert!(h.state().message.is_none(), "{:?}", h.state().message);
+    // Ten steps of 50 ms: the simulated robot stands on both feet, its contact forces drawn.
+    for _ in 0..10 {
+        h.state_mut().step_once();
+    }
+    let scene = h.state().scene().expect("a scene of the simulated robot");
+    assert!((scene.time_s - 0.5).abs() < 0.01, "{}", scene.time_s);
+    assert!(
+        !scene.contact_forces.is_empty(),
+        "the simulated feet carry the robot"
+    );
+    assert!(h.state().message.is_none(), "{:?}", h.state().message);
+}
