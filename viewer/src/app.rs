@@ -533,8 +533,10 @@ impl App {
                     ui.horizontal(|ui| {
                         ui.colored_label(egui::Color32::WHITE, "Camera");
                         for (preset, name) in CAMERAS {
+                            // White text: the backing is dark in the light theme too.
+                            let text = egui::RichText::new(name).color(egui::Color32::WHITE);
                             if ui
-                                .selectable_label(self.view.preset == preset, name)
+                                .selectable_label(self.view.preset == preset, text)
                                 .clicked()
                             {
                                 self.set_camera(preset);

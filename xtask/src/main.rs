@@ -7,7 +7,10 @@
 //!   tests render the same way on every machine without a GPU.
 //! - `bless`: regenerates the reference frames in `tests/golden/` on purpose.
 //! - `bench`: the criterion benches and `aaubot bench --json` (release).
-//! - `web`: the browser page (arrives with the Web issue).
+//! - `web [--build-only] [--port N]`: builds the browser page and serves it on 127.0.0.1
+//!   (`web.rs`).
+
+mod web;
 
 use std::process::{Command, ExitCode};
 use std::time::Instant;
@@ -20,9 +23,7 @@ fn main() -> ExitCode {
         Some("test") => test(),
         Some("bench") => bench(),
         Some("bless") => bless(),
-        Some("web") => Err("`cargo xtask web` (build and serve the browser page) arrives with the Web issue; \
-                            until then use the `aaubot` CLI: cargo run --release -p aaubot-native -- help"
-            .to_string()),
+        Some("web") => web::web(&args[1..]),
         _ => Err("usage: cargo xtask test | bless | bench | web".to_string()),
     };
     match result {

@@ -1,0 +1,208 @@
+//! `cargo xtask web [--build-only] [--port N]`: builds the browser page (the shared app in
+//! wasm32, release, wasm-opt when installed) into `target/web/` and serves it on 127.0.0.1 (a
+//! secure context, as WebGPU requires). Installs the rustup target and wasm-bindgen-cli
+//! 0.2.130 (the version of the `wasm-bindgen` crate) when missing.
+
+use crate::{output, run};
+use std::io::{BufRead, BufReader, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+
+const WASM: &str = "wasm32-unknown-unknown";
+const BINDGEN_VERSION: &str = "0.2.130";
+
+/// The task: build, then serve unless `--build-only`.
+pub fn web(args: &[String]) -> Result<(), String> {
+    let mut build_only = false;
+    let mut port = 8080u16;
+    let mut rest = args.iter();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--build-only" => build_only = true,
+            "--port" => {
+                port = rest
+                    .next()
+                    .and_then(|p| p.parse::<u16>().ok())
+                    .filter(|p| *p > 0)
+                    .ok_or("--port needs a number 1-65535")?;
+            }
+            other => {
+                return Err(format!(
+                    "unknown argument {other:?}; usage: cargo xtask web [--build-only] [--port N]"
+                ));
+            }
+        }
+    }
+    let site = build()?;
+    if build_only {
+        println!("{}", site.display());
+        return Ok(());
+    }
+    serve(&site, port)
+}
+
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("target"))
+}
+
+/// Builds the site; returns its folder.
+pub fn build() -> Result<PathBuf, String> {
+    let installed = output("rustup", &["target", "list", "--installed"]).unwrap_or_default();
+    if !installed.lines().any(|l| l.trim() == WASM) {
+        run("rustup", &["target", "add", WASM])?;
+    }
+    let has_bindgen =
+        output("wasm-bindgen", &["--version"]).is_some_and(|v| v.contains(BINDGEN_VERSION));
+    if !has_bindgen {
+        eprintln!("xtask: installing wasm-bindgen-cli {BINDGEN_VERSION} (about 5 minutes, once)");
+        // Without --locked: its lock file pins a crate version the registry lacks.
+        run(
+            "cargo",
+            &["install", "wasm-bindgen-cli", "--version", BINDGEN_VERSION],
+        )?;
+    }
+    // The `web` profile (Cargo.toml): size-optimised, the core itself at full speed.
+    run(
+        "cargo",
+        &[
+            "build",
+            "--profile",
+            "web",
+            "-p",
+            "aaubot-web",
+            "--target",
+            WASM,
+        ],
+    )?;
+    let target = target_dir();
+    let site = target.join("web");
+    let pkg = site.join("pkg");
+    std::fs::create_dir_all(&pkg).map_err(|e| format!("{}: {e}", pkg.display()))?;
+    let wasm = target.join(WASM).join("web").join("aaubot_web.wasm");
+    let bg = pkg.join("aaubot_web_bg.wasm");
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let fresh =
+        matches!((modified(&bg), modified(&wasm)), (Some(site), Some(built)) if site >= built);
+    if fresh {
+        eprintln!("xtask: the site is up to date with the wasm build");
+    } else {
+        bindgen_and_shrink(&wasm, &pkg, &bg)?;
+    }
+    std::fs::copy("web/index.html", site.join("index.html"))
+        .map_err(|e| format!("web/index.html: {e}"))?;
+    std::fs::copy("web/hash.html", site.join("hash.html"))
+        .map_err(|e| format!("web/hash.html: {e}"))?;
+    let size = std::fs::metadata(&bg).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "xtask: site in {} (wasm {:.2} MB)",
+        site.display(),
+        size as f64 / 1e6
+    );
+    Ok(site)
+}
+
+/// wasm-bindgen's JS glue into `pkg`, then wasm-opt on `bg` when it is installed.
+fn bindgen_and_shrink(wasm: &Path, pkg: &Path, bg: &Path) -> Result<(), String> {
+    run(
+        "wasm-bindgen",
+        &[
+            "--target",
+            "web",
+            "--no-typescript",
+            "--out-dir",
+            &pkg.to_string_lossy(),
+            &wasm.to_string_lossy(),
+        ],
+    )?;
+    // Debian 12's binaryen (108) breaks wasm-bindgen's externref table even when told about
+    // reference types (the browser then refuses the module): only newer versions are used.
+    let version = output("wasm-opt", &["--version"])
+        .and_then(|v| v.split_whitespace().find_map(|w| w.parse::<u32>().ok()));
+    if version.is_some_and(|v| v < 116) {
+        eprintln!(
+            "xtask: wasm-opt {} is too old to shrink this module safely (needs 116+): skipped",
+            version.unwrap_or(0)
+        );
+    } else if version.is_some() {
+        let bg_s = bg.to_string_lossy().into_owned();
+        // Rust's wasm32 target emits reference types and bulk memory: wasm-opt must be told,
+        // or it rewrites the function table into something the browser refuses.
+        run(
+            "wasm-opt",
+            &[
+                "-Oz",
+                "--enable-reference-types",
+                "--enable-bulk-memory",
+                "--enable-nontrapping-float-to-int",
+                "--enable-sign-ext",
+                "--enable-mutable-globals",
+                "--enable-multivalue",
+                "-o",
+                &bg_s,
+                &bg_s,
+            ],
+        )?;
+    } else {
+        eprintln!("xtask: wasm-opt not found (Debian package binaryen): the wasm is not shrunk");
+    }
+    Ok(())
+}
+
+/// Serves `site` on 127.0.0.1:`port` until interrupted.
+fn serve(site: &Path, port: u16) -> Result<(), String> {
+    let listener = TcpListener::bind(("127.0.0.1", port))
+        .map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e} (try --port)"))?;
+    println!(
+        "serving {} at http://127.0.0.1:{port}/ (Ctrl-C stops)",
+        site.display()
+    );
+    for stream in listener.incoming().flatten() {
+        if let Err(e) = respond(site, stream) {
+            eprintln!("xtask: request failed: {e}");
+        }
+    }
+    Ok(())
+}
+
+/// Answers one GET request with a file of `site` (no directory traversal).
+fn respond(site: &Path, mut stream: TcpStream) -> std::io::Result<()> {
+    let mut line = String::new();
+    BufReader::new(&stream).read_line(&mut line)?;
+    let path = line.split_whitespace().nth(1).unwrap_or("/");
+    let path = path.split(['?', '#']).next().unwrap_or("/");
+    let rel = if path == "/" {
+        "index.html"
+    } else {
+        path.trim_start_matches('/')
+    };
+    let file = (!rel.split('/').any(|part| part == ".." || part.is_empty()))
+        .then(|| site.join(rel))
+        .filter(|p| p.is_file());
+    let (status, kind, body) = match file {
+        Some(p) => (
+            "200 OK",
+            content_type(&p),
+            std::fs::read(&p).unwrap_or_default(),
+        ),
+        None => ("404 Not Found", "text/plain", b"not found".to_vec()),
+    };
+    write!(
+        stream,
+        "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
+        body.len()
+    )?;
+    stream.write_all(&body)
+}
+
+fn content_type(p: &Path) -> &'static str {
+    match p.extension().and_then(|e| e.to_str()) {
+        Some("html") => "text/html; charset=utf-8",
+        Some("js") => "text/javascript",
+        Some("wasm") => "application/wasm",
+        Some("json") => "application/json",
+        Some("png") => "image/png",
+        _ => "application/octet-stream",
+    }
+}
