@@ -57,21 +57,35 @@ fn assert_walked(r: &Report) {
     assert_eq!(r.filter_faults, 0);
 }
 
+/// The largest tracking error of any joint stays below `deg`.
+fn assert_tracking_below(r: &Report, deg: f64) {
+    let worst = r.max_tracking_error_deg_all;
+    assert!(
+        worst < deg,
+        "{}: {worst} deg: {:?}",
+        r.scenario,
+        r.max_tracking_error_deg
+    );
+}
+
+/// The UKF's RMS angle error of every joint stays below `rad`.
+fn assert_ukf_below(r: &Report, rad: f64) {
+    let worst = r.ukf_rms_angle_error_rad_all;
+    assert!(
+        worst < rad,
+        "{}: {worst} rad: {:?}",
+        r.scenario,
+        r.ukf_rms_angle_error_rad
+    );
+}
+
 #[test]
 fn ideal_tracks_within_two_degrees() {
     let r = run("ideal", 30.0);
     assert_walked(&r);
     // Section 9.2.1: "the error is never larger than 2 deg".
-    assert!(
-        r.max_tracking_error_deg_all < 2.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
-    assert!(
-        r.ukf_rms_angle_error_rad_all < 1e-3,
-        "{:?}",
-        r.ukf_rms_angle_error_rad
-    );
+    assert_tracking_below(&r, 2.0);
+    assert_ukf_below(&r, 1e-3);
 }
 
 #[test]
@@ -79,22 +93,14 @@ fn mass_to_torso_changes_the_tracking_insignificantly() {
     // Section 9.2.2: 4 kg from the legs to the torso.
     let r = run("mass-to-torso", 30.0);
     assert_walked(&r);
-    assert!(
-        r.max_tracking_error_deg_all < 2.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
+    assert_tracking_below(&r, 2.0);
 }
 
 #[test]
 fn mass_to_legs_changes_the_tracking_insignificantly() {
     let r = run("mass-to-legs", 30.0);
     assert_walked(&r);
-    assert!(
-        r.max_tracking_error_deg_all < 2.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
+    assert_tracking_below(&r, 2.0);
 }
 
 #[test]
@@ -102,16 +108,8 @@ fn gears_ten_times_stiffer_the_ukf_follows() {
     // Section 8.4: the filter keeps the nominal stiffness.
     let r = run("gear-stiff-x10", 30.0);
     assert_walked(&r);
-    assert!(
-        r.ukf_rms_angle_error_rad_all < 3e-3,
-        "{:?}",
-        r.ukf_rms_angle_error_rad
-    );
-    assert!(
-        r.max_tracking_error_deg_all < 2.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
+    assert_ukf_below(&r, 3e-3);
+    assert_tracking_below(&r, 2.0);
 }
 
 #[test]
@@ -120,27 +118,15 @@ fn gears_ten_times_softer_the_ukf_follows() {
     // stays within a degree RMS (0.73 deg measured), the tracking within 4 deg.
     let r = run("gear-stiff-div10", 30.0);
     assert_walked(&r);
-    assert!(
-        r.ukf_rms_angle_error_rad_all < 0.02,
-        "{:?}",
-        r.ukf_rms_angle_error_rad
-    );
-    assert!(
-        r.max_tracking_error_deg_all < 4.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
+    assert_ukf_below(&r, 0.02);
+    assert_tracking_below(&r, 4.0);
 }
 
 #[test]
 fn coulomb_ten_percent_up_still_walks() {
     let r = run("coulomb-plus10", 30.0);
     assert_walked(&r);
-    assert!(
-        r.max_tracking_error_deg_all < 4.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
+    assert_tracking_below(&r, 4.0);
 }
 
 #[test]
@@ -148,11 +134,7 @@ fn coulomb_ten_percent_down_still_walks_with_the_arms_fluctuating() {
     // Section 9.2.3: too much compensation makes light joints move on their own; here the arms.
     let r = run("coulomb-minus10", 30.0);
     assert_walked(&r);
-    assert!(
-        r.max_tracking_error_deg_all < 6.0,
-        "{:?}",
-        r.max_tracking_error_deg
-    );
+    assert_tracking_below(&r, 6.0);
     let leg_max = r.max_tracking_error_deg[..12]
         .iter()
         .copied()

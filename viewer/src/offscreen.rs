@@ -3,7 +3,7 @@
 
 use crate::app::App;
 use crate::camera::CameraView;
-use crate::renderer::{DEPTH_FORMAT, SceneRenderer};
+use crate::renderer::{DEPTH_FORMAT, SceneRenderer, target_texture};
 use crate::viewport::Viewport3d;
 use aaubot_core::scene::Scene;
 
@@ -102,22 +102,8 @@ impl Offscreen {
         }))
         .map_err(|e| RenderError::NoDevice(e.to_string()))?;
         let renderer = SceneRenderer::new(&device, FRAME_FORMAT, SAMPLES);
-        let size = wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        };
         let texture = |label: &str, format, samples, usage| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size,
-                mip_level_count: 1,
-                sample_count: samples,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
+            target_texture(&device, label, [width, height], format, samples, usage)
         };
         let msaa = texture(
             "msaa",

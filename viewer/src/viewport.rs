@@ -6,7 +6,7 @@
 
 use crate::camera::CameraView;
 use crate::offscreen::{FRAME_FORMAT, SAMPLES};
-use crate::renderer::{DEPTH_FORMAT, SceneRenderer};
+use crate::renderer::{DEPTH_FORMAT, SceneRenderer, target_texture};
 use aaubot_core::scene::Scene;
 
 /// Colour, multisample and depth targets of one size.
@@ -19,23 +19,8 @@ struct Targets {
 
 impl Targets {
     fn new(device: &wgpu::Device, size: [u32; 2]) -> Self {
-        let extent = wgpu::Extent3d {
-            width: size[0],
-            height: size[1],
-            depth_or_array_layers: 1,
-        };
         let texture = |label: &str, format, samples, usage| {
-            device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: extent,
-                    mip_level_count: 1,
-                    sample_count: samples,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage,
-                    view_formats: &[],
-                })
+            target_texture(device, label, size, format, samples, usage)
                 .create_view(&Default::default())
         };
         let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;

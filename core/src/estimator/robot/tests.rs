@@ -2,19 +2,8 @@ use super::*;
 use crate::control::model::{ACTUATED, actuated_of};
 use crate::plant::sensors::{SensorSettings, Sensors};
 use crate::plant::{Plant, PlantSettings};
+use crate::scenario::encoders;
 use crate::trajectory::{GaitParams, GaitPlan};
-
-/// Motor angle [rad] and rate [rad/s] from the encoder readings, as the controller sees them.
-fn encoders(model: &RobotModel, r: &crate::plant::sensors::SensorReadings) -> (Actuated, Actuated) {
-    let qc = f64::from(model.params().sensors.encoder_quadcounts_per_rev);
-    let angle = core::array::from_fn(|a| {
-        (f64::from(r.encoder_qc[ACTUATED[a]]) + 0.5) * core::f64::consts::TAU / qc
-    });
-    let rate = core::array::from_fn(|a| {
-        f64::from(r.motor_rpm[ACTUATED[a]]) * core::f64::consts::TAU / 60.0
-    });
-    (angle, rate)
-}
 
 /// Runs the plant (its gears `gear_factor` times as stiff as the filter's) holding the gait's
 /// first posture with the drives' position loop, moving the waist and an arm, and returns the
