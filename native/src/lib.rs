@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod busload;
 pub mod codecs;
 pub mod export;
 pub mod figures;
@@ -498,6 +499,32 @@ const RUN_OPTS: &[OptSpec] = &[
     },
     PARAMS,
 ];
+const BUSLOAD_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "control rate in Hz (default 250)",
+    },
+    OptSpec {
+        name: "txpdos",
+        short: None,
+        takes_value: true,
+        help: "TxPDOs per EPOS and cycle (default 1; the thesis's throughput test used 2)",
+    },
+    OptSpec {
+        name: "mode",
+        short: None,
+        takes_value: true,
+        help: "velocity, position, current or velocity+current (default velocity)",
+    },
+    OptSpec {
+        name: "json",
+        short: None,
+        takes_value: false,
+        help: "JSON instead of the table",
+    },
+];
 const BENCH_OPTS: &[OptSpec] = &[
     JSON,
     OptSpec {
@@ -556,6 +583,7 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "decode" => cmd_decode(rest, out, err),
         "sim" => cmd_sim(rest, out, err),
         "run" => cmd_run(rest, out, err),
+        "busload" => cmd_busload(rest, out),
         "scene" => cmd_scene(rest, out),
         "render" => cmd_render(rest, out, err),
         "view" => cmd_view(rest, out),
@@ -1303,6 +1331,36 @@ fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
         );
     }
     Ok(())
+}
+
+fn cmd_busload(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("busload", argv, BUSLOAD_OPTS).map_err(CliError::Usage)?;
+    no_positionals("busload", &a, BUSLOAD_OPTS)?;
+    let rate = number(&a, "rate", 250.0, 1.0, 10000.0)?;
+    let txpdos = number(&a, "txpdos", 1.0, 0.0, 3.0)?;
+    if txpdos.fract() != 0.0 {
+        return Err(CliError::Usage(format!(
+            "--txpdos {txpdos}: a whole number 0-3"
+        )));
+    }
+    let mode_name = a.value("mode").unwrap_or("velocity");
+    let mode = busload::parse_mode(mode_name).ok_or_else(|| {
+        CliError::Usage(format!(
+            "--mode {mode_name:?}: velocity, position, current or velocity+current"
+        ))
+    })?;
+    let loads = busload::loads(mode, txpdos as usize, rate);
+    if a.has("json") {
+        let v = busload::table_json(&loads, mode_name, txpdos as usize, rate);
+        writeln!(out, "{v}").map_err(io)
+    } else {
+        write!(
+            out,
+            "{}",
+            busload::table_text(&loads, mode_name, txpdos as usize, rate)
+        )
+        .map_err(io)
+    }
 }
 
 fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {

@@ -517,3 +517,37 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
         assert!(err.contains(what), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn busload_prints_the_worst_case_table_beside_table_b1() {
+    let (code, out, err) = aaubot(&[
+        "busload", "--mode", "position", "--txpdos", "2", "--rate", "500", "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let buses = v["buses"].as_array().unwrap();
+    assert_eq!(buses.len(), 5);
+    // Bus 1 (three EPOS) is lightly loaded and nearly error-free in Table B.1; buses 2-5 run at
+    // 82-84 % and show the errors.
+    assert!((buses[0]["load"].as_f64().unwrap() - 0.5475).abs() < 1e-9);
+    for b in &buses[1..] {
+        let load = b["load"].as_f64().unwrap();
+        assert!(load > 0.8 && load < 0.85, "{b}");
+        assert!(b["thesis_worst_error_pct"].as_f64().unwrap() > 15.0, "{b}");
+    }
+    let (code, text, _) = aaubot(&["busload"]);
+    assert_eq!(code, 0);
+    assert!(
+        text.contains("bits/cycle") && text.contains("690"),
+        "{text}"
+    );
+    for (args, what) in [
+        (vec!["busload", "--mode", "torque"], "--mode"),
+        (vec!["busload", "--txpdos", "1.5"], "--txpdos"),
+        (vec!["busload", "--rate", "0"], "--rate"),
+    ] {
+        let (code, _, err) = aaubot(&args);
+        assert_eq!(code, 2, "{args:?}");
+        assert!(err.contains(what), "{args:?}: {err}");
+    }
+}
