@@ -41,6 +41,7 @@ extern crate std;
 pub mod control;
 pub mod dynamics;
 pub mod estimator;
+pub mod identify;
 pub mod ik;
 
 pub mod io;

@@ -551,3 +551,17 @@ fn busload_prints_the_worst_case_table_beside_table_b1() {
         assert!(err.contains(what), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn estimate_friction_recovers_the_plants_values() {
+    let (code, out, err) = aaubot(&["estimate-friction", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    for key in ["viscous_error_pct", "coulomb_error_pct"] {
+        let e = v[key].as_f64().unwrap();
+        assert!(e.abs() < 5.0, "{key} {e} %");
+    }
+    let nrms = v["normalised_rms_output_error"].as_f64().unwrap();
+    assert!(nrms > 0.0 && nrms < 0.3, "{nrms}");
+    assert_eq!(v["joint"], "j08_left_hip_yaw");
+}
