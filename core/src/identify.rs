@@ -11,7 +11,7 @@
 //! The drive's EPOS (current mode, TxPDO speed) is not simulated yet (Buses issue): the
 //! current is applied and the speed read through the plant's sensor model directly.
 
-use crate::model::{NUM_JOINTS, RobotModel};
+use crate::model::RobotModel;
 use crate::plant::sensors::{SensorSettings, Sensors};
 use crate::plant::{Plant, PlantSettings};
 use crate::trajectory::{GaitParams, GaitPlan};
@@ -93,7 +93,11 @@ pub fn estimate_friction(model: &RobotModel, exp: &Experiment) -> Result<Frictio
     if !(exp.seconds > 0.5 && exp.rate_hz >= 50.0 && exp.period_s > 0.0) {
         return Err("the experiment needs > 0.5 s, >= 50 Hz and a positive period".into());
     }
-    let (time, current, measured) = run_experiment(model, exp)?;
+    let Recording {
+        time,
+        current,
+        measured,
+    } = run_experiment(model, exp)?;
     let drive = model.drive(JOINT).ok_or("the left hip yaw has no drive")?;
     let (g, kt) = (
         drive.total_gear_ratio,
@@ -237,11 +241,15 @@ fn solve3(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> Option<[f64; 3]> {
     Some(x)
 }
 
+/// What the experiment recorded, one entry per sample.
+struct Recording {
+    time: Vec<f64>,
+    current: Vec<f64>,
+    measured: Vec<f64>,
+}
+
 /// The experiment on the plant: times, input currents, measured motor rates.
-fn run_experiment(
-    model: &RobotModel,
-    exp: &Experiment,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>), String> {
+fn run_experiment(model: &RobotModel, exp: &Experiment) -> Result<Recording, String> {
     let plan = GaitPlan::new(model, &GaitParams::default()).map_err(|e| e.to_string())?;
     // Standing on the right foot, the left one lifted: the middle of the SSP-R.
     let g = plan.params();
@@ -276,8 +284,11 @@ fn run_experiment(
             ));
         }
     }
-    let _ = NUM_JOINTS;
-    Ok((time, current, measured))
+    Ok(Recording {
+        time,
+        current,
+        measured,
+    })
 }
 
 #[cfg(test)]

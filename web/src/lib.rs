@@ -13,9 +13,125 @@ mod browser {
     use aaubot_viewer::app::App;
     use wasm_bindgen::prelude::*;
 
+    use std::cell::RefCell;
+    use std::rc::Rc;
+
+    thread_local! {
+        /// The running app, shared with the JS API (the browser runs one thread).
+        static APP: RefCell<Option<Rc<RefCell<App>>>> = const { RefCell::new(None) };
+        /// The wgpu backend and adapter, once known.
+        static BACKEND: RefCell<String> = const { RefCell::new(String::new()) };
+        /// Frames drawn and the time of the first one [s].
+        static FRAMES: RefCell<(u64, f64, f64)> = const { RefCell::new((0, 0.0, 0.0)) };
+    }
+
+    fn with_app<R>(f: impl FnOnce(&mut App) -> R) -> Result<R, JsValue> {
+        APP.with(|a| {
+            let a = a.borrow();
+            let app = a
+                .as_ref()
+                .ok_or_else(|| JsValue::from_str("the app has not started yet"))?;
+            let mut app = app
+                .try_borrow_mut()
+                .map_err(|_| JsValue::from_str("the app is busy drawing"))?;
+            Ok(f(&mut app))
+        })
+    }
+
+    /// Sets a parameter: `scenario`, `speed`, `playing`, `gait.<field>` (Table 7.1's fields, as
+    /// in the gait panel) or `model/<JSON pointer>` (as `aaubot model --json`'s `params`). A bad
+    /// value is refused with the reason and nothing changes.
+    #[wasm_bindgen(js_name = setParam)]
+    pub fn set_param(key: &str, value: &str) -> Result<(), JsValue> {
+        with_app(|app| -> Result<(), String> {
+            if key == "scenario" {
+                app.set_scenario(value);
+                return match &app.message {
+                    Some(m) if app.scenario() != value => Err(m.clone()),
+                    _ => Ok(()),
+                };
+            }
+            if key == "speed" {
+                let v: f64 = value
+                    .parse()
+                    .map_err(|_| format!("speed {value:?}: not a number"))?;
+                if !(v.is_finite() && v > 0.0 && v <= 8.0) {
+                    return Err(format!("speed {v}: must be in (0, 8]"));
+                }
+                app.speed = v;
+                return Ok(());
+            }
+            if key == "playing" {
+                app.playing = matches!(value, "true" | "1");
+                return Ok(());
+            }
+            if let Some(field) = key.strip_prefix("gait.") {
+                return app.set_gait_parameter(field, value);
+            }
+            if let Some(pointer) = key.strip_prefix("model") {
+                return app.set_model_parameter(pointer, value);
+            }
+            Err(format!("unknown parameter {key:?}"))
+        })?
+        .map_err(|e| JsValue::from_str(&e))
+    }
+
+    /// Reads a parameter (the keys of [`set_param`]) as text.
+    #[wasm_bindgen(js_name = getParam)]
+    pub fn get_param(key: &str) -> Result<String, JsValue> {
+        with_app(|app| -> Result<String, String> {
+            match key {
+                "scenario" => return Ok(app.scenario().to_string()),
+                "speed" => return Ok(app.speed.to_string()),
+                "playing" => return Ok(app.playing.to_string()),
+                _ => {}
+            }
+            let preset: serde_json::Value =
+                serde_json::from_str(&app.preset_json()).map_err(|e| e.to_string())?;
+            let found = if let Some(field) = key.strip_prefix("gait.") {
+                preset["gait"].get(field).cloned()
+            } else if let Some(pointer) = key.strip_prefix("model") {
+                preset["model"].pointer(pointer).cloned()
+            } else {
+                None
+            };
+            found
+                .map(|v| v.to_string())
+                .ok_or_else(|| format!("unknown parameter {key:?}"))
+        })?
+        .map_err(|e| JsValue::from_str(&e))
+    }
+
+    /// The app's state as JSON: `time_s`, `scenario`, `playing`, `message`, `fallen`,
+    /// `recorded_scenes`, `frame_rate_hz`, `backend`.
+    #[wasm_bindgen]
+    pub fn state() -> Result<String, JsValue> {
+        let backend = BACKEND.with(|b| b.borrow().clone());
+        let (frames, first, last) = FRAMES.with(|f| *f.borrow());
+        let rate = if last > first && frames > 1 {
+            (frames - 1) as f64 / (last - first)
+        } else {
+            0.0
+        };
+        with_app(|app| {
+            let message = app.message.clone();
+            serde_json::json!({
+                "time_s": app.scene().map_or(0.0, |s| s.time_s),
+                "scenario": app.scenario(),
+                "playing": app.playing,
+                "fallen": message.as_deref().is_some_and(|m| m.contains("fell")),
+                "message": message,
+                "recorded_scenes": app.history_len(),
+                "frame_rate_hz": rate,
+                "backend": backend,
+            })
+            .to_string()
+        })
+    }
+
     /// The eframe app: the shared app plus its 3-D view.
     struct WebApp {
-        app: App,
+        app: Rc<RefCell<App>>,
         viewport: Option<Viewport3d>,
         last_s: Option<f64>,
         logged_backend: bool,
@@ -25,21 +141,21 @@ mod browser {
         /// Renders the 3-D view for the app's current scene and camera (before egui paints).
         fn paint_view(&mut self, frame: &eframe::Frame) {
             let Some(rs) = frame.wgpu_render_state() else {
-                self.app.set_view_texture(None);
+                self.app.borrow_mut().set_view_texture(None);
                 return;
             };
             if !self.logged_backend {
                 let info = rs.adapter.get_info();
-                log(&format!(
-                    "aaubot: wgpu backend {:?}, adapter {}",
-                    info.backend, info.name
-                ));
+                let text = format!("{:?} ({})", info.backend, info.name);
+                log(&format!("aaubot: wgpu backend {text}"));
+                BACKEND.with(|b| *b.borrow_mut() = text);
                 self.logged_backend = true;
             }
+            let mut app = self.app.borrow_mut();
             let viewport = self
                 .viewport
                 .get_or_insert_with(|| Viewport3d::new(&rs.device));
-            if let (Some(scene), Some(camera)) = (self.app.scene(), self.app.camera_view()) {
+            if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
                 let mut renderer = rs.renderer.write();
                 let id = viewport.paint(
                     &rs.device,
@@ -47,9 +163,9 @@ mod browser {
                     &mut renderer,
                     scene,
                     &camera,
-                    self.app.view_request(),
+                    app.view_request(),
                 );
-                self.app.set_view_texture(Some(id));
+                app.set_view_texture(Some(id));
             }
         }
     }
@@ -59,8 +175,16 @@ mod browser {
             let now = ui.input(|i| i.time);
             let dt = self.last_s.map_or(0.0, |t| (now - t).clamp(0.0, 0.1));
             self.last_s = Some(now);
+            FRAMES.with(|f| {
+                let mut f = f.borrow_mut();
+                if f.0 == 0 {
+                    f.1 = now;
+                }
+                f.0 += 1;
+                f.2 = now;
+            });
             self.paint_view(frame);
-            self.app.show(ui, dt);
+            self.app.borrow_mut().show(ui, dt);
         }
     }
 
@@ -105,8 +229,10 @@ mod browser {
                     canvas,
                     eframe::WebOptions::default(),
                     Box::new(|_cc| {
+                        let app = Rc::new(RefCell::new(App::default()));
+                        APP.with(|a| *a.borrow_mut() = Some(app.clone()));
                         Ok(Box::new(WebApp {
-                            app: App::default(),
+                            app,
                             viewport: None,
                             last_s: None,
                             logged_backend: false,
