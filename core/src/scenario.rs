@@ -218,6 +218,120 @@ impl Default for LoopSettings {
     }
 }
 
+/// The tunable part of [`LoopSettings`] as one serialisable value: what the viewer's control
+/// panel and presets edit.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlParams {
+    /// Posture controller (Section 6.3).
+    pub posture: PostureSettings,
+    /// Balance controller (Section 6.4).
+    pub balance: BalanceSettings,
+    /// Estimator (Section 8.3; `dt_s` follows the control rate).
+    pub filter: FilterSettings,
+    /// Phase estimator and the defective left FTS flag.
+    pub phase: PhaseSettings,
+    /// Appendix E controller.
+    pub independent: IndependentSettings,
+}
+
+impl ControlParams {
+    /// Checks every value's domain; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let nonneg = |name: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} = {v}: must be finite and >= 0"))
+            }
+        };
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} = {v}: must be finite and > 0"))
+            }
+        };
+        let p = &self.posture;
+        for (group, w) in [("legs", p.legs), ("waist", p.waist), ("arms", p.arms)] {
+            nonneg(&format!("posture.{group}.angle"), w.angle)?;
+            nonneg(&format!("posture.{group}.rate"), w.rate)?;
+            nonneg(&format!("posture.{group}.integral"), w.integral)?;
+            positive(&format!("posture.{group}.effort"), w.effort)?;
+        }
+        nonneg("posture.feedforward", p.feedforward)?;
+        nonneg("posture.friction.coulomb_nm", p.friction.coulomb_nm)?;
+        nonneg(
+            "posture.friction.viscous_nms_per_rad",
+            p.friction.viscous_nms_per_rad,
+        )?;
+        nonneg(
+            "posture.friction.epsilon_rate_rad_s",
+            p.friction.epsilon_rate_rad_s,
+        )?;
+        nonneg(
+            "posture.friction.epsilon_error_rad",
+            p.friction.epsilon_error_rad,
+        )?;
+        if !(p.current_limit_factor > 0.0 && p.current_limit_factor <= 4.0) {
+            return Err(format!(
+                "posture.current_limit_factor = {}: must be in (0, 4] (Eq. 6.16)",
+                p.current_limit_factor
+            ));
+        }
+        let b = &self.balance;
+        for k in 0..2 {
+            nonneg(&format!("balance.kp_rad_per_m/{k}"), b.kp_rad_per_m[k])?;
+            nonneg(&format!("balance.ki_rad_per_m_s/{k}"), b.ki_rad_per_m_s[k])?;
+        }
+        nonneg("balance.limit_rad", b.limit_rad)?;
+        nonneg("balance.filter_time_constant_s", b.filter_time_constant_s)?;
+        nonneg("balance.start_delay_s", b.start_delay_s)?;
+        let f = &self.filter;
+        for (k, q) in f.process_noise.iter().enumerate() {
+            positive(&format!("filter.process_noise/{k}"), *q)?;
+        }
+        for (k, r) in f.observation_noise.iter().enumerate() {
+            positive(&format!("filter.observation_noise/{k}"), *r)?;
+        }
+        positive("filter.initial_covariance", f.initial_covariance)?;
+        nonneg("filter.dead_zone_rad_s", f.dead_zone_rad_s)?;
+        crate::estimator::Weights::new(68, &f.ukf).map_err(|_| {
+            "filter.ukf: alpha and kappa must give alpha^2 (n + kappa) > 0".to_string()
+        })?;
+        let ph = &self.phase;
+        if !(ph.off_fraction >= 0.0 && ph.off_fraction < ph.on_fraction && ph.on_fraction <= 1.0) {
+            return Err(format!(
+                "phase: need 0 <= off_fraction ({}) < on_fraction ({}) <= 1",
+                ph.off_fraction, ph.on_fraction
+            ));
+        }
+        let i = &self.independent;
+        nonneg("independent.angle", i.angle)?;
+        nonneg("independent.rate", i.rate)?;
+        nonneg("independent.integral", i.integral)?;
+        positive("independent.effort", i.effort)?;
+        nonneg("independent.feedforward", i.feedforward)?;
+        if !(i.current_limit_factor > 0.0 && i.current_limit_factor <= 4.0) {
+            return Err("independent.current_limit_factor: must be in (0, 4]".into());
+        }
+        Ok(())
+    }
+
+    /// Loop settings with these parameters and everything else at its default.
+    pub fn loop_settings(&self, gait: &GaitParams) -> LoopSettings {
+        LoopSettings {
+            gait: gait.clone(),
+            filter: self.filter,
+            posture: self.posture,
+            independent: self.independent,
+            balance: self.balance,
+            phase: self.phase,
+            ..Default::default()
+        }
+    }
+}
+
 /// One control sample of telemetry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Telemetry {
@@ -368,6 +482,15 @@ impl ClosedLoop {
         settings: &LoopSettings,
     ) -> Result<Self, LoopError> {
         let setup = |e: String| LoopError::Setup(e);
+        ControlParams {
+            posture: settings.posture,
+            balance: settings.balance,
+            filter: settings.filter,
+            phase: settings.phase,
+            independent: settings.independent,
+        }
+        .validate()
+        .map_err(setup)?;
         let rate = settings.control_rate_hz;
         if !(10.0..=2000.0).contains(&rate) {
             return Err(setup(format!(

@@ -10,6 +10,7 @@
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
 use crate::scenario::{ScenarioRun, scenarios};
 use aaubot_core::model::RobotModel;
+use aaubot_core::scenario::ControlParams;
 use aaubot_core::scene::{MarkerKind, Scene};
 use aaubot_core::trajectory::GaitParams;
 
@@ -47,6 +48,8 @@ pub struct Preset {
     pub gait: Option<serde_json::Value>,
     /// Model parameters (as `aaubot model --json`'s `params`).
     pub model: Option<serde_json::Value>,
+    /// Control parameters of the closed-loop scenarios (`core::scenario::ControlParams`).
+    pub control: Option<serde_json::Value>,
 }
 
 /// The application state.
@@ -71,6 +74,10 @@ pub struct App {
     edits: Vec<(String, String)>,
     /// Text of each model parameter being edited, by JSON pointer (`/links/17/mass_kg`).
     model_edits: std::collections::BTreeMap<String, String>,
+    /// Control parameters of the closed-loop scenarios.
+    control: ControlParams,
+    /// Text of each control parameter being edited, by JSON pointer.
+    control_edits: std::collections::BTreeMap<String, String>,
     /// The preset editor's text.
     preset_text: String,
     /// The 3-D view.
@@ -125,6 +132,8 @@ impl App {
             message: None,
             edits: Vec::new(),
             model_edits: Default::default(),
+            control: ControlParams::default(),
+            control_edits: Default::default(),
             preset_text: String::new(),
             view: View3d {
                 preset: CameraPreset::Follow,
@@ -179,7 +188,7 @@ impl App {
         self.history.clear();
         self.cursor = 0;
         self.pending_s = 0.0;
-        match ScenarioRun::new(&self.scenario, &self.model, &self.gait) {
+        match ScenarioRun::with_control(&self.scenario, &self.model, &self.gait, &self.control) {
             Ok(run) => {
                 self.run = Some(run);
                 self.record_next();
@@ -263,7 +272,7 @@ impl App {
         let gait: GaitParams = serde_json::from_value(json).map_err(|e| format!("{name}: {e}"))?;
         gait.validate().map_err(|e| format!("{name} = {v}: {e}"))?;
         // A plan that cannot be built (a leg cannot reach) is refused too.
-        ScenarioRun::new(&self.scenario, &self.model, &gait)
+        ScenarioRun::with_control(&self.scenario, &self.model, &gait, &self.control)
             .map_err(|e| format!("{name} = {v}: {e}"))?;
         self.gait = gait;
         Ok(())
@@ -275,6 +284,7 @@ impl App {
             scenario: Some(self.scenario.clone()),
             gait: serde_json::to_value(&self.gait).ok(),
             model: serde_json::to_value(self.model.params()).ok(),
+            control: serde_json::to_value(&self.control).ok(),
         };
         serde_json::to_string_pretty(&preset).unwrap_or_default()
     }
@@ -323,12 +333,116 @@ impl App {
                 gait
             }
         };
+        let control = match preset.control {
+            None => self.control.clone(),
+            Some(v) => {
+                let mut c = serde_json::to_value(&self.control).map_err(|e| e.to_string())?;
+                merge(&mut c, v);
+                let control: ControlParams =
+                    serde_json::from_value(c).map_err(|e| format!("control: {e}"))?;
+                control.validate().map_err(|e| format!("control: {e}"))?;
+                control
+            }
+        };
         let scenario = preset.scenario.unwrap_or_else(|| self.scenario.clone());
-        ScenarioRun::new(&scenario, &model, &gait)?;
+        ScenarioRun::with_control(&scenario, &model, &gait, &control)?;
         self.model = model;
         self.gait = gait;
+        self.control = control;
+        self.control_edits.clear();
         self.scenario = scenario;
         Ok(())
+    }
+
+    /// The control parameters of the closed-loop scenarios.
+    pub fn control(&self) -> &ControlParams {
+        &self.control
+    }
+
+    /// Sets the control parameter at JSON pointer `path` (into [`ControlParams`], e.g.
+    /// `/balance/ki_rad_per_m_s/0` or `/phase/left_fts_defective`) from the text `value` (a
+    /// number, or true / false). Validated, and tried on the scenario; on any problem nothing
+    /// changes and the message says why.
+    pub fn set_control_parameter(&mut self, path: &str, value: &str) -> Result<(), String> {
+        let result = self.try_set_control(path, value);
+        match &result {
+            Ok(()) => {
+                self.message = None;
+                self.reset();
+            }
+            Err(e) => {
+                self.playing = false;
+                self.message = Some(e.clone());
+            }
+        }
+        self.control_edits.remove(path);
+        result
+    }
+
+    fn try_set_control(&mut self, path: &str, value: &str) -> Result<(), String> {
+        let mut json = serde_json::to_value(&self.control).map_err(|e| e.to_string())?;
+        let slot = json
+            .pointer_mut(path)
+            .ok_or_else(|| format!("{path}: no such control parameter"))?;
+        let text = value.trim();
+        *slot = match slot {
+            serde_json::Value::Bool(_) => match text {
+                "true" => serde_json::Value::Bool(true),
+                "false" => serde_json::Value::Bool(false),
+                _ => return Err(format!("{path}: {value:?} is not true or false")),
+            },
+            serde_json::Value::Number(_) => {
+                let v: f64 = text
+                    .parse()
+                    .map_err(|_| format!("{path}: {value:?} is not a number"))?;
+                if !v.is_finite() {
+                    return Err(format!("{path}: {v} is not finite"));
+                }
+                serde_json::Value::from(v)
+            }
+            _ => return Err(format!("{path}: not a number or a switch")),
+        };
+        let control: ControlParams =
+            serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
+        control.validate()?;
+        ScenarioRun::with_control(&self.scenario, &self.model, &self.gait, &control)
+            .map_err(|e| format!("{path} = {text}: {e}"))?;
+        self.control = control;
+        Ok(())
+    }
+
+    /// Back to the thesis's and our documented defaults (docs/control.md).
+    pub fn reset_control(&mut self) {
+        self.control = ControlParams::default();
+        self.control_edits.clear();
+        self.message = None;
+        self.reset();
+    }
+
+    fn control_panel(&mut self, ui: &mut egui::Ui) {
+        let json = serde_json::to_value(&self.control).unwrap_or_default();
+        let mut apply = None;
+        let mut reset = false;
+        ui.collapsing(
+            "Control parameters (Chapters 6 and 8; closed-loop scenarios)",
+            |ui| {
+                if ui.button("Reset control to defaults").clicked() {
+                    reset = true;
+                }
+                egui::ScrollArea::vertical()
+                    .id_salt("control")
+                    .max_height(260.0)
+                    .show(ui, |ui| {
+                        value_ui(ui, "", &json, &mut self.control_edits, &mut apply);
+                    });
+            },
+        );
+        if reset {
+            self.reset_control();
+        }
+        if let Some((path, text)) = apply {
+            let _ = self.set_control_parameter(&path, &text);
+        }
     }
 
     /// The scenario shown.
@@ -358,20 +472,29 @@ impl App {
     }
 
     fn try_set_model(&mut self, path: &str, value: &str) -> Result<(), String> {
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| format!("{path}: {value:?} is not a number"))?;
         let mut json = serde_json::to_value(self.model.params()).map_err(|e| e.to_string())?;
         let slot = json
             .pointer_mut(path)
-            .filter(|s| s.is_number())
+            .filter(|s| s.is_number() || s.is_boolean())
             .ok_or_else(|| format!("{path}: no such numeric model parameter"))?;
-        *slot = serde_json::Value::from(v);
+        let v = if slot.is_boolean() {
+            match value.trim() {
+                "true" => serde_json::Value::Bool(true),
+                "false" => serde_json::Value::Bool(false),
+                _ => return Err(format!("{path}: {value:?} is not true or false")),
+            }
+        } else {
+            let v: f64 = value
+                .trim()
+                .parse()
+                .map_err(|_| format!("{path}: {value:?} is not a number"))?;
+            serde_json::Value::from(v)
+        };
+        *slot = v.clone();
         let params: aaubot_core::model::RobotParams =
             serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
         let model = RobotModel::new(params).map_err(|e| format!("{path} = {v}: {e}"))?;
-        ScenarioRun::new(&self.scenario, &model, &self.gait)
+        ScenarioRun::with_control(&self.scenario, &model, &self.gait, &self.control)
             .map_err(|e| format!("{path} = {v}: {e}"))?;
         self.model = model;
         Ok(())
@@ -561,6 +684,7 @@ impl App {
             self.plots(&mut cols[1]);
         });
         self.model_panel(ui);
+        self.control_panel(ui);
         self.preset_panel(ui);
         ui.separator();
         ui.collapsing("Keyboard shortcuts", |ui| {
@@ -827,6 +951,12 @@ fn value_ui(
                 egui::CollapsingHeader::new(title)
                     .id_salt(p.as_str())
                     .show(ui, |ui| value_ui(ui, &p, child, edits, apply));
+            }
+            Value::Bool(b) => {
+                let mut on = *b;
+                if ui.checkbox(&mut on, key.as_str()).changed() {
+                    *apply = Some((p.clone(), on.to_string()));
+                }
             }
             other => {
                 ui.label(format!("{key}: {other}"));

@@ -3,7 +3,7 @@
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::model::{NUM_JOINTS, RobotModel};
 use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
-use aaubot_core::scenario::{ClosedLoop, LoopSettings};
+use aaubot_core::scenario::{ClosedLoop, ControlParams};
 use aaubot_core::scene::Scene;
 use aaubot_core::trajectory::{GaitParams, GaitPlan, InvalidReason};
 
@@ -57,8 +57,18 @@ pub enum ScenarioRun {
 }
 
 impl ScenarioRun {
-    /// Starts scenario `name` (see [`SCENARIOS`]).
+    /// Starts scenario `name` (see [`scenarios`]) with the default control parameters.
     pub fn new(name: &str, model: &RobotModel, gait: &GaitParams) -> Result<Self, String> {
+        Self::with_control(name, model, gait, &ControlParams::default())
+    }
+
+    /// Starts scenario `name` with `control` for the closed-loop scenarios.
+    pub fn with_control(
+        name: &str,
+        model: &RobotModel,
+        gait: &GaitParams,
+        control: &ControlParams,
+    ) -> Result<Self, String> {
         match name {
             "walk" => {
                 let plan = GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
@@ -79,10 +89,7 @@ impl ScenarioRun {
             }
             other if aaubot_core::scenario::scenario(other).is_some() => {
                 let spec = aaubot_core::scenario::scenario(other).expect("checked");
-                let settings = LoopSettings {
-                    gait: gait.clone(),
-                    ..Default::default()
-                };
+                let settings = control.loop_settings(gait);
                 let run = ClosedLoop::new(model, spec, &settings).map_err(|e| e.to_string())?;
                 Ok(ScenarioRun::Closed(Box::new(run)))
             }
@@ -160,5 +167,39 @@ impl ScenarioRun {
                 Scene::from_plant(plant, state, last).map_err(|e| e.to_string())
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_control_parameters_reach_the_closed_loop() {
+        let mut control = ControlParams::default();
+        control.balance.limit_rad = 0.05;
+        control.posture.feedforward = 0.5;
+        let run = ScenarioRun::with_control(
+            "ideal",
+            &RobotModel::thesis(),
+            &GaitParams::default(),
+            &control,
+        )
+        .unwrap();
+        let ScenarioRun::Closed(run) = run else {
+            panic!("ideal is a closed-loop scenario");
+        };
+        assert_eq!(run.settings().balance.limit_rad, 0.05);
+        assert_eq!(run.settings().posture.feedforward, 0.5);
+        control.posture.legs.effort = 0.0;
+        assert!(
+            ScenarioRun::with_control(
+                "ideal",
+                &RobotModel::thesis(),
+                &GaitParams::default(),
+                &control
+            )
+            .is_err()
+        );
     }
 }

@@ -351,3 +351,70 @@ fn the_closed_loop_scenarios_play_in_the_app() {
     );
     assert!(h.state().message.is_none(), "{:?}", h.state().message);
 }
+
+#[test]
+fn control_parameters_are_edited_by_path_validated_and_reach_the_closed_loop() {
+    let mut h = harness();
+    h.run_steps(1);
+    let app = h.state_mut();
+    app.set_scenario("ideal");
+    app.set_control_parameter("/balance/ki_rad_per_m_s/0", "5")
+        .unwrap();
+    assert_eq!(app.control().balance.ki_rad_per_m_s[0], 5.0);
+    app.set_control_parameter("/phase/left_fts_defective", "false")
+        .unwrap();
+    assert!(!app.control().phase.left_fts_defective);
+    let before = app.control().clone();
+    for (path, value, why) in [
+        (
+            "/balance/ki_rad_per_m_s/0",
+            "-1",
+            "balance.ki_rad_per_m_s/0",
+        ),
+        ("/posture/legs/effort", "0", "posture.legs.effort"),
+        ("/phase/on_fraction", "0.01", "phase"),
+        ("/filter/ukf/alpha", "abc", "not a number"),
+        ("/filter/ukf/redraw", "maybe", "not true or false"),
+        ("/nothing/here", "1", "no such control parameter"),
+    ] {
+        let e = app.set_control_parameter(path, value).unwrap_err();
+        assert!(e.contains(why), "{path} = {value}: {e}");
+        assert_eq!(app.control(), &before, "{path}: nothing changed");
+        assert!(app.message.as_deref().is_some_and(|m| m.contains(why)));
+    }
+    // Presets carry the control parameters; a bad one is refused whole.
+    app.load_preset(r#"{"control": {"balance": {"limit_rad": 0.05}}}"#)
+        .unwrap();
+    assert_eq!(app.control().balance.limit_rad, 0.05);
+    assert_eq!(app.control().balance.ki_rad_per_m_s[0], 5.0, "merged");
+    assert!(app.preset_json().contains("\"limit_rad\": 0.05"));
+    assert!(
+        app.load_preset(r#"{"control": {"balance": {"limit_rad": -1}}}"#)
+            .is_err()
+    );
+    assert_eq!(app.control().balance.limit_rad, 0.05);
+    app.reset_control();
+    assert_eq!(
+        app.control(),
+        &aaubot_core::scenario::ControlParams::default()
+    );
+}
+
+#[test]
+fn a_control_switch_is_a_checkbox_in_the_panel() {
+    let mut h = harness();
+    h.run_steps(1);
+    h.get_by_label("Control parameters (Chapters 6 and 8; closed-loop scenarios)")
+        .click();
+    h.run_steps(2);
+    h.get_by_label("phase").click();
+    h.run_steps(2);
+    assert!(h.state().control().phase.left_fts_defective);
+    h.get_by_label("left_fts_defective").click();
+    h.run_steps(2);
+    assert!(
+        !h.state().control().phase.left_fts_defective,
+        "{:?}",
+        h.state().message
+    );
+}

@@ -39,8 +39,9 @@ mod browser {
     }
 
     /// Sets a parameter: `scenario`, `speed`, `playing`, `gait.<field>` (Table 7.1's fields, as
-    /// in the gait panel) or `model/<JSON pointer>` (as `aaubot model --json`'s `params`). A bad
-    /// value is refused with the reason and nothing changes.
+    /// in the gait panel), `model/<JSON pointer>` (as `aaubot model --json`'s `params`) or
+    /// `control/<JSON pointer>` (`core::scenario::ControlParams`: posture, balance, filter,
+    /// phase, independent). A bad value is refused with the reason and nothing changes.
     #[wasm_bindgen(js_name = setParam)]
     pub fn set_param(key: &str, value: &str) -> Result<(), JsValue> {
         with_app(|app| -> Result<(), String> {
@@ -71,6 +72,9 @@ mod browser {
             if let Some(pointer) = key.strip_prefix("model") {
                 return app.set_model_parameter(pointer, value);
             }
+            if let Some(pointer) = key.strip_prefix("control") {
+                return app.set_control_parameter(pointer, value);
+            }
             Err(format!("unknown parameter {key:?}"))
         })?
         .map_err(|e| JsValue::from_str(&e))
@@ -92,6 +96,8 @@ mod browser {
                 preset["gait"].get(field).cloned()
             } else if let Some(pointer) = key.strip_prefix("model") {
                 preset["model"].pointer(pointer).cloned()
+            } else if let Some(pointer) = key.strip_prefix("control") {
+                preset["control"].pointer(pointer).cloned()
             } else {
                 None
             };
