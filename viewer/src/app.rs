@@ -76,6 +76,8 @@ pub struct App {
     model_edits: std::collections::BTreeMap<String, String>,
     /// Control parameters of the closed-loop scenarios.
     control: ControlParams,
+    /// The actuated joint (index into `ACTUATED`) the closed-loop plots show.
+    plot_joint: usize,
     /// Text of each control parameter being edited, by JSON pointer.
     control_edits: std::collections::BTreeMap<String, String>,
     /// The preset editor's text.
@@ -133,6 +135,8 @@ impl App {
             edits: Vec::new(),
             model_edits: Default::default(),
             control: ControlParams::default(),
+            // The left knee: the largest tracking errors of the cycle (docs/control.md).
+            plot_joint: 9,
             control_edits: Default::default(),
             preset_text: String::new(),
             view: View3d {
@@ -836,7 +840,7 @@ impl App {
         }
     }
 
-    fn plots(&self, ui: &mut egui::Ui) {
+    fn plots(&mut self, ui: &mut egui::Ui) {
         use egui_plot::{Line, Plot, PlotPoints};
         let series = |f: &dyn Fn(&Scene) -> f64| -> PlotPoints {
             self.history
@@ -869,7 +873,71 @@ impl App {
                     series(&|s| 1e3 * stability_margin_m(s)),
                 ));
             });
+        if let Some(ScenarioRun::Closed(run)) = &self.run {
+            closed_loop_plots(ui, run, link, &mut self.plot_joint);
+        }
     }
+}
+
+/// The closed loop's telemetry (every 5th control sample): the chosen joint's reference,
+/// actual and estimated angle, its current against nominal, and the planned, actual and used
+/// balance point.
+fn closed_loop_plots(
+    ui: &mut egui::Ui,
+    run: &aaubot_core::scenario::ClosedLoop,
+    link: egui::Id,
+    joint: &mut usize,
+) {
+    use aaubot_core::control::model::ACTUATED;
+    use egui_plot::{Line, Plot, PlotPoints};
+    let model = run.plant().model();
+    let tel = &run.telemetry;
+    let series = |f: &dyn Fn(&aaubot_core::scenario::Telemetry) -> f64| -> PlotPoints {
+        tel.iter()
+            .step_by(5)
+            .map(|s| [s.time_s, f(s)])
+            .collect::<Vec<_>>()
+            .into()
+    };
+    let a = (*joint).min(ACTUATED.len() - 1);
+    egui::ComboBox::from_label("Joint")
+        .selected_text(model.joint_label(ACTUATED[a]))
+        .show_ui(ui, |ui| {
+            for (k, j) in ACTUATED.iter().enumerate() {
+                ui.selectable_value(joint, k, model.joint_label(*j));
+            }
+        });
+    ui.label("angle [deg]: reference, actual, UKF estimate");
+    Plot::new("joint angle")
+        .height(120.0)
+        .legend(egui_plot::Legend::default())
+        .link_axis(link, [true, false])
+        .show(ui, |p| {
+            p.line(Line::new("reference", series(&|s| s.q_ref[a].to_degrees())));
+            p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
+            p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
+        });
+    let nominal = model
+        .drive(ACTUATED[a])
+        .map_or(1.0, |d| d.motor.nominal_current_a);
+    ui.label("motor current / i_N (the limit is 2, Eq. 6.17)");
+    Plot::new("current")
+        .height(90.0)
+        .link_axis(link, [true, false])
+        .show(ui, |p| {
+            p.line(Line::new("i / i_N", series(&|s| s.current_a[a] / nominal)));
+        });
+    ui.label("balance y [m]: planned GCoM, actual GCoM, the point the controller used");
+    Plot::new("balance")
+        .height(110.0)
+        .legend(egui_plot::Legend::default())
+        .link_axis(link, [true, false])
+        .x_axis_label("t [s]")
+        .show(ui, |p| {
+            p.line(Line::new("planned", series(&|s| s.gcom_ref[1])));
+            p.line(Line::new("actual", series(&|s| s.gcom[1])));
+            p.line(Line::new("used", series(&|s| s.zmp_est[1])));
+        });
 }
 
 /// Signed distance of the GCoM to the support polygon's edge (positive inside) [m].

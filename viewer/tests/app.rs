@@ -418,3 +418,24 @@ fn a_control_switch_is_a_checkbox_in_the_panel() {
         h.state().message
     );
 }
+
+#[test]
+fn the_closed_loop_shows_its_joint_current_and_balance_plots() {
+    let mut h = harness();
+    h.run_steps(1);
+    h.state_mut().set_scenario("ideal");
+    for _ in 0..4 {
+        h.state_mut().step_once();
+    }
+    h.run_steps(2);
+    h.get_by_label("angle [deg]: reference, actual, UKF estimate");
+    h.get_by_label("motor current / i_N (the limit is 2, Eq. 6.17)");
+    h.get_by_label("balance y [m]: planned GCoM, actual GCoM, the point the controller used");
+    // The kinematic replay has no closed-loop plots.
+    h.state_mut().set_scenario("walk");
+    h.run_steps(2);
+    assert!(
+        h.query_by_label("motor current / i_N (the limit is 2, Eq. 6.17)")
+            .is_none()
+    );
+}
