@@ -902,6 +902,45 @@ impl ClosedLoop {
         crate::support::signed_distance(&hull, self.out.com.truncate())
     }
 
+    /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
+    /// then balance, GCoM, ZMP estimate, phase, weight and foot forces.
+    pub fn telemetry_csv(&self) -> String {
+        let run = self;
+        let model = run.plant().model();
+        let names: Vec<String> = ACTUATED.iter().map(|&j| model.joint_label(j)).collect();
+        let mut s = String::from("t_s");
+        for n in &names {
+            s.push_str(&format!(",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a"));
+        }
+        s.push_str(",comp16_rad,comp17_rad,gcom_ref_x_m,gcom_ref_y_m,gcom_x_m,gcom_y_m,zmp_est_x_m,zmp_est_y_m,phase,weight,force_right_n,force_left_n,margin_m\n");
+        for t in &run.telemetry {
+            s.push_str(&format!("{:.4}", t.time_s));
+            for a in 0..N {
+                s.push_str(&format!(
+                    ",{:.6e},{:.6e},{:.6e},{:.5}",
+                    t.q_ref[a], t.q[a], t.q_est[a], t.current_a[a]
+                ));
+            }
+            s.push_str(&format!(
+                ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{:.4},{:.2},{:.2},{:.5}\n",
+                t.compensation_rad[0],
+                t.compensation_rad[1],
+                t.gcom_ref[0],
+                t.gcom_ref[1],
+                t.gcom[0],
+                t.gcom[1],
+                t.zmp_est[0],
+                t.zmp_est[1],
+                phase_name(t.phase),
+                t.weight,
+                t.foot_force_n[0],
+                t.foot_force_n[1],
+                t.margin_m
+            ));
+        }
+        s
+    }
+
     /// The report of the run so far; `wall_seconds` is the caller's clock.
     pub fn report(&self, wall_seconds: f64) -> Report {
         Report::of(self, wall_seconds)
@@ -1165,4 +1204,12 @@ pub fn state_hash(s: &PlantState) -> u64 {
         eat(s.qd[j]);
     }
     h
+}
+
+fn phase_name(p: SupportPhase) -> &'static str {
+    match p {
+        SupportPhase::DoubleSupport => "DSP",
+        SupportPhase::LeftSupport => "SSP-L",
+        SupportPhase::RightSupport => "SSP-R",
+    }
 }

@@ -5,7 +5,6 @@ use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::control::model::ACTUATED_COUNT;
 use aaubot_core::model::RobotModel;
 use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry};
-use aaubot_core::trajectory::SupportPhase;
 use std::io::Write;
 use std::path::Path;
 
@@ -82,53 +81,9 @@ pub fn summary(r: &Report) -> String {
     )
 }
 
-/// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
-/// then balance, GCoM, ZMP estimate, phase, weight and foot forces.
+/// Telemetry as CSV (`ClosedLoop::telemetry_csv`, shared with the app's export).
 pub fn csv(run: &ClosedLoop) -> String {
-    let model = run.plant().model();
-    let names: Vec<String> = aaubot_core::control::model::ACTUATED
-        .iter()
-        .map(|&j| model.joint_label(j))
-        .collect();
-    let mut s = String::from("t_s");
-    for n in &names {
-        s.push_str(&format!(",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a"));
-    }
-    s.push_str(",comp16_rad,comp17_rad,gcom_ref_x_m,gcom_ref_y_m,gcom_x_m,gcom_y_m,zmp_est_x_m,zmp_est_y_m,phase,weight,force_right_n,force_left_n,margin_m\n");
-    for t in &run.telemetry {
-        s.push_str(&format!("{:.4}", t.time_s));
-        for a in 0..ACTUATED_COUNT {
-            s.push_str(&format!(
-                ",{:.6e},{:.6e},{:.6e},{:.5}",
-                t.q_ref[a], t.q[a], t.q_est[a], t.current_a[a]
-            ));
-        }
-        s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{:.4},{:.2},{:.2},{:.5}\n",
-            t.compensation_rad[0],
-            t.compensation_rad[1],
-            t.gcom_ref[0],
-            t.gcom_ref[1],
-            t.gcom[0],
-            t.gcom[1],
-            t.zmp_est[0],
-            t.zmp_est[1],
-            phase_name(t.phase),
-            t.weight,
-            t.foot_force_n[0],
-            t.foot_force_n[1],
-            t.margin_m
-        ));
-    }
-    s
-}
-
-fn phase_name(p: SupportPhase) -> &'static str {
-    match p {
-        SupportPhase::DoubleSupport => "DSP",
-        SupportPhase::LeftSupport => "SSP-L",
-        SupportPhase::RightSupport => "SSP-R",
-    }
+    run.telemetry_csv()
 }
 
 /// A grid of one small plot per actuated joint: `series` gives (label, colour, values).

@@ -415,6 +415,15 @@ impl App {
         Ok(())
     }
 
+    /// The closed loop's telemetry so far as CSV (every control sample; the columns of
+    /// `aaubot run --csv`); `None` outside the closed-loop scenarios.
+    pub fn telemetry_csv(&self) -> Option<String> {
+        match &self.run {
+            Some(ScenarioRun::Closed(run)) => Some(run.telemetry_csv()),
+            _ => None,
+        }
+    }
+
     /// Back to the thesis's and our documented defaults (docs/control.md).
     pub fn reset_control(&mut self) {
         self.control = ControlParams::default();
@@ -795,10 +804,20 @@ impl App {
         });
     }
 
-    /// Save / Load of `aaubot-preset.json` in the working directory (desktop only).
+    /// Save / Load of `aaubot-preset.json` in the working directory, and the telemetry export
+    /// (desktop only).
     #[cfg(not(target_arch = "wasm32"))]
     fn preset_file_buttons(&mut self, ui: &mut egui::Ui) {
         const FILE: &str = "aaubot-preset.json";
+        const CSV: &str = "aaubot-telemetry.csv";
+        if let Some(csv) = self.telemetry_csv()
+            && ui.button(format!("Export telemetry to {CSV}")).clicked()
+        {
+            self.message = Some(match std::fs::write(CSV, csv) {
+                Ok(()) => format!("wrote {CSV}"),
+                Err(e) => format!("could not write {CSV}: {e}"),
+            });
+        }
         ui.horizontal(|ui| {
             if ui.button(format!("Save to {FILE}")).clicked() {
                 self.message = Some(match std::fs::write(FILE, self.preset_json()) {

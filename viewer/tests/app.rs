@@ -431,6 +431,10 @@ fn the_closed_loop_shows_its_joint_current_and_balance_plots() {
     h.get_by_label("angle [deg]: reference, actual, UKF estimate");
     h.get_by_label("motor current / i_N (the limit is 2, Eq. 6.17)");
     h.get_by_label("balance y [m]: planned GCoM, actual GCoM, the point the controller used");
+    // The telemetry exports as CSV, a row per control sample (4 steps of 50 ms at 250 Hz).
+    let csv = h.state().telemetry_csv().expect("closed-loop telemetry");
+    assert!(csv.starts_with("t_s,j02_right_ankle_roll_ref_rad"));
+    assert_eq!(csv.lines().count(), 1 + 50, "{}", csv.lines().count());
     // The kinematic replay has no closed-loop plots.
     h.state_mut().set_scenario("walk");
     h.run_steps(2);
