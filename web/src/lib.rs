@@ -135,6 +135,56 @@ mod browser {
         })
     }
 
+    /// The whole configuration (scenario, gait, model, control) as the app's preset JSON.
+    #[wasm_bindgen(js_name = presetJson)]
+    pub fn preset_json() -> Result<String, JsValue> {
+        with_app(|app| app.preset_json())
+    }
+
+    /// Loads a preset (any subset of the configuration). A bad one is refused with the field
+    /// named and the running configuration stays as it was.
+    #[wasm_bindgen(js_name = loadPreset)]
+    pub fn load_preset(text: &str) -> Result<(), JsValue> {
+        with_app(|app| app.load_preset(text))?.map_err(|e| JsValue::from_str(&e))
+    }
+
+    /// The configuration as a URL hash (`#` + the URI-encoded compact preset JSON): a link with
+    /// it reproduces the tuning.
+    #[wasm_bindgen(js_name = shareHash)]
+    pub fn share_hash() -> Result<String, JsValue> {
+        let json = with_app(|app| app.preset_json())?;
+        let compact = serde_json::from_str::<serde_json::Value>(&json)
+            .map(|v| v.to_string())
+            .unwrap_or(json);
+        Ok(format!(
+            "#{}",
+            String::from(js_sys::encode_uri_component(&compact))
+        ))
+    }
+
+    /// Applies the page's URL hash, if any, as a preset (at start-up). A bad hash is refused with
+    /// the reason shown in the app; the defaults stay.
+    fn apply_url_hash(app: &mut App) {
+        let Some(hash) = web_sys::window().and_then(|w| w.location().hash().ok()) else {
+            return;
+        };
+        let encoded = hash.trim_start_matches('#');
+        if encoded.is_empty() {
+            return;
+        }
+        match js_sys::decode_uri_component(encoded) {
+            Ok(text) => {
+                let text = String::from(text);
+                if let Err(e) = app.load_preset(&text) {
+                    log(&format!("aaubot: the URL hash was refused: {e}"));
+                }
+            }
+            Err(_) => {
+                app.message = Some("the URL hash is not valid URI encoding".to_string());
+            }
+        }
+    }
+
     /// The eframe app: the shared app plus its 3-D view.
     struct WebApp {
         app: Rc<RefCell<App>>,
@@ -235,7 +285,9 @@ mod browser {
                     canvas,
                     eframe::WebOptions::default(),
                     Box::new(|_cc| {
-                        let app = Rc::new(RefCell::new(App::default()));
+                        let mut app = App::default();
+                        apply_url_hash(&mut app);
+                        let app = Rc::new(RefCell::new(app));
                         APP.with(|a| *a.borrow_mut() = Some(app.clone()));
                         Ok(Box::new(WebApp {
                             app,
