@@ -9,7 +9,10 @@
 
 use crate::control::balance::{BalanceController, BalanceSettings};
 use crate::control::independent::{IndependentController, IndependentSettings};
-use crate::control::model::{ACTUATED, ACTUATED_COUNT as N, Actuated, actuated_of, to_joints};
+use crate::control::model::{
+    ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
+    to_joints,
+};
 use crate::control::phase::{PhaseEstimator, PhaseSettings, ZmpSource, zmp_source};
 use crate::control::posture::{PostureController, PostureSettings};
 use crate::estimator::robot::{FilterSettings, RobotFilter};
@@ -343,7 +346,7 @@ pub struct Telemetry {
     pub q: Actuated,
     /// Estimated joint angles [rad].
     pub q_est: Actuated,
-    /// True and estimated joint rates [rad/s].
+    /// True joint rates (plant) [rad/s].
     pub qd: Actuated,
     /// Estimated joint rates [rad/s].
     pub qd_est: Actuated,
@@ -359,7 +362,7 @@ pub struct Telemetry {
     pub zmp_est: [f64; 2],
     /// Its source.
     pub zmp_source: ZmpSource,
-    /// Estimated and planned phase.
+    /// Estimated phase.
     pub phase: SupportPhase,
     /// Planned phase.
     pub phase_plan: SupportPhase,
@@ -729,8 +732,8 @@ impl ClosedLoop {
         let mut q_ref = actuated_of(&reference.sample.q);
         let qd_ref = actuated_of(&reference.qd);
         let qdd_ref = actuated_of(&reference.qdd);
-        q_ref[ACTUATED.iter().position(|&j| j == 15).unwrap_or(13)] += comp[0];
-        q_ref[ACTUATED.iter().position(|&j| j == 16).unwrap_or(14)] += comp[1];
+        q_ref[PITCH_SLOT] += comp[0];
+        q_ref[ROLL_SLOT] += comp[1];
         self.last.q_ref = q_ref;
         self.last.qd_ref = qd_ref;
         self.last.qdd_ref = qdd_ref;
@@ -994,6 +997,16 @@ fn planned_zmp(
         .collect()
 }
 
+/// Where the balance corrections go in the actuated-joint vectors.
+const PITCH_SLOT: usize = match actuated_index(WAIST_PITCH) {
+    Some(a) => a,
+    None => panic!("the waist pitch is actuated"),
+};
+const ROLL_SLOT: usize = match actuated_index(WAIST_ROLL) {
+    Some(a) => a,
+    None => panic!("the waist roll is actuated"),
+};
+
 /// How the GCoM moves per radian of waist pitch (x) and roll (y) at posture `q` [m/rad].
 fn torso_sensitivity(model: &RobotModel, q: &JointVector) -> [f64; 2] {
     let mut kin = KinematicsData::default();
@@ -1004,9 +1017,9 @@ fn torso_sensitivity(model: &RobotModel, q: &JointVector) -> [f64; 2] {
     let h = 1e-3;
     let base = gcom(q, &mut kin);
     let mut qx = *q;
-    qx[15] += h;
+    qx[WAIST_PITCH] += h;
     let mut qy = *q;
-    qy[16] += h;
+    qy[WAIST_ROLL] += h;
     [
         (gcom(&qx, &mut kin).x - base.x) / h,
         (gcom(&qy, &mut kin).y - base.y) / h,

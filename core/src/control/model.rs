@@ -16,6 +16,24 @@ pub const ACTUATED_COUNT: usize = 17;
 pub const ACTUATED: [usize; ACTUATED_COUNT] =
     [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 15, 16, 17, 18];
 
+/// Waist pitch theta_16 and waist roll theta_17 (0-based joint numbers): the balance
+/// controller's joints (Section 6.4).
+pub const WAIST_PITCH: usize = 15;
+/// See [`WAIST_PITCH`].
+pub const WAIST_ROLL: usize = 16;
+
+/// The position of joint `j` in [`ACTUATED`] (`None` for the passive toes).
+pub const fn actuated_index(j: usize) -> Option<usize> {
+    let mut a = 0;
+    while a < ACTUATED_COUNT {
+        if ACTUATED[a] == j {
+            return Some(a);
+        }
+        a += 1;
+    }
+    None
+}
+
 /// A vector over the actuated joints, in [`ACTUATED`] order.
 pub type Actuated = [f64; ACTUATED_COUNT];
 

@@ -141,25 +141,26 @@ fn difference_from_kalman_with(
     worst
 }
 
+/// The thesis's tuning (Eq. 8.17) and two textbook ones, all redrawing the sigma points.
+fn tunings() -> [UkfParams; 3] {
+    let redrawn = |alpha, beta, kappa| UkfParams {
+        alpha,
+        beta,
+        kappa,
+        redraw: true,
+    };
+    [
+        UkfParams::default(),
+        redrawn(1.0, 0.0, 0.0),
+        redrawn(0.5, 2.0, 1.0),
+    ]
+}
+
 #[test]
 fn on_a_linear_model_it_equals_the_linear_kalman_filter() {
     // The thesis's tuning (Eq. 8.17) and textbook ones, with the sigma points redrawn from
     // the predicted covariance (the default, which carries Q into the gain).
-    for params in [
-        UkfParams::default(),
-        UkfParams {
-            alpha: 1.0,
-            beta: 0.0,
-            kappa: 0.0,
-            redraw: true,
-        },
-        UkfParams {
-            alpha: 0.5,
-            beta: 2.0,
-            kappa: 1.0,
-            redraw: true,
-        },
-    ] {
+    for params in tunings() {
         let d = difference_from_kalman(params, true);
         assert!(
             d < 1e-9,
@@ -170,15 +171,7 @@ fn on_a_linear_model_it_equals_the_linear_kalman_filter() {
 
 #[test]
 fn declared_linear_observations_and_affine_processes_give_the_same_filter() {
-    for params in [
-        UkfParams::default(),
-        UkfParams {
-            alpha: 1.0,
-            beta: 0.0,
-            kappa: 0.0,
-            redraw: true,
-        },
-    ] {
+    for params in tunings() {
         for affine in [false, true] {
             let d = difference_from_kalman_with(params, true, true, affine);
             assert!(
