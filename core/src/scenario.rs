@@ -13,7 +13,9 @@ use crate::control::model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
     to_joints,
 };
-use crate::control::phase::{PhaseEstimator, PhaseSettings, ZmpSource, zmp_source};
+use crate::control::phase::{
+    PhaseEstimator, PhaseSettings, WeightMode, ZmpSource, force_weight, zmp_source,
+};
 use crate::control::posture::{PostureController, PostureSettings};
 use crate::estimator::robot::{FilterSettings, RobotFilter};
 use crate::io::fts::wrench_from_strain;
@@ -678,14 +680,21 @@ impl ClosedLoop {
         let weight = match phase {
             SupportPhase::RightSupport => 1.0,
             SupportPhase::LeftSupport => 0.0,
-            SupportPhase::DoubleSupport => {
-                let g = self.model_gcom(&q_prev, right_toe, left_toe, 0.5);
-                double_support_weight(
-                    g,
-                    &self.plan.foot_outline(right_toe),
-                    &self.plan.foot_outline(left_toe),
-                )
-            }
+            SupportPhase::DoubleSupport => match self.settings.phase.weight_mode {
+                WeightMode::Gcom => {
+                    let g = self.model_gcom(&q_prev, right_toe, left_toe, 0.5);
+                    double_support_weight(
+                        g,
+                        &self.plan.foot_outline(right_toe),
+                        &self.plan.foot_outline(left_toe),
+                    )
+                }
+                WeightMode::Forces => {
+                    let (fr, fl) = (wrenches[0].force_n.z, wrenches[1].force_n.z);
+                    force_weight(fr, self.phase.left_force_n(fr, fl))
+                }
+                WeightMode::Half => 0.5,
+            },
         };
         // Estimation.
         self.last.filter_current_a = self.current;

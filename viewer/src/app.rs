@@ -10,7 +10,7 @@
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
 use crate::scenario::{ScenarioRun, scenarios};
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::ControlParams;
+use aaubot_core::scenario::{ControlParams, Perturbation};
 use aaubot_core::scene::{MarkerKind, Scene};
 use aaubot_core::trajectory::GaitParams;
 
@@ -50,6 +50,9 @@ pub struct Preset {
     pub model: Option<serde_json::Value>,
     /// Control parameters of the closed-loop scenarios (`core::scenario::ControlParams`).
     pub control: Option<serde_json::Value>,
+    /// The plant perturbation of the closed-loop scenarios (`core::scenario::Perturbation`;
+    /// choosing a scenario sets its own, this overrides it).
+    pub plant: Option<serde_json::Value>,
 }
 
 /// The application state.
@@ -84,7 +87,25 @@ pub struct App {
     preset_text: String,
     /// The 3-D view.
     view: View3d,
+    /// The plant perturbation of the closed-loop scenarios.
+    plant: Perturbation,
+    /// The validity verdict of the gait in use (Section 7.3).
+    verdict: panels::GaitVerdict,
+    /// Slider values being dragged, applied on release, by parameter key.
+    drafts: std::collections::BTreeMap<String, f64>,
+    /// The verdict of a gait slider's value while it is dragged.
+    draft_verdict: Option<(String, panels::GaitVerdict)>,
+    /// Screen rectangle of each parameter's widget in the last frame (for tests).
+    rects: std::collections::BTreeMap<String, egui::Rect>,
+    /// The table's defaults for the hover texts, and the scenario they are for.
+    defaults: (
+        String,
+        std::collections::BTreeMap<String, serde_json::Value>,
+    ),
 }
+
+mod panels;
+pub use panels::GaitVerdict;
 
 /// The 3-D view's camera (a preset plus the user's orbit on top of it) and its texture.
 #[derive(Clone, Debug)]
@@ -139,6 +160,12 @@ impl App {
             plot_joint: 9,
             control_edits: Default::default(),
             preset_text: String::new(),
+            plant: Perturbation::default(),
+            verdict: GaitVerdict::default(),
+            drafts: Default::default(),
+            draft_verdict: None,
+            rects: Default::default(),
+            defaults: Default::default(),
             view: View3d {
                 preset: CameraPreset::Follow,
                 d_azimuth_rad: 0.0,
@@ -149,6 +176,7 @@ impl App {
             },
         };
         app.refresh_edits();
+        app.verdict = GaitVerdict::of(&app.model, &app.gait);
         app.reset();
         app
     }
@@ -192,7 +220,7 @@ impl App {
         self.history.clear();
         self.cursor = 0;
         self.pending_s = 0.0;
-        match ScenarioRun::with_control(&self.scenario, &self.model, &self.gait, &self.control) {
+        match self.try_run(&self.model, &self.gait, &self.control, &self.plant) {
             Ok(run) => {
                 self.run = Some(run);
                 self.record_next();
@@ -276,8 +304,9 @@ impl App {
         let gait: GaitParams = serde_json::from_value(json).map_err(|e| format!("{name}: {e}"))?;
         gait.validate().map_err(|e| format!("{name} = {v}: {e}"))?;
         // A plan that cannot be built (a leg cannot reach) is refused too.
-        ScenarioRun::with_control(&self.scenario, &self.model, &gait, &self.control)
+        self.try_run(&self.model, &gait, &self.control, &self.plant)
             .map_err(|e| format!("{name} = {v}: {e}"))?;
+        self.verdict = GaitVerdict::of(&self.model, &gait);
         self.gait = gait;
         Ok(())
     }
@@ -289,6 +318,7 @@ impl App {
             gait: serde_json::to_value(&self.gait).ok(),
             model: serde_json::to_value(self.model.params()).ok(),
             control: serde_json::to_value(&self.control).ok(),
+            plant: serde_json::to_value(self.plant).ok(),
         };
         serde_json::to_string_pretty(&preset).unwrap_or_default()
     }
@@ -349,12 +379,25 @@ impl App {
             }
         };
         let scenario = preset.scenario.unwrap_or_else(|| self.scenario.clone());
-        ScenarioRun::with_control(&scenario, &model, &gait, &control)?;
+        // A new scenario brings its own plant; the preset's `plant` overrides it.
+        let mut plant = if scenario == self.scenario {
+            self.plant
+        } else {
+            scenario_plant(&scenario)
+        };
+        if let Some(v) = preset.plant {
+            let mut p = serde_json::to_value(plant).map_err(|e| e.to_string())?;
+            merge(&mut p, v);
+            plant = serde_json::from_value(p).map_err(|e| format!("plant: {e}"))?;
+        }
+        ScenarioRun::with_plant(&scenario, &model, &gait, &control, Some(&plant))?;
+        self.verdict = GaitVerdict::of(&model, &gait);
         self.model = model;
         self.gait = gait;
         self.control = control;
         self.control_edits.clear();
         self.scenario = scenario;
+        self.plant = plant;
         Ok(())
     }
 
@@ -404,12 +447,14 @@ impl App {
                 }
                 serde_json::Value::from(v)
             }
-            _ => return Err(format!("{path}: not a number or a switch")),
+            // A choice (e.g. /phase/weight_mode): serde names the options when it is unknown.
+            serde_json::Value::String(_) => serde_json::Value::String(text.to_string()),
+            _ => return Err(format!("{path}: not a number, a switch or a choice")),
         };
         let control: ControlParams =
             serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
         control.validate()?;
-        ScenarioRun::with_control(&self.scenario, &self.model, &self.gait, &control)
+        self.try_run(&self.model, &self.gait, &control, &self.plant)
             .map_err(|e| format!("{path} = {text}: {e}"))?;
         self.control = control;
         Ok(())
@@ -507,8 +552,9 @@ impl App {
         let params: aaubot_core::model::RobotParams =
             serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
         let model = RobotModel::new(params).map_err(|e| format!("{path} = {v}: {e}"))?;
-        ScenarioRun::with_control(&self.scenario, &model, &self.gait, &self.control)
+        self.try_run(&model, &self.gait, &self.control, &self.plant)
             .map_err(|e| format!("{path} = {v}: {e}"))?;
+        self.verdict = GaitVerdict::of(&model, &self.gait);
         self.model = model;
         Ok(())
     }
@@ -544,9 +590,21 @@ impl App {
     fn choose_scenario(&mut self, name: &str) {
         if self.scenario != name {
             self.scenario = name.to_string();
+            self.plant = scenario_plant(name);
             self.message = None;
             self.reset();
         }
+    }
+
+    /// The run of the current scenario with these parameters (to try them before use).
+    fn try_run(
+        &self,
+        model: &RobotModel,
+        gait: &GaitParams,
+        control: &ControlParams,
+        plant: &Perturbation,
+    ) -> Result<ScenarioRun, String> {
+        ScenarioRun::with_plant(&self.scenario, model, gait, control, Some(plant))
     }
 
     fn shortcuts(&mut self, ui: &egui::Ui) {
@@ -692,9 +750,13 @@ impl App {
             ui.colored_label(egui::Color32::from_rgb(190, 30, 30), m);
         }
         ui.separator();
-        ui.columns(2, |cols| {
-            self.parameter_panel(&mut cols[0]);
-            self.plots(&mut cols[1]);
+        self.tuning_panel(ui);
+        ui.separator();
+        egui::CollapsingHeader::new("Plots")
+            .default_open(true)
+            .show(ui, |ui| self.plots(ui));
+        ui.collapsing("Gait parameters by name (Table 7.1)", |ui| {
+            self.parameter_panel(ui)
         });
         self.model_panel(ui);
         self.control_panel(ui);
@@ -840,7 +902,6 @@ impl App {
     }
 
     fn parameter_panel(&mut self, ui: &mut egui::Ui) {
-        ui.heading("Gait (Table 7.1)");
         let mut apply: Option<(String, String)> = None;
         egui::Grid::new("gait").num_columns(2).show(ui, |ui| {
             for (name, text) in &mut self.edits {
@@ -893,70 +954,14 @@ impl App {
                 ));
             });
         if let Some(ScenarioRun::Closed(run)) = &self.run {
-            closed_loop_plots(ui, run, link, &mut self.plot_joint);
+            panels::closed_loop_plots(ui, run, link, &mut self.plot_joint);
         }
     }
 }
 
-/// The closed loop's telemetry (every 5th control sample): the chosen joint's reference,
-/// actual and estimated angle, its current against nominal, and the planned, actual and used
-/// balance point.
-fn closed_loop_plots(
-    ui: &mut egui::Ui,
-    run: &aaubot_core::scenario::ClosedLoop,
-    link: egui::Id,
-    joint: &mut usize,
-) {
-    use aaubot_core::control::model::ACTUATED;
-    use egui_plot::{Line, Plot, PlotPoints};
-    let model = run.plant().model();
-    let tel = &run.telemetry;
-    let series = |f: &dyn Fn(&aaubot_core::scenario::Telemetry) -> f64| -> PlotPoints {
-        tel.iter()
-            .step_by(5)
-            .map(|s| [s.time_s, f(s)])
-            .collect::<Vec<_>>()
-            .into()
-    };
-    let a = (*joint).min(ACTUATED.len() - 1);
-    egui::ComboBox::from_label("Joint")
-        .selected_text(model.joint_label(ACTUATED[a]))
-        .show_ui(ui, |ui| {
-            for (k, j) in ACTUATED.iter().enumerate() {
-                ui.selectable_value(joint, k, model.joint_label(*j));
-            }
-        });
-    ui.label("angle [deg]: reference, actual, UKF estimate");
-    Plot::new("joint angle")
-        .height(120.0)
-        .legend(egui_plot::Legend::default())
-        .link_axis(link, [true, false])
-        .show(ui, |p| {
-            p.line(Line::new("reference", series(&|s| s.q_ref[a].to_degrees())));
-            p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
-            p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
-        });
-    let nominal = model
-        .drive(ACTUATED[a])
-        .map_or(1.0, |d| d.motor.nominal_current_a);
-    ui.label("motor current / i_N (the limit is 2, Eq. 6.17)");
-    Plot::new("current")
-        .height(90.0)
-        .link_axis(link, [true, false])
-        .show(ui, |p| {
-            p.line(Line::new("i / i_N", series(&|s| s.current_a[a] / nominal)));
-        });
-    ui.label("balance y [m]: planned GCoM, actual GCoM, the point the controller used");
-    Plot::new("balance")
-        .height(110.0)
-        .legend(egui_plot::Legend::default())
-        .link_axis(link, [true, false])
-        .x_axis_label("t [s]")
-        .show(ui, |p| {
-            p.line(Line::new("planned", series(&|s| s.gcom_ref[1])));
-            p.line(Line::new("actual", series(&|s| s.gcom[1])));
-            p.line(Line::new("used", series(&|s| s.zmp_est[1])));
-        });
+/// The plant perturbation scenario `name` comes with (none for the kinematic ones).
+fn scenario_plant(name: &str) -> Perturbation {
+    aaubot_core::scenario::scenario(name).map_or_else(Perturbation::default, |s| s.perturbation)
 }
 
 /// Signed distance of the GCoM to the support polygon's edge (positive inside) [m].

@@ -8,6 +8,7 @@ pub mod camera;
 pub mod offscreen;
 pub mod renderer;
 pub mod scenario;
+pub mod tuning;
 pub mod viewport;
 
 pub use camera::{CameraPreset, CameraView, OrbitCamera};

@@ -3,7 +3,7 @@
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::model::{NUM_JOINTS, RobotModel};
 use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
-use aaubot_core::scenario::{ClosedLoop, ControlParams};
+use aaubot_core::scenario::{ClosedLoop, ControlParams, Perturbation};
 use aaubot_core::scene::Scene;
 use aaubot_core::trajectory::{GaitParams, GaitPlan, InvalidReason};
 
@@ -69,6 +69,18 @@ impl ScenarioRun {
         gait: &GaitParams,
         control: &ControlParams,
     ) -> Result<Self, String> {
+        Self::with_plant(name, model, gait, control, None)
+    }
+
+    /// Starts scenario `name` with `control`; `plant`, when given, replaces a closed-loop
+    /// scenario's own plant perturbation (the perturbation panel's sliders).
+    pub fn with_plant(
+        name: &str,
+        model: &RobotModel,
+        gait: &GaitParams,
+        control: &ControlParams,
+        plant: Option<&Perturbation>,
+    ) -> Result<Self, String> {
         match name {
             "walk" => {
                 let plan = GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
@@ -88,9 +100,12 @@ impl ScenarioRun {
                 })
             }
             other if aaubot_core::scenario::scenario(other).is_some() => {
-                let spec = aaubot_core::scenario::scenario(other).expect("checked");
+                let mut spec = *aaubot_core::scenario::scenario(other).expect("checked");
+                if let Some(p) = plant {
+                    spec.perturbation = *p;
+                }
                 let settings = control.loop_settings(gait);
-                let run = ClosedLoop::new(model, spec, &settings).map_err(|e| e.to_string())?;
+                let run = ClosedLoop::new(model, &spec, &settings).map_err(|e| e.to_string())?;
                 Ok(ScenarioRun::Closed(Box::new(run)))
             }
             other => {

@@ -6,8 +6,11 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
 fn harness() -> Harness<'static, App> {
-    // 1/60 s of wall time per frame, as a 60 Hz display.
-    Harness::new_ui_state(|ui, app: &mut App| app.ui(ui, 1.0 / 60.0), App::default())
+    // 1/60 s of wall time per frame, as a 60 Hz display; tall enough that the panels below
+    // the tuning sliders and plots are on screen.
+    Harness::builder()
+        .with_size(egui::vec2(600.0, 6000.0))
+        .build_ui_state(|ui, app: &mut App| app.ui(ui, 1.0 / 60.0), App::default())
 }
 
 #[test]
@@ -44,6 +47,9 @@ fn a_parameter_field_changes_the_gait_and_bad_values_are_refused() {
     let mut h = harness();
     h.run_steps(2);
     let before = h.state().gait().clone();
+    h.get_by_label("Gait parameters by name (Table 7.1)")
+        .click();
+    h.run_steps(2);
     // A valid value: the pelvis height rises by 1 cm.
     let field = h.get_by_label("pelvis_height_min_m");
     field.focus();
@@ -292,7 +298,10 @@ fn camera_presets_and_dragging_move_the_eye() {
 
 #[test]
 fn the_preset_editor_applies_pasted_json_and_refuses_bad_json() {
-    let mut h = window_harness();
+    // The whole app, in a window tall enough to show the preset editor below the tuning panel.
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(1280.0, 3000.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui, 1.0 / 60.0), App::default());
     h.run_steps(2);
     h.get_by_label("Preset (JSON)").click();
     h.run_steps(2);
@@ -430,7 +439,10 @@ fn the_closed_loop_shows_its_joint_current_and_balance_plots() {
     h.run_steps(2);
     h.get_by_label("angle [deg]: reference, actual, UKF estimate");
     h.get_by_label("motor current / i_N (the limit is 2, Eq. 6.17)");
-    h.get_by_label("balance y [m]: planned GCoM, actual GCoM, the point the controller used");
+    h.get_by_label("balance y [m]: planned GCoM, actual GCoM, the ZMP the controller used");
+    h.get_by_label("tracking error [deg]: this joint, and the largest of all joints");
+    h.get_by_label("UKF estimate - truth [mrad]: this joint, and the largest of all joints");
+    h.get_by_label_contains("CAN bus load at 250 Hz");
     // The telemetry exports as CSV, a row per control sample (4 steps of 50 ms at 250 Hz).
     let csv = h.state().telemetry_csv().expect("closed-loop telemetry");
     assert!(csv.starts_with("t_s,j02_right_ankle_roll_ref_rad"));

@@ -38,78 +38,51 @@ mod browser {
         })
     }
 
-    /// Sets a parameter: `scenario`, `speed`, `playing`, `gait.<field>` (Table 7.1's fields, as
-    /// in the gait panel), `model/<JSON pointer>` (as `aaubot model --json`'s `params`) or
-    /// `control/<JSON pointer>` (`core::scenario::ControlParams`: posture, balance, filter,
-    /// phase, independent). A bad value is refused with the reason and nothing changes.
+    /// Sets a parameter: `scenario`, `speed`, `playing`, `gait.<field>` (Table 7.1),
+    /// `model/<JSON pointer>` (as `aaubot model --json`'s `params`), `control/<JSON pointer>`
+    /// (`core::scenario::ControlParams`) or `plant/<field>` (the closed-loop plant's
+    /// perturbation); every slider's key is in the parameter table (`viewer/src/tuning.rs`). A
+    /// bad value is refused with the reason and nothing changes.
     #[wasm_bindgen(js_name = setParam)]
     pub fn set_param(key: &str, value: &str) -> Result<(), JsValue> {
-        with_app(|app| -> Result<(), String> {
-            if key == "scenario" {
-                app.set_scenario(value);
-                return match &app.message {
-                    Some(m) if app.scenario() != value => Err(m.clone()),
-                    _ => Ok(()),
-                };
-            }
-            if key == "speed" {
-                let v: f64 = value
-                    .parse()
-                    .map_err(|_| format!("speed {value:?}: not a number"))?;
-                if !(v.is_finite() && v > 0.0 && v <= 8.0) {
-                    return Err(format!("speed {v}: must be in (0, 8]"));
-                }
-                app.speed = v;
-                return Ok(());
-            }
-            if key == "playing" {
-                app.playing = matches!(value, "true" | "1");
-                return Ok(());
-            }
-            if let Some(field) = key.strip_prefix("gait.") {
-                return app.set_gait_parameter(field, value);
-            }
-            if let Some(pointer) = key.strip_prefix("model") {
-                return app.set_model_parameter(pointer, value);
-            }
-            if let Some(pointer) = key.strip_prefix("control") {
-                return app.set_control_parameter(pointer, value);
-            }
-            Err(format!("unknown parameter {key:?}"))
-        })?
-        .map_err(|e| JsValue::from_str(&e))
+        with_app(|app| app.set_param(key, value))?.map_err(|e| JsValue::from_str(&e))
     }
 
-    /// Reads a parameter (the keys of [`set_param`]) as text.
+    /// Reads a parameter (the keys of [`set_param`]) as JSON text.
     #[wasm_bindgen(js_name = getParam)]
     pub fn get_param(key: &str) -> Result<String, JsValue> {
-        with_app(|app| -> Result<String, String> {
-            match key {
-                "scenario" => return Ok(app.scenario().to_string()),
-                "speed" => return Ok(app.speed.to_string()),
-                "playing" => return Ok(app.playing.to_string()),
-                _ => {}
-            }
-            let preset: serde_json::Value =
-                serde_json::from_str(&app.preset_json()).map_err(|e| e.to_string())?;
-            let found = if let Some(field) = key.strip_prefix("gait.") {
-                preset["gait"].get(field).cloned()
-            } else if let Some(pointer) = key.strip_prefix("model") {
-                preset["model"].pointer(pointer).cloned()
-            } else if let Some(pointer) = key.strip_prefix("control") {
-                preset["control"].pointer(pointer).cloned()
-            } else {
-                None
-            };
-            found
-                .map(|v| v.to_string())
-                .ok_or_else(|| format!("unknown parameter {key:?}"))
-        })?
-        .map_err(|e| JsValue::from_str(&e))
+        with_app(|app| app.get_param(key).map(|v| v.to_string()))?
+            .map_err(|e| JsValue::from_str(&e))
     }
 
-    /// The app's state as JSON: `time_s`, `scenario`, `playing`, `message`, `fallen`,
-    /// `recorded_scenes`, `frame_rate_hz`, `backend`.
+    /// Where parameter `key`'s widget was drawn in the last frame, as JSON
+    /// `{"x", "y", "width", "height", "visible"}` in CSS pixels of the page (for tests that
+    /// drag a slider with a real pointer); an error when it is not drawn.
+    #[wasm_bindgen(js_name = widgetRect)]
+    pub fn widget_rect(key: &str) -> Result<String, JsValue> {
+        let (rect, visible) = with_app(|app| app.widget_rect(key))?
+            .ok_or_else(|| JsValue::from_str(&format!("{key:?}: no widget drawn")))?;
+        // egui's points are CSS pixels at zoom 1; the canvas may sit anywhere on the page.
+        let (left, top) = web_sys::window()
+            .and_then(|w| w.document())
+            .and_then(|d| d.get_element_by_id("aaubot"))
+            .map_or((0.0, 0.0), |c| {
+                let r = c.get_bounding_client_rect();
+                (r.left(), r.top())
+            });
+        Ok(serde_json::json!({
+            "x": left + f64::from(rect.min.x),
+            "y": top + f64::from(rect.min.y),
+            "width": f64::from(rect.width()),
+            "height": f64::from(rect.height()),
+            "visible": visible,
+        })
+        .to_string())
+    }
+
+    /// The app's state as JSON: [`aaubot_viewer::app::App::status`] (time, scenario, phase,
+    /// fallen, max tracking error, balance compensation, ...) plus `frame_rate_hz` and the
+    /// wgpu `backend`.
     #[wasm_bindgen]
     pub fn state() -> Result<String, JsValue> {
         let backend = BACKEND.with(|b| b.borrow().clone());
@@ -120,18 +93,11 @@ mod browser {
             0.0
         };
         with_app(|app| {
-            let message = app.message.clone();
-            serde_json::json!({
-                "time_s": app.scene().map_or(0.0, |s| s.time_s),
-                "scenario": app.scenario(),
-                "playing": app.playing,
-                "fallen": message.as_deref().is_some_and(|m| m.contains("fell")),
-                "message": message,
-                "recorded_scenes": app.history_len(),
-                "frame_rate_hz": rate,
-                "backend": backend,
-            })
-            .to_string()
+            let mut v = app.status();
+            v["frame_rate_hz"] = serde_json::Value::from(rate);
+            v["frames"] = serde_json::Value::from(frames);
+            v["backend"] = serde_json::Value::from(backend);
+            v.to_string()
         })
     }
 

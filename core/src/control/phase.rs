@@ -25,6 +25,39 @@ pub struct PhaseSettings {
     pub off_fraction: f64,
     /// The left FTS is defective (Section 6.2): its force is inferred.
     pub left_fts_defective: bool,
+    /// How the double support phase splits the robot between the right and the left model.
+    #[serde(default)]
+    pub weight_mode: WeightMode,
+}
+
+/// The double support weight w of the right model (Eq. 6.8-6.10 blend the two models with it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightMode {
+    /// Eq. (6.15): from where the model GCoM lies between the feet (the thesis's rule).
+    #[default]
+    Gcom,
+    /// The measured split of the vertical foot forces, F_z,r / (F_z,r + F_z,l) (the left one
+    /// inferred when its sensor is defective): not in the thesis, offered to compare.
+    Forces,
+    /// Always 1/2 in double support.
+    Half,
+}
+
+impl WeightMode {
+    /// Every mode with its name in presets (`"gcom"`, `"forces"`, `"half"`).
+    pub const ALL: [(WeightMode, &'static str); 3] = [
+        (WeightMode::Gcom, "gcom"),
+        (WeightMode::Forces, "forces"),
+        (WeightMode::Half, "half"),
+    ];
+}
+
+/// Weight of the right model from the vertical foot forces [N]: the share the right foot
+/// carries (1/2 when neither carries anything).
+pub fn force_weight(right_n: f64, left_n: f64) -> f64 {
+    let (r, l) = (right_n.max(0.0), left_n.max(0.0));
+    if r + l > 1e-9 { r / (r + l) } else { 0.5 }
 }
 
 impl Default for PhaseSettings {
@@ -33,6 +66,7 @@ impl Default for PhaseSettings {
             on_fraction: 0.15,
             off_fraction: 0.05,
             left_fts_defective: true,
+            weight_mode: WeightMode::Gcom,
         }
     }
 }
@@ -65,14 +99,20 @@ impl PhaseEstimator {
         &self.settings
     }
 
-    /// The phase for measured vertical forces (right, left) [N]; the left one is ignored when
-    /// its sensor is defective. Non-finite forces keep the last phase.
-    pub fn update(&mut self, right_n: f64, left_n: f64) -> SupportPhase {
-        let left_n = if self.settings.left_fts_defective {
+    /// The left foot's vertical force [N]: measured, or what the right one leaves of the
+    /// weight when its sensor is defective.
+    pub fn left_force_n(&self, right_n: f64, left_n: f64) -> f64 {
+        if self.settings.left_fts_defective {
             self.weight_n - right_n
         } else {
             left_n
-        };
+        }
+    }
+
+    /// The phase for measured vertical forces (right, left) [N]; the left one is ignored when
+    /// its sensor is defective. Non-finite forces keep the last phase.
+    pub fn update(&mut self, right_n: f64, left_n: f64) -> SupportPhase {
+        let left_n = self.left_force_n(right_n, left_n);
         for (k, f) in [right_n, left_n].into_iter().enumerate() {
             if !f.is_finite() {
                 continue;
@@ -136,6 +176,18 @@ pub fn zmp_source(phase: SupportPhase, left_fts_defective: bool) -> ZmpSource {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_force_weight_is_the_right_feet_share() {
+        assert_eq!(force_weight(300.0, 100.0), 0.75);
+        assert_eq!(force_weight(0.0, 630.0), 0.0);
+        // Negative readings (sensor noise at lift-off) count as unloaded.
+        assert_eq!(force_weight(-5.0, 630.0), 0.0);
+        assert_eq!(force_weight(0.0, 0.0), 0.5);
+        // With the left sensor defective, the left force is what the right leaves of m g.
+        let p = PhaseEstimator::new(PhaseSettings::default(), 630.0, SupportPhase::DoubleSupport);
+        assert_eq!(p.left_force_n(200.0, 0.0), 430.0);
+    }
 
     #[test]
     fn forces_give_the_phase_with_hysteresis() {

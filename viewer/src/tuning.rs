@@ -1,0 +1,264 @@
+//! The parameter table: the one source of every tuning slider (name, unit, range, thesis
+//! reference). The default of each entry is not repeated here: it is the value the core's
+//! `Default` gives ([`crate::app::App::get_param`] on a fresh app), so the table cannot drift
+//! from the thesis values the core documents.
+//!
+//! Keys are those of `App::set_param` and the web page's `aaubot.setParam`:
+//! `gait.<field>` (Table 7.1), `control/<JSON pointer>` (`core::scenario::ControlParams`) and
+//! `plant/<field>` (`core::scenario::Perturbation`, the plant of the closed-loop scenarios).
+
+/// How an entry is edited.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Kind {
+    /// A number on a slider over `min..=max`, logarithmic when `log`.
+    Number {
+        /// Low end of the slider.
+        min: f64,
+        /// High end of the slider.
+        max: f64,
+        /// Logarithmic (for weights and noise variances spanning decades).
+        log: bool,
+    },
+    /// On / off.
+    Switch,
+    /// One of these names.
+    Choice(&'static [&'static str]),
+}
+
+/// One tunable parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tunable {
+    /// The `setParam` key.
+    pub key: &'static str,
+    /// The panel group (one of [`GROUPS`]).
+    pub group: &'static str,
+    /// What the slider is labelled.
+    pub label: &'static str,
+    /// SI unit ("" for a pure number).
+    pub unit: &'static str,
+    /// How it is edited.
+    pub kind: Kind,
+    /// Where the thesis defines it (or why we chose it).
+    pub reference: &'static str,
+}
+
+/// The panel groups, in the order the panel shows them.
+pub const GROUPS: [&str; 7] = [
+    "Balance (Section 6.4)",
+    "Posture LQR (Section 6.3)",
+    "Friction compensation (Eq. 6.11)",
+    "UKF (Section 8.3)",
+    "Phase (Section 6.5)",
+    "Trajectory (Table 7.1)",
+    "Plant perturbation (Chapter 9)",
+];
+
+const fn num(
+    key: &'static str,
+    group: usize,
+    label: &'static str,
+    unit: &'static str,
+    min: f64,
+    max: f64,
+    reference: &'static str,
+) -> Tunable {
+    Tunable {
+        key,
+        group: GROUPS[group],
+        label,
+        unit,
+        kind: Kind::Number {
+            min,
+            max,
+            log: false,
+        },
+        reference,
+    }
+}
+
+const fn log(
+    key: &'static str,
+    group: usize,
+    label: &'static str,
+    unit: &'static str,
+    min: f64,
+    max: f64,
+    reference: &'static str,
+) -> Tunable {
+    Tunable {
+        kind: Kind::Number {
+            min,
+            max,
+            log: true,
+        },
+        ..num(key, group, label, unit, min, max, reference)
+    }
+}
+
+const fn switch(
+    key: &'static str,
+    group: usize,
+    label: &'static str,
+    reference: &'static str,
+) -> Tunable {
+    Tunable {
+        kind: Kind::Switch,
+        ..num(key, group, label, "", 0.0, 1.0, reference)
+    }
+}
+
+const fn choice(
+    key: &'static str,
+    group: usize,
+    label: &'static str,
+    options: &'static [&'static str],
+    reference: &'static str,
+) -> Tunable {
+    Tunable {
+        kind: Kind::Choice(options),
+        ..num(key, group, label, "", 0.0, 1.0, reference)
+    }
+}
+
+/// The LQR weights of one joint group (Eq. 6.12: Q on angle, rate and integral, R on the
+/// acceleration command).
+macro_rules! lqr_group {
+    ($g:literal, $name:literal) => {
+        [
+            log(
+                concat!("control/posture/", $g, "/angle"),
+                1,
+                concat!($name, " Q angle"),
+                "1/rad^2",
+                1e2,
+                1e6,
+                "Eq. 6.12 (Q)",
+            ),
+            log(
+                concat!("control/posture/", $g, "/rate"),
+                1,
+                concat!($name, " Q rate"),
+                "1/(rad/s)^2",
+                1.0,
+                1e4,
+                "Eq. 6.12 (Q)",
+            ),
+            log(
+                concat!("control/posture/", $g, "/integral"),
+                1,
+                concat!($name, " Q integral"),
+                "1/(rad s)^2",
+                1e2,
+                1e7,
+                "Eq. 6.12 (Q, integral action)",
+            ),
+            log(
+                concat!("control/posture/", $g, "/effort"),
+                1,
+                concat!($name, " R"),
+                "1/(rad/s^2)^2",
+                1e-2,
+                1e2,
+                "Eq. 6.12 (R)",
+            ),
+        ]
+    };
+}
+
+const LEGS: [Tunable; 4] = lqr_group!("legs", "legs");
+const WAIST: [Tunable; 4] = lqr_group!("waist", "waist");
+const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
+
+/// Every tunable parameter.
+#[rustfmt::skip]
+pub const TUNABLES: [Tunable; 61] = [
+    // Balance.
+    switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
+    num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
+    num("control/balance/kp_rad_per_m/1", 0, "Kp y", "rad/m", 0.0, 5.0, "Section 6.4 (PI, y)"),
+    num("control/balance/ki_rad_per_m_s/0", 0, "Ki x", "rad/(m s)", 0.0, 20.0, "Section 6.4 (PI, x)"),
+    num("control/balance/ki_rad_per_m_s/1", 0, "Ki y", "rad/(m s)", 0.0, 20.0, "Section 6.4 (PI, y)"),
+    num("control/balance/limit_rad", 0, "compensation limit", "rad", 0.0, 0.3, "Section 6.4 (theta_16, theta_17)"),
+    num("control/balance/filter_time_constant_s", 0, "error low-pass", "s", 0.0, 2.0, "Section 6.4 (docs/control.md)"),
+    num("control/balance/start_delay_s", 0, "start delay", "s", 0.0, 5.0, "ours (docs/control.md)"),
+    // Posture.
+    LEGS[0], LEGS[1], LEGS[2], LEGS[3],
+    WAIST[0], WAIST[1], WAIST[2], WAIST[3],
+    ARMS[0], ARMS[1], ARMS[2], ARMS[3],
+    num("control/posture/feedforward", 1, "feedforward gain", "", 0.0, 2.0, "Eq. 6.10 (theta_ddot_ref)"),
+    num("control/posture/current_limit_factor", 1, "current limit", "x i_N", 0.5, 4.0, "Eq. 6.17"),
+    switch("control/posture/motor_inertia", 1, "motor inertia G I_m v", "ours (docs/control.md)"),
+    // Friction compensation.
+    switch("control/posture/friction/enabled", 2, "friction compensation on", "Eq. 6.11"),
+    num("control/posture/friction/coulomb_nm", 2, "Coulomb estimate", "Nm", 0.0, 20.0, "Appendix C (10.19)"),
+    num("control/posture/friction/viscous_nms_per_rad", 2, "viscous estimate", "Nm s/rad", 0.0, 10.0, "Appendix C (5.28)"),
+    log("control/posture/friction/epsilon_rate_rad_s", 2, "epsilon_1", "rad/s", 1e-4, 1e-1, "Eq. 6.11"),
+    log("control/posture/friction/epsilon_error_rad", 2, "epsilon_2", "rad", 1e-4, 1e-1, "Eq. 6.11"),
+    // UKF.
+    log("control/filter/process_noise/0", 3, "Q motor rate", "(rad/s)^2", 1e-10, 1e-2, "Eq. 8.15"),
+    log("control/filter/process_noise/1", 3, "Q gear torsion", "rad^2", 1e-10, 1e-2, "Eq. 8.15"),
+    log("control/filter/process_noise/2", 3, "Q joint angle", "rad^2", 1e-10, 1e-2, "Eq. 8.15"),
+    log("control/filter/process_noise/3", 3, "Q joint rate", "(rad/s)^2", 1e-10, 1e-2, "Eq. 8.15"),
+    log("control/filter/observation_noise/0", 3, "R motor angle", "rad^2", 1e-8, 1e-1, "Eq. 8.16"),
+    log("control/filter/observation_noise/1", 3, "R motor rate", "(rad/s)^2", 1e-8, 1e-1, "Eq. 8.16"),
+    log("control/filter/ukf/alpha", 3, "alpha", "", 1e-4, 1.0, "Eq. 8.17"),
+    num("control/filter/ukf/beta", 3, "beta", "", 0.0, 4.0, "Eq. 8.17"),
+    log("control/filter/ukf/kappa", 3, "kappa", "", 1e-8, 10.0, "Eq. 8.17"),
+    log("control/filter/initial_covariance", 3, "P_xx(0)", "", 1e-14, 1e-4, "Eq. 8.18"),
+    log("control/filter/dead_zone_rad_s", 3, "dead zone", "rad/s", 1e-5, 1e-1, "Section 8.3.3"),
+    switch("control/filter/ukf/redraw", 3, "redraw sigma points", "ours (docs/control.md)"),
+    // Phase.
+    num("control/phase/on_fraction", 4, "foot loaded above", "x m g", 0.01, 0.5, "Eq. 6.14"),
+    num("control/phase/off_fraction", 4, "foot unloaded below", "x m g", 0.0, 0.4, "Eq. 6.14 (hysteresis, ours)"),
+    switch("control/phase/left_fts_defective", 4, "left FTS defective", "Section 6.2"),
+    choice("control/phase/weight_mode", 4, "double support weight", &["gcom", "forces", "half"], "Eq. 6.15 (gcom)"),
+    // Trajectory.
+    num("gait.average_speed_mps", 5, "average speed v_avg", "m/s", 0.002, 0.05, "Table 7.1"),
+    num("gait.step_length_m", 5, "step length l_step", "m", 0.1, 0.5, "Table 7.1"),
+    num("gait.ssp_fraction", 5, "SSP share of a step", "", 0.3, 0.9, "Table 7.1"),
+    num("gait.max_ankle_height_m", 5, "max ankle height h_a,max", "m", 0.03, 0.25, "Table 7.1"),
+    num("gait.max_ankle_height_length_fraction", 5, "h_a,max at step length share", "", 0.2, 0.8, "Table 7.1"),
+    num("gait.max_ankle_height_time_fraction", 5, "h_a,max at step time share", "", 0.2, 0.8, "Table 7.1"),
+    num("gait.feet_distance_m", 5, "feet distance y_fd", "m", 0.15, 0.35, "Table 7.1 (docs/model.md)"),
+    num("gait.arm_pitch_amplitude_rad", 5, "arm pitch amplitude", "rad", 0.0, 1.0, "Table 7.1"),
+    num("gait.pelvis_x_offset_m", 5, "pelvis x offset", "m", -0.1, 0.1, "ours (docs/trajectory.md)"),
+    num("gait.pelvis_height_min_m", 5, "min pelvis height h_p,min", "m", 0.6, 0.9, "Table 7.1"),
+    num("gait.pelvis_height_rise_m", 5, "pelvis height rise", "m", 0.0, 0.08, "Table 7.1"),
+    num("gait.pelvis_x_movement_m", 5, "pelvis x movement x_p,max", "m", 0.05, 0.3, "Table 7.1"),
+    num("gait.pelvis_y_factor", 5, "pelvis y factor", "x y_fd/2", 0.5, 1.5, "Table 7.1"),
+    num("gait.torso_roll_max_rad", 5, "max torso roll theta_17,max", "rad", 0.0, 1.0, "Table 7.1"),
+    // Plant perturbation.
+    choice("plant/mass", 6, "missing mass placed", &["nominal", "torso", "legs"], "Section 9.1"),
+    log("plant/gear_stiffness_factor", 6, "gear stiffness K_g factor", "", 0.05, 20.0, "Section 8.4 (x10, /10)"),
+    num("plant/coulomb_factor", 6, "Coulomb friction factor", "", 0.0, 2.0, "Section 9.2.3 (+-10 %)"),
+];
+
+/// The table entry of `key`.
+pub fn tunable(key: &str) -> Option<&'static Tunable> {
+    TUNABLES.iter().find(|t| t.key == key)
+}
+
+/// The entries of `group`, in table order.
+pub fn group(name: &str) -> impl Iterator<Item = &'static Tunable> + '_ {
+    TUNABLES.iter().filter(move |t| t.group == name)
+}
+
+impl Tunable {
+    /// `value` clamped into the slider's range (non-finite values give the range's low end).
+    pub fn clamp(&self, value: f64) -> f64 {
+        match self.kind {
+            Kind::Number { min, max, .. } if value.is_finite() => value.clamp(min, max),
+            Kind::Number { min, .. } => min,
+            _ => value,
+        }
+    }
+
+    /// The slider label with its unit, as `Kp x [rad/m]`.
+    pub fn label_with_unit(&self) -> String {
+        if self.unit.is_empty() {
+            self.label.to_string()
+        } else {
+            format!("{} [{}]", self.label, self.unit)
+        }
+    }
+}
