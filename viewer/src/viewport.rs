@@ -12,13 +12,14 @@ use aaubot_core::scene::Scene;
 /// Colour, multisample and depth targets of one size.
 struct Targets {
     size: [u32; 2],
-    msaa: wgpu::TextureView,
+    /// The multisampled target (none at one sample: the pass draws into `color`).
+    msaa: Option<wgpu::TextureView>,
     color: wgpu::TextureView,
     depth: wgpu::TextureView,
 }
 
 impl Targets {
-    fn new(device: &wgpu::Device, size: [u32; 2]) -> Self {
+    fn new(device: &wgpu::Device, size: [u32; 2], samples: u32) -> Self {
         let texture = |label: &str, format, samples, usage| {
             target_texture(device, label, size, format, samples, usage)
                 .create_view(&Default::default())
@@ -26,14 +27,14 @@ impl Targets {
         let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
         Self {
             size,
-            msaa: texture("view msaa", FRAME_FORMAT, SAMPLES, attach),
+            msaa: (samples > 1).then(|| texture("view msaa", FRAME_FORMAT, samples, attach)),
             color: texture(
                 "view colour",
                 FRAME_FORMAT,
                 1,
                 attach | wgpu::TextureUsages::TEXTURE_BINDING,
             ),
-            depth: texture("view depth", DEPTH_FORMAT, SAMPLES, attach),
+            depth: texture("view depth", DEPTH_FORMAT, samples, attach),
         }
     }
 }
@@ -41,15 +42,24 @@ impl Targets {
 /// The scene renderer and the texture egui shows.
 pub struct Viewport3d {
     renderer: SceneRenderer,
+    samples: u32,
     targets: Option<Targets>,
     texture: Option<egui::TextureId>,
 }
 
 impl Viewport3d {
-    /// A viewport on `device` (the device egui's renderer uses).
+    /// A viewport on `device` (the device egui's renderer uses), 4x multisampled.
     pub fn new(device: &wgpu::Device) -> Self {
+        Self::with_samples(device, SAMPLES)
+    }
+
+    /// A viewport with `samples` per pixel (1: no multisampling, for software rasterisers
+    /// where 4x costs more than the rest of the frame).
+    pub fn with_samples(device: &wgpu::Device, samples: u32) -> Self {
+        let samples = if samples > 1 { SAMPLES } else { 1 };
         Self {
-            renderer: SceneRenderer::new(device, FRAME_FORMAT, SAMPLES),
+            renderer: SceneRenderer::new(device, FRAME_FORMAT, samples),
+            samples,
             targets: None,
             texture: None,
         }
@@ -71,18 +81,21 @@ impl Viewport3d {
         let size = size_px.map(|s| s.clamp(1, max_side));
         let resized = self.targets.as_ref().is_none_or(|t| t.size != size);
         if resized {
-            self.targets = Some(Targets::new(device, size));
+            self.targets = Some(Targets::new(device, size, self.samples));
         }
         let targets = self.targets.as_ref().expect("targets were just made");
         let aspect = size[0] as f32 / size[1] as f32;
         self.renderer.prepare(device, queue, scene, camera, aspect);
         let mut encoder = device.create_command_encoder(&Default::default());
-        self.renderer.render(
-            &mut encoder,
-            &targets.msaa,
-            Some(&targets.color),
-            &targets.depth,
-        );
+        match &targets.msaa {
+            Some(msaa) => {
+                self.renderer
+                    .render(&mut encoder, msaa, Some(&targets.color), &targets.depth)
+            }
+            None => self
+                .renderer
+                .render(&mut encoder, &targets.color, None, &targets.depth),
+        }
         queue.submit([encoder.finish()]);
         let filter = wgpu::FilterMode::Linear;
         match self.texture {

@@ -22,8 +22,17 @@ mod browser {
         /// The wgpu backend and adapter, once known.
         static BACKEND: RefCell<String> = const { RefCell::new(String::new()) };
         /// Frames drawn and the time of the first one [s].
-        static FRAMES: RefCell<(u64, f64, f64)> = const { RefCell::new((0, 0.0, 0.0)) };
+        static FRAMES: RefCell<(u64, std::collections::VecDeque<f64>)> =
+            const { RefCell::new((0, std::collections::VecDeque::new())) };
+        /// egui's context, to ask for a frame after the JS API changed something (egui draws
+        /// only on input or when asked).
+        static CTX: RefCell<Option<eframe::egui::Context>> = const { RefCell::new(None) };
+        /// When the first frame was drawn, from the page's navigation start [ms].
+        static FIRST_FRAME_MS: RefCell<f64> = const { RefCell::new(f64::NAN) };
     }
+
+    /// Frames the frame rate is measured over.
+    const RECENT_FRAMES: usize = 30;
 
     fn with_app<R>(f: impl FnOnce(&mut App) -> R) -> Result<R, JsValue> {
         APP.with(|a| {
@@ -34,7 +43,13 @@ mod browser {
             let mut app = app
                 .try_borrow_mut()
                 .map_err(|_| JsValue::from_str("the app is busy drawing"))?;
-            Ok(f(&mut app))
+            let result = f(&mut app);
+            CTX.with(|c| {
+                if let Some(ctx) = c.borrow().as_ref() {
+                    ctx.request_repaint();
+                }
+            });
+            Ok(result)
         })
     }
 
@@ -81,24 +96,54 @@ mod browser {
     }
 
     /// The app's state as JSON: [`aaubot_viewer::app::App::status`] (time, scenario, phase,
-    /// fallen, max tracking error, balance compensation, ...) plus `frame_rate_hz` and the
-    /// wgpu `backend`.
+    /// fallen, max tracking error, balance compensation, ...) plus `frames` (drawn so far),
+    /// `frame_rate_hz` (over the last 30 frames), `first_frame_ms` (from navigation start) and
+    /// the wgpu `backend`.
     #[wasm_bindgen]
     pub fn state() -> Result<String, JsValue> {
         let backend = BACKEND.with(|b| b.borrow().clone());
-        let (frames, first, last) = FRAMES.with(|f| *f.borrow());
-        let rate = if last > first && frames > 1 {
-            (frames - 1) as f64 / (last - first)
-        } else {
-            0.0
-        };
+        // Over the last frames only: egui draws on demand, so idle time is no frame time.
+        let (frames, rate) = FRAMES.with(|f| {
+            let f = f.borrow();
+            let span = f.1.back().zip(f.1.front()).map_or(0.0, |(l, e)| l - e);
+            let rate = if span > 0.0 {
+                (f.1.len() - 1) as f64 / span
+            } else {
+                0.0
+            };
+            (f.0, rate)
+        });
         with_app(|app| {
             let mut v = app.status();
             v["frame_rate_hz"] = serde_json::Value::from(rate);
+            v["first_frame_ms"] = serde_json::Value::from(FIRST_FRAME_MS.with(|f| *f.borrow()));
             v["frames"] = serde_json::Value::from(frames);
             v["backend"] = serde_json::Value::from(backend);
             v.to_string()
         })
+    }
+
+    /// Shows the run at time `t` [s] (computing it up to there; paused), so that two tunings can
+    /// be compared at the same instant. Returns the time reached: less when the run stopped
+    /// earlier (the message in `state()` says why).
+    #[wasm_bindgen]
+    pub fn seek(t: f64) -> Result<f64, JsValue> {
+        if !(t.is_finite() && (0.0..=600.0).contains(&t)) {
+            return Err(JsValue::from_str("t must be in 0..=600 s"));
+        }
+        with_app(|app| {
+            app.playing = false;
+            app.seek(t);
+            app.scene().map_or(0.0, |s| s.time_s)
+        })
+    }
+
+    /// The closed loop's telemetry so far as CSV (the columns of `aaubot run --csv`); an
+    /// error outside the closed-loop scenarios.
+    #[wasm_bindgen(js_name = telemetryCsv)]
+    pub fn telemetry_csv() -> Result<String, JsValue> {
+        with_app(|app| app.telemetry_csv())?
+            .ok_or_else(|| JsValue::from_str("no telemetry: choose a closed-loop scenario"))
     }
 
     /// The whole configuration (scenario, gait, model, control) as the app's preset JSON.
@@ -174,19 +219,26 @@ mod browser {
                 self.logged_backend = true;
             }
             let mut app = self.app.borrow_mut();
-            let viewport = self
-                .viewport
-                .get_or_insert_with(|| Viewport3d::new(&rs.device));
+            // Software rasterisers (SwiftShader, llvmpipe) spend most of a frame on 4x MSAA.
+            let software = {
+                let info = rs.adapter.get_info();
+                let name = info.name.to_lowercase();
+                info.device_type == wgpu::DeviceType::Cpu
+                    || ["swiftshader", "llvmpipe", "lavapipe", "software"]
+                        .iter()
+                        .any(|s| name.contains(s))
+            };
+            let viewport = self.viewport.get_or_insert_with(|| {
+                Viewport3d::with_samples(&rs.device, if software { 1 } else { 4 })
+            });
+            // ... and on the 3-D view's pixels: half the resolution there, a quarter the cost.
+            let scale = if software { 0.5 } else { 1.0 };
+            let size = app
+                .view_request()
+                .map(|s| ((s as f32 * scale) as u32).max(1));
             if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
                 let mut renderer = rs.renderer.write();
-                let id = viewport.paint(
-                    &rs.device,
-                    &rs.queue,
-                    &mut renderer,
-                    scene,
-                    &camera,
-                    app.view_request(),
-                );
+                let id = viewport.paint(&rs.device, &rs.queue, &mut renderer, scene, &camera, size);
                 app.set_view_texture(Some(id));
             }
         }
@@ -200,10 +252,16 @@ mod browser {
             FRAMES.with(|f| {
                 let mut f = f.borrow_mut();
                 if f.0 == 0 {
-                    f.1 = now;
+                    let ms = web_sys::window()
+                        .and_then(|w| w.performance())
+                        .map_or(f64::NAN, |p| p.now());
+                    FIRST_FRAME_MS.with(|t| *t.borrow_mut() = ms);
                 }
                 f.0 += 1;
-                f.2 = now;
+                f.1.push_back(now);
+                if f.1.len() > RECENT_FRAMES {
+                    f.1.pop_front();
+                }
             });
             self.paint_view(frame);
             self.app.borrow_mut().show(ui, dt);
@@ -250,7 +308,8 @@ mod browser {
                 .start(
                     canvas,
                     eframe::WebOptions::default(),
-                    Box::new(|_cc| {
+                    Box::new(|cc| {
+                        CTX.with(|c| *c.borrow_mut() = Some(cc.egui_ctx.clone()));
                         let mut app = App::default();
                         apply_url_hash(&mut app);
                         let app = Rc::new(RefCell::new(app));

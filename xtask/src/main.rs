@@ -5,8 +5,11 @@
 //!   the rustup target and components when missing.
 //!   Installs Mesa's CPU Vulkan driver (lavapipe) when no Vulkan driver is present, so the frame
 //!   tests render the same way on every machine without a GPU.
+//!   Then the web page in headless Chromium: builds the site (`web`), installs Debian's
+//!   `chromium` and `chromium-driver` when missing, serves the site and runs the browser test.
 //! - `bless`: regenerates the reference frames in `tests/golden/` on purpose.
 //! - `bench`: the criterion benches and `aaubot bench --json` (release).
+//! - `browser`: only the browser stage of `test`.
 //! - `web [--build-only] [--port N]`: builds the browser page and serves it on 127.0.0.1
 //!   (`web.rs`).
 
@@ -24,7 +27,8 @@ fn main() -> ExitCode {
         Some("bench") => bench(),
         Some("bless") => bless(),
         Some("web") => web::web(&args[1..]),
-        _ => Err("usage: cargo xtask test | bless | bench | web".to_string()),
+        Some("browser") => browser_test(),
+        _ => Err("usage: cargo xtask test | bless | bench | web | browser".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -98,6 +102,16 @@ fn ensure_software_vulkan() {
     if has_driver || output("apt-get", &["--version"]).is_none() {
         return;
     }
+    if let Err(e) = apt_install(&["mesa-vulkan-drivers"]) {
+        eprintln!("xtask: could not install lavapipe ({e}); frames will render with OpenGL");
+    }
+}
+
+/// `apt-get install` of Debian `packages` (through sudo when not root).
+fn apt_install(packages: &[&str]) -> Result<(), String> {
+    if output("apt-get", &["--version"]).is_none() {
+        return Err(format!("no apt-get to install {}", packages.join(" ")));
+    }
     let sudo = output("id", &["-u"]).is_some_and(|u| u.trim() != "0");
     let install = |args: &[&str]| {
         if sudo {
@@ -108,11 +122,67 @@ fn ensure_software_vulkan() {
             run("apt-get", args)
         }
     };
-    let ok = install(&["update", "-qq"])
-        .and_then(|_| install(&["install", "-y", "-qq", "mesa-vulkan-drivers"]));
-    if let Err(e) = ok {
-        eprintln!("xtask: could not install lavapipe ({e}); frames will render with OpenGL");
+    let mut args = vec!["install", "-y", "-qq"];
+    args.extend_from_slice(packages);
+    install(&["update", "-qq"]).and_then(|_| install(&args))
+}
+
+/// Headless Chromium and its WebDriver for the browser test (Debian 12: 27 s to install).
+fn ensure_chromium() -> Result<(), String> {
+    let has = |p: &str| output(p, &["--version"]).is_some();
+    if has("chromium") && has("chromedriver") {
+        return Ok(());
     }
+    apt_install(&["chromium", "chromium-driver"])
+}
+
+/// The web page in headless Chromium (tests/tests/browser.rs): builds the site, serves it on
+/// a free local port and runs the ignored browser test against it.
+fn browser_test() -> Result<(), String> {
+    let site = web::build()?;
+    // The web crate is empty on the host: lint it for the browser too.
+    run(
+        "cargo",
+        &[
+            "clippy",
+            "-p",
+            "aaubot-web",
+            "--target",
+            "wasm32-unknown-unknown",
+            "--",
+            "-D",
+            "warnings",
+        ],
+    )?;
+    ensure_chromium()?;
+    let url = web::serve_in_background(&site)?;
+    // Absolute: the test runs in tests/, not here.
+    let target = web::target_dir();
+    let target = if target.is_absolute() {
+        target
+    } else {
+        std::env::current_dir()
+            .map_err(|e| e.to_string())?
+            .join(target)
+    };
+    let out = target.join("browser");
+    let out = out.to_string_lossy().into_owned();
+    run_env(
+        "cargo",
+        &[
+            "test",
+            "-p",
+            "aaubot-tests",
+            "--test",
+            "browser",
+            "--",
+            "--ignored",
+            "--nocapture",
+        ],
+        &[("AAUBOT_WEB_URL", &url), ("AAUBOT_BROWSER_OUT", &out)],
+    )?;
+    eprintln!("xtask: browser screenshot and figures in {out}");
+    Ok(())
 }
 
 /// A private runtime folder for the children (set only where none exists) silences a harmless
@@ -164,6 +234,7 @@ fn test() -> Result<(), String> {
         ],
     )?;
     run("cargo", &["test", "--workspace"])?;
+    browser_test()?;
     run(
         "cargo",
         &[

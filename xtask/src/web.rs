@@ -41,7 +41,7 @@ pub fn web(args: &[String]) -> Result<(), String> {
     serve(&site, port)
 }
 
-fn target_dir() -> PathBuf {
+pub fn target_dir() -> PathBuf {
     std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("target"))
@@ -158,12 +158,27 @@ fn serve(site: &Path, port: u16) -> Result<(), String> {
         "serving {} at http://127.0.0.1:{port}/ (Ctrl-C stops)",
         site.display()
     );
+    answer(site, &listener);
+    Ok(())
+}
+
+/// Serves `site` on a free port of 127.0.0.1 from a background thread (for the browser test);
+/// returns its URL.
+pub fn serve_in_background(site: &Path) -> Result<String, String> {
+    let listener =
+        TcpListener::bind(("127.0.0.1", 0)).map_err(|e| format!("cannot listen: {e}"))?;
+    let port = listener.local_addr().map_err(|e| e.to_string())?.port();
+    let site = site.to_path_buf();
+    std::thread::spawn(move || answer(&site, &listener));
+    Ok(format!("http://127.0.0.1:{port}/"))
+}
+
+fn answer(site: &Path, listener: &TcpListener) {
     for stream in listener.incoming().flatten() {
         if let Err(e) = respond(site, stream) {
             eprintln!("xtask: request failed: {e}");
         }
     }
-    Ok(())
 }
 
 /// Answers one GET request with a file of `site` (no directory traversal).

@@ -190,7 +190,7 @@ impl App {
     /// `playing`, `fallen`, `message`, `recorded_scenes`, and for the closed-loop scenarios
     /// `phase` (the estimated support phase), `max_tracking_error_deg` (largest |reference -
     /// actual| of any joint so far), `compensation_rad` (the balance controller's theta_16 and
-    /// theta_17 corrections now) and `gait_valid`.
+    /// theta_17 corrections at the instant shown) and `gait_valid`.
     pub fn status(&self) -> serde_json::Value {
         let message = self.message.clone();
         let mut v = serde_json::json!({
@@ -208,7 +208,10 @@ impl App {
                 .iter()
                 .flat_map(|s| (0..ACTUATED.len()).map(move |k| (s.q_ref[k] - s.q[k]).abs()))
                 .fold(0.0, f64::max);
-            let last = run.telemetry.last();
+            // The sample of the instant shown (the run may have been computed further).
+            let shown = self.scene().map_or(f64::INFINITY, |s| s.time_s);
+            let k = run.telemetry.partition_point(|s| s.time_s <= shown + 1e-9);
+            let last = run.telemetry[..k].last();
             v["phase"] = serde_json::Value::from(last.map(|s| format!("{:?}", s.phase)));
             v["max_tracking_error_deg"] = serde_json::Value::from(max_err.to_degrees());
             v["compensation_rad"] = serde_json::Value::from(

@@ -1,0 +1,402 @@
+//! The web page in Debian's headless Chromium (WebGL2 on SwiftShader), driven over WebDriver:
+//! it loads without console errors, the canvas shows the robot, simulated time advances and the
+//! phase changes, a real pointer drag on a gain slider changes the parameter and the run, JSON
+//! export / import and the URL hash restore the configuration, invalid JSON is refused, and the
+//! wasm state hash equals the native one. Prints the page's figures (time to first frame, frame
+//! rate, real-time factor).
+//!
+//! Needs the built site served on `AAUBOT_WEB_URL` and `chromium` + `chromedriver`: `cargo
+//! xtask test` provides all three and runs it (`--ignored` here keeps a plain `cargo test` from
+//! needing a browser).
+
+use fantoccini::actions::{InputSource, MOUSE_BUTTON_LEFT, MouseActions, PointerAction};
+use fantoccini::{Client, ClientBuilder};
+use serde_json::{Value, json};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Chromium's flags for a closed network and software WebGL2 (docs/ENVIRONMENT facts).
+const CHROMIUM_FLAGS: [&str; 11] = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--window-size=1280,800",
+    "--disable-dev-shm-usage",
+];
+
+/// The gain the test drags: the balance controller's Kp in y (Section 6.4).
+const SLIDER: &str = "control/balance/kp_rad_per_m/1";
+
+/// chromedriver on a free port, killed when dropped.
+struct Driver {
+    child: Child,
+    port: u16,
+}
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn start_driver() -> Driver {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port");
+    let child = Command::new("chromedriver")
+        .arg(format!("--port={port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("chromedriver on PATH (Debian package chromium-driver)");
+    let t = Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "chromedriver did not start"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Driver { child, port }
+}
+
+async fn browser(driver: &Driver, profile: &std::path::Path) -> Client {
+    let mut args: Vec<String> = CHROMIUM_FLAGS.iter().map(|s| s.to_string()).collect();
+    args.push(format!("--user-data-dir={}", profile.display()));
+    let mut caps = serde_json::Map::new();
+    caps.insert(
+        "goog:chromeOptions".into(),
+        json!({ "binary": chromium_binary(), "args": args }),
+    );
+    let connector = hyper_util::client::legacy::connect::HttpConnector::new();
+    ClientBuilder::new(connector)
+        .capabilities(caps)
+        .connect(&format!("http://127.0.0.1:{}", driver.port))
+        .await
+        .expect("a Chromium session")
+}
+
+fn chromium_binary() -> String {
+    ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .iter()
+        .find(|p| std::path::Path::new(p).exists())
+        .map_or_else(|| "chromium".to_string(), |p| p.to_string())
+}
+
+/// Runs `body` (a JS function body) and returns its value; JS exceptions come back as
+/// `{"error": message}`.
+async fn js(c: &Client, body: &str) -> Value {
+    let script = format!(
+        "try {{ return (function() {{ {body} }})(); }} catch (e) {{ return {{ error: String(e) }}; }}"
+    );
+    c.execute(&script, vec![]).await.expect("script ran")
+}
+
+async fn state(c: &Client) -> Value {
+    let text = js(c, "return aaubot.state();").await;
+    serde_json::from_str(text.as_str().unwrap_or("null")).unwrap_or(Value::Null)
+}
+
+async fn get_param(c: &Client, key: &str) -> Value {
+    let text = js(c, &format!("return aaubot.getParam({key:?});")).await;
+    serde_json::from_str(text.as_str().unwrap_or("null")).unwrap_or(Value::Null)
+}
+
+async fn set_param(c: &Client, key: &str, value: &str) -> Value {
+    js(
+        c,
+        &format!("aaubot.setParam({key:?}, {value:?}); return 'ok';"),
+    )
+    .await
+}
+
+/// Polls `state()` until `done` holds, at most `limit`.
+async fn wait_for(c: &Client, limit: Duration, what: &str, done: impl Fn(&Value) -> bool) -> Value {
+    let t = Instant::now();
+    loop {
+        let s = state(c).await;
+        if done(&s) {
+            return s;
+        }
+        assert!(
+            t.elapsed() < limit,
+            "timed out waiting for {what}; state {s}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+/// Opens `url` and waits until the app has drawn some frames.
+async fn open(c: &Client, url: &str) -> Value {
+    // Through a blank page: a URL that differs only in its hash would not reload the app.
+    c.goto("about:blank").await.expect("blank page");
+    c.goto(url).await.expect("page loads");
+    let s = wait_for(c, Duration::from_secs(120), "the first frames", |s| {
+        s["frames"].as_u64().unwrap_or(0) >= 3
+    })
+    .await;
+    let errors = js(c, "return window.aaubotErrors;").await;
+    assert_eq!(errors, json!([]), "console errors on load");
+    s
+}
+
+/// Leg-coloured pixels (right leg green, left leg blue, as the renderer's palette) in the left
+/// half of the screenshot, where the 3-D view is.
+fn robot_pixels(png_bytes: &[u8]) -> (usize, u32, u32) {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut r = decoder.read_info().expect("a PNG");
+    let mut buf = vec![0; r.output_buffer_size().expect("size")];
+    let info = r.next_frame(&mut buf).expect("a frame");
+    let (w, h) = (info.width as usize, info.height as usize);
+    let channels = info.color_type.samples();
+    let n = (0..h)
+        .flat_map(|y| (0..w / 2).map(move |x| channels * (y * w + x)))
+        .filter(|&i| {
+            let (r, g, b) = (
+                i32::from(buf[i]),
+                i32::from(buf[i + 1]),
+                i32::from(buf[i + 2]),
+            );
+            (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
+        })
+        .count();
+    (n, info.width, info.height)
+}
+
+fn native_hash(seconds: &str) -> String {
+    let argv: Vec<String> = ["run", "--scenario", "ideal", "--seconds", seconds, "--hash"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let code = aaubot_native::run(&argv, &mut out, &mut err);
+    assert_eq!(code, 0, "{}", String::from_utf8_lossy(&err));
+    // The report ends with `state hash <16 hex digits>`.
+    let text = String::from_utf8_lossy(&out).into_owned();
+    text.lines()
+        .find_map(|l| l.strip_prefix("state hash "))
+        .unwrap_or_else(|| panic!("no state hash in {text}"))
+        .trim()
+        .to_string()
+}
+
+#[test]
+#[ignore = "needs the built site and Chromium: `cargo xtask test` runs it"]
+fn the_page_runs_the_app_in_headless_chromium() {
+    let url = std::env::var("AAUBOT_WEB_URL").expect("AAUBOT_WEB_URL (set by cargo xtask test)");
+    let out_dir = std::env::var_os("AAUBOT_BROWSER_OUT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("aaubot-browser"));
+    std::fs::create_dir_all(&out_dir).expect("output folder");
+    let profile = tempfile_dir(&out_dir);
+    let driver = start_driver();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("a runtime");
+    let figures = rt.block_on(async {
+        let c = browser(&driver, &profile).await;
+        let figures = exercise(&c, &url, &out_dir).await;
+        c.close().await.expect("session closed");
+        figures
+    });
+    println!("browser figures: {figures}");
+    std::fs::write(out_dir.join("figures.json"), figures.to_string()).expect("figures written");
+}
+
+fn tempfile_dir(root: &std::path::Path) -> std::path::PathBuf {
+    let dir = root.join(format!("profile-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("profile folder");
+    dir
+}
+
+async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
+    // Loads, with no console errors; which backend wgpu chose is in the state.
+    let first = open(c, url).await;
+    let backend = first["backend"].as_str().unwrap_or("").to_string();
+    assert!(!backend.is_empty(), "the backend is reported: {first}");
+
+    // The closed loop plays: time advances and the support phase changes (double support,
+    // then single support on the right foot after the first DSP).
+    assert_eq!(set_param(c, "scenario", "ideal").await, "ok");
+    assert_eq!(set_param(c, "speed", "8").await, "ok");
+    assert_eq!(set_param(c, "playing", "true").await, "ok");
+    let start = state(c).await;
+    let phase0 = start["phase"].clone();
+    let t_play = Instant::now();
+    let played = wait_for(
+        c,
+        Duration::from_secs(180),
+        "time to advance and the phase to change",
+        |s| s["time_s"].as_f64().unwrap_or(0.0) > 1.0 && s["phase"] != phase0,
+    )
+    .await;
+    let play_wall_s = t_play.elapsed().as_secs_f64();
+    assert_eq!(played["fallen"], false, "{played}");
+    let frame_rate_8x = played["frame_rate_hz"].as_f64().unwrap_or(0.0);
+    // The frame rate at 1x (rendering and UI, little simulation per frame).
+    set_param(c, "speed", "1").await;
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    let frame_rate_1x = state(c).await["frame_rate_hz"].as_f64().unwrap_or(0.0);
+
+    // The canvas shows the robot.
+    let shot = c.screenshot().await.expect("screenshot");
+    std::fs::write(out_dir.join("playing.png"), &shot).expect("screenshot written");
+    let (pixels, w, h) = robot_pixels(&shot);
+    assert!(
+        pixels > 500,
+        "the 3-D view shows the robot: {pixels} leg-coloured pixels in {w}x{h}"
+    );
+
+    // A real pointer drag on the Kp y slider changes the gain and the run.
+    set_param(c, "playing", "false").await;
+    let seek = |t: f64| format!("return aaubot.seek({t});");
+    let reached = |v: Value| (v.as_f64().unwrap_or(f64::NAN) - 3.0).abs() < 1e-6;
+    assert!(reached(js(c, &seek(3.0)).await));
+    let before = state(c).await["compensation_rad"].clone();
+    let rect: Value = serde_json::from_str(
+        js(c, &format!("return aaubot.widgetRect({SLIDER:?});"))
+            .await
+            .as_str()
+            .expect("the slider is drawn"),
+    )
+    .expect("rect JSON");
+    assert_eq!(rect["visible"], true, "{rect}");
+    let (x, y, hgt) = (
+        rect["x"].as_f64().unwrap(),
+        rect["y"].as_f64().unwrap(),
+        rect["height"].as_f64().unwrap(),
+    );
+    let mid = y + 0.5 * hgt;
+    let step = Some(Duration::from_millis(50));
+    let drag = MouseActions::new("mouse".into())
+        .then(PointerAction::MoveTo {
+            duration: step,
+            x: (x + 12.0).round(),
+            y: mid.round(),
+        })
+        .then(PointerAction::Down {
+            button: MOUSE_BUTTON_LEFT,
+        })
+        .then(PointerAction::MoveTo {
+            duration: step,
+            x: (x + 35.0).round(),
+            y: mid.round(),
+        })
+        .then(PointerAction::MoveTo {
+            duration: step,
+            x: (x + 60.0).round(),
+            y: mid.round(),
+        })
+        .then(PointerAction::Up {
+            button: MOUSE_BUTTON_LEFT,
+        });
+    c.perform_actions(drag).await.expect("pointer drag");
+    // Applied on release, in the next frames.
+    let t = Instant::now();
+    let kp = loop {
+        let v = get_param(c, SLIDER).await.as_f64().unwrap_or(f64::NAN);
+        if v != 0.5 || t.elapsed() > Duration::from_secs(20) {
+            break v;
+        }
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    };
+    assert!(
+        kp.is_finite() && kp != 0.5 && kp > 0.0 && kp <= 5.0,
+        "Kp y after the drag: {kp}"
+    );
+    assert!(reached(js(c, &seek(3.0)).await));
+    let after = state(c).await["compensation_rad"].clone();
+    assert_ne!(
+        before[1], after[1],
+        "the balance compensation at 3 s differs with Kp y {kp}"
+    );
+
+    // JSON export -> import restores the configuration.
+    let preset = js(c, "return aaubot.presetJson();").await;
+    let preset = preset.as_str().expect("preset text").to_string();
+    set_param(c, "control/balance/ki_rad_per_m_s/0", "7").await;
+    assert_eq!(
+        get_param(c, "control/balance/ki_rad_per_m_s/0").await,
+        json!(7.0)
+    );
+    let load = |text: &str| format!("aaubot.loadPreset({text:?}); return 'ok';");
+    assert_eq!(js(c, &load(&preset)).await, "ok");
+    assert_eq!(
+        get_param(c, "control/balance/ki_rad_per_m_s/0").await,
+        json!(3.0)
+    );
+    assert_eq!(get_param(c, SLIDER).await, json!(kp));
+
+    // Invalid JSON and a bad field are refused with a message; nothing changes.
+    for (bad, says) in [
+        ("{not json", "not a valid preset"),
+        (
+            r#"{"control": {"balance": {"kp_rad_per_m": "x"}}}"#,
+            "control",
+        ),
+    ] {
+        let e = js(c, &load(bad)).await;
+        let msg = e["error"].as_str().unwrap_or("");
+        assert!(msg.contains(says), "{bad}: {e}");
+        let shown = state(c).await["message"].as_str().unwrap_or("").to_string();
+        assert!(
+            shown.contains("preset refused"),
+            "the app shows it: {shown}"
+        );
+        assert_eq!(js(c, "return aaubot.presetJson();").await, json!(preset));
+    }
+
+    // The URL hash reproduces the tuning in a fresh page; a bad hash leaves the defaults.
+    let hash = js(c, "return aaubot.shareHash();").await;
+    let hash = hash.as_str().expect("hash").to_string();
+    open(c, &format!("{url}{hash}")).await;
+    assert_eq!(get_param(c, SLIDER).await, json!(kp));
+    assert_eq!(get_param(c, "scenario").await, json!("ideal"));
+    let bad = open(c, &format!("{url}#%7Bbroken")).await;
+    assert_eq!(get_param(c, SLIDER).await, json!(0.5));
+    assert!(
+        bad["message"]
+            .as_str()
+            .unwrap_or("")
+            .contains("preset refused"),
+        "{bad}"
+    );
+
+    // The same numbers as native: the state hash after 30 s of the ideal scenario, and the
+    // closed loop's speed in wasm.
+    let timed = js(
+        c,
+        "const t0 = performance.now(); const h = aaubot.hashOfRun(30); \
+         return [h, performance.now() - t0];",
+    )
+    .await;
+    let wasm_hash = timed[0].as_str().unwrap_or("").to_string();
+    let wall_ms = timed[1].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(wasm_hash, native_hash("30"), "wasm and native state hashes");
+    let errors = js(c, "return window.aaubotErrors;").await;
+    assert_eq!(errors, json!([]), "console errors during the test");
+
+    json!({
+        "backend": backend,
+        "first_frame_ms": first["first_frame_ms"],
+        "frame_rate_hz_playing_8x": frame_rate_8x,
+        "frame_rate_hz_playing_1x": frame_rate_1x,
+        "playing_wall_s": play_wall_s,
+        "ideal_30s_wall_ms": wall_ms,
+        "real_time_factor": 30.0e3 / wall_ms,
+        "kp_y_after_drag": kp,
+        "compensation_before": before,
+        "compensation_after": after,
+        "screenshot": format!("{}x{}, {} leg pixels", w, h, pixels),
+    })
+}
