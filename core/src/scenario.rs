@@ -18,6 +18,7 @@ use crate::control::phase::{
 };
 use crate::control::posture::{PostureController, PostureSettings};
 use crate::estimator::robot::{FilterSettings, RobotFilter};
+use crate::io::bus::{BusSettings, BusStats, Host, RobotBus};
 use crate::io::fts::wrench_from_strain;
 use crate::kinematics::{
     JointVector, KinematicsData, Root, center_of_mass, cop_from_wrench, forward_kinematics,
@@ -205,6 +206,13 @@ pub struct LoopSettings {
     pub plant: PlantSettings,
     /// Sensor noise.
     pub sensors: SensorSettings,
+    /// Route the drives' readings and commands through simulated CAN frames (`None`: read
+    /// the sensor models directly).
+    pub bus: Option<BusSettings>,
+    /// Current command steps per ampere on the direct path (0: exact). The EPOS takes its set
+    /// point in mA, so the frame path always has 1000; the direct path with 1000 gives
+    /// bit-identical runs to the frame path (tests/tests/buses.rs).
+    pub current_steps_per_a: f64,
 }
 
 impl Default for LoopSettings {
@@ -219,6 +227,8 @@ impl Default for LoopSettings {
             phase: PhaseSettings::default(),
             plant: PlantSettings::default(),
             sensors: SensorSettings::default(),
+            bus: None,
+            current_steps_per_a: 0.0,
         }
     }
 }
@@ -477,6 +487,71 @@ pub struct ClosedLoop {
     fell: Option<String>,
     filter_faults: usize,
     last: LastSample,
+    /// The buses and the host's side of them, when the loop runs through frames.
+    io: Option<Box<FrameIo>>,
+}
+
+/// The loop's frame path: the simulated buses, the host, and what they reported.
+#[derive(Clone, Debug)]
+pub struct FrameIo {
+    /// The buses with their drives.
+    pub bus: RobotBus,
+    host: Host,
+    /// SDO answers from the last cycle, reaching the host with the next SYNC.
+    pending: Vec<crate::io::can::CanFrame>,
+    /// Host frames queued by operator commands for the next cycle.
+    pub queued: Vec<crate::io::can::CanFrame>,
+    /// EMCYs received: time, node, code.
+    pub emcy: Vec<(f64, u8, u16)>,
+    /// TxPDOs that did not arrive (the last value was used).
+    pub missing_txpdos: u64,
+}
+
+impl FrameIo {
+    fn new(model: &RobotModel, rate_hz: f64, settings: BusSettings) -> Result<Self, String> {
+        let mut bus = RobotBus::new(model, rate_hz, settings)?;
+        let mut host = Host::new(model);
+        // Power-up: the operator program's start-up before the first control cycle.
+        let zero = SensorReadings::default();
+        bus.sync(0.0, &zero);
+        let start = host.startup();
+        bus.deliver(&start, &zero, &[0.0; NUM_JOINTS]);
+        Ok(Self {
+            bus,
+            host,
+            pending: Vec::new(),
+            queued: Vec::new(),
+            emcy: Vec::new(),
+            missing_txpdos: 0,
+        })
+    }
+
+    /// SYNC and TxPDOs: the encoder readings as the host decodes them.
+    fn read(&mut self, t: f64, reading: &SensorReadings) -> SensorReadings {
+        let mut frames = self.bus.sync(t, reading);
+        frames.append(&mut self.pending);
+        let got = self.host.read(&frames);
+        self.missing_txpdos += got.missing as u64;
+        self.emcy.extend(got.emcy.iter().map(|(n, c)| (t, *n, *c)));
+        let mut seen = reading.clone();
+        seen.encoder_qc = got.encoder_qc;
+        seen.motor_rpm = got.motor_rpm;
+        seen
+    }
+
+    /// RxPDOs (and queued operator frames) out; the currents the drives deliver back.
+    fn deliver(
+        &mut self,
+        current: &JointVector,
+        reading: &SensorReadings,
+        q: &JointVector,
+    ) -> JointVector {
+        let mut frames = core::mem::take(&mut self.queued);
+        frames.extend(self.host.current_commands(current));
+        let (applied, answers) = self.bus.deliver(&frames, reading, q);
+        self.pending = answers;
+        applied
+    }
 }
 
 impl ClosedLoop {
@@ -497,6 +572,10 @@ impl ClosedLoop {
         .validate()
         .map_err(setup)?;
         let rate = settings.control_rate_hz;
+        let steps = settings.current_steps_per_a;
+        if !(steps.is_finite() && steps >= 0.0) {
+            return Err(setup(format!("current steps per A {steps} must be >= 0")));
+        }
         if !(10.0..=2000.0).contains(&rate) {
             return Err(setup(format!(
                 "control rate {rate} Hz must be in 10..=2000"
@@ -545,6 +624,12 @@ impl ClosedLoop {
         let planned_zmp = planned_zmp(model, &plan, &refs, rate);
         let weight_n = model.total_mass_kg * model.gravity();
         let phase = PhaseEstimator::new(settings.phase, weight_n, SupportPhase::DoubleSupport);
+        let io = match settings.bus {
+            None => None,
+            Some(b) => Some(Box::new(
+                FrameIo::new(&plant_model, rate, b).map_err(setup)?,
+            )),
+        };
         Ok(Self {
             spec: *spec,
             settings: settings.clone(),
@@ -569,6 +654,7 @@ impl ClosedLoop {
             fell: None,
             filter_faults: 0,
             last: LastSample::default(),
+            io,
         })
     }
 
@@ -662,7 +748,12 @@ impl ClosedLoop {
         let dt = 1.0 / rate;
         let t = self.time_s();
         let reading = self.sensors.read(&self.plant, &self.state, &self.out);
-        let (motor_angle, motor_rate) = encoders(&self.model, &reading);
+        // Through frames the encoders are what the TxPDOs carried.
+        let seen = match &mut self.io {
+            Some(io) => io.read(t, &reading),
+            None => reading.clone(),
+        };
+        let (motor_angle, motor_rate) = encoders(&self.model, &seen);
         // Phase from the foot forces the FTS measure.
         let wrenches = self.wrenches(&reading);
         // Before the first plant step there are no contact forces to read: keep the initial
@@ -754,8 +845,12 @@ impl ClosedLoop {
             Posture::Independent(c) => c.step(&q_ref, &qd_ref, &q_est, &qd_est, dt).0,
         };
         self.current = current;
-        // The plant for one control period.
-        let full: JointVector = to_joints(&current);
+        // The plant for one control period, with the currents the drives deliver.
+        let commanded: JointVector = to_joints(&current);
+        let full = match &mut self.io {
+            Some(io) => io.deliver(&commanded, &reading, &self.state.q),
+            None => quantised(commanded, self.settings.current_steps_per_a),
+        };
         for _ in 0..self.substeps {
             self.out = self.plant.step(&mut self.state, &full);
         }
@@ -953,6 +1048,16 @@ impl ClosedLoop {
         s
     }
 
+    /// The frame path, when the loop runs through frames.
+    pub fn frame_io(&self) -> Option<&FrameIo> {
+        self.io.as_deref()
+    }
+
+    /// The frame path, to queue operator frames.
+    pub fn frame_io_mut(&mut self) -> Option<&mut FrameIo> {
+        self.io.as_deref_mut()
+    }
+
     /// The report of the run so far; `wall_seconds` is the caller's clock.
     pub fn report(&self, wall_seconds: f64) -> Report {
         Report::of(self, wall_seconds)
@@ -1086,6 +1191,9 @@ pub struct Report {
     pub filter_faults: usize,
     /// Control rate [Hz].
     pub control_rate_hz: f64,
+    /// Bus figures when the loop ran through frames.
+    #[serde(default)]
+    pub bus: Option<BusReport>,
     /// Wall-clock time of the run [s].
     pub wall_seconds: f64,
 }
@@ -1156,9 +1264,35 @@ impl Report {
             pelvis_advance_m: advance,
             filter_faults: run.filter_faults,
             control_rate_hz: run.settings.control_rate_hz,
+            bus: run.io.as_deref().map(|io| BusReport {
+                buses: io.bus.stats().to_vec(),
+                emcy: io.emcy.clone(),
+                missing_txpdos: io.missing_txpdos,
+            }),
             wall_seconds,
         }
     }
+}
+
+/// `current` rounded to `steps` per ampere (unchanged for 0), as the EPOS rounds to mA.
+fn quantised(mut current: JointVector, steps: f64) -> JointVector {
+    if steps > 0.0 {
+        for i in &mut current {
+            *i = libm::round(*i * steps) / steps;
+        }
+    }
+    current
+}
+
+/// What the buses did in a frame-routed run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BusReport {
+    /// Every bus's counters (load, deadline misses, lost and corrupted frames).
+    pub buses: Vec<BusStats>,
+    /// EMCYs received: time [s], node, code.
+    pub emcy: Vec<(f64, u8, u16)>,
+    /// TxPDOs that did not arrive.
+    pub missing_txpdos: u64,
 }
 
 /// In the middle of every planned phase reached, the plant's feet carry load as planned: both

@@ -139,6 +139,8 @@ fn bindgen_and_shrink(wasm: &Path, pkg: &Path, bg: &Path) -> Result<(), String> 
                 "--enable-sign-ext",
                 "--enable-mutable-globals",
                 "--enable-multivalue",
+                // .cargo/config.toml builds the page with simd128.
+                "--enable-simd",
                 "-o",
                 &bg_s,
                 &bg_s,

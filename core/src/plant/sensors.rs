@@ -38,7 +38,7 @@ impl Default for SensorSettings {
 }
 
 /// One reading of every sensor.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct SensorReadings {
     /// Time [s].
     pub time_s: f64,

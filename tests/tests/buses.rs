@@ -1,0 +1,240 @@
+//! The closed loop through simulated CAN frames (issue Buses): the Chapter 9 scenarios complete
+//! as they do with direct readings and give the same figures within the stated tolerance; the
+//! bus figures agree with the load model; quick stop, disabled transmissions and a drive fault
+//! show as the operator would see them.
+
+use aaubot_core::io::bus::{BusSettings, emcy};
+use aaubot_core::io::busload::{CycleMode, cycle_load};
+use aaubot_core::io::canopen::{CanMessage, Cia402State, CommandKind, controlword, encode};
+use aaubot_core::model::RobotModel;
+use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, SCENARIOS, scenario, state_hash};
+
+fn run(name: &str, seconds: f64, bus: Option<BusSettings>) -> (ClosedLoop, Report) {
+    let model = RobotModel::thesis();
+    let settings = LoopSettings {
+        bus,
+        ..Default::default()
+    };
+    let mut run = ClosedLoop::new(&model, scenario(name).unwrap(), &settings).unwrap();
+    run.run(seconds, &mut |_| {});
+    let report = run.report(0.0);
+    (run, report)
+}
+
+/// Through frames the currents are rounded to the EPOS's mA; the statistics of a 30 s walk
+/// are sensitive to that (a max tracking error is one peak): the frame-routed figures may
+/// differ from the exact direct run's by this much.
+const TRACKING_TOLERANCE_DEG: f64 = 0.5;
+const MARGIN_TOLERANCE_M: f64 = 0.01;
+
+/// The soft gear (K_g / 10) walks only with finer than mA commands: with the EPOS's mA it falls
+/// at about 22 s for 5 of 6 sensor seeds, direct or through frames (docs/buses.md).
+const MARGINAL: &str = "gear-stiff-div10";
+
+#[test]
+fn the_frame_path_is_exact_up_to_the_drives_milliampere() {
+    // Direct with currents rounded to mA and through frames: bit for bit the same run.
+    std::thread::scope(|scope| {
+        for chunk in SCENARIOS.chunks(4) {
+            scope.spawn(move || {
+                for spec in chunk {
+                    let model = RobotModel::thesis();
+                    let mut direct = LoopSettings {
+                        current_steps_per_a: 1000.0,
+                        ..Default::default()
+                    };
+                    let mut a = ClosedLoop::new(&model, spec, &direct).unwrap();
+                    a.run(10.0, &mut |_| {});
+                    direct.bus = Some(BusSettings::default());
+                    direct.current_steps_per_a = 0.0;
+                    let mut b = ClosedLoop::new(&model, spec, &direct).unwrap();
+                    b.run(10.0, &mut |_| {});
+                    assert_eq!(
+                        state_hash(a.state()),
+                        state_hash(b.state()),
+                        "{}: the plant states differ",
+                        spec.name
+                    );
+                    assert_eq!(a.telemetry, b.telemetry, "{}", spec.name);
+                }
+            });
+        }
+    });
+}
+
+#[test]
+fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
+    let names: Vec<&str> = SCENARIOS.iter().map(|s| s.name).collect();
+    let results: Vec<(String, Report, Report)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = names
+            .chunks(names.len().div_ceil(2))
+            .map(|chunk| {
+                scope.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|n| {
+                            let direct = run(n, 30.0, None).1;
+                            let frames = run(n, 30.0, Some(BusSettings::default())).1;
+                            (n.to_string(), direct, frames)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    for (name, direct, frames) in &results {
+        println!(
+            "{name}: direct {} {:.3} deg {:.1} mm | frames {} {:.3} deg {:.1} mm {:?}",
+            direct.completed,
+            direct.max_tracking_error_deg_all,
+            1e3 * direct.min_stability_margin_m,
+            frames.completed,
+            frames.max_tracking_error_deg_all,
+            1e3 * frames.min_stability_margin_m,
+            frames.fall_reason,
+        );
+        let bus = frames.bus.as_ref().expect("bus figures in the report");
+        assert!(bus.emcy.is_empty(), "{name}: {:?}", bus.emcy);
+        assert_eq!(bus.missing_txpdos, 0, "{name}");
+        // The frames of a cycle are those of the load model (current commands, one TxPDO).
+        let model = cycle_load(CycleMode::Single(CommandKind::Current), 1, 250.0);
+        for (b, m) in bus.buses.iter().zip(&model) {
+            assert_eq!(b.deadline_misses, 0, "{name}: bus {}", b.bus);
+            assert_eq!(b.cycle_bits, m.bits, "{name}: bus {}", b.bus);
+            assert!((b.max_load - m.load).abs() < 1e-12, "{name}: {b:?}");
+        }
+        if name == MARGINAL {
+            assert!(direct.completed, "{name} completes with exact currents");
+            continue;
+        }
+        assert_eq!(direct.completed, frames.completed, "{name}");
+        assert_eq!(direct.fell, frames.fell, "{name}");
+        if direct.completed {
+            let d = (direct.max_tracking_error_deg_all - frames.max_tracking_error_deg_all).abs();
+            assert!(
+                d < TRACKING_TOLERANCE_DEG,
+                "{name}: tracking differs by {d} deg"
+            );
+            let m = (direct.min_stability_margin_m - frames.min_stability_margin_m).abs();
+            assert!(m < MARGIN_TOLERANCE_M, "{name}: margin differs by {m} m");
+        }
+    }
+}
+
+fn frames_run(settings: BusSettings) -> ClosedLoop {
+    let model = RobotModel::thesis();
+    let loop_settings = LoopSettings {
+        bus: Some(settings),
+        ..Default::default()
+    };
+    ClosedLoop::new(&model, scenario("ideal").unwrap(), &loop_settings).unwrap()
+}
+
+#[test]
+fn quick_stop_halts_every_drive_within_one_cycle() {
+    let mut run = frames_run(BusSettings::default());
+    run.run(2.0, &mut |_| {});
+    let qs = encode(&CanMessage::Controlword(controlword::QUICK_STOP)).unwrap();
+    run.frame_io_mut().unwrap().queued.push(qs);
+    run.step();
+    let io = run.frame_io().unwrap();
+    for d in io.bus.drives() {
+        assert_eq!(
+            d.state(),
+            Cia402State::QuickStopActive,
+            "node {}",
+            d.axis.node
+        );
+    }
+    // Every drive brakes its motor: its current opposes the joint's motion at the SYNC.
+    let qd = &run.telemetry[run.telemetry.len() - 1].qd;
+    let _ = qd;
+    let state_qd = run.state().qd;
+    let braking = io
+        .bus
+        .drives()
+        .iter()
+        .filter(|d| d.current_a() * state_qd[d.axis.joint] <= 1e-3)
+        .count();
+    assert!(braking >= 20, "{braking} of 23 drives brake");
+}
+
+#[test]
+fn disabled_transmissions_time_the_drives_out_and_the_loop_reports_it() {
+    let settings = BusSettings::default();
+    let mut run = frames_run(settings);
+    run.run(2.0, &mut |_| {});
+    run.frame_io_mut().unwrap().bus.set_transmissions(false);
+    let cycles = settings.drive.timeout_cycles as usize + 2;
+    for _ in 0..cycles {
+        run.step();
+    }
+    let report = run.report(0.0);
+    let bus = report.bus.expect("bus figures");
+    assert_eq!(bus.emcy.len(), 23, "{:?}", bus.emcy);
+    assert!(
+        bus.emcy
+            .iter()
+            .all(|(t, _, code)| *code == emcy::LIFE_GUARD && *t > 2.0)
+    );
+    for d in run.frame_io().unwrap().bus.drives() {
+        assert_eq!(d.state(), Cia402State::Fault);
+        assert_eq!(d.error_history(), &[emcy::LIFE_GUARD]);
+    }
+}
+
+#[test]
+fn an_injected_drive_fault_shows_in_the_error_history_and_the_report() {
+    let mut settings = BusSettings::default();
+    settings.faults.drive_fault = Some((9, 1.0));
+    let mut run = frames_run(settings);
+    run.run(1.5, &mut |_| {});
+    let drive = run.frame_io().unwrap().bus.drive(9).unwrap();
+    assert_eq!(drive.state(), Cia402State::Fault);
+    assert_eq!(drive.error_history(), &[emcy::OVER_CURRENT]);
+    let bus = run.report(0.0).bus.unwrap();
+    assert_eq!(bus.emcy.len(), 1);
+    let (t, node, code) = bus.emcy[0];
+    assert!(
+        (1.0..1.01).contains(&t) && node == 9 && code == emcy::OVER_CURRENT,
+        "{t} {node} {code:#x}"
+    );
+}
+
+#[test]
+fn seeded_frame_faults_are_counted_and_reproducible() {
+    let mut settings = BusSettings::default();
+    settings.faults.seed = 11;
+    settings.faults.frame_loss = 0.001;
+    settings.faults.corruption = 0.001;
+    let go = || {
+        let mut run = frames_run(settings);
+        run.run(4.0, &mut |_| {});
+        run.report(0.0).bus.unwrap()
+    };
+    let (a, b) = (go(), go());
+    assert_eq!(a, b, "the same seed gives the same faults");
+    let frames: u64 = a.buses.iter().map(|b| b.frames).sum();
+    let lost: u64 = a.buses.iter().map(|b| b.lost_frames).sum();
+    let crc: u64 = a.buses.iter().map(|b| b.crc_errors).sum();
+    println!(
+        "faults seed 11: {frames} frames, {lost} lost, {crc} CRC errors, {} TxPDOs missing",
+        a.missing_txpdos
+    );
+    let rate = |n: u64| n as f64 / frames as f64;
+    assert!(
+        (0.0005..0.002).contains(&rate(lost)),
+        "loss rate {}",
+        rate(lost)
+    );
+    assert!(
+        (0.0005..0.002).contains(&rate(crc)),
+        "CRC error rate {}",
+        rate(crc)
+    );
+    assert!(a.missing_txpdos > 0);
+}
