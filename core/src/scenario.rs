@@ -18,8 +18,10 @@ use crate::control::phase::{
 };
 use crate::control::posture::{PostureController, PostureSettings};
 use crate::estimator::robot::{FilterSettings, RobotFilter};
+use crate::io::bus::serial::SerialDevices;
 use crate::io::bus::{BusSettings, BusStats, Host, RobotBus};
 use crate::io::fts::wrench_from_strain;
+use crate::io::xsens::Orientation;
 use crate::kinematics::{
     JointVector, KinematicsData, Root, center_of_mass, cop_from_wrench, forward_kinematics,
 };
@@ -209,10 +211,10 @@ pub struct LoopSettings {
     /// Route the drives' readings and commands through simulated CAN frames (`None`: read
     /// the sensor models directly).
     pub bus: Option<BusSettings>,
-    /// Current command steps per ampere on the direct path (0: exact). The EPOS takes its set
-    /// point in mA, so the frame path always has 1000; the direct path with 1000 gives
-    /// bit-identical runs to the frame path (tests/tests/buses.rs).
-    pub current_steps_per_a: f64,
+    /// Give the direct path the devices' resolutions: currents in the EPOS's mA, strains in
+    /// the Lorenz amplifiers' counts. The frame path always has them; with this set the two
+    /// paths give bit-identical runs (tests/tests/buses.rs).
+    pub device_units: bool,
 }
 
 impl Default for LoopSettings {
@@ -228,7 +230,7 @@ impl Default for LoopSettings {
             plant: PlantSettings::default(),
             sensors: SensorSettings::default(),
             bus: None,
-            current_steps_per_a: 0.0,
+            device_units: false,
         }
     }
 }
@@ -505,6 +507,8 @@ pub struct FrameIo {
     pub emcy: Vec<(f64, u8, u16)>,
     /// TxPDOs that did not arrive (the last value was used).
     pub missing_txpdos: u64,
+    /// The Lorenz amplifiers and the MTi.
+    pub serial: SerialDevices,
 }
 
 impl FrameIo {
@@ -523,11 +527,12 @@ impl FrameIo {
             queued: Vec::new(),
             emcy: Vec::new(),
             missing_txpdos: 0,
+            serial: SerialDevices::new(),
         })
     }
 
-    /// SYNC and TxPDOs: the encoder readings as the host decodes them.
-    fn read(&mut self, t: f64, reading: &SensorReadings) -> SensorReadings {
+    /// SYNC and TxPDOs, SOSM and MTData: the readings as the host decodes them.
+    fn read(&mut self, t: f64, period_s: f64, reading: &SensorReadings) -> SensorReadings {
         let mut frames = self.bus.sync(t, reading);
         frames.append(&mut self.pending);
         let got = self.host.read(&frames);
@@ -536,6 +541,25 @@ impl FrameIo {
         let mut seen = reading.clone();
         seen.encoder_qc = got.encoder_qc;
         seen.motor_rpm = got.motor_rpm;
+        if let Some(h) = self.serial.cycle(period_s, reading) {
+            seen.fts_strain = h.fts_strain;
+            if let Some(imu) = h.imu {
+                if let Some(Orientation::Euler {
+                    roll_deg,
+                    pitch_deg,
+                    yaw_deg,
+                }) = imu.orientation
+                {
+                    seen.imu_euler_deg = [roll_deg, pitch_deg, yaw_deg].map(f64::from);
+                }
+                if let Some(g) = imu.gyr {
+                    seen.imu_rate = DVec3::from_array(g.map(f64::from));
+                }
+                if let Some(a) = imu.acc {
+                    seen.imu_specific_force = DVec3::from_array(a.map(f64::from));
+                }
+            }
+        }
         seen
     }
 
@@ -572,10 +596,6 @@ impl ClosedLoop {
         .validate()
         .map_err(setup)?;
         let rate = settings.control_rate_hz;
-        let steps = settings.current_steps_per_a;
-        if !(steps.is_finite() && steps >= 0.0) {
-            return Err(setup(format!("current steps per A {steps} must be >= 0")));
-        }
         if !(10.0..=2000.0).contains(&rate) {
             return Err(setup(format!(
                 "control rate {rate} Hz must be in 10..=2000"
@@ -748,14 +768,16 @@ impl ClosedLoop {
         let dt = 1.0 / rate;
         let t = self.time_s();
         let reading = self.sensors.read(&self.plant, &self.state, &self.out);
-        // Through frames the encoders are what the TxPDOs carried.
+        // Through frames the encoders are what the TxPDOs carried, the strains what the
+        // SOSM streams did.
         let seen = match &mut self.io {
-            Some(io) => io.read(t, &reading),
+            Some(io) => io.read(t, dt, &reading),
+            None if self.settings.device_units => in_device_units(&reading),
             None => reading.clone(),
         };
         let (motor_angle, motor_rate) = encoders(&self.model, &seen);
         // Phase from the foot forces the FTS measure.
-        let wrenches = self.wrenches(&reading);
+        let wrenches = self.wrenches(&seen);
         // Before the first plant step there are no contact forces to read: keep the initial
         // phase (double support).
         let phase = if self.tick == 0 {
@@ -849,7 +871,8 @@ impl ClosedLoop {
         let commanded: JointVector = to_joints(&current);
         let full = match &mut self.io {
             Some(io) => io.deliver(&commanded, &reading, &self.state.q),
-            None => quantised(commanded, self.settings.current_steps_per_a),
+            None if self.settings.device_units => milliamperes(commanded),
+            None => commanded,
         };
         for _ in 0..self.substeps {
             self.out = self.plant.step(&mut self.state, &full);
@@ -1274,12 +1297,27 @@ impl Report {
     }
 }
 
-/// `current` rounded to `steps` per ampere (unchanged for 0), as the EPOS rounds to mA.
-fn quantised(mut current: JointVector, steps: f64) -> JointVector {
-    if steps > 0.0 {
-        for i in &mut current {
-            *i = libm::round(*i * steps) / steps;
-        }
+/// The readings as the devices' frames carry them: strains in amplifier counts (encoders and
+/// speeds are integers already).
+fn in_device_units(r: &SensorReadings) -> SensorReadings {
+    use crate::io::bus::serial::UM_M_PER_COUNT;
+    let mut seen = r.clone();
+    for v in seen.fts_strain.iter_mut().flatten() {
+        let c = libm::round(*v / UM_M_PER_COUNT);
+        let c = if c.is_finite() {
+            c.clamp(f64::from(i16::MIN), f64::from(i16::MAX))
+        } else {
+            0.0
+        };
+        *v = c * UM_M_PER_COUNT;
+    }
+    seen
+}
+
+/// `current` rounded to mA, as the EPOS takes it.
+fn milliamperes(mut current: JointVector) -> JointVector {
+    for i in &mut current {
+        *i = libm::round(*i * 1000.0) / 1000.0;
     }
     current
 }

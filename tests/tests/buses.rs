@@ -27,26 +27,28 @@ fn run(name: &str, seconds: f64, bus: Option<BusSettings>) -> (ClosedLoop, Repor
 const TRACKING_TOLERANCE_DEG: f64 = 0.5;
 const MARGIN_TOLERANCE_M: f64 = 0.01;
 
-/// The soft gear (K_g / 10) walks only with finer than mA commands: with the EPOS's mA it falls
-/// at about 22 s for 5 of 6 sensor seeds, direct or through frames (docs/buses.md).
+/// The soft gear (K_g / 10) is marginal: whether it completes 30 s or falls at about 22 s
+/// depends on the devices' resolutions and the sensor seed (with exact strains and mA currents
+/// it fell for 5 of 6 seeds; docs/buses.md). Its outcome is reported, not compared.
 const MARGINAL: &str = "gear-stiff-div10";
 
 #[test]
-fn the_frame_path_is_exact_up_to_the_drives_milliampere() {
-    // Direct with currents rounded to mA and through frames: bit for bit the same run.
+fn the_frame_path_is_exact_up_to_the_devices_units() {
+    // Direct with the devices' units (mA, amplifier counts) and through frames: bit for bit
+    // the same run.
     std::thread::scope(|scope| {
         for chunk in SCENARIOS.chunks(4) {
             scope.spawn(move || {
                 for spec in chunk {
                     let model = RobotModel::thesis();
                     let mut direct = LoopSettings {
-                        current_steps_per_a: 1000.0,
+                        device_units: true,
                         ..Default::default()
                     };
                     let mut a = ClosedLoop::new(&model, spec, &direct).unwrap();
                     a.run(10.0, &mut |_| {});
                     direct.bus = Some(BusSettings::default());
-                    direct.current_steps_per_a = 0.0;
+                    direct.device_units = false;
                     let mut b = ClosedLoop::new(&model, spec, &direct).unwrap();
                     b.run(10.0, &mut |_| {});
                     assert_eq!(
@@ -108,7 +110,6 @@ fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
             assert!((b.max_load - m.load).abs() < 1e-12, "{name}: {b:?}");
         }
         if name == MARGINAL {
-            assert!(direct.completed, "{name} completes with exact currents");
             continue;
         }
         assert_eq!(direct.completed, frames.completed, "{name}");

@@ -14,6 +14,7 @@
 //! Table 4.5 and decodes the TxPDOs into the encoder readings the estimator uses.
 
 pub mod epos;
+pub mod serial;
 
 pub use epos::{DriveSettings, EposDevice, emcy};
 
