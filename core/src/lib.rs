@@ -48,6 +48,7 @@ pub mod io;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod operator;
 pub mod plant;
 pub mod scenario;
 pub mod scene;

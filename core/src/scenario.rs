@@ -516,10 +516,12 @@ impl FrameIo {
         let mut bus = RobotBus::new(model, rate_hz, settings)?;
         let mut host = Host::new(model);
         // Power-up: the operator program's start-up before the first control cycle.
-        let zero = SensorReadings::default();
-        bus.sync(0.0, &zero);
-        let start = host.startup();
-        bus.deliver(&start, &zero, &[0.0; NUM_JOINTS]);
+        if settings.auto_start {
+            let zero = SensorReadings::default();
+            bus.sync(0.0, &zero);
+            let start = host.startup();
+            bus.deliver(&start, &zero, &[0.0; NUM_JOINTS]);
+        }
         Ok(Self {
             bus,
             host,
@@ -561,6 +563,11 @@ impl FrameIo {
             }
         }
         seen
+    }
+
+    /// The host's last decoded drive readings.
+    pub fn bus_host_latest(&self) -> &crate::io::bus::HostReadings {
+        self.host.latest()
     }
 
     /// RxPDOs (and queued operator frames) out; the currents the drives deliver back.
@@ -1069,6 +1076,32 @@ impl ClosedLoop {
             ));
         }
         s
+    }
+
+    /// One cycle of the buses while the robot hangs in its harness before the order to go
+    /// (Section 4.4's wait mode): the drives answer the SYNC with the held plant's readings and
+    /// act on `frames`; the plant does not move and the loop's time does not advance. Returns
+    /// the SDO answers and EMCYs of the cycle; `None` without a frame path.
+    pub fn harness_cycle(
+        &mut self,
+        time_s: f64,
+        frames: &[crate::io::can::CanFrame],
+    ) -> Option<crate::io::bus::HostReadings> {
+        let io = self.io.as_deref_mut()?;
+        let reading = self.sensors.read(&self.plant, &self.state, &self.out);
+        let period = 1.0 / self.settings.control_rate_hz;
+        let _ = io.read(time_s, period, &reading);
+        let mut all = core::mem::take(&mut io.queued);
+        all.extend_from_slice(frames);
+        let (_, answers) = io.bus.deliver(&all, &reading, &self.state.q);
+        let mut got = io.host.read(&answers).clone();
+        got.emcy = io
+            .emcy
+            .iter()
+            .filter(|(t, _, _)| *t == time_s)
+            .map(|(_, n, c)| (*n, *c))
+            .collect();
+        Some(got)
     }
 
     /// The frame path, when the loop runs through frames.

@@ -68,6 +68,14 @@ pub struct BusSettings {
     pub drive: DriveSettings,
     /// Fault injection.
     pub faults: FaultSettings,
+    /// The host starts the drives before the first cycle (a scenario run); `false` leaves
+    /// them switched off for the operator's commands (Section 4.4).
+    #[serde(default = "yes")]
+    pub auto_start: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 impl Default for BusSettings {
@@ -76,6 +84,7 @@ impl Default for BusSettings {
             txpdos: 1,
             drive: DriveSettings::default(),
             faults: FaultSettings::default(),
+            auto_start: true,
         }
     }
 }
@@ -630,30 +639,43 @@ impl Host {
     /// The current RxPDOs (Table 4.5) for `current_a` per motor of each joint [A], rounded to
     /// the EPOS's mA.
     pub fn current_commands(&self, current_a: &[f64; NUM_JOINTS]) -> Frames {
-        canopen::command_pdos(CommandKind::Current)
+        Self::commands(CommandKind::Current, |node| {
+            let i = self.map.axis(node).map_or(0.0, |a| current_a[a.joint]);
+            let ma = libm::round(i * 1000.0);
+            if ma.is_finite() {
+                ma.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i32
+            } else {
+                0
+            }
+        })
+    }
+
+    /// The RxPDOs of `kind` (Tables 4.3-4.5) with the device-unit set point `raw(node)` of
+    /// every node.
+    pub fn commands(kind: CommandKind, raw: impl Fn(u8) -> i32) -> Frames {
+        canopen::command_pdos(kind)
             .filter_map(|(cob_id, nodes)| {
-                let mut raw = [0; 4];
+                let mut values = [0; 4];
                 let mut ids = [0; 4];
                 for (k, node) in nodes.iter().enumerate() {
-                    let i = self.map.axis(*node).map_or(0.0, |a| current_a[a.joint]);
-                    let ma = libm::round(i * 1000.0);
-                    raw[k] = if ma.is_finite() {
-                        ma.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i32
-                    } else {
-                        0
-                    };
+                    values[k] = raw(*node);
                     ids[k] = *node;
                 }
                 canopen::encode(&CanMessage::Command(canopen::Command {
-                    kind: CommandKind::Current,
+                    kind,
                     cob_id,
                     count: nodes.len() as u8,
                     nodes: ids,
-                    raw,
+                    raw: values,
                 }))
                 .ok()
             })
             .collect()
+    }
+
+    /// The last readings decoded.
+    pub fn latest(&self) -> &HostReadings {
+        &self.last
     }
 
     /// Decodes one cycle's frames; a joint whose TxPDO 1 did not arrive keeps its last value.

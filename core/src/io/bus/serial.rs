@@ -60,6 +60,10 @@ pub struct SerialDevices {
     imu_latest: Option<MtData>,
     /// Bytes sent per line in the last cycle (0-5 FTS, 6 the IMU).
     pub cycle_bytes: [usize; FTS_LINES + 1],
+    /// The amplifiers stream (the operator starts and stops them).
+    pub fts_streaming: bool,
+    /// The MTi is in measurement mode.
+    pub imu_measuring: bool,
     capture: Option<[Vec<u8>; FTS_LINES + 1]>,
 }
 
@@ -92,6 +96,8 @@ impl SerialDevices {
             imu_counter: 0,
             imu_latest: None,
             cycle_bytes: [0; FTS_LINES + 1],
+            fts_streaming: true,
+            imu_measuring: true,
             capture: None,
         }
     }
@@ -106,6 +112,11 @@ impl SerialDevices {
         self.capture.as_ref()
     }
 
+    /// The host's MTData decoder counters.
+    pub fn imu_stats(&self) -> crate::io::xsens::MtStats {
+        self.imu.stats()
+    }
+
     /// The host's decoder counters of FTS line `k`.
     pub fn fts_stats(&self, k: usize) -> Option<crate::io::lorenz::LorenzStats> {
         self.decoders.get(k).map(LorenzDecoder::stats)
@@ -118,6 +129,7 @@ impl SerialDevices {
         self.owed += period_s * SOSM_RATE_HZ;
         let packets = libm::floor(self.owed + 1e-9) as usize;
         self.owed -= packets as f64;
+        let packets = if self.fts_streaming { packets } else { 0 };
         for k in 0..FTS_LINES {
             let (foot, ch) = line_channels(k);
             let count = |c: usize| {
@@ -146,7 +158,9 @@ impl SerialDevices {
         let mut imu = Vec::new();
         while self.imu_owed >= 1.0 - 1e-9 {
             self.imu_owed -= 1.0;
-            imu.extend(self.imu_frame(r));
+            if self.imu_measuring {
+                imu.extend(self.imu_frame(r));
+            }
         }
         self.receive_imu(&imu);
         let strain = self.host_strain()?;
