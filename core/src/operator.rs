@@ -341,7 +341,15 @@ impl Operator {
                 io.queued.extend_from_slice(frames);
             }
             self.run.step();
-            return Default::default();
+            let sdo = self
+                .run
+                .frame_io()
+                .map(|io| io.pending_sdo())
+                .unwrap_or_default();
+            return crate::io::bus::HostReadings {
+                sdo,
+                ..Default::default()
+            };
         }
         self.run.harness_cycle(t, frames).unwrap_or_default()
     }

@@ -509,6 +509,8 @@ pub struct FrameIo {
     pub missing_txpdos: u64,
     /// The Lorenz amplifiers and the MTi.
     pub serial: SerialDevices,
+    /// The readings the controller used, per cycle, when recording (`aaubot capture`).
+    inputs: Option<Vec<SensorReadings>>,
 }
 
 impl FrameIo {
@@ -530,6 +532,7 @@ impl FrameIo {
             emcy: Vec::new(),
             missing_txpdos: 0,
             serial: SerialDevices::new(),
+            inputs: None,
         })
     }
 
@@ -562,7 +565,38 @@ impl FrameIo {
                 }
             }
         }
+        if let Some(rows) = &mut self.inputs {
+            let mut row = seen.clone();
+            row.time_s = t;
+            rows.push(row);
+        }
         seen
+    }
+
+    /// The SDO answers of the last cycle (they reach the host with the next SYNC).
+    pub fn pending_sdo(&self) -> Vec<(u8, crate::io::canopen::Sdo)> {
+        use crate::io::canopen::{CanMessage, decode};
+        self.pending
+            .iter()
+            .filter_map(|f| match decode(f) {
+                Ok(CanMessage::Sdo {
+                    node,
+                    request: false,
+                    sdo,
+                }) => Some((node, sdo)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Starts (or stops) recording the readings the controller uses.
+    pub fn record_inputs(&mut self, on: bool) {
+        self.inputs = on.then(Vec::new);
+    }
+
+    /// The readings recorded, one per control cycle (time = the cycle's SYNC).
+    pub fn recorded_inputs(&self) -> &[SensorReadings] {
+        self.inputs.as_deref().unwrap_or(&[])
     }
 
     /// The host's last decoded drive readings.

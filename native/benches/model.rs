@@ -76,7 +76,12 @@ fn control(c: &mut Criterion) {
     g.bench_function("ideal_30s", |b| {
         b.iter(|| black_box(aaubot_native::bench::scenario_ideal_s()))
     });
+    g.bench_function("ideal_30s_through_frames", |b| {
+        b.iter(|| black_box(aaubot_native::bench::scenario_frames_s()))
+    });
     g.finish();
+    let mut bc = aaubot_native::bench::BusCycle::new();
+    c.bench_function("bus_cycle_250hz", |b| b.iter(|| black_box(bc.run())));
 }
 
 criterion_group!(

@@ -455,14 +455,84 @@ impl Default for ControlStep {
 
 /// Wall time of the ideal scenario's whole gait cycle (30 s) [s].
 pub fn scenario_ideal_s() -> f64 {
+    scenario_wall_s(&Default::default())
+}
+
+/// Wall time of the ideal scenario's 30 s cycle with its sensors and commands routed through
+/// the simulated buses [s].
+pub fn scenario_frames_s() -> f64 {
+    scenario_wall_s(&aaubot_core::scenario::LoopSettings {
+        bus: Some(Default::default()),
+        ..Default::default()
+    })
+}
+
+fn scenario_wall_s(settings: &aaubot_core::scenario::LoopSettings) -> f64 {
     let model = RobotModel::thesis();
     let spec = aaubot_core::scenario::scenario("ideal").expect("the ideal scenario exists");
     let started = Instant::now();
-    let mut run = aaubot_core::scenario::ClosedLoop::new(&model, spec, &Default::default())
+    let mut run = aaubot_core::scenario::ClosedLoop::new(&model, spec, settings)
         .expect("the ideal scenario sets up");
     run.run(30.0, &mut |_| {});
     black_box(run.time_s());
     started.elapsed().as_secs_f64()
+}
+
+/// One 250 Hz cycle of the bus layer: SYNC and 23 TxPDOs, the host decoding them, six SOSM
+/// lines and the IMU, the current RxPDOs encoded and delivered to the drives.
+pub struct BusCycle {
+    bus: aaubot_core::io::bus::RobotBus,
+    host: aaubot_core::io::bus::Host,
+    serial: aaubot_core::io::bus::serial::SerialDevices,
+    reading: aaubot_core::plant::sensors::SensorReadings,
+    q: [f64; aaubot_core::model::NUM_JOINTS],
+    current: [f64; aaubot_core::model::NUM_JOINTS],
+    t: f64,
+}
+
+impl Default for BusCycle {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl BusCycle {
+    /// Started drives and the readings of the robot standing.
+    pub fn new() -> Self {
+        use aaubot_core::io::bus::{Host, RobotBus, serial::SerialDevices};
+        use aaubot_core::model::NUM_JOINTS;
+        use aaubot_core::plant::{Plant, PlantSettings, sensors::Sensors};
+        let model = RobotModel::thesis();
+        let plant = Plant::new(&model, PlantSettings::default()).expect("the plant");
+        let state = plant.standing(&[0.0; NUM_JOINTS]);
+        let mut sensors = Sensors::new(&plant, Default::default());
+        let reading = sensors.read(&plant, &state, &Default::default());
+        let mut bus = RobotBus::new(&model, 250.0, Default::default()).expect("the buses");
+        let mut host = Host::new(&model);
+        bus.sync(0.0, &reading);
+        let start = host.startup();
+        bus.deliver(&start, &reading, &state.q);
+        Self {
+            bus,
+            host,
+            serial: SerialDevices::new(),
+            reading,
+            q: state.q,
+            current: core::array::from_fn(|j| 0.1 * j as f64 - 0.9),
+            t: 0.0,
+        }
+    }
+
+    /// One cycle.
+    pub fn run(&mut self) -> f64 {
+        self.t += 0.004;
+        let frames = self.bus.sync(self.t, &self.reading);
+        let got = self.host.read(&frames).encoder_qc[4];
+        let serial = self.serial.cycle(0.004, &self.reading);
+        let commands = self.host.current_commands(&self.current);
+        let (applied, _) = self.bus.deliver(&commands, &self.reading, &self.q);
+        applied[4] + f64::from(got) + serial.map_or(0.0, |s| s.fts_strain[0][0])
+    }
 }
 
 /// Median time per call of `f` in microseconds: batches of calls for about `budget` in all.
@@ -557,6 +627,15 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
     ));
     let _ = writeln!(progress, "bench: scenario_ideal_s ...");
     out.push(("scenario_ideal_s", scenario_ideal_s()));
+    let _ = writeln!(progress, "bench: bus_cycle_us, scenario_frames_s ...");
+    let mut bc = BusCycle::new();
+    out.push((
+        "bus_cycle_us",
+        median_us(budget, |_| {
+            black_box(bc.run());
+        }),
+    ));
+    out.push(("scenario_frames_s", scenario_frames_s()));
     let _ = writeln!(progress, "bench: sosm_decode_mb_s ...");
     let sosm = SosmDecode::new();
     let us = median_us(budget, |_| {

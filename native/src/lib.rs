@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod buses;
 pub mod busload;
 pub mod codecs;
 pub mod export;
@@ -498,7 +499,129 @@ const RUN_OPTS: &[OptSpec] = &[
         help: "JSON gait parameters",
     },
     PARAMS,
+    FRAME_OPTS[0],
+    FRAME_OPTS[1],
+    FRAME_OPTS[2],
+    FRAME_OPTS[3],
+    FRAME_OPTS[4],
+    FRAME_OPTS[5],
 ];
+/// Options that route a closed loop through the simulated buses (`run`, `capture`,
+/// `operator`).
+const FRAME_OPTS: [OptSpec; 6] = [
+    OptSpec {
+        name: "frames",
+        short: None,
+        takes_value: false,
+        help: "route sensors and commands through simulated CAN and serial frames",
+    },
+    OptSpec {
+        name: "txpdos",
+        short: None,
+        takes_value: true,
+        help: "TxPDOs per EPOS and SYNC (1-3, default 1)",
+    },
+    OptSpec {
+        name: "frame-loss",
+        short: None,
+        takes_value: true,
+        help: "probability that a CAN frame is lost (default 0)",
+    },
+    OptSpec {
+        name: "corruption",
+        short: None,
+        takes_value: true,
+        help: "probability that a CAN frame is corrupted (CRC error; default 0)",
+    },
+    OptSpec {
+        name: "fault-seed",
+        short: None,
+        takes_value: true,
+        help: "seed of the frame faults (default 1)",
+    },
+    OptSpec {
+        name: "drive-fault",
+        short: None,
+        takes_value: true,
+        help: "NODE:T, an over-current fault of EPOS NODE at T seconds",
+    },
+];
+
+/// The bus settings of the [`FRAME_OPTS`].
+fn bus_settings(a: &args::Args) -> Result<aaubot_core::io::bus::BusSettings, CliError> {
+    let mut b = aaubot_core::io::bus::BusSettings {
+        txpdos: number(a, "txpdos", 1.0, 1.0, 3.0)? as u8,
+        ..Default::default()
+    };
+    b.faults.frame_loss = number(a, "frame-loss", 0.0, 0.0, 1.0)?;
+    b.faults.corruption = number(a, "corruption", 0.0, 0.0, 1.0)?;
+    b.faults.seed = number(a, "fault-seed", 1.0, 0.0, 1e15)? as u64;
+    if let Some(f) = a.value("drive-fault") {
+        let parsed = f
+            .split_once(':')
+            .and_then(|(n, t)| Some((n.parse::<u8>().ok()?, t.parse::<f64>().ok()?)))
+            .filter(|(_, t)| t.is_finite() && *t >= 0.0);
+        b.faults.drive_fault = Some(parsed.ok_or_else(|| {
+            CliError::Usage(format!(
+                "--drive-fault {f:?}: give NODE:SECONDS, e.g. 9:1.5"
+            ))
+        })?);
+    }
+    Ok(b)
+}
+
+const CAPTURE_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "scenario name (default ideal)",
+    },
+    OptSpec {
+        name: "seconds",
+        short: None,
+        takes_value: true,
+        help: "simulated time (default 2)",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "control rate in Hz (default 250)",
+    },
+    OptSpec {
+        name: "out",
+        short: Some("o"),
+        takes_value: true,
+        help: "folder for the capture",
+    },
+    FRAME_OPTS[1],
+    FRAME_OPTS[2],
+    FRAME_OPTS[3],
+    FRAME_OPTS[4],
+    FRAME_OPTS[5],
+];
+
+const OPERATOR_OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "scenario name (default ideal)",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "control rate in Hz (default 250)",
+    },
+    FRAME_OPTS[1],
+    FRAME_OPTS[2],
+    FRAME_OPTS[3],
+    FRAME_OPTS[4],
+    FRAME_OPTS[5],
+];
+
 const BUSLOAD_OPTS: &[OptSpec] = &[
     OptSpec {
         name: "rate",
@@ -561,6 +684,12 @@ pub fn help_text() -> String {
      \x20 decode   can|fts|imu [FILE]              device frames to JSON (EPOS/CANopen, Lorenz, Xsens)\n\
      \x20 encode   can|fts|imu ...                 device frames from JSON\n\
      \x20 fts-calibration [--json]               the calibration of Appendix A on simulated loads\n\
+     \x20 run      [--scenario NAME] [--seconds S] [--rate HZ] [--frames] [--json FILE|-] [--csv FILE] [--plots DIR] [--hash]\n\
+     \x20                                         the closed-loop scenarios of Chapter 9 (--list names them)\n\
+     \x20 busload  [--rate HZ] [--txpdos N] [--mode M] [--json]  worst-case CAN load per bus beside Table B.1\n\
+     \x20 capture  --scenario NAME --seconds S --out DIR  a frame-routed run's bus traffic (candump, raw serial)\n\
+     \x20 operator [--scenario NAME] COMMAND [ARGS] [, COMMAND ...]  the operator program of Section 4.4\n\
+     \x20 estimate-friction [--json]             Appendix C's friction estimation\n\
      \x20 bench    [--json] [--seconds S]         median time per call of the key loops\n\
      \x20 help                                    this text\n\n\
      Units are SI (m, kg, rad). Joint numbers and names follow the thesis (Table 7.2).\n"
@@ -585,6 +714,8 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         "sim" => cmd_sim(rest, out, err),
         "run" => cmd_run(rest, out, err),
         "busload" => cmd_busload(rest, out),
+        "capture" => cmd_capture(rest, out, err),
+        "operator" => cmd_operator(rest, out, err),
         "estimate-friction" => cmd_estimate_friction(rest, out),
         "scene" => cmd_scene(rest, out),
         "render" => cmd_render(rest, out, err),
@@ -1436,6 +1567,18 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
     };
     settings.gait = load_gait(a.value("gait"))?;
     settings.sensors.seed = number(&a, "seed", 1.0, 1.0, 1e15)? as u64;
+    let frame_options = [
+        "txpdos",
+        "frame-loss",
+        "corruption",
+        "fault-seed",
+        "drive-fault",
+    ];
+    if a.has("frames") {
+        settings.bus = Some(bus_settings(&a)?);
+    } else if let Some(o) = frame_options.iter().find(|o| a.value(o).is_some()) {
+        return Err(CliError::Usage(format!("--{o} needs --frames")));
+    }
     let (run, report) =
         run::run_scenario(&model, spec, &settings, seconds, err).map_err(CliError::Failed)?;
     if let Some(path) = a.value("csv") {
@@ -1457,6 +1600,9 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
     }
     if a.value("json") != Some("-") {
         write!(out, "{}", run::summary(&report)).map_err(io)?;
+        if let Some(b) = &report.bus {
+            write!(out, "{}", buses::bus_summary(b)).map_err(io)?;
+        }
     }
     if a.has("hash") {
         writeln!(
@@ -1466,6 +1612,88 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
         )
         .map_err(io)?;
     }
+    Ok(())
+}
+
+fn scenario_arg(a: &args::Args) -> Result<&'static aaubot_core::scenario::ScenarioSpec, CliError> {
+    let name = a.value("scenario").unwrap_or("ideal");
+    aaubot_core::scenario::scenario(name)
+        .ok_or_else(|| CliError::Usage(format!("unknown scenario {name:?}\n{}", run::list_text())))
+}
+
+fn cmd_capture(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("capture", argv, CAPTURE_OPTS).map_err(CliError::Usage)?;
+    no_positionals("capture", &a, CAPTURE_OPTS)?;
+    let spec = scenario_arg(&a)?;
+    let dir = a.value("out").ok_or_else(|| {
+        CliError::Usage(format!(
+            "`aaubot capture` needs --out DIR\n{}",
+            usage(CAPTURE_OPTS)
+        ))
+    })?;
+    let seconds = number(&a, "seconds", 2.0, 0.0, 600.0)?;
+    let settings = aaubot_core::scenario::LoopSettings {
+        control_rate_hz: number(&a, "rate", 250.0, 10.0, 2000.0)?,
+        bus: Some(bus_settings(&a)?),
+        ..Default::default()
+    };
+    let model = aaubot_core::model::RobotModel::thesis();
+    let _ = writeln!(err, "capture {}: {seconds} s through frames ...", spec.name);
+    let (run, files) = buses::capture(&model, spec, &settings, seconds, std::path::Path::new(dir))
+        .map_err(CliError::Failed)?;
+    let report = run.report(0.0);
+    writeln!(
+        out,
+        "capture of {} ({:.2} s) in {dir}: {}",
+        spec.name,
+        run.time_s(),
+        files.join(", ")
+    )
+    .map_err(io)?;
+    if let Some(b) = &report.bus {
+        write!(out, "{}", buses::bus_summary(b)).map_err(io)?;
+    }
+    writeln!(
+        out,
+        "decode with `aaubot decode can {dir}/can1.log`, `aaubot decode fts --sosm {dir}/fts1.sosm`, `aaubot decode imu {dir}/imu.mt`"
+    )
+    .map_err(io)
+}
+
+fn cmd_operator(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse("operator", argv, OPERATOR_OPTS).map_err(CliError::Usage)?;
+    if a.positional.is_empty() {
+        return Err(CliError::Usage(format!(
+            "`aaubot operator` needs commands separated by `,` (`wait SECONDS` runs the session): {}\n{}",
+            aaubot_core::operator::Command::NAMES.join(", "),
+            usage(OPERATOR_OPTS)
+        )));
+    }
+    let spec = scenario_arg(&a)?;
+    let settings = aaubot_core::scenario::LoopSettings {
+        control_rate_hz: number(&a, "rate", 250.0, 10.0, 2000.0)?,
+        bus: Some(bus_settings(&a)?),
+        ..Default::default()
+    };
+    // Commas may stick to the words (`start-motors, go`).
+    let mut script = Vec::new();
+    for p in &a.positional {
+        let word = p.trim_end_matches(',');
+        if !word.is_empty() {
+            script.push(word.to_string());
+        }
+        if p.ends_with(',') {
+            script.push(",".to_string());
+        }
+    }
+    let model = aaubot_core::model::RobotModel::thesis();
+    let op = buses::operator(&model, spec, &settings, &script, out).map_err(CliError::Failed)?;
+    let _ = writeln!(
+        err,
+        "operator: stage {:?} at t = {:.2} s",
+        op.stage(),
+        op.run().time_s()
+    );
     Ok(())
 }
 

@@ -239,3 +239,89 @@ fn seeded_frame_faults_are_counted_and_reproducible() {
     );
     assert!(a.missing_txpdos > 0);
 }
+
+#[test]
+fn a_capture_decodes_back_to_exactly_what_the_controller_used() {
+    use aaubot_core::io::bus::serial::{UM_M_PER_COUNT, line_channels};
+    use aaubot_core::io::can::parse_candump;
+    use aaubot_core::io::canopen::{EposMap, Feedback, decode};
+    use aaubot_core::io::lorenz::{LorenzDecoder, LorenzEvent};
+    let dir = std::env::temp_dir().join(format!("aaubot-capture-{}", std::process::id()));
+    let model = RobotModel::thesis();
+    let (run, files) = aaubot_native::buses::capture(
+        &model,
+        scenario("ideal").unwrap(),
+        &LoopSettings::default(),
+        1.0,
+        &dir,
+    )
+    .unwrap();
+    for f in &files {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let used = run.frame_io().unwrap().recorded_inputs();
+    assert_eq!(used.len(), 250, "one row per control cycle");
+    // CAN: every TxPDO 1 of a first drive, by SYNC time, against the encoder values used.
+    let map = EposMap::new(&model);
+    let mut checked = 0;
+    for b in 1..=5 {
+        let log = std::fs::read_to_string(dir.join(format!("can{b}.log"))).unwrap();
+        for line in log.lines() {
+            let l = parse_candump(line).unwrap();
+            assert_eq!(l.interface, format!("can{b}"));
+            if let Ok(CanMessage::Feedback(Feedback {
+                node,
+                pdo: 1,
+                position_qc: Some(qc),
+                velocity_rpm: Some(rpm),
+                ..
+            })) = decode(&l.frame)
+            {
+                let a = map.axis(node).unwrap();
+                if a.second_motor {
+                    continue;
+                }
+                let k = (l.time_s * 250.0).round() as usize;
+                assert_eq!(
+                    (qc, rpm),
+                    (used[k].encoder_qc[a.joint], used[k].motor_rpm[a.joint]),
+                    "node {node} at {}",
+                    l.time_s
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(
+        checked,
+        17 * 250,
+        "every actuated joint's TxPDO in every cycle"
+    );
+    // SOSM: five packets a cycle; the last of each five is the strain used.
+    for k in 0..6 {
+        let bytes = std::fs::read(dir.join(format!("fts{}.sosm", k + 1))).unwrap();
+        let mut packets = Vec::new();
+        LorenzDecoder::streaming(2).feed(&bytes, |e| {
+            if let LorenzEvent::Sosm(p) = e {
+                packets.push(p);
+            }
+        });
+        assert_eq!(packets.len(), 5 * 250, "line {k}");
+        let (foot, ch) = line_channels(k);
+        for (c, row) in used.iter().enumerate() {
+            let p = packets[5 * c + 4];
+            let got = [
+                f64::from(p.a) * UM_M_PER_COUNT,
+                f64::from(p.b.unwrap()) * UM_M_PER_COUNT,
+            ];
+            assert_eq!(
+                got,
+                [row.fts_strain[foot][ch[0]], row.fts_strain[foot][ch[1]]],
+                "line {k} cycle {c}"
+            );
+        }
+    }
+    let csv = std::fs::read_to_string(dir.join("inputs.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 251);
+    let _ = std::fs::remove_dir_all(&dir);
+}

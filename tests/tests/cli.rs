@@ -565,3 +565,82 @@ fn estimate_friction_recovers_the_plants_values() {
     assert!(nrms > 0.0 && nrms < 0.3, "{nrms}");
     assert_eq!(v["joint"], "j08_left_hip_yaw");
 }
+
+#[test]
+fn the_bus_commands_run_and_refuse_clearly() {
+    // run --frames reports the buses and an injected fault by name.
+    let (code, out, err) = aaubot(&[
+        "run",
+        "--seconds",
+        "1",
+        "--frames",
+        "--drive-fault",
+        "9:0.5",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.contains("bus 5:") && out.contains("node 9: 0x2310 over current"),
+        "{out}"
+    );
+    for (args, says) in [
+        (vec!["run", "--txpdos", "2"], "--txpdos needs --frames"),
+        (
+            vec!["run", "--frames", "--drive-fault", "nine"],
+            "NODE:SECONDS",
+        ),
+        (vec!["run", "--frames", "--frame-loss", "2"], "--frame-loss"),
+        (vec!["capture", "--seconds", "1"], "--out"),
+        (vec!["operator"], "start-motors"),
+        (vec!["operator", "fly"], "unknown operator command"),
+    ] {
+        let (code, _, err) = aaubot(&args);
+        assert!(code != 0 && err.contains(says), "{args:?}: {code} {err}");
+    }
+    // The operator program: in order it goes, out of order it is refused (exit 1).
+    let (code, out, err) = aaubot(&[
+        "operator",
+        "setup-mode",
+        "current,",
+        "start-motors,",
+        "start-fts-streaming,",
+        "go,",
+        "wait",
+        "0.2,",
+        "quick-stop-all",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 6);
+    assert_eq!(lines[3]["stage"], "running");
+    assert_eq!(lines[5]["stage"], "stopped");
+    let (code, out, err) = aaubot(&["operator", "go"]);
+    assert_eq!(code, 1);
+    assert!(
+        err.contains("go refused") && out.contains("\"ok\":false"),
+        "{out} {err}"
+    );
+    // A capture writes the logs `aaubot decode` reads back.
+    let dir = scratch_dir("capture");
+    let (code, out, err) = aaubot(&[
+        "capture",
+        "--seconds",
+        "0.1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("can1.log"), "{out}");
+    let log = dir.join("can3.log");
+    let (code, out, err) = aaubot(&["decode", "can", log.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.lines().count() > 100
+            && out.contains("\"kind\":\"txpdo1\"")
+            && out.contains("\"kind\":\"sync\""),
+        "{}",
+        &out[..out.len().min(400)]
+    );
+}
