@@ -8,9 +8,12 @@
 //! as Senstools does; tau_s is fixed at the thesis's 1 Nm (Appendix C sets it by hand). The
 //! estimates are given on the joint side (mu ηG^2, tau_c ηG), where Appendix C quotes them.
 //!
-//! The drive's EPOS (current mode, TxPDO speed) is not simulated yet (Buses issue): the
-//! current is applied and the speed read through the plant's sensor model directly.
+//! The hip yaw's drive is the simulated EPOS on its CAN bus (`io::bus`): the current goes to it
+//! as an RxPDO set point (so in whole mA) and the speed comes back in its TxPDO 1 after each
+//! SYNC, as on the robot. The other joints are held by the plant's hold loop standing in for
+//! their drives' position loops.
 
+use crate::io::bus::{BusSettings, Host, RobotBus};
 use crate::model::RobotModel;
 use crate::plant::sensors::{SensorSettings, Sensors};
 use crate::plant::{Plant, PlantSettings};
@@ -34,6 +37,11 @@ pub struct Experiment {
     pub seconds: f64,
     /// Sample rate of the measurement [Hz].
     pub rate_hz: f64,
+    /// A weak centring added by the host from the joint's encoder [A/rad]: without it the
+    /// ramp's bias walks the joint past its +-30 deg and the drive's limit fault stops the
+    /// experiment (the thesis does not say how it kept the joint in range). The fit uses the
+    /// current actually sent, so the centring does not bias it.
+    pub centring_a_per_rad: f64,
 }
 
 impl Default for Experiment {
@@ -44,6 +52,7 @@ impl Default for Experiment {
             ramp_a: 1.0,
             seconds: 12.0,
             rate_hz: 250.0,
+            centring_a_per_rad: 3.0,
         }
     }
 }
@@ -92,6 +101,9 @@ pub struct FrictionEstimate {
 pub fn estimate_friction(model: &RobotModel, exp: &Experiment) -> Result<FrictionEstimate, String> {
     if !(exp.seconds > 0.5 && exp.rate_hz >= 50.0 && exp.period_s > 0.0) {
         return Err("the experiment needs > 0.5 s, >= 50 Hz and a positive period".into());
+    }
+    if !(exp.centring_a_per_rad.is_finite() && exp.centring_a_per_rad >= 0.0) {
+        return Err("the centring gain must be finite and >= 0".into());
     }
     let Recording {
         time,
@@ -262,6 +274,17 @@ fn run_experiment(model: &RobotModel, exp: &Experiment) -> Result<Recording, Str
     let mut state = plant.standing(&sample.q);
     let mut sensors = Sensors::new(&plant, SensorSettings::default());
     let reference = sample.q;
+    let mut bus = RobotBus::new(model, exp.rate_hz, BusSettings::default())?;
+    let mut host = Host::new(model);
+    let map = crate::io::canopen::EposMap::new(model);
+    let axis = *map
+        .axes()
+        .find(|a| a.joint == JOINT && !a.second_motor)
+        .ok_or("no drive on the left hip yaw")?;
+    let first = sensors.read(&plant, &state, &Default::default());
+    bus.sync(0.0, &first);
+    let start = host.startup();
+    bus.deliver(&start, &first, &state.q);
     let steps = libm::round(1.0 / (exp.rate_hz * plant.settings().dt_s)).max(1.0) as usize;
     let n = libm::round(exp.seconds * exp.rate_hz) as usize;
     let (mut time, mut current, mut measured) = (Vec::new(), Vec::new(), Vec::new());
@@ -270,13 +293,27 @@ fn run_experiment(model: &RobotModel, exp: &Experiment) -> Result<Recording, Str
         let t = k as f64 / exp.rate_hz;
         let reading = sensors.read(&plant, &state, &out);
         time.push(t);
-        measured.push(f64::from(reading.motor_rpm[JOINT]) * core::f64::consts::TAU / 60.0);
-        let i = exp.current(t);
-        current.push(i);
+        let frames = bus.sync(t, &reading);
+        let got = host.read(&frames);
+        let (rpm, qc) = (got.motor_rpm[JOINT], got.encoder_qc[JOINT]);
+        measured.push(f64::from(rpm) * core::f64::consts::TAU / 60.0);
+        let angle = map.joint_angle_rad(&axis, qc);
+        let mut command = [0.0; crate::model::NUM_JOINTS];
+        command[JOINT] = exp.current(t) - exp.centring_a_per_rad * angle;
+        let (applied, _) = bus.deliver(&host.current_commands(&command), &reading, &state.q);
+        current.push(applied[JOINT]);
         let mut currents = plant.hold_currents(&state, &reference, 2.0, 0.01);
-        currents[JOINT] = i;
+        currents[JOINT] = applied[JOINT];
         for _ in 0..steps {
             out = plant.step(&mut state, &currents);
+        }
+        if let Some(d) = bus.drive(axis.node)
+            && let Some(code) = d.error_history().first()
+        {
+            return Err(alloc::format!(
+                "the left hip yaw's drive faulted at t = {t:.2} s: {}",
+                crate::io::canopen::emcy_name(*code)
+            ));
         }
         if let Some(f) = plant.fall(&state) {
             return Err(alloc::format!(
@@ -315,5 +352,21 @@ mod tests {
         assert!(
             e.measured_rad_s.iter().any(|w| *w > 1.0) && e.measured_rad_s.iter().any(|w| *w < -1.0)
         );
+    }
+
+    #[test]
+    fn without_centring_the_joint_hits_its_limit_and_the_drive_says_so() {
+        let model = RobotModel::thesis();
+        let exp = Experiment {
+            centring_a_per_rad: 0.0,
+            ..Default::default()
+        };
+        let e = estimate_friction(&model, &exp).unwrap_err();
+        assert!(e.contains("negative limit"), "{e}");
+        let bad = Experiment {
+            centring_a_per_rad: f64::NAN,
+            ..Default::default()
+        };
+        assert!(estimate_friction(&model, &bad).is_err());
     }
 }
