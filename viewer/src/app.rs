@@ -53,6 +53,8 @@ pub struct Preset {
     /// The plant perturbation of the closed-loop scenarios (`core::scenario::Perturbation`;
     /// choosing a scenario sets its own, this overrides it).
     pub plant: Option<serde_json::Value>,
+    /// Closed-loop scenarios through the simulated CAN and serial frames.
+    pub frames: Option<bool>,
 }
 
 /// The application state.
@@ -95,6 +97,10 @@ pub struct App {
     drafts: std::collections::BTreeMap<String, f64>,
     /// The verdict of a gait slider's value while it is dragged.
     draft_verdict: Option<(String, panels::GaitVerdict)>,
+    /// Closed-loop scenarios run through the simulated CAN and serial frames.
+    frames: bool,
+    /// The operator panel's last answer.
+    operator_reply: String,
     /// Screen rectangle of each parameter's widget in the last frame (for tests).
     rects: std::collections::BTreeMap<String, egui::Rect>,
     /// The table's defaults for the hover texts, and the scenario they are for.
@@ -104,6 +110,7 @@ pub struct App {
     ),
 }
 
+mod operator;
 mod panels;
 pub use panels::GaitVerdict;
 
@@ -165,6 +172,8 @@ impl App {
             drafts: Default::default(),
             draft_verdict: None,
             rects: Default::default(),
+            frames: false,
+            operator_reply: String::new(),
             defaults: Default::default(),
             view: View3d {
                 preset: CameraPreset::Follow,
@@ -319,6 +328,7 @@ impl App {
             model: serde_json::to_value(self.model.params()).ok(),
             control: serde_json::to_value(&self.control).ok(),
             plant: serde_json::to_value(self.plant).ok(),
+            frames: Some(self.frames),
         };
         serde_json::to_string_pretty(&preset).unwrap_or_default()
     }
@@ -398,6 +408,9 @@ impl App {
         self.control_edits.clear();
         self.scenario = scenario;
         self.plant = plant;
+        if let Some(f) = preset.frames {
+            self.frames = f;
+        }
         Ok(())
     }
 
@@ -464,7 +477,7 @@ impl App {
     /// `aaubot run --csv`); `None` outside the closed-loop scenarios.
     pub fn telemetry_csv(&self) -> Option<String> {
         match &self.run {
-            Some(ScenarioRun::Closed(run)) => Some(run.telemetry_csv()),
+            Some(run) => run.closed_loop().map(|r| r.telemetry_csv()),
             _ => None,
         }
     }
@@ -604,7 +617,14 @@ impl App {
         control: &ControlParams,
         plant: &Perturbation,
     ) -> Result<ScenarioRun, String> {
-        ScenarioRun::with_plant(&self.scenario, model, gait, control, Some(plant))
+        ScenarioRun::with_options(
+            &self.scenario,
+            model,
+            gait,
+            control,
+            Some(plant),
+            self.frames,
+        )
     }
 
     fn shortcuts(&mut self, ui: &egui::Ui) {
@@ -758,6 +778,7 @@ impl App {
         ui.collapsing("Gait parameters by name (Table 7.1)", |ui| {
             self.parameter_panel(ui)
         });
+        self.operator_panel(ui);
         self.model_panel(ui);
         self.control_panel(ui);
         self.preset_panel(ui);
@@ -953,7 +974,7 @@ impl App {
                     series(&|s| 1e3 * stability_margin_m(s)),
                 ));
             });
-        if let Some(ScenarioRun::Closed(run)) = &self.run {
+        if let Some(run) = self.run.as_ref().and_then(|r| r.closed_loop()) {
             panels::closed_loop_plots(ui, run, link, &mut self.plot_joint);
         }
     }

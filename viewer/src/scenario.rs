@@ -45,6 +45,13 @@ pub enum ScenarioRun {
     },
     /// The closed loop of a Chapter 9 scenario.
     Closed(Box<ClosedLoop>),
+    /// An operator session (Section 4.4) on a closed-loop scenario's robot, through frames.
+    Operator {
+        /// The session.
+        session: Box<aaubot_core::operator::Operator>,
+        /// Session time [s]: harness cycles before the order to go, the walk after it.
+        time_s: f64,
+    },
     /// The plant holding its joints.
     Stand {
         /// The plant.
@@ -81,6 +88,19 @@ impl ScenarioRun {
         control: &ControlParams,
         plant: Option<&Perturbation>,
     ) -> Result<Self, String> {
+        Self::with_options(name, model, gait, control, plant, false)
+    }
+
+    /// As [`ScenarioRun::with_plant`]; `frames` routes a closed loop through the simulated
+    /// buses.
+    pub fn with_options(
+        name: &str,
+        model: &RobotModel,
+        gait: &GaitParams,
+        control: &ControlParams,
+        plant: Option<&Perturbation>,
+        frames: bool,
+    ) -> Result<Self, String> {
         match name {
             "walk" => {
                 let plan = GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
@@ -104,7 +124,10 @@ impl ScenarioRun {
                 if let Some(p) = plant {
                     spec.perturbation = *p;
                 }
-                let settings = control.loop_settings(gait);
+                let mut settings = control.loop_settings(gait);
+                if frames {
+                    settings.bus = Some(Default::default());
+                }
                 let run = ClosedLoop::new(model, &spec, &settings).map_err(|e| e.to_string())?;
                 Ok(ScenarioRun::Closed(Box::new(run)))
             }
@@ -123,6 +146,11 @@ impl ScenarioRun {
         match self {
             ScenarioRun::Walk { .. } => SCENARIOS[0].1.to_string(),
             ScenarioRun::Stand { .. } => SCENARIOS[1].1.to_string(),
+            ScenarioRun::Operator { session, .. } => format!(
+                "an operator session (Section 4.4) on {}: stage {:?}",
+                session.run().spec().name,
+                session.stage()
+            ),
             ScenarioRun::Closed(run) => format!(
                 "the simulated robot in the closed loop (UKF + computed torque + balance at {:.0} Hz): {}",
                 run.settings().control_rate_hz,
@@ -131,11 +159,21 @@ impl ScenarioRun {
         }
     }
 
+    /// The closed loop behind the run (a scenario's, or an operator session's).
+    pub fn closed_loop(&self) -> Option<&ClosedLoop> {
+        match self {
+            ScenarioRun::Closed(run) => Some(run),
+            ScenarioRun::Operator { session, .. } => Some(session.run()),
+            _ => None,
+        }
+    }
+
     /// Natural length [s]: one gait cycle, or 2 s of standing.
     pub fn default_seconds(&self) -> f64 {
         match self {
             ScenarioRun::Walk { plan, .. } => plan.cycle_s(),
             ScenarioRun::Closed(run) => run.plan().cycle_s(),
+            ScenarioRun::Operator { session, .. } => session.run().plan().cycle_s(),
             ScenarioRun::Stand { .. } => 2.0,
         }
     }
@@ -163,6 +201,19 @@ impl ScenarioRun {
                         return Err(format!("the robot fell: {why}"));
                     }
                 }
+                Scene::from_plant(run.plant(), run.state(), run.outputs())
+                    .map_err(|e| e.to_string())
+            }
+            ScenarioRun::Operator { session, time_s } => {
+                let dt = 1.0 / session.run().settings().control_rate_hz;
+                while *time_s < t - 1e-9 {
+                    session.tick();
+                    *time_s += dt;
+                    if let Some(why) = session.run().fell() {
+                        return Err(format!("the robot fell: {why}"));
+                    }
+                }
+                let run = session.run();
                 Scene::from_plant(run.plant(), run.state(), run.outputs())
                     .map_err(|e| e.to_string())
             }

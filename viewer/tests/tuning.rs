@@ -179,3 +179,48 @@ fn the_tuning_panel_draws_every_entry_and_records_where() {
     h.run_steps(2);
     assert!(h.state().widget_rect("gait.step_length_m").is_some());
 }
+
+#[test]
+fn the_operator_panel_runs_a_session_through_its_buttons() {
+    let mut h = Harness::builder()
+        .with_size(egui::vec2(700.0, 6000.0))
+        .build_ui_state(|ui, app: &mut App| app.ui(ui, 1.0 / 60.0), App::default());
+    h.run_steps(1);
+    h.state_mut().set_param("scenario", "ideal").unwrap();
+    h.run_steps(1);
+    h.get_by_label("Operator and buses (Section 4.4, Appendix B)")
+        .click();
+    h.run_steps(2);
+    // The frames switch reaches the app; the closed loop then reports its buses.
+    h.get_by_label("closed loop through CAN and serial frames")
+        .click();
+    h.run_steps(2);
+    assert_eq!(h.state().get_param("frames").unwrap(), true);
+    h.get_by_label_contains("TxPDOs missing 0");
+    h.get_by_label("Start an operator session").click();
+    h.run_steps(2);
+    // Out of order: the refusal is shown.
+    h.get_by_label("GIVE ORDER TO GO").click();
+    h.run_steps(2);
+    h.get_by_label_contains("go refused");
+    for b in [
+        "set up current mode",
+        "start motors",
+        "start FTS streaming",
+        "GIVE ORDER TO GO",
+    ] {
+        h.get_by_label(b).click();
+        h.run_steps(2);
+    }
+    h.get_by_label("stage Running");
+    h.state_mut().speed = 4.0;
+    h.run_steps(30);
+    let t = h.state().status()["time_s"].as_f64().unwrap();
+    assert!(t > 0.5, "the walk runs: {t}");
+    h.get_by_label("quick stop all").click();
+    h.run_steps(2);
+    h.get_by_label("stage Stopped");
+    // Bad words through the API are named.
+    let e = h.state_mut().operator_command("fly").unwrap_err();
+    assert!(e.contains("fly"), "{e}");
+}

@@ -146,6 +146,19 @@ mod browser {
             .ok_or_else(|| JsValue::from_str("no telemetry: choose a closed-loop scenario"))
     }
 
+    /// Starts an operator session (Section 4.4) on the current closed-loop scenario.
+    #[wasm_bindgen(js_name = startOperatorSession)]
+    pub fn start_operator_session() -> Result<(), JsValue> {
+        with_app(|app| app.start_operator_session())?.map_err(|e| JsValue::from_str(&e))
+    }
+
+    /// Runs an operator command by its CLI words (`setup-mode current`, `start-motors`,
+    /// `go`, `quick-stop-all`, ...) in the session; returns the answer, throws the refusal.
+    #[wasm_bindgen]
+    pub fn operator(words: &str) -> Result<String, JsValue> {
+        with_app(|app| app.operator_command(words))?.map_err(|e| JsValue::from_str(&e))
+    }
+
     /// The whole configuration (scenario, gait, model, control) as the app's preset JSON.
     #[wasm_bindgen(js_name = presetJson)]
     pub fn preset_json() -> Result<String, JsValue> {

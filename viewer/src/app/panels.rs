@@ -2,7 +2,6 @@
 //! verdict, the parameter keys shared with the web page's JS API, and the closed-loop plots.
 
 use super::{App, scenario_plant};
-use crate::scenario::ScenarioRun;
 use crate::tuning::{GROUPS, Kind, Tunable, group};
 use aaubot_core::control::model::ACTUATED;
 use aaubot_core::model::RobotModel;
@@ -96,6 +95,15 @@ impl App {
                 self.speed = v;
                 return Ok(());
             }
+            "frames" => {
+                self.frames = match value.trim() {
+                    "true" | "1" => true,
+                    "false" | "0" => false,
+                    other => return Err(format!("frames {other:?}: not true or false")),
+                };
+                self.reset();
+                return Ok(());
+            }
             "playing" => {
                 self.playing = match value.trim() {
                     "true" | "1" => true,
@@ -128,6 +136,7 @@ impl App {
             "scenario" => return Ok(Value::from(self.scenario())),
             "speed" => return Ok(Value::from(self.speed)),
             "playing" => return Ok(Value::from(self.playing)),
+            "frames" => return Ok(Value::from(self.frames)),
             _ => {}
         }
         lookup(key, &self.gait, &self.model, &self.control, &self.plant)
@@ -202,7 +211,7 @@ impl App {
             "recorded_scenes": self.history_len(),
             "gait_valid": self.verdict.valid,
         });
-        if let Some(ScenarioRun::Closed(run)) = &self.run {
+        if let Some(run) = self.run.as_ref().and_then(|r| r.closed_loop()) {
             let max_err = run
                 .telemetry
                 .iter()
@@ -294,8 +303,8 @@ impl App {
         }
     }
 
-    fn is_closed_loop(&self) -> bool {
-        matches!(self.run, Some(ScenarioRun::Closed(_)))
+    pub(super) fn is_closed_loop(&self) -> bool {
+        self.run.as_ref().is_some_and(|r| r.closed_loop().is_some())
     }
 
     /// One entry's widget; its rectangle is kept for [`App::widget_rect`].
