@@ -325,3 +325,31 @@ fn a_capture_decodes_back_to_exactly_what_the_controller_used() {
     assert_eq!(csv.lines().count(), 251);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn at_500_hz_with_two_txpdos_the_loop_runs_through_frames_at_the_modelled_load() {
+    let model = RobotModel::thesis();
+    let settings = LoopSettings {
+        control_rate_hz: 500.0,
+        bus: Some(BusSettings {
+            txpdos: 2,
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    let mut run = ClosedLoop::new(&model, scenario("ideal").unwrap(), &settings).unwrap();
+    run.run(3.0, &mut |_| {});
+    assert!(run.fell().is_none(), "{:?}", run.fell());
+    let bus = run.report(0.0).bus.unwrap();
+    let expected = cycle_load(CycleMode::Single(CommandKind::Current), 2, 500.0);
+    for (b, m) in bus.buses.iter().zip(&expected) {
+        assert_eq!(b.cycle_bits, m.bits, "bus {}", b.bus);
+        assert_eq!(b.deadline_misses, 0);
+        assert!((b.last_txpdo_latency_s - m.last_txpdo_latency_s).abs() < 1e-12);
+    }
+    assert!(
+        bus.buses[1].max_load > 0.75,
+        "the five-drive buses near saturation: {:?}",
+        bus.buses[1]
+    );
+}

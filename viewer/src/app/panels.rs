@@ -548,7 +548,7 @@ pub(super) fn closed_loop_plots(
             });
     }
     support_plot(ui, run);
-    bus_load_plot(ui, run.settings().control_rate_hz);
+    bus_load_plot(ui, run);
 }
 
 /// Top view: the support polygon now, with the paths of the planned and actual GCoM and of the
@@ -581,19 +581,42 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
         });
 }
 
-/// Worst-case load of each CAN bus per control cycle at `rate_hz` (the loop commands
-/// currents, one TxPDO per drive; Appendix B, `aaubot busload`).
-fn bus_load_plot(ui: &mut egui::Ui, rate_hz: f64) {
-    use aaubot_core::io::busload::{CycleMode, cycle_load};
+/// Load of each CAN bus per control cycle: measured on the simulated buses when the loop runs
+/// through frames (the last cycle, and the largest so far), else the worst-case model of the
+/// loop's frames (current commands, one TxPDO per drive; Appendix B, `aaubot busload`).
+fn bus_load_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
+    use aaubot_core::io::busload::{BIT_RATE, CycleMode, cycle_load};
     use aaubot_core::io::canopen::CommandKind;
-    let loads = cycle_load(CycleMode::Single(CommandKind::Current), 1, rate_hz);
-    ui.label(format!(
-        "CAN bus load at {rate_hz:.0} Hz [%] (worst-case stuffing, current commands)"
-    ));
-    let bars: Vec<Bar> = loads
-        .iter()
-        .map(|b| Bar::new(f64::from(b.bus), 100.0 * b.load).name(format!("bus {}", b.bus)))
-        .collect();
+    let rate_hz = run.settings().control_rate_hz;
+    let bars: Vec<Bar> = match run.frame_io() {
+        Some(io) => {
+            ui.label(format!(
+                "CAN bus load at {rate_hz:.0} Hz [%], measured: last cycle (largest so far)"
+            ));
+            io.bus
+                .stats()
+                .iter()
+                .map(|b| {
+                    let now = f64::from(b.cycle_bits) * rate_hz / BIT_RATE;
+                    Bar::new(f64::from(b.bus), 100.0 * now).name(format!(
+                        "bus {}: max {:.1} %, {} deadline misses",
+                        b.bus,
+                        100.0 * b.max_load,
+                        b.deadline_misses
+                    ))
+                })
+                .collect()
+        }
+        None => {
+            ui.label(format!(
+                "CAN bus load at {rate_hz:.0} Hz [%] (worst-case stuffing, current commands)"
+            ));
+            cycle_load(CycleMode::Single(CommandKind::Current), 1, rate_hz)
+                .iter()
+                .map(|b| Bar::new(f64::from(b.bus), 100.0 * b.load).name(format!("bus {}", b.bus)))
+                .collect()
+        }
+    };
     Plot::new("bus load")
         .height(100.0)
         .include_y(0.0)
