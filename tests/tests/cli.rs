@@ -164,7 +164,13 @@ fn bench_json_reports_the_model_keys() {
     let (code, out, err) = aaubot(&["bench", "--json", "--seconds", "0.02"]);
     assert_eq!(code, 0, "{err}");
     let v: Value = serde_json::from_str(&out).unwrap();
-    for key in ["fk_com_us", "ik_legs_us", "trajectory_eval_ms"] {
+    for key in [
+        "fk_com_us",
+        "ik_legs_us",
+        "trajectory_eval_ms",
+        "bus_cycle_us",
+        "scenario_frames_s",
+    ] {
         let t = v[key].as_f64().unwrap_or(-1.0);
         assert!(t > 0.0 && t.is_finite(), "{key} = {t}");
     }
