@@ -499,18 +499,7 @@ impl Operator {
                 if self.stage != Stage::ModeSet {
                     return Err(self.refuse("start-motors", "a mode set up first (setup-mode)"));
                 }
-                let mut f = Vec::new();
-                f.extend(canopen::encode(&CanMessage::Nmt {
-                    command: nmt::START,
-                    node: 0,
-                }));
-                for cw in [
-                    canopen::controlword::SHUTDOWN,
-                    canopen::controlword::SWITCH_ON,
-                    canopen::controlword::ENABLE_OPERATION,
-                ] {
-                    f.extend(canopen::encode(&CanMessage::Controlword(cw)));
-                }
+                let f = Host::start_motors();
                 // Position mode holds where the joints are.
                 self.targets = self.current_positions();
                 self.stage = Stage::Waiting;

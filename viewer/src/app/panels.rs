@@ -491,37 +491,49 @@ pub(super) fn closed_loop_plots(
             p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
             p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
         });
-    let largest = |d: &dyn Fn(usize) -> f64| (0..ACTUATED.len()).map(d).fold(0.0, f64::max);
-    ui.label("tracking error [deg]: this joint, and the largest of all joints");
-    Plot::new("tracking error")
-        .height(100.0)
-        .legend(egui_plot::Legend::default())
-        .link_axis(link, [true, false])
-        .show(ui, |p| {
-            p.line(Line::new(
-                "this joint",
-                series(&|s| (s.q_ref[a] - s.q[a]).to_degrees()),
-            ));
-            p.line(Line::new(
-                "largest |error|",
-                series(&|s| largest(&|k| (s.q_ref[k] - s.q[k]).abs()).to_degrees()),
-            ));
-        });
-    ui.label("UKF estimate - truth [mrad]: this joint, and the largest of all joints");
-    Plot::new("estimate error")
-        .height(100.0)
-        .legend(egui_plot::Legend::default())
-        .link_axis(link, [true, false])
-        .show(ui, |p| {
-            p.line(Line::new(
-                "this joint",
-                series(&|s| 1e3 * (s.q_est[a] - s.q[a])),
-            ));
-            p.line(Line::new(
-                "largest |error|",
-                series(&|s| 1e3 * largest(&|k| (s.q_est[k] - s.q[k]).abs())),
-            ));
-        });
+    // An error of this joint and the largest of all joints, `scale` x (a - b).
+    let error_plot = |ui: &mut egui::Ui,
+                      id: &str,
+                      label: &str,
+                      scale: f64,
+                      a_of: &dyn Fn(&Telemetry, usize) -> f64,
+                      b_of: &dyn Fn(&Telemetry, usize) -> f64| {
+        ui.label(label);
+        Plot::new(id)
+            .height(100.0)
+            .legend(egui_plot::Legend::default())
+            .link_axis(link, [true, false])
+            .show(ui, |p| {
+                p.line(Line::new(
+                    "this joint",
+                    series(&|s| scale * (a_of(s, a) - b_of(s, a))),
+                ));
+                p.line(Line::new(
+                    "largest |error|",
+                    series(&|s| {
+                        (0..ACTUATED.len())
+                            .map(|k| scale * (a_of(s, k) - b_of(s, k)).abs())
+                            .fold(0.0, f64::max)
+                    }),
+                ));
+            });
+    };
+    error_plot(
+        ui,
+        "tracking error",
+        "tracking error [deg]: this joint, and the largest of all joints",
+        1f64.to_degrees(),
+        &|s, k| s.q_ref[k],
+        &|s, k| s.q[k],
+    );
+    error_plot(
+        ui,
+        "estimate error",
+        "UKF estimate - truth [mrad]: this joint, and the largest of all joints",
+        1e3,
+        &|s, k| s.q_est[k],
+        &|s, k| s.q[k],
+    );
     let nominal = model
         .drive(ACTUATED[a])
         .map_or(1.0, |d| d.motor.nominal_current_a);

@@ -621,6 +621,12 @@ impl Host {
             return Vec::new();
         }
         self.started = true;
+        Self::start_motors()
+    }
+
+    /// NMT start of every node and the controlwords shutdown, switch on, enable operation:
+    /// the drives' way to operation enabled (Section 4.4's "start motors").
+    pub fn start_motors() -> Frames {
         let mut f = Vec::new();
         f.push(canopen::encode(&CanMessage::Nmt {
             command: nmt::START,
