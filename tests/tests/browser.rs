@@ -224,6 +224,30 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
     let first = open(c, url).await;
     let backend = first["backend"].as_str().unwrap_or("").to_string();
     assert!(!backend.is_empty(), "the backend is reported: {first}");
+    // A static site that asks nothing of any other origin.
+    let loaded = js(
+        c,
+        "return [location.origin, performance.getEntriesByType('resource').map(e => e.name)];",
+    )
+    .await;
+    let origin = loaded[0].as_str().unwrap_or("?").to_string();
+    let names: Vec<String> = loaded[1]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|n| n.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(
+        names.iter().any(|n| n.ends_with("_bg.wasm")),
+        "the wasm was loaded: {names:?}"
+    );
+    let foreign: Vec<&String> = names
+        .iter()
+        .filter(|n| !n.starts_with(&origin) && !n.starts_with("data:"))
+        .collect();
+    assert!(foreign.is_empty(), "requests outside {origin}: {foreign:?}");
 
     // The closed loop plays: time advances and the support phase changes (double support,
     // then single support on the right foot after the first DSP).
