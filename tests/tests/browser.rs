@@ -15,8 +15,8 @@ use serde_json::{Value, json};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// Chromium's flags for a closed network and software WebGL2 (docs/ENVIRONMENT facts).
-const CHROMIUM_FLAGS: [&str; 11] = [
+/// Chromium's flags for a closed network (shared/docs/ENVIRONMENT.md).
+const CHROMIUM_FLAGS: [&str; 9] = [
     "--headless",
     "--no-sandbox",
     "--disable-quic",
@@ -24,10 +24,20 @@ const CHROMIUM_FLAGS: [&str; 11] = [
     "--disable-background-networking",
     "--disable-component-update",
     "--disable-sync",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
     "--window-size=1280,800",
     "--disable-dev-shm-usage",
+];
+
+/// ... and for software WebGL2 (SwiftShader; no WebGPU).
+const WEBGL2_FLAGS: [&str; 2] = ["--disable-gpu", "--enable-unsafe-swiftshader"];
+
+/// ... and for software WebGPU (SwiftShader's Vulkan; `--disable-gpu` would blank the canvas).
+const WEBGPU_FLAGS: [&str; 5] = [
+    "--enable-unsafe-webgpu",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--enable-features=Vulkan",
+    "--use-vulkan=swiftshader",
 ];
 
 /// The gain the test drags: the balance controller's Kp in y (Section 6.4).
@@ -68,8 +78,12 @@ fn start_driver() -> Driver {
     Driver { child, port }
 }
 
-async fn browser(driver: &Driver, profile: &std::path::Path) -> Client {
-    let mut args: Vec<String> = CHROMIUM_FLAGS.iter().map(|s| s.to_string()).collect();
+async fn browser(driver: &Driver, profile: &std::path::Path, graphics: &[&str]) -> Client {
+    let mut args: Vec<String> = CHROMIUM_FLAGS
+        .iter()
+        .chain(graphics)
+        .map(|s| s.to_string())
+        .collect();
     args.push(format!("--user-data-dir={}", profile.display()));
     let mut caps = serde_json::Map::new();
     caps.insert(
@@ -203,13 +217,53 @@ fn the_page_runs_the_app_in_headless_chromium() {
         .build()
         .expect("a runtime");
     let figures = rt.block_on(async {
-        let c = browser(&driver, &profile).await;
+        let c = browser(&driver, &profile, &WEBGL2_FLAGS).await;
         let figures = exercise(&c, &url, &out_dir).await;
         c.close().await.expect("session closed");
         figures
     });
     println!("browser figures: {figures}");
     std::fs::write(out_dir.join("figures.json"), figures.to_string()).expect("figures written");
+}
+
+#[test]
+#[ignore = "needs the built site and Chromium: `cargo xtask test` runs it"]
+fn the_page_uses_webgpu_where_the_browser_has_it() {
+    let url = std::env::var("AAUBOT_WEB_URL").expect("AAUBOT_WEB_URL (set by cargo xtask test)");
+    let out_dir = std::env::var_os("AAUBOT_BROWSER_OUT")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("aaubot-browser"));
+    std::fs::create_dir_all(&out_dir).expect("output folder");
+    let profile = tempfile_dir(&out_dir.join("webgpu"));
+    let driver = start_driver();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("a runtime");
+    rt.block_on(async {
+        let c = browser(&driver, &profile, &WEBGPU_FLAGS).await;
+        let has_gpu = js(&c, "return !!navigator.gpu;").await;
+        let first = open(&c, &url).await;
+        let backend = first["backend"].as_str().unwrap_or("").to_string();
+        println!("webgpu: navigator.gpu {has_gpu}, backend {backend}");
+        assert_eq!(
+            has_gpu,
+            json!(true),
+            "this Chromium offers WebGPU with these flags"
+        );
+        assert!(
+            backend.contains("WebGpu"),
+            "WebGPU chosen where offered: {backend}"
+        );
+        let shot = c.screenshot().await.expect("screenshot");
+        std::fs::write(out_dir.join("webgpu.png"), &shot).expect("screenshot written");
+        let (pixels, _, _) = robot_pixels(&shot);
+        assert!(
+            pixels > 500,
+            "the robot on WebGPU: {pixels} leg-coloured pixels"
+        );
+        c.close().await.expect("session closed");
+    });
 }
 
 fn tempfile_dir(root: &std::path::Path) -> std::path::PathBuf {

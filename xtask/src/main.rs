@@ -178,6 +178,8 @@ fn browser_test() -> Result<(), String> {
             "--",
             "--ignored",
             "--nocapture",
+            // One browser at a time: two software-rendering Chromiums on two cores crawl.
+            "--test-threads=1",
         ],
         &[("AAUBOT_WEB_URL", &url), ("AAUBOT_BROWSER_OUT", &out)],
     )?;
