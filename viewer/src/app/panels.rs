@@ -287,6 +287,8 @@ impl App {
             }
         });
         self.verdict_line(ui);
+        // The configuration as JSON once per frame, not once per slider.
+        let values = Values::of(&self.gait, &self.control, &self.plant);
         for (k, name) in GROUPS.iter().enumerate() {
             egui::CollapsingHeader::new(*name)
                 .id_salt(*name)
@@ -297,7 +299,8 @@ impl App {
                         ui.label("(acts on the closed-loop scenarios: choose one above)");
                     }
                     for t in group(name) {
-                        self.tunable_ui(ui, t);
+                        let current = values.get(t.key).unwrap_or_default();
+                        self.tunable_ui(ui, t, current);
                     }
                 });
         }
@@ -308,8 +311,7 @@ impl App {
     }
 
     /// One entry's widget; its rectangle is kept for [`App::widget_rect`].
-    fn tunable_ui(&mut self, ui: &mut egui::Ui, t: &'static Tunable) {
-        let current = self.get_param(t.key).unwrap_or_default();
+    fn tunable_ui(&mut self, ui: &mut egui::Ui, t: &'static Tunable, current: serde_json::Value) {
         let default = self
             .default_param_cached(t.key)
             .map_or("?".into(), |d| d.to_string());
@@ -426,6 +428,36 @@ impl App {
     }
 }
 
+/// The tunable parts of the configuration as JSON, for one frame of the panel.
+struct Values {
+    gait: serde_json::Value,
+    control: serde_json::Value,
+    plant: serde_json::Value,
+}
+
+impl Values {
+    fn of(gait: &GaitParams, control: &ControlParams, plant: &Perturbation) -> Self {
+        Self {
+            gait: serde_json::to_value(gait).unwrap_or_default(),
+            control: serde_json::to_value(control).unwrap_or_default(),
+            plant: serde_json::to_value(plant).unwrap_or_default(),
+        }
+    }
+
+    /// The value of a `gait.`, `control/` or `plant/` key.
+    fn get(&self, key: &str) -> Option<serde_json::Value> {
+        if let Some(field) = key.strip_prefix("gait.") {
+            self.gait.get(field).cloned()
+        } else if let Some(pointer) = key.strip_prefix("control") {
+            self.control.pointer(pointer).cloned()
+        } else if let Some(field) = key.strip_prefix("plant/") {
+            self.plant.get(field).cloned()
+        } else {
+            None
+        }
+    }
+}
+
 /// Parameter `key` (the keys of [`App::set_param`] but the playback ones) of this
 /// configuration.
 fn lookup(
@@ -435,22 +467,12 @@ fn lookup(
     control: &ControlParams,
     plant: &Perturbation,
 ) -> Option<serde_json::Value> {
-    if let Some(field) = key.strip_prefix("gait.") {
-        serde_json::to_value(gait).ok()?.get(field).cloned()
-    } else if let Some(pointer) = key.strip_prefix("model") {
-        serde_json::to_value(model.params())
+    match key.strip_prefix("model") {
+        Some(pointer) => serde_json::to_value(model.params())
             .ok()?
             .pointer(pointer)
-            .cloned()
-    } else if let Some(pointer) = key.strip_prefix("control") {
-        serde_json::to_value(control)
-            .ok()?
-            .pointer(pointer)
-            .cloned()
-    } else if let Some(field) = key.strip_prefix("plant/") {
-        serde_json::to_value(plant).ok()?.get(field).cloned()
-    } else {
-        None
+            .cloned(),
+        None => Values::of(gait, control, plant).get(key),
     }
 }
 
