@@ -282,9 +282,7 @@ fn run_experiment(model: &RobotModel, exp: &Experiment) -> Result<Recording, Str
         .find(|a| a.joint == JOINT && !a.second_motor)
         .ok_or("no drive on the left hip yaw")?;
     let first = sensors.read(&plant, &state, &Default::default());
-    bus.sync(0.0, &first);
-    let start = host.startup();
-    bus.deliver(&start, &first, &state.q);
+    host.power_up(&mut bus, &first, &state.q);
     let steps = libm::round(1.0 / (exp.rate_hz * plant.settings().dt_s)).max(1.0) as usize;
     let n = libm::round(exp.seconds * exp.rate_hz) as usize;
     let (mut time, mut current, mut measured) = (Vec::new(), Vec::new(), Vec::new());

@@ -519,10 +519,7 @@ impl FrameIo {
         let mut host = Host::new(model);
         // Power-up: the operator program's start-up before the first control cycle.
         if settings.auto_start {
-            let zero = SensorReadings::default();
-            bus.sync(0.0, &zero);
-            let start = host.startup();
-            bus.deliver(&start, &zero, &[0.0; NUM_JOINTS]);
+            host.power_up(&mut bus, &SensorReadings::default(), &[0.0; NUM_JOINTS]);
         }
         Ok(Self {
             bus,

@@ -509,9 +509,7 @@ impl BusCycle {
         let reading = sensors.read(&plant, &state, &Default::default());
         let mut bus = RobotBus::new(&model, 250.0, Default::default()).expect("the buses");
         let mut host = Host::new(&model);
-        bus.sync(0.0, &reading);
-        let start = host.startup();
-        bus.deliver(&start, &reading, &state.q);
+        host.power_up(&mut bus, &reading, &state.q);
         Self {
             bus,
             host,

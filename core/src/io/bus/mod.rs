@@ -642,6 +642,19 @@ impl Host {
         f.into_iter().flatten().collect()
     }
 
+    /// Powers the drives up on `bus` in one cycle at t = 0: a SYNC (with `readings`), then
+    /// [`Host::startup`]'s frames (the joints at `q`; only the SYNC when already started).
+    pub fn power_up(
+        &mut self,
+        bus: &mut RobotBus,
+        readings: &SensorReadings,
+        q: &[f64; NUM_JOINTS],
+    ) {
+        bus.sync(0.0, readings);
+        let start = self.startup();
+        bus.deliver(&start, readings, q);
+    }
+
     /// The current RxPDOs (Table 4.5) for `current_a` per motor of each joint [A], rounded to
     /// the EPOS's mA.
     pub fn current_commands(&self, current_a: &[f64; NUM_JOINTS]) -> Frames {

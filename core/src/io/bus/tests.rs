@@ -10,10 +10,7 @@ fn started(settings: BusSettings) -> (RobotBus, Host) {
     let model = RobotModel::thesis();
     let mut bus = RobotBus::new(&model, 250.0, settings).unwrap();
     let mut host = Host::new(&model);
-    let r = readings();
-    bus.sync(0.0, &r);
-    let start = host.startup();
-    bus.deliver(&start, &r, &[0.0; NUM_JOINTS]);
+    host.power_up(&mut bus, &readings(), &[0.0; NUM_JOINTS]);
     (bus, host)
 }
 
