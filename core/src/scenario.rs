@@ -1364,16 +1364,10 @@ impl Report {
 /// The readings as the devices' frames carry them: strains in amplifier counts (encoders and
 /// speeds are integers already).
 fn in_device_units(r: &SensorReadings) -> SensorReadings {
-    use crate::io::bus::serial::UM_M_PER_COUNT;
+    use crate::io::bus::serial::{UM_M_PER_COUNT, strain_count};
     let mut seen = r.clone();
     for v in seen.fts_strain.iter_mut().flatten() {
-        let c = libm::round(*v / UM_M_PER_COUNT);
-        let c = if c.is_finite() {
-            c.clamp(f64::from(i16::MIN), f64::from(i16::MAX))
-        } else {
-            0.0
-        };
-        *v = c * UM_M_PER_COUNT;
+        *v = f64::from(strain_count(*v)) * UM_M_PER_COUNT;
     }
     seen
 }
@@ -1381,7 +1375,7 @@ fn in_device_units(r: &SensorReadings) -> SensorReadings {
 /// `current` rounded to mA, as the EPOS takes it.
 fn milliamperes(mut current: JointVector) -> JointVector {
     for i in &mut current {
-        *i = libm::round(*i * 1000.0) / 1000.0;
+        *i = f64::from(crate::io::bus::milliamperes(*i)) / 1000.0;
     }
     current
 }

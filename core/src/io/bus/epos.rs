@@ -267,8 +267,7 @@ impl EposDevice {
     /// TxPDO `pdo` (1-3, Table 4.7) with the motor's encoder count [qc], speed [rpm], the
     /// delivered current and the potentiometer voltage [mV].
     pub fn txpdo(&self, pdo: u8, position_qc: i32, velocity_rpm: i32, analog_mv: i16) -> Feedback {
-        let current_ma = libm::round(self.current_a * 1000.0)
-            .clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
+        let current_ma = super::milliamperes(self.current_a);
         Feedback {
             node: self.axis.node,
             pdo,

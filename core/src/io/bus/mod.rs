@@ -31,6 +31,22 @@ use alloc::vec::Vec;
 /// Number of CAN buses.
 pub const BUSES: usize = 5;
 
+/// `v` rounded to the nearest int16, saturated (0 for NaN): how the devices put a value in
+/// their 16-bit fields.
+pub fn saturating_i16(v: f64) -> i16 {
+    let r = libm::round(v);
+    if r.is_nan() {
+        0
+    } else {
+        r.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
+    }
+}
+
+/// A current [A] as the EPOS's int16 mA.
+pub fn milliamperes(current_a: f64) -> i16 {
+    saturating_i16(current_a * 1000.0)
+}
+
 /// Seeded fault injection.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -660,12 +676,7 @@ impl Host {
     pub fn current_commands(&self, current_a: &[f64; NUM_JOINTS]) -> Frames {
         Self::commands(CommandKind::Current, |node| {
             let i = self.map.axis(node).map_or(0.0, |a| current_a[a.joint]);
-            let ma = libm::round(i * 1000.0);
-            if ma.is_finite() {
-                ma.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i32
-            } else {
-                0
-            }
+            i32::from(milliamperes(i))
         })
     }
 

@@ -34,6 +34,11 @@ pub const IMU_RATE_HZ: f64 = 100.0;
 /// noise at one count.
 pub const UM_M_PER_COUNT: f64 = 2.0;
 
+/// A strain [um/m] as an amplifier count.
+pub fn strain_count(um_m: f64) -> i16 {
+    super::saturating_i16(um_m / UM_M_PER_COUNT)
+}
+
 /// The MTi's output: orientation as Euler angles, calibrated data without the magnetometer,
 /// sample counter.
 const IMU_MODE: u16 = output_mode::ORIENTATION | output_mode::CALIBRATED;
@@ -132,14 +137,7 @@ impl SerialDevices {
         let packets = if self.fts_streaming { packets } else { 0 };
         for k in 0..FTS_LINES {
             let (foot, ch) = line_channels(k);
-            let count = |c: usize| {
-                let v = libm::round(r.fts_strain[foot][c] / UM_M_PER_COUNT);
-                if v.is_finite() {
-                    v.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
-                } else {
-                    0
-                }
-            };
+            let count = |c: usize| strain_count(r.fts_strain[foot][c]);
             let mut bytes = Vec::with_capacity(10 * packets);
             for _ in 0..packets {
                 let p = SosmPacket {
