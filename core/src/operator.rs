@@ -309,9 +309,7 @@ impl Operator {
             return;
         }
         let frames = self.keep_alive();
-        let t = self.harness_s;
-        self.harness_s += 1.0 / self.run.settings().control_rate_hz;
-        let _ = self.run.harness_cycle(t, &frames);
+        self.exchange(&frames);
     }
 
     /// The set points the host sends every cycle while waiting: the position targets in

@@ -1121,17 +1121,13 @@ impl ClosedLoop {
         let io = self.io.as_deref_mut()?;
         let reading = self.sensors.read(&self.plant, &self.state, &self.out);
         let period = 1.0 / self.settings.control_rate_hz;
+        let before = io.emcy.len();
         let _ = io.read(time_s, period, &reading);
         let mut all = core::mem::take(&mut io.queued);
         all.extend_from_slice(frames);
         let (_, answers) = io.bus.deliver(&all, &reading, &self.state.q);
         let mut got = io.host.read(&answers).clone();
-        got.emcy = io
-            .emcy
-            .iter()
-            .filter(|(t, _, _)| *t == time_s)
-            .map(|(_, n, c)| (*n, *c))
-            .collect();
+        got.emcy = io.emcy[before..].iter().map(|(_, n, c)| (*n, *c)).collect();
         Some(got)
     }
 
