@@ -808,10 +808,13 @@ impl ClosedLoop {
         let reading = self.sensors.read(&self.plant, &self.state, &self.out);
         // Through frames the encoders are what the TxPDOs carried, the strains what the
         // SOSM streams did.
-        let seen = match &mut self.io {
-            Some(io) => io.read(t, dt, &reading),
-            None if self.settings.device_units => in_device_units(&reading),
-            None => reading.clone(),
+        // (Borrowed on the direct path: no copy of the readings per control sample.)
+        let seen: alloc::borrow::Cow<'_, SensorReadings> = match &mut self.io {
+            Some(io) => alloc::borrow::Cow::Owned(io.read(t, dt, &reading)),
+            None if self.settings.device_units => {
+                alloc::borrow::Cow::Owned(in_device_units(&reading))
+            }
+            None => alloc::borrow::Cow::Borrowed(&reading),
         };
         let (motor_angle, motor_rate) = encoders(&self.model, &seen);
         // Phase from the foot forces the FTS measure.

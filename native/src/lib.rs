@@ -1554,10 +1554,7 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
     if a.has("list") {
         return write!(out, "{}", run::list_text()).map_err(io);
     }
-    let name = a.value("scenario").unwrap_or("ideal");
-    let spec = aaubot_core::scenario::scenario(name).ok_or_else(|| {
-        CliError::Usage(format!("unknown scenario {name:?}\n{}", run::list_text()))
-    })?;
+    let spec = scenario_arg(&a)?;
     let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
     let rate = number(&a, "rate", 250.0, 10.0, 2000.0)?;
     let model = load(&a)?;
