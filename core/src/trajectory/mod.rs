@@ -35,7 +35,7 @@ use alloc::vec::Vec;
 use core::fmt;
 use glam::{DMat3, DVec2, DVec3};
 use serde::{Deserialize, Serialize};
-use spline::{CubicSpline, SplineError};
+use spline::{CubicSpline, SegmentSpline, SplineError};
 
 /// Gait parameters, Table 7.1. The last five are the ones the search varies.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -57,14 +57,15 @@ pub struct GaitParams {
     pub feet_distance_m: f64,
     /// Arm pitch amplitude [rad] (pi/6): the arms swing between -pi/6 and pi/6.
     pub arm_pitch_amplitude_rad: f64,
-    /// Pelvis x relative to the stance ankle in the middle of the SSP [m] (not in the thesis:
-    /// our keyframes' choice, see docs/trajectory.md).
+    /// Shift of every pelvis x keyframe [m] (not in the thesis, 0: the pelvis's single-support
+    /// travel is centred on the stance ankle, docs/trajectory.md).
     pub pelvis_x_offset_m: f64,
     /// Min. pelvis height h_p,min [m] (pelvis centre above the ground).
     pub pelvis_height_min_m: f64,
     /// Pelvis height rise h_p,max - h_p,min [m].
     pub pelvis_height_rise_m: f64,
-    /// Max. pelvis x-movement x_p,max [m]: how far the pelvis moves forward in a DSP.
+    /// Max. pelvis x-movement x_p,max [m]: how far the pelvis moves forward in single support,
+    /// over the stance ankle (the rest of the half stride it moves in double support).
     pub pelvis_x_movement_m: f64,
     /// Max. pelvis y-movement as a factor of half the feet distance (y_p,max = factor * y_fd / 2).
     pub pelvis_y_factor: f64,
@@ -72,9 +73,10 @@ pub struct GaitParams {
     pub torso_roll_max_rad: f64,
 }
 
+/// The default gait is the thesis's: Table 7.1's fixed values with the best variant of Table 7.3.
 impl Default for GaitParams {
     fn default() -> Self {
-        Self::ours()
+        Self::thesis_best()
     }
 }
 
@@ -96,21 +98,6 @@ impl GaitParams {
             pelvis_x_movement_m: 0.147,
             pelvis_y_factor: 1.12,
             torso_roll_max_rad: core::f64::consts::PI / 14.0 * 1.8,
-        }
-    }
-
-    /// The best variant of our search C ([`search::SearchGrid::c`]) with our keyframes: the gait
-    /// the controller tracks by default. `aaubot search --grid c` finds it again (a test checks
-    /// that it is still the best); `docs/trajectory.md` compares it with Table 7.3.
-    pub fn ours() -> Self {
-        let pi_14 = core::f64::consts::PI / 14.0;
-        Self {
-            pelvis_height_min_m: 0.800 + 0.005 * 2.0,
-            pelvis_height_rise_m: 0.01,
-            pelvis_x_movement_m: 0.06 + 0.01,
-            pelvis_y_factor: 0.80 + 0.04,
-            torso_roll_max_rad: 1.2 * pi_14 + 0.4 * pi_14 * 4.0,
-            ..Self::thesis_best()
         }
     }
 
@@ -248,6 +235,8 @@ pub enum InvalidReason {
     Angle(IkError),
     /// V_sm: the GCoM outside the support area (margin in m, negative).
     Margin(f64),
+    /// The cycle holds no sample at the rate asked for: nothing was checked.
+    NoSamples,
 }
 
 impl InvalidReason {
@@ -257,6 +246,7 @@ impl InvalidReason {
             InvalidReason::Reach(_) => "reach",
             InvalidReason::Angle(_) => "angle",
             InvalidReason::Margin(_) => "margin",
+            InvalidReason::NoSamples => "no-samples",
         }
     }
 }
@@ -271,6 +261,9 @@ impl fmt::Display for InvalidReason {
                 "V_sm (stability): GCoM {:.1} mm outside the support area",
                 -m * 1e3
             ),
+            InvalidReason::NoSamples => {
+                f.write_str("the cycle holds no sample at this rate: nothing was checked")
+            }
         }
     }
 }
@@ -299,6 +292,83 @@ pub struct GaitSample {
     pub margin_m: f64,
 }
 
+/// The keyframes of one cycle, per channel as (t [s], value) pairs from t = 0 to the cycle time:
+/// Figure 7.3's four situations of a step at t = 0, t_DSP, t_a,max and t_step, their mirror images
+/// in the second step, and the height's knot in mid-DSP. `docs/trajectory.md` gives the thesis
+/// lines and the arithmetic behind each reading:
+///
+/// - pelvis x: x_p,max is the pelvis's travel in single support, over the stance ankle, from
+///   `ankle - x_p / 2` at lift-off to `ankle + x_p / 2` at touch-down; the rest of the half stride,
+///   `l_step / 2 - x_p`, is covered in double support;
+/// - pelvis y: the mid-line `+- y_p,max`, over the supporting foot from lift-off to touch-down;
+/// - pelvis height: h_p,min only at touch-down / heel strike (Section 2.3.1: the CoM is lowest at
+///   heel strike), h_p,max while the pelvis crosses between the feet in mid-DSP and through single
+///   support until the swing apex;
+/// - torso roll: `+- theta_17,max` towards the supporting foot, with the pelvis y;
+/// - arm phase: -1 .. 1, the arms in opposition to the legs (the amplitude scales it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Keyframes {
+    /// Pelvis centre x [m] (gait world frame, first cycle).
+    pub pelvis_x: Vec<(f64, f64)>,
+    /// Pelvis centre y [m].
+    pub pelvis_y: Vec<(f64, f64)>,
+    /// Pelvis centre height above the ground [m].
+    pub pelvis_z: Vec<(f64, f64)>,
+    /// Torso roll theta_17 [rad].
+    pub torso_roll: Vec<(f64, f64)>,
+    /// Arm phase (-1 .. 1; times the amplitude it is theta_18, minus it theta_19).
+    pub arm_phase: Vec<(f64, f64)>,
+}
+
+impl Keyframes {
+    /// The keyframes of `p` for ankles `ankle_x` ahead of the toe joints and soles at `sole_z`.
+    pub fn of_cycle(p: &GaitParams, ankle_x: f64, sole_z: f64) -> Self {
+        let (t_step, t_dsp) = (p.step_s(), p.dsp_s());
+        let t_apex = p.max_ankle_height_time_fraction * t_step;
+        let half_stride = 0.5 * p.step_length_m;
+        // Share of the single support gone by at the swing apex (1/3: 3 s of 9 s).
+        let swing_share = (t_apex - t_dsp) / (t_step - t_dsp);
+        // First step: the left foot (toe joint at x = l_step / 2) is in front and takes the weight.
+        let front_ankle = half_stride + ankle_x + p.pelvis_x_offset_m;
+        let x_lift = front_ankle - 0.5 * p.pelvis_x_movement_m;
+        let y_mid = 0.5 * p.feet_distance_m;
+        let y_amp = p.pelvis_y_factor * 0.5 * p.feet_distance_m;
+        let (h_min, h_max) = (
+            sole_z + p.pelvis_height_min_m,
+            sole_z + p.pelvis_height_min_m + p.pelvis_height_rise_m,
+        );
+        let roll = p.torso_roll_max_rad;
+        // w: -1 weight on the right foot, +1 on the left. Positive roll tilts the torso to -y.
+        let step_x = [
+            (0.0, x_lift - (half_stride - p.pelvis_x_movement_m)),
+            (t_dsp, x_lift),
+            (t_apex, x_lift + p.pelvis_x_movement_m * swing_share),
+        ];
+        let step_w = [(0.0, -1.0), (t_dsp, 1.0)];
+        let step_z = [(0.0, h_min), (0.5 * t_dsp, h_max), (t_apex, h_max)];
+        let step_arm = [(0.0, -1.0), (t_dsp, -1.0), (t_apex, -1.0 + 2.0 * swing_share)];
+        // The second step mirrors the first, a step later and half a stride ahead; the cycle
+        // closes on its first keyframe one cycle later (a stride ahead in x).
+        let cycle = |first: &[(f64, f64)], mirror: &dyn Fn(f64, f64) -> f64| {
+            let mut v: Vec<(f64, f64)> = first.to_vec();
+            v.extend(first.iter().map(|&(t, y)| (t + t_step, mirror(y, 1.0))));
+            v.push((2.0 * t_step, mirror(mirror(first[0].1, 1.0), 1.0)));
+            v
+        };
+        let x_of = |x: f64, _: f64| x + half_stride;
+        let flip = |w: f64, _: f64| -w;
+        let same = |z: f64, _: f64| z;
+        let w = cycle(&step_w, &flip);
+        Self {
+            pelvis_x: cycle(&step_x, &x_of),
+            pelvis_y: w.iter().map(|&(t, w)| (t, y_mid + y_amp * w)).collect(),
+            pelvis_z: cycle(&step_z, &same),
+            torso_roll: w.iter().map(|&(t, w)| (t, -roll * w)).collect(),
+            arm_phase: cycle(&step_arm, &flip),
+        }
+    }
+}
+
 /// The gait's world frame: origin on the ground at the right toe joint at t = 0, x forward.
 /// Foot poses are at the toe joints.
 #[derive(Clone, Debug)]
@@ -306,11 +376,11 @@ pub struct GaitPlan {
     model: RobotModel,
     ik: PostureIk,
     params: GaitParams,
-    pelvis_x: CubicSpline,
-    pelvis_y: CubicSpline,
-    pelvis_z: CubicSpline,
-    torso_roll: CubicSpline,
-    arm_phase: CubicSpline,
+    pelvis_x: SegmentSpline,
+    pelvis_y: SegmentSpline,
+    pelvis_z: SegmentSpline,
+    torso_roll: SegmentSpline,
+    arm_phase: SegmentSpline,
     /// Swing foot: progress 0..1 along the step over the SSP, and its height rising to the apex
     /// and falling after it.
     swing_x: CubicSpline,
@@ -333,54 +403,14 @@ impl GaitPlan {
         let p = params.clone();
         let (t_step, t_dsp) = (p.step_s(), p.dsp_s());
         let t_apex = p.max_ankle_height_time_fraction * t_step;
-        let half_stride = 0.5 * p.step_length_m;
         let f = &model.params().foot;
         let ankle_x = model.joint_zero_m[1].x - model.joint_zero_m[0].x;
 
-        // Keyframes of one step (Figure 7.3's four situations); the second step mirrors them.
-        // w: -1 weight on the right foot, +1 on the left. a: arm phase. The pelvis moves
-        // x_p,max forward in the DSP and the rest of the half stride in the SSP, and is over the
-        // stance ankle in the middle of the SSP (so x_p,max < 0.15 m starts the DSP a little
-        // ahead of the rear ankle).
-        let x_start = ankle_x + p.pelvis_x_offset_m + 0.5 * (half_stride - p.pelvis_x_movement_m);
-        let swing_share = (t_apex - t_dsp) / (t_step - t_dsp);
-        let step_frames = [
-            // (t, pelvis x, w, height share, arm phase)
-            (0.0, x_start, -1.0, 0.0, -1.0),
-            (t_dsp, x_start + p.pelvis_x_movement_m, 1.0, 0.0, -1.0),
-            (
-                t_apex,
-                x_start
-                    + p.pelvis_x_movement_m
-                    + (half_stride - p.pelvis_x_movement_m) * swing_share,
-                1.0,
-                1.0,
-                -1.0 + 2.0 * swing_share,
-            ),
-        ];
-        let mut knots = Vec::new();
-        let (mut xs, mut ys, mut zs, mut rolls, mut arms) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let y_mid = 0.5 * p.feet_distance_m;
-        let y_amp = p.pelvis_y_factor * 0.5 * p.feet_distance_m;
-        let sole = f.sole_z_m;
-        for step in -8i32..10 {
-            // Steps 0 and 1 are the cycle; four cycles on each side make the spline periodic to
-            // about 1e-12 (end effects decay by 2 - sqrt(3) per knot).
-            let mirror = if step.rem_euclid(2) == 0 { 1.0 } else { -1.0 };
-            let t0 = f64::from(step) * t_step;
-            let x0 = f64::from(step) * half_stride;
-            for &(t, x, w, h, a) in &step_frames {
-                knots.push(t0 + t);
-                xs.push(x0 + x);
-                ys.push(y_mid + y_amp * w * mirror);
-                zs.push(sole + p.pelvis_height_min_m + p.pelvis_height_rise_m * h);
-                // The torso leans over the stance foot (positive roll tilts it to -y).
-                rolls.push(-p.torso_roll_max_rad * w * mirror);
-                arms.push(a * mirror);
-            }
-        }
-        let sp = |v: &[f64]| CubicSpline::not_a_knot(&knots, v).map_err(GaitError::Spline);
+        let keys = Keyframes::of_cycle(&p, ankle_x, f.sole_z_m);
+        let sp = |v: &[(f64, f64)]| {
+            let (t, y): (Vec<f64>, Vec<f64>) = v.iter().copied().unzip();
+            SegmentSpline::new(&t, &y).map_err(GaitError::Spline)
+        };
         // Swing: progress 0 -> share of the step length at the apex -> 1; height 0 -> lift -> 0.
         let ankle_rest = model.joint_zero_m[1].z - model.joint_zero_m[0].z;
         let lift = p.max_ankle_height_m - ankle_rest;
@@ -418,11 +448,11 @@ impl GaitPlan {
             model: model.clone(),
             ik,
             params: p,
-            pelvis_x: sp(&xs)?,
-            pelvis_y: sp(&ys)?,
-            pelvis_z: sp(&zs)?,
-            torso_roll: sp(&rolls)?,
-            arm_phase: sp(&arms)?,
+            pelvis_x: sp(&keys.pelvis_x)?,
+            pelvis_y: sp(&keys.pelvis_y)?,
+            pelvis_z: sp(&keys.pelvis_z)?,
+            torso_roll: sp(&keys.torso_roll)?,
+            arm_phase: sp(&keys.arm_phase)?,
             swing_x,
             swing_rise: rise,
             swing_fall: fall,
@@ -517,19 +547,17 @@ impl GaitPlan {
     pub fn target(&self, t: f64) -> PostureTarget {
         let (r, l) = self.feet(t);
         let (tc, shift) = self.cycle_time(t);
-        // All keyframe splines share their knots: one interval look-up serves them all.
-        let i = self.pelvis_x.locate(tc);
         let pelvis = DVec3::new(
-            self.pelvis_x.value_in(i, tc) + shift,
-            self.pelvis_y.value_in(i, tc),
-            self.pelvis_z.value_in(i, tc),
+            self.pelvis_x.value(tc) + shift,
+            self.pelvis_y.value(tc),
+            self.pelvis_z.value(tc),
         );
-        let arm = self.params.arm_pitch_amplitude_rad * self.arm_phase.value_in(i, tc);
+        let arm = self.params.arm_pitch_amplitude_rad * self.arm_phase.value(tc);
         PostureTarget {
             right_foot: Pose::new(DMat3::IDENTITY, r),
             left_foot: Pose::new(DMat3::IDENTITY, l),
             pelvis: Pose::new(DMat3::IDENTITY, pelvis),
-            torso_rotation: rotation(Axis::X, self.torso_roll.value_in(i, tc)),
+            torso_rotation: rotation(Axis::X, self.torso_roll.value(tc)),
             arm_pitch_rad: [arm, -arm],
         }
     }
@@ -589,15 +617,27 @@ impl GaitPlan {
         limit_margin_rad: f64,
         data: &mut KinematicsData,
     ) -> Result<GaitSample, Invalid> {
-        let invalid = |reason| Invalid { time_s: t, reason };
+        let (sample, failed) = self.sample_checked(t, limit_margin_rad, data)?;
+        match failed {
+            None => Ok(sample),
+            Some(reason) => Err(Invalid { time_s: t, reason }),
+        }
+    }
+
+    /// The sample at `t` with its margin even where it fails V_a or V_sm, and the first condition
+    /// that fails (V_a before V_sm). Only V_l (the legs cannot reach) leaves no sample.
+    pub fn sample_checked(
+        &self,
+        t: f64,
+        limit_margin_rad: f64,
+        data: &mut KinematicsData,
+    ) -> Result<(GaitSample, Option<InvalidReason>), Invalid> {
         let target = self.target(t);
-        let (q, cs) = self
-            .ik
-            .solve_cs(&target)
-            .map_err(|e| invalid(InvalidReason::Reach(e)))?;
-        self.ik
-            .check_limits(&q, limit_margin_rad)
-            .map_err(|e| invalid(InvalidReason::Angle(e)))?;
+        let (q, cs) = self.ik.solve_cs(&target).map_err(|e| Invalid {
+            time_s: t,
+            reason: InvalidReason::Reach(e),
+        })?;
+        let angle = self.ik.check_limits(&q, limit_margin_rad).err();
         // FK from the right toe, placed where the plan puts it (the right foot is flat).
         forward_kinematics_cs(
             &self.model,
@@ -606,14 +646,18 @@ impl GaitPlan {
             &cs,
             data,
         );
-        let com = center_of_mass(&self.model, data);
-        let gcom = com.truncate();
+        let gcom = center_of_mass(&self.model, data).truncate();
         let (hull, offset) = self.support_hull_with(
             t,
             target.right_foot.translation,
             target.left_foot.translation,
         );
         let margin_m = hull.signed_distance(gcom - offset);
+        let failed = match angle {
+            Some(e) => Some(InvalidReason::Angle(e)),
+            None if margin_m <= 0.0 => Some(InvalidReason::Margin(margin_m)),
+            None => None,
+        };
         let sample = GaitSample {
             time_s: t,
             q,
@@ -621,46 +665,49 @@ impl GaitPlan {
             gcom,
             margin_m,
         };
-        if margin_m <= 0.0 {
-            return Err(invalid(InvalidReason::Margin(margin_m)));
-        }
-        Ok(sample)
+        Ok((sample, failed))
     }
 
-    /// Samples the whole cycle at `rate_hz`; stops at the first invalid sample when `stop_early`.
+    /// Samples the whole cycle at `rate_hz`. The minimum margin is taken over every sample the
+    /// legs reach, valid or not, so an invalid gait reports the margin its plot shows. With
+    /// `stop_early` the sampling stops at the first invalid sample, as the thesis's assertion
+    /// blocks stop a variant (the margin then covers the samples up to it).
     pub fn evaluate(&self, rate_hz: f64, limit_margin_rad: f64, stop_early: bool) -> Evaluation {
         let n = libm::round(self.cycle_s() * rate_hz) as usize;
         let mut data = KinematicsData::default();
         let mut ev = Evaluation {
-            samples: n,
+            samples: 0,
             min_margin_m: f64::INFINITY,
             min_margin_time_s: 0.0,
             first_invalid: None,
         };
         for i in 0..n {
             let t = i as f64 / rate_hz;
-            match self.sample(t, limit_margin_rad, &mut data) {
-                Ok(s) => {
+            ev.samples = i + 1;
+            let failed = match self.sample_checked(t, limit_margin_rad, &mut data) {
+                Ok((s, failed)) => {
                     if s.margin_m < ev.min_margin_m {
                         ev.min_margin_m = s.margin_m;
                         ev.min_margin_time_s = t;
                     }
+                    failed.map(|reason| Invalid { time_s: t, reason })
                 }
-                Err(inv) => {
-                    if let InvalidReason::Margin(m) = inv.reason
-                        && m < ev.min_margin_m
-                    {
-                        ev.min_margin_m = m;
-                        ev.min_margin_time_s = t;
-                    }
-                    if ev.first_invalid.is_none() {
-                        ev.first_invalid = Some(inv);
-                    }
-                    if stop_early {
-                        break;
-                    }
+                Err(inv) => Some(inv),
+            };
+            if let Some(inv) = failed {
+                if ev.first_invalid.is_none() {
+                    ev.first_invalid = Some(inv);
+                }
+                if stop_early {
+                    break;
                 }
             }
+        }
+        if n == 0 {
+            ev.first_invalid = Some(Invalid {
+                time_s: 0.0,
+                reason: InvalidReason::NoSamples,
+            });
         }
         ev
     }
@@ -681,31 +728,8 @@ impl GaitPlan {
         };
         for i in 0..n {
             let t = i as f64 / rate_hz;
-            let s = self
-                .sample(t, 0.0, &mut data)
-                .or_else(|inv| match inv.reason {
-                    // Keep the samples of a gait whose margin fails; the caller reads the margin.
-                    InvalidReason::Margin(_) | InvalidReason::Angle(_) => {
-                        let q = solve(t)?;
-                        forward_kinematics(
-                            &self.model,
-                            self.model.tree(Root::RightFoot),
-                            &self.target(t).right_foot,
-                            &q,
-                            &mut data,
-                        );
-                        let gcom = center_of_mass(&self.model, &data).truncate();
-                        let margin_m = self.margin(t, gcom);
-                        Ok(GaitSample {
-                            time_s: t,
-                            q,
-                            phase: self.phase(t),
-                            gcom,
-                            margin_m,
-                        })
-                    }
-                    InvalidReason::Reach(_) => Err(inv),
-                })?;
+            // Samples of a gait that fails V_a or V_sm are kept: the caller reads the margin.
+            let (s, _) = self.sample_checked(t, 0.0, &mut data)?;
             let (qp, qm) = (solve(t + h)?, solve(t - h)?);
             let qd = core::array::from_fn(|j| (qp[j] - qm[j]) / (2.0 * h));
             let qdd = core::array::from_fn(|j| (qp[j] - 2.0 * s.q[j] + qm[j]) / (h * h));

@@ -27,18 +27,25 @@ fn range(start: f64, step: f64, count: usize) -> Vec<f64> {
     (0..count).map(|i| start + step * i as f64).collect()
 }
 
+/// [`range`] of decimal values, each rounded to 1e-12 so that it reads as the table's decimal
+/// (0.79, not 0.78999...).
+fn decimals(start: f64, step: f64, count: usize) -> Vec<f64> {
+    range(start, step, count)
+        .into_iter()
+        .map(|v| libm::round(v * 1e12) / 1e12)
+        .collect()
+}
+
 const PI_14: f64 = core::f64::consts::PI / 14.0;
 
 impl SearchGrid {
-    /// Search A of Table 7.1: 10 x 9 x 11 x 7 = 6930 variants. Table 7.1 prints the pelvis height
-    /// as [0.71, 0.72, ..., 0.79] (9 values); the 6930 variants of the specification need 10, so
-    /// the grid starts at 0.70 (docs/trajectory.md).
+    /// Search A as Table 7.1 prints it: 9 x 9 x 11 x 7 = 6237 variants (h_p,min 0.71-0.79 m).
     pub fn a() -> Self {
         Self {
-            pelvis_height_min_m: range(0.70, 0.01, 10),
+            pelvis_height_min_m: decimals(0.71, 0.01, 9),
             pelvis_height_rise_m: alloc::vec![0.03],
-            pelvis_x_movement_m: range(0.06, 0.015, 9),
-            pelvis_y_factor: range(0.8, 0.05, 11),
+            pelvis_x_movement_m: decimals(0.06, 0.015, 9),
+            pelvis_y_factor: decimals(0.8, 0.05, 11),
             torso_roll_max_rad: range(0.0, 0.4 * PI_14, 7),
         }
     }
@@ -48,22 +55,20 @@ impl SearchGrid {
         Self {
             pelvis_height_min_m: alloc::vec![0.78],
             pelvis_height_rise_m: alloc::vec![0.025, 0.03, 0.035],
-            pelvis_x_movement_m: range(0.135, 0.003, 11),
-            pelvis_y_factor: range(1.04, 0.02, 7),
+            pelvis_x_movement_m: decimals(0.135, 0.003, 11),
+            pelvis_y_factor: decimals(1.04, 0.02, 7),
             torso_roll_max_rad: alloc::vec![1.6 * PI_14, 1.8 * PI_14, 2.0 * PI_14],
         }
     }
 
-    /// Search C, ours: the thesis refined its search "in the directions indicated by the
-    /// previous search" (Section 7.4); with our keyframes search A points to a higher pelvis, a
-    /// smaller sideways shift and more torso roll than Table 7.3 (docs/trajectory.md):
-    /// 5 x 3 x 7 x 6 x 5 = 3150 variants.
+    /// Search C, our extension (not in the thesis): a wider neighbourhood of Table 7.3 than B,
+    /// for studies of how the margin falls off around it: 5 x 3 x 7 x 6 x 5 = 3150 variants.
     pub fn c() -> Self {
         Self {
-            pelvis_height_min_m: range(0.800, 0.005, 5),
-            pelvis_height_rise_m: alloc::vec![0.0, 0.005, 0.01],
-            pelvis_x_movement_m: range(0.06, 0.01, 7),
-            pelvis_y_factor: range(0.80, 0.04, 6),
+            pelvis_height_min_m: decimals(0.770, 0.005, 5),
+            pelvis_height_rise_m: alloc::vec![0.02, 0.03, 0.04],
+            pelvis_x_movement_m: decimals(0.09, 0.015, 7),
+            pelvis_y_factor: decimals(0.98, 0.04, 6),
             torso_roll_max_rad: range(1.2 * PI_14, 0.4 * PI_14, 5),
         }
     }
@@ -174,7 +179,7 @@ mod tests {
 
     #[test]
     fn grid_sizes_of_table_7_1() {
-        assert_eq!(SearchGrid::a().len(), 6930);
+        assert_eq!(SearchGrid::a().len(), 6237);
         assert_eq!(SearchGrid::b().len(), 693);
         assert_eq!(SearchGrid::c().len(), 3150);
         let b = SearchGrid::b();

@@ -214,6 +214,66 @@ impl CubicSpline {
     }
 }
 
+/// Keyframes joined by one cubic per segment with zero slope at both of its ends: MATLAB's
+/// `spline(x, [0 y 0])` applied to each pair of consecutive keyframes. On two points that clamped
+/// spline is the cubic Hermite step `y0 + (y1 - y0) (3 s^2 - 2 s^3)`, monotone between its ends,
+/// so the curve never leaves the range of its two keyframes: a keyframe's value is the extreme of
+/// the motion near it, as Table 7.1 names its "min" and "max" values (`docs/trajectory.md`, "no
+/// overshoot"). First derivatives are continuous (zero at every keyframe), second derivatives
+/// jump at the keyframes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentSpline {
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl SegmentSpline {
+    /// Keyframes at strictly increasing, finite `x` with finite values `y` (at least two).
+    pub fn new(x: &[f64], y: &[f64]) -> Result<Self, SplineError> {
+        check(x, y)?;
+        Ok(Self {
+            x: x.to_vec(),
+            y: y.to_vec(),
+        })
+    }
+
+    /// The keyframe times.
+    pub fn knots(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The keyframe values.
+    pub fn values(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Value, first and second derivative at `t`; outside the keyframes the end values hold.
+    pub fn eval(&self, t: f64) -> (f64, f64, f64) {
+        let n = self.x.len();
+        if t <= self.x[0] {
+            return (self.y[0], 0.0, 0.0);
+        }
+        if t >= self.x[n - 1] {
+            return (self.y[n - 1], 0.0, 0.0);
+        }
+        let i = self.x.partition_point(|&xk| xk <= t) - 1;
+        let h = self.x[i + 1] - self.x[i];
+        let s = (t - self.x[i]) / h;
+        let dy = self.y[i + 1] - self.y[i];
+        (
+            self.y[i] + dy * s * s * (3.0 - 2.0 * s),
+            dy * 6.0 * s * (1.0 - s) / h,
+            dy * (6.0 - 12.0 * s) / (h * h),
+        )
+    }
+
+    /// Value at `t`.
+    #[inline]
+    pub fn value(&self, t: f64) -> f64 {
+        self.eval(t).0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -411,5 +471,30 @@ mod tests {
         let x = [0.0, 0.5, 1.3, 2.0];
         let c = CubicSpline::clamped(&x, &x.map(p), -1.0, 3.0 * 4.0 - 1.0).unwrap();
         assert!((c.value(1.7) - p(1.7)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn segment_spline_is_matlab_spline_per_segment_with_zero_end_slopes() {
+        // Each segment equals the clamped spline through its two keyframes with zero slopes, and
+        // stays inside the range of its keyframes.
+        let x = [0.0, 3.0, 6.0, 9.0, 15.0];
+        let y = [0.78, 0.81, 0.81, 0.80, 0.78];
+        let s = SegmentSpline::new(&x, &y).unwrap();
+        for i in 0..4 {
+            let c = CubicSpline::clamped(&x[i..i + 2], &y[i..i + 2], 0.0, 0.0).unwrap();
+            for k in 0..=20 {
+                let t = x[i] + (x[i + 1] - x[i]) * k as f64 / 20.0;
+                let (v, d, _) = s.eval(t);
+                let (cv, cd, _) = c.eval(t);
+                assert!((v - cv).abs() < 1e-14 && (d - cd).abs() < 1e-12, "{t}");
+                assert!(v >= y[i].min(y[i + 1]) - 1e-15 && v <= y[i].max(y[i + 1]) + 1e-15);
+            }
+        }
+        assert_eq!(s.value(-1.0), 0.78);
+        assert_eq!(s.value(20.0), 0.78);
+        assert_eq!(
+            SegmentSpline::new(&[0.0, 0.0], &[1.0, 2.0]),
+            Err(SplineError::NotIncreasing)
+        );
     }
 }
