@@ -130,7 +130,7 @@ impl Default for IkLegs {
     }
 }
 
-/// One gait variant (our default gait, valid) evaluated over a full cycle at 100 Hz: the unit of
+/// One gait variant (Table 7.3, valid) evaluated over a full cycle at 100 Hz: the unit of
 /// work of the trajectory search and of the viewer's live regeneration.
 pub struct TrajectoryEval {
     model: RobotModel,
@@ -142,7 +142,7 @@ impl TrajectoryEval {
     pub fn new() -> Self {
         Self {
             model: RobotModel::thesis(),
-            gait: aaubot_core::trajectory::GaitParams::ours(),
+            gait: aaubot_core::trajectory::GaitParams::thesis_best(),
         }
     }
 

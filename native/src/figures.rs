@@ -1,6 +1,7 @@
 //! The trajectory figures: joint angles with their limits (Figure 7.6), the stability margin over
-//! the cycle (Figure 7.7), the GCoM path over the footprints (Figure 7.8), and the keyframes of
-//! our gait (for `docs/trajectory.md`).
+//! the cycle (Figure 7.7), the GCoM path over the footprints (Figure 7.8), and the keyframes of the
+//! gait (for `docs/trajectory.md`), the valid variants of a search (Figures 7.4/7.5) and the robot
+//! through a step from four views (Figure 7.9).
 
 use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::model::NUM_JOINTS;
@@ -273,6 +274,107 @@ pub fn keyframes(plan: &GaitPlan, path: &Path) -> std::io::Result<()> {
             let i = ((kt / plan.cycle_s()) * n as f64).round() as usize;
             let (x, y) = axes.px(t[i.min(n)], f(i.min(n))[0].0);
             c.dot(x, y, 3.5, colors::RED);
+        }
+    }
+    c.save(path)
+}
+
+/// Figures 7.4 / 7.5: every valid variant of a search, its minimum stability margin against each
+/// varied parameter (one panel per parameter that takes more than one value), the best circled.
+/// Points of one parameter value are spread sideways by their index so that they do not hide
+/// each other; invalid variants are counted in the title.
+pub fn search_variants(
+    name: &str,
+    grid: &aaubot_core::trajectory::search::SearchGrid,
+    results: &[aaubot_core::trajectory::search::VariantResult],
+    path: &Path,
+) -> std::io::Result<()> {
+    let labels = [
+        ("min pelvis height h_p,min [m]", 1.0),
+        ("pelvis height rise [m]", 1.0),
+        ("pelvis x-movement x_p,max [m]", 1.0),
+        ("pelvis y-movement factor (of y_fd / 2)", 1.0),
+        ("max torso roll [pi/14]", 14.0 / std::f64::consts::PI),
+    ];
+    let values = [
+        &grid.pelvis_height_min_m,
+        &grid.pelvis_height_rise_m,
+        &grid.pelvis_x_movement_m,
+        &grid.pelvis_y_factor,
+        &grid.torso_roll_max_rad,
+    ];
+    let panels: Vec<usize> = (0..5).filter(|&k| values[k].len() > 1).collect();
+    let valid: Vec<_> = results.iter().filter(|r| r.invalid.is_none()).collect();
+    let best = aaubot_core::trajectory::search::best(results);
+    let (pw, ph) = (540.0, 300.0);
+    let cols = 2;
+    let rows = panels.len().div_ceil(cols).max(1);
+    let mut c = Canvas::new(
+        (cols as f64 * pw) as usize + 20,
+        (rows as f64 * ph) as usize + 50,
+    );
+    c.text(
+        20.0,
+        8.0,
+        &format!(
+            "Search {name}: {} valid of {} variants, minimum stability margin [mm] against each parameter (red circle: best)",
+            valid.len(),
+            results.len()
+        ),
+        colors::BLACK,
+        1,
+    );
+    let margins: Vec<f64> = valid.iter().map(|r| r.min_margin_m * 1e3).collect();
+    let (lo, hi) = if margins.is_empty() {
+        (0.0, 1.0)
+    } else {
+        (
+            margins.iter().copied().fold(f64::INFINITY, f64::min),
+            margins.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        )
+    };
+    let pad = 0.08 * (hi - lo).max(1.0);
+    for (slot, &k) in panels.iter().enumerate() {
+        let (col, row) = (slot % cols, slot / cols);
+        let rect = (
+            col as f64 * pw + 70.0,
+            row as f64 * ph + 55.0,
+            pw - 100.0,
+            ph - 85.0,
+        );
+        let scale = labels[k].1;
+        let v = values[k];
+        let step = (v[1] - v[0]) * scale;
+        let (x0, x1) = (
+            v[0] * scale - 0.6 * step,
+            v[v.len() - 1] * scale + 0.6 * step,
+        );
+        let axes = Axes::new(rect, (x0, x1), (lo - pad, hi + pad));
+        axes.draw_frame(&mut c, labels[k].0, "", "margin [mm]");
+        let n = valid.len().max(1) as f64;
+        for (i, r) in valid.iter().enumerate() {
+            let x = r.params.varied()[k] * scale + (i as f64 / n - 0.5) * 0.7 * step;
+            let (px, py) = axes.px(x, r.min_margin_m * 1e3);
+            c.dot(px, py, 1.6, colors::BLUE);
+        }
+        if let Some(b) = best {
+            let i = valid.iter().position(|r| r.index == b.index).unwrap_or(0);
+            let x = b.params.varied()[k] * scale + (i as f64 / n - 0.5) * 0.7 * step;
+            let (px, py) = axes.px(x, b.min_margin_m * 1e3);
+            for a in 0..48 {
+                let (t0, t1) = (
+                    a as f64 / 48.0 * std::f64::consts::TAU,
+                    (a + 1) as f64 / 48.0 * std::f64::consts::TAU,
+                );
+                c.line(
+                    px + 8.0 * t0.cos(),
+                    py + 8.0 * t0.sin(),
+                    px + 8.0 * t1.cos(),
+                    py + 8.0 * t1.sin(),
+                    colors::RED,
+                    2.0,
+                );
+            }
         }
     }
     c.save(path)

@@ -74,13 +74,25 @@ const SEARCH_OPTS: &[OptSpec] = &[
         name: "grid",
         short: None,
         takes_value: true,
-        help: "a (6930 variants) or b (693) of Table 7.1, or c (3150, ours: refined around our keyframes' optimum)",
+        help: "a (6237 variants) or b (693) of Table 7.1, or c (3150, our extension around Table 7.3)",
     },
     OptSpec {
         name: "json",
         short: None,
         takes_value: true,
         help: "write every variant and the summary as JSON to FILE",
+    },
+    OptSpec {
+        name: "plot",
+        short: None,
+        takes_value: true,
+        help: "write the valid variants against their parameters, the best circled (Figures 7.4/7.5), as search_<grid>.png into DIR",
+    },
+    OptSpec {
+        name: "full",
+        short: None,
+        takes_value: false,
+        help: "sample every variant over the whole cycle (default: stop at the first failure, as the thesis's assertion blocks)",
     },
     OptSpec {
         name: "threads",
@@ -107,7 +119,7 @@ const TRAJECTORY_OPTS: &[OptSpec] = &[
         name: "gait",
         short: None,
         takes_value: true,
-        help: "JSON gait parameters, any subset (default: our best gait of search C)",
+        help: "JSON gait parameters, any subset (default: Table 7.3)",
     },
     OptSpec {
         name: "csv",
@@ -119,7 +131,7 @@ const TRAJECTORY_OPTS: &[OptSpec] = &[
         name: "plot",
         short: None,
         takes_value: true,
-        help: "write PNG plots (Figures 7.6-7.8) into DIR",
+        help: "write PNG plots (Figures 7.6-7.9 and the keyframes) into DIR",
     },
     OptSpec {
         name: "rate",
@@ -964,12 +976,19 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     let mut settings = search::SearchSettings::default();
     settings.threads = number(&a, "threads", settings.threads as f64, 1.0, 256.0)? as usize;
     settings.rate_hz = number(&a, "rate", 100.0, 1.0, 2000.0)?;
+    settings.full_cycle = a.has("full");
     let _ = writeln!(
         err,
-        "search {name}: {} variants, {} threads, {} Hz",
+        "search {name}{}: {} variants, {} threads, {} Hz{}",
+        if name == "C" { " (ours)" } else { "" },
         grid.len(),
         settings.threads,
-        settings.rate_hz
+        settings.rate_hz,
+        if settings.full_cycle {
+            ", every variant over the whole cycle"
+        } else {
+            ""
+        }
     );
     let mut last = String::new();
     let (results, seconds) = search::timed(&model, &grid, &base, &settings, &mut |d, n, el| {
@@ -981,9 +1000,11 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     });
     let _ = writeln!(err);
     let (reach, angle, margin) = search::invalid_counts(&results);
-    let valid = results.len() - reach - angle - margin;
+    let valid = results.iter().filter(|r| r.invalid.is_none()).count();
+    let by_height = search::valid_by_height(&grid, &results);
+    let failures = search::failure_reasons(&results);
     let best = best(&results);
-    let table = [0.78, 0.03, 0.147, 1.12, 1.8 * std::f64::consts::PI / 14.0];
+    let table = aaubot_core::trajectory::GaitParams::thesis_best().varied();
     let names = [
         "min pelvis height [m]",
         "pelvis height rise [m]",
@@ -999,12 +1020,25 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     )
     .map_err(io)?;
     writeln!(out, "valid {valid}; invalid: reach (V_l) {reach}, angle limit (V_a) {angle}, margin (V_sm) {margin}").map_err(io)?;
+    let heights: Vec<String> = by_height
+        .iter()
+        .map(|(h, v, n)| format!("{h:.2} m {v}/{n}"))
+        .collect();
+    writeln!(out, "valid by min pelvis height: {}", heights.join(", ")).map_err(io)?;
+    let top: Vec<String> = failures
+        .iter()
+        .take(6)
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect();
+    if !top.is_empty() {
+        writeln!(out, "first failures: {}", top.join(", ")).map_err(io)?;
+    }
     match best {
         Some(b) => {
             writeln!(
                 out,
                 "{:<26} {:>10} {:>10}",
-                "best variant", "ours", "Table 7.3"
+                "best variant", "found", "Table 7.3"
             )
             .map_err(io)?;
             for (k, v) in b.params.varied().iter().enumerate() {
@@ -1018,6 +1052,15 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
             .map_err(io)?;
         }
         None => writeln!(out, "no valid variant").map_err(io)?,
+    }
+    if let Some(dir) = a.value("plot") {
+        let dir = std::path::Path::new(dir);
+        std::fs::create_dir_all(dir)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+        let file = dir.join(format!("search_{}.png", name.to_lowercase()));
+        figures::search_variants(name, &grid, &results, &file)
+            .map_err(|e| CliError::Failed(format!("{}: {e}", file.display())))?;
+        let _ = writeln!(err, "wrote {}", file.display());
     }
     if let Some(path) = a.value("json") {
         let variant = |r: &aaubot_core::trajectory::search::VariantResult| {
@@ -1036,14 +1079,20 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
         };
         let doc = serde_json::json!({
             "grid": name,
+            "thesis": name != "C",
             "total": results.len(),
             "valid": valid,
             "invalid": { "reach": reach, "angle": angle, "margin": margin },
+            "valid_by_height": by_height.iter().map(|(h, v, n)| serde_json::json!({
+                "pelvis_height_min_m": h, "valid": v, "total": n,
+            })).collect::<Vec<_>>(),
+            "failures": failures.iter().map(|(k, n)| serde_json::json!({ "reason": k, "count": n })).collect::<Vec<_>>(),
             "best": best.map(variant),
             "thesis_best": { "pelvis_height_min_m": table[0], "pelvis_height_rise_m": table[1], "pelvis_x_movement_m": table[2], "pelvis_y_factor": table[3], "torso_roll_max_rad": table[4] },
             "seconds": seconds,
             "threads": settings.threads,
             "rate_hz": settings.rate_hz,
+            "full_cycle": settings.full_cycle,
             "variants": results.iter().map(variant).collect::<Vec<_>>(),
         });
         std::fs::write(
@@ -1112,6 +1161,17 @@ fn cmd_trajectory(
             "wrote joint_angles.png, stability_margin.png, gcom_path.png, keyframes.png in {}",
             dir.display()
         );
+        // Figure 7.9 needs a renderer (a GPU or Mesa's CPU driver): without one the other
+        // figures stand and the reason is said.
+        let views = dir.join("step_views.png");
+        match render::step_views(&model, &gait, 640, 480, &views) {
+            Ok(()) => {
+                let _ = writeln!(err, "wrote {}", views.display());
+            }
+            Err(e) => {
+                let _ = writeln!(err, "warning: step_views.png (Figure 7.9) not drawn: {e}");
+            }
+        }
     }
     Ok(())
 }

@@ -52,6 +52,33 @@ impl Canvas {
         }
     }
 
+    /// A canvas holding an RGBA image (alpha dropped).
+    pub fn from_rgba(width: usize, height: usize, rgba: &[u8]) -> Self {
+        Self {
+            width,
+            height,
+            pixels: rgba.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect(),
+        }
+    }
+
+    /// The image as RGBA rows (opaque).
+    pub fn to_rgba(&self) -> Vec<u8> {
+        self.pixels
+            .iter()
+            .flat_map(|p| [p[0], p[1], p[2], 255])
+            .collect()
+    }
+
+    /// Copies an RGBA image of `w` x `h` pixels to (x0, y0), clipped to the canvas.
+    pub fn blit_rgba(&mut self, x0: usize, y0: usize, w: usize, h: usize, rgba: &[u8]) {
+        for y in 0..h.min(self.height.saturating_sub(y0)) {
+            for x in 0..w.min(self.width.saturating_sub(x0)) {
+                let i = 4 * (y * w + x);
+                self.pixels[(y0 + y) * self.width + x0 + x] = [rgba[i], rgba[i + 1], rgba[i + 2]];
+            }
+        }
+    }
+
     /// Colour of pixel (x, y).
     pub fn pixel(&self, x: usize, y: usize) -> Rgb {
         self.pixels[y * self.width + x]

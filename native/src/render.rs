@@ -166,3 +166,123 @@ pub fn render_frames(
         source,
     })
 }
+
+/// Joints whose paths Figure 7.9 draws, per side (0-based indices of the thesis's joints):
+/// ankle pitch (3 / 12), knee (4 / 11), hip pitch (5 / 10), arm (18 / 19).
+const STEP_PATH_JOINTS: [(usize, usize, &str); 4] = [
+    (2, 11, "ankle"),
+    (3, 10, "knee"),
+    (4, 9, "hip"),
+    (17, 18, "shoulder"),
+];
+
+/// Figure 7.9: the planned gait's first step (0 s to the next touch-down), the robot drawn once
+/// per second by the offscreen renderer from four fixed views (front, side, top, three-quarter),
+/// the frames laid over each other (per pixel the darkest, so every pose shows), with the paths
+/// of four joints per side (right green, left blue, as the thesis colours the legs) and the GCoM
+/// (orange) drawn over them. Writes one PNG of `2 * width` x `2 * height` pixels.
+pub fn step_views(
+    model: &RobotModel,
+    gait: &GaitParams,
+    width: u32,
+    height: u32,
+    path: &Path,
+) -> Result<(), String> {
+    use aaubot_core::kinematics::{KinematicsData, Root, center_of_mass, forward_kinematics};
+    use aaubot_viewer::{CameraPreset, OrbitCamera};
+    let plan = aaubot_core::trajectory::GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
+    let step = plan.params().step_s();
+    let seconds = (step.floor() as usize).max(1);
+    let mut run = ScenarioRun::new("walk", model, gait)?;
+    let scenes = (0..=seconds)
+        .map(|k| run.scene_at(k as f64))
+        .collect::<Result<Vec<_>, _>>()?;
+    // Joint and GCoM paths, 10 samples a second.
+    let mut data = KinematicsData::default();
+    let samples = seconds * 10;
+    let mut right = vec![Vec::new(); STEP_PATH_JOINTS.len()];
+    let mut left = vec![Vec::new(); STEP_PATH_JOINTS.len()];
+    let mut gcom = Vec::new();
+    for k in 0..=samples {
+        let t = step * k as f64 / samples as f64;
+        let q = plan
+            .sample_checked(t, 0.0, &mut data)
+            .map_err(|i| format!("the legs cannot reach at t = {t:.2} s: {}", i.reason))?
+            .0
+            .q;
+        let foot = plan.target(t).right_foot;
+        forward_kinematics(model, model.tree(Root::RightFoot), &foot, &q, &mut data);
+        for (n, &(r, l, _)) in STEP_PATH_JOINTS.iter().enumerate() {
+            right[n].push(data.joint_origin[r]);
+            left[n].push(data.joint_origin[l]);
+        }
+        let c = center_of_mass(model, &data);
+        gcom.push(aaubot_core::DVec3::new(c.x, c.y, scenes[0].ground_z_m));
+    }
+    let mut off = aaubot_viewer::Offscreen::new(width, height).map_err(|e| e.to_string())?;
+    let views = [
+        (CameraPreset::Front, "front"),
+        (CameraPreset::Side, "side"),
+        (CameraPreset::Top, "top"),
+        (CameraPreset::Follow, "three-quarter"),
+    ];
+    let (w2, h2) = (2 * width as usize, 2 * height as usize);
+    let mut sheet = crate::plot::Canvas::new(w2, h2);
+    // Frame the whole step: the camera looks at the middle scene with the feet of both ends.
+    let mut framing = scenes[seconds / 2].clone();
+    for s in [&scenes[0], &scenes[seconds]] {
+        framing.links.extend(s.links.iter().cloned());
+    }
+    for (v, (preset, name)) in views.iter().enumerate() {
+        let cam = OrbitCamera::preset(*preset, &framing).view();
+        let mut composite: Option<Vec<u8>> = None;
+        for scene in &scenes {
+            let rgba = off.render(scene, &cam).map_err(|e| e.to_string())?;
+            match composite.as_mut() {
+                None => composite = Some(rgba),
+                Some(c) => c.iter_mut().zip(&rgba).for_each(|(a, b)| *a = (*a).min(*b)),
+            }
+        }
+        let composite = composite.expect("at least one frame");
+        let mut canvas =
+            crate::plot::Canvas::from_rgba(width as usize, height as usize, &composite);
+        let vp = cam.view_projection(width as f32 / height as f32);
+        let project = |p: aaubot_core::DVec3| {
+            let c = vp * glam::Vec4::new(p.x as f32, p.y as f32, p.z as f32, 1.0);
+            let (x, y) = (c.x / c.w, c.y / c.w);
+            (
+                f64::from((x + 1.0) * 0.5) * f64::from(width),
+                f64::from((1.0 - y) * 0.5) * f64::from(height),
+            )
+        };
+        let mut draw = |pts: &[aaubot_core::DVec3], color| {
+            let px: Vec<(f64, f64)> = pts.iter().map(|p| project(*p)).collect();
+            canvas.polyline(&px, color, 2.0);
+        };
+        for n in 0..STEP_PATH_JOINTS.len() {
+            draw(&right[n], crate::plot::colors::GREEN);
+            draw(&left[n], crate::plot::colors::BLUE);
+        }
+        draw(&gcom, crate::plot::colors::ORANGE);
+        canvas.text(8.0, 8.0, name, crate::plot::colors::BLACK, 2);
+        if v == 0 {
+            let joints: Vec<&str> = STEP_PATH_JOINTS.iter().map(|j| j.2).collect();
+            canvas.text(
+                8.0,
+                height as f64 - 14.0,
+                &format!(
+                    "0-{seconds} s, once a second; paths: {} (right green, left blue), GCoM (orange)",
+                    joints.join(", ")
+                ),
+                crate::plot::colors::BLACK,
+                1,
+            );
+        }
+        let (ox, oy) = ((v % 2) * width as usize, (v / 2) * height as usize);
+        let rgba = canvas.to_rgba();
+        sheet.blit_rgba(ox, oy, width as usize, height as usize, &rgba);
+    }
+    sheet
+        .save(path)
+        .map_err(|e| format!("{}: {e}", path.display()))
+}

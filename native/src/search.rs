@@ -18,6 +18,8 @@ pub struct SearchSettings {
     pub limit_margin_rad: f64,
     /// Worker threads (at least 1).
     pub threads: usize,
+    /// Evaluate every variant over the whole cycle instead of stopping at its first failure.
+    pub full_cycle: bool,
 }
 
 impl Default for SearchSettings {
@@ -26,6 +28,7 @@ impl Default for SearchSettings {
             rate_hz: 100.0,
             limit_margin_rad: 2f64.to_radians(),
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            full_cycle: false,
         }
     }
 }
@@ -58,6 +61,7 @@ pub fn run(
                         i,
                         settings.rate_hz,
                         settings.limit_margin_rad,
+                        !settings.full_cycle,
                     );
                     results
                         .lock()
@@ -120,6 +124,47 @@ pub fn invalid_counts(results: &[VariantResult]) -> (usize, usize, usize) {
     c
 }
 
+/// Valid and total variants per minimum pelvis height, in the grid's order.
+pub fn valid_by_height(grid: &SearchGrid, results: &[VariantResult]) -> Vec<(f64, usize, usize)> {
+    grid.pelvis_height_min_m
+        .iter()
+        .map(|&h| {
+            let at: Vec<_> = results
+                .iter()
+                .filter(|r| r.params.pelvis_height_min_m == h)
+                .collect();
+            let valid = at.iter().filter(|r| r.invalid.is_none()).count();
+            (h, valid, at.len())
+        })
+        .collect()
+}
+
+/// First failures by condition and, for V_a and V_l, by joint or leg: `("angle j3", 5236)`,
+/// most frequent first (ties by name).
+pub fn failure_reasons(results: &[VariantResult]) -> Vec<(String, usize)> {
+    use aaubot_core::ik::IkError;
+    use aaubot_core::trajectory::InvalidReason;
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for r in results {
+        let Some(inv) = r.invalid else { continue };
+        let key = match inv.reason {
+            InvalidReason::Angle(IkError::JointLimit { joint, .. }) => format!("angle j{joint}"),
+            InvalidReason::Reach(e) => match e {
+                IkError::Unreachable { leg, .. }
+                | IkError::AnkleOutOfReach { leg }
+                | IkError::Singular { leg }
+                | IkError::NoConvergence { leg } => format!("reach {leg:?}").to_lowercase(),
+                _ => "reach".to_string(),
+            },
+            other => other.condition().to_string(),
+        };
+        *counts.entry(key).or_default() += 1;
+    }
+    let mut v: Vec<_> = counts.into_iter().collect();
+    v.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    v
+}
+
 /// Times a search; returns the results and the seconds it took.
 pub fn timed(
     model: &RobotModel,
@@ -138,6 +183,36 @@ pub fn timed(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        // Variants are handed out by index and stored by index: one thread and three give the
+        // same results, bit for bit (search B at 10 Hz, full cycles).
+        let model = RobotModel::thesis();
+        let grid = SearchGrid::b();
+        let base = GaitParams::thesis_best();
+        let with = |threads| {
+            let s = SearchSettings {
+                rate_hz: 10.0,
+                threads,
+                full_cycle: true,
+                ..SearchSettings::default()
+            };
+            run(&model, &grid, &base, &s, &mut |_, _| {})
+        };
+        let (one, three) = (with(1), with(3));
+        assert_eq!(one.len(), 693);
+        for (a, b) in one.iter().zip(&three) {
+            assert_eq!(a.index, b.index);
+            assert_eq!(a.min_margin_m.to_bits(), b.min_margin_m.to_bits());
+            assert_eq!(a.invalid, b.invalid);
+        }
+        let by_height = valid_by_height(&grid, &one);
+        assert_eq!(by_height.len(), 1);
+        assert_eq!(by_height[0].2, 693);
+        let failures: usize = failure_reasons(&one).iter().map(|f| f.1).sum();
+        assert_eq!(failures + by_height[0].1, 693);
+    }
 
     #[test]
     fn progress_line_shape() {

@@ -346,7 +346,11 @@ impl Keyframes {
         ];
         let step_w = [(0.0, -1.0), (t_dsp, 1.0)];
         let step_z = [(0.0, h_min), (0.5 * t_dsp, h_max), (t_apex, h_max)];
-        let step_arm = [(0.0, -1.0), (t_dsp, -1.0), (t_apex, -1.0 + 2.0 * swing_share)];
+        let step_arm = [
+            (0.0, -1.0),
+            (t_dsp, -1.0),
+            (t_apex, -1.0 + 2.0 * swing_share),
+        ];
         // The second step mirrors the first, a step later and half a stride ahead; the cycle
         // closes on its first keyframe one cycle later (a stride ahead in x).
         let cycle = |first: &[(f64, f64)], mirror: &dyn Fn(f64, f64) -> f64| {

@@ -118,7 +118,8 @@ pub struct VariantResult {
     pub index: usize,
     /// The gait.
     pub params: GaitParams,
-    /// Minimum margin over the cycle [m] (up to the failure, for an invalid variant).
+    /// Minimum margin over the samples taken [m] (up to the failure for an invalid variant
+    /// stopped early).
     pub min_margin_m: f64,
     /// When the margin was smallest [s].
     pub min_margin_time_s: f64,
@@ -126,8 +127,10 @@ pub struct VariantResult {
     pub invalid: Option<Invalid>,
 }
 
-/// Evaluates variant `index` of `grid` at `rate_hz` with the limit margin of Section 7.4. Like
-/// the thesis's assertion blocks, an invalid variant stops at its first failure.
+/// Evaluates variant `index` of `grid` at `rate_hz` with the limit margin of Section 7.4. With
+/// `stop_early`, like the thesis's assertion blocks, an invalid variant stops at its first
+/// failure; without it every variant is sampled over the whole cycle (its margin then covers
+/// every reachable sample).
 pub fn evaluate_variant(
     model: &RobotModel,
     grid: &SearchGrid,
@@ -135,11 +138,12 @@ pub fn evaluate_variant(
     index: usize,
     rate_hz: f64,
     limit_margin_rad: f64,
+    stop_early: bool,
 ) -> VariantResult {
     let params = grid.variant(base, index);
     let (min_margin_m, min_margin_time_s, invalid) = match GaitPlan::new(model, &params) {
         Ok(plan) => {
-            let ev = plan.evaluate(rate_hz, limit_margin_rad, true);
+            let ev = plan.evaluate(rate_hz, limit_margin_rad, stop_early);
             (ev.min_margin_m, ev.min_margin_time_s, ev.first_invalid)
         }
         // A grid value outside the parameters' domain: not a gait at all.

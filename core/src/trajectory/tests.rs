@@ -72,7 +72,7 @@ fn search(grid: &search::SearchGrid, rate_hz: f64) -> Vec<search::VariantResult>
     let m = RobotModel::thesis();
     let base = GaitParams::thesis_best();
     (0..grid.len())
-        .map(|i| search::evaluate_variant(&m, grid, &base, i, rate_hz, 2f64.to_radians()))
+        .map(|i| search::evaluate_variant(&m, grid, &base, i, rate_hz, 2f64.to_radians(), true))
         .collect()
 }
 
@@ -147,7 +147,9 @@ fn invalid_gaits_say_which_condition_failed_and_when() {
         torso_roll_max_rad: 0.0,
         ..GaitParams::thesis_best()
     };
-    let ev = GaitPlan::new(&m, &still).unwrap().evaluate(50.0, -1.0, true);
+    let ev = GaitPlan::new(&m, &still)
+        .unwrap()
+        .evaluate(50.0, -1.0, true);
     let inv = ev.first_invalid.expect("invalid");
     assert_eq!(inv.reason.condition(), "margin");
     assert!(
@@ -202,7 +204,10 @@ fn every_channel_keeps_to_its_table_7_1_bounds_and_reaches_them() {
     // the pelvis never moves backwards.
     let p = plan();
     let g = GaitParams::thesis_best();
-    let (y_mid, y_amp) = (0.5 * g.feet_distance_m, g.pelvis_y_factor * 0.5 * g.feet_distance_m);
+    let (y_mid, y_amp) = (
+        0.5 * g.feet_distance_m,
+        g.pelvis_y_factor * 0.5 * g.feet_distance_m,
+    );
     let (h_min, h_max) = (
         g.pelvis_height_min_m,
         g.pelvis_height_min_m + g.pelvis_height_rise_m,
@@ -219,7 +224,13 @@ fn every_channel_keeps_to_its_table_7_1_bounds_and_reaches_them() {
         let roll = libm::atan2(m.y_axis.z, m.y_axis.y);
         let (r, l) = p.feet(t);
         let ankle_rise = r.z.max(l.z);
-        let values = [pelvis.y, pelvis.z, roll, target.arm_pitch_rad[0], ankle_rise];
+        let values = [
+            pelvis.y,
+            pelvis.z,
+            roll,
+            target.arm_pitch_rad[0],
+            ankle_rise,
+        ];
         for c in 0..5 {
             lo[c] = lo[c].min(values[c]);
             hi[c] = hi[c].max(values[c]);
@@ -238,7 +249,13 @@ fn every_channel_keeps_to_its_table_7_1_bounds_and_reaches_them() {
         (-g.arm_pitch_amplitude_rad, g.arm_pitch_amplitude_rad),
         (0.0, g.max_ankle_height_m - 0.093),
     ];
-    let names = ["pelvis y", "pelvis height", "torso roll", "arm pitch", "ankle lift"];
+    let names = [
+        "pelvis y",
+        "pelvis height",
+        "torso roll",
+        "arm pitch",
+        "ankle lift",
+    ];
     for c in 0..5 {
         assert!(
             (lo[c] - bounds[c].0).abs() < 1e-9 && (hi[c] - bounds[c].1).abs() < 1e-9,
@@ -261,7 +278,10 @@ fn every_channel_keeps_to_its_table_7_1_bounds_and_reaches_them() {
     // Heights: lowest only at touch-down, highest from mid-DSP through the swing apex.
     assert!((p.target(0.0).pelvis.translation.z - h_min).abs() < 1e-12);
     for t in [3.0, 6.0, 9.0] {
-        assert!((p.target(t).pelvis.translation.z - h_max).abs() < 1e-12, "{t} s");
+        assert!(
+            (p.target(t).pelvis.translation.z - h_max).abs() < 1e-12,
+            "{t} s"
+        );
     }
 }
 
@@ -291,7 +311,10 @@ fn search_b_finds_table_7_3_sideways() {
     let r = search(&grid, 50.0);
     let best = search::best(&r).unwrap();
     assert_eq!(best.params.pelvis_y_factor, 1.12);
-    assert_eq!(best.params.torso_roll_max_rad, 1.8 * core::f64::consts::PI / 14.0);
+    assert_eq!(
+        best.params.torso_roll_max_rad,
+        1.8 * core::f64::consts::PI / 14.0
+    );
     assert!((5.5..=6.5).contains(&best.min_margin_time_s));
     assert!(
         r.iter()
