@@ -130,6 +130,24 @@ impl Default for IkLegs {
     }
 }
 
+/// Search A (6237 variants, 100 Hz) with every variant sampled over the whole cycle on all
+/// cores: the search's worst case (stopping at the first failure, most variants end within 2 s
+/// of the cycle). One run, wall seconds.
+pub fn search_a_full_s() -> f64 {
+    let settings = crate::search::SearchSettings {
+        full_cycle: true,
+        ..Default::default()
+    };
+    let (_, seconds) = crate::search::timed(
+        &RobotModel::thesis(),
+        &aaubot_core::trajectory::search::SearchGrid::a(),
+        &aaubot_core::trajectory::GaitParams::thesis_best(),
+        &settings,
+        &mut |_, _, _| {},
+    );
+    seconds
+}
+
 /// One gait variant (Table 7.3, valid) evaluated over a full cycle at 100 Hz: the unit of
 /// work of the trajectory search and of the viewer's live regeneration.
 pub struct TrajectoryEval {
@@ -585,6 +603,8 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         black_box(tr.run());
     });
     out.push(("trajectory_eval_ms", us / 1000.0));
+    let _ = writeln!(progress, "bench: search_a_full_s ...");
+    out.push(("search_a_full_s", search_a_full_s()));
     let _ = writeln!(progress, "bench: crba_rnea_ssp_us ...");
     let mut d = Dynamics::new(aaubot_core::dynamics::DynKind::RightFoot);
     out.push((

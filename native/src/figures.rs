@@ -213,7 +213,7 @@ pub fn keyframes(plan: &GaitPlan, path: &Path) -> std::io::Result<()> {
         2.0 * step,
     ];
     let mut c = Canvas::new(1000, 900);
-    c.text(20.0, 8.0, "Our static gait keyframes (dots: Figure 7.3's situations, t = 0, 6, 9, 15, 21, 24, 30 s; grey: double support)", colors::BLACK, 1);
+    c.text(20.0, 8.0, "The static gait keyframes, Table 7.3 (dots: Figure 7.3's situations, t = 0, 6, 9, 15, 21, 24, 30 s; grey: double support)", colors::BLACK, 1);
     let panels: [(&str, Series); 5] = [
         (
             "pelvis x - v_avg t [m]",

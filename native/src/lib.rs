@@ -1022,7 +1022,7 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     writeln!(out, "valid {valid}; invalid: reach (V_l) {reach}, angle limit (V_a) {angle}, margin (V_sm) {margin}").map_err(io)?;
     let heights: Vec<String> = by_height
         .iter()
-        .map(|(h, v, n)| format!("{h:.2} m {v}/{n}"))
+        .map(|(h, v, n)| format!("{h} m {v}/{n}"))
         .collect();
     writeln!(out, "valid by min pelvis height: {}", heights.join(", ")).map_err(io)?;
     let top: Vec<String> = failures

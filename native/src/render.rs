@@ -180,7 +180,7 @@ const STEP_PATH_JOINTS: [(usize, usize, &str); 4] = [
 /// per second by the offscreen renderer from four fixed views (front, side, top, three-quarter),
 /// the frames laid over each other (per pixel the darkest, so every pose shows), with the paths
 /// of four joints per side (right green, left blue, as the thesis colours the legs) and the GCoM
-/// (orange) drawn over them. Writes one PNG of `2 * width` x `2 * height` pixels.
+/// (magenta, as the thesis draws it) over them. Writes one PNG of `2 * width` x `2 * height` pixels.
 pub fn step_views(
     model: &RobotModel,
     gait: &GaitParams,
@@ -263,7 +263,7 @@ pub fn step_views(
             draw(&right[n], crate::plot::colors::GREEN);
             draw(&left[n], crate::plot::colors::BLUE);
         }
-        draw(&gcom, crate::plot::colors::ORANGE);
+        draw(&gcom, crate::plot::colors::MAGENTA);
         canvas.text(8.0, 8.0, name, crate::plot::colors::BLACK, 2);
         if v == 0 {
             let joints: Vec<&str> = STEP_PATH_JOINTS.iter().map(|j| j.2).collect();
@@ -271,7 +271,7 @@ pub fn step_views(
                 8.0,
                 height as f64 - 14.0,
                 &format!(
-                    "0-{seconds} s, once a second; paths: {} (right green, left blue), GCoM (orange)",
+                    "0-{seconds} s, once a second; {} (R green, L blue), GCoM magenta",
                     joints.join(", ")
                 ),
                 crate::plot::colors::BLACK,

@@ -168,6 +168,7 @@ fn bench_json_reports_the_model_keys() {
         "fk_com_us",
         "ik_legs_us",
         "trajectory_eval_ms",
+        "search_a_full_s",
         "bus_cycle_us",
         "scenario_frames_s",
     ] {

@@ -114,7 +114,7 @@ fn trajectory_writes_csv_and_the_figures() {
     let gait = dir.join("low.json");
     std::fs::write(
         &gait,
-        r#"{"pelvis_height_min_m": 0.78, "pelvis_height_rise_m": 0.03}"#,
+        r#"{"pelvis_height_min_m": 0.74, "pelvis_height_rise_m": 0.03}"#,
     )
     .unwrap();
     let (code, out, _) = aaubot(&[
@@ -138,4 +138,41 @@ fn trajectory_writes_csv_and_the_figures() {
     let (code, _, err) = aaubot(&["trajectory", "--gait", gait.to_str().unwrap()]);
     assert_eq!(code, 1);
     assert!(err.contains("pelvis_height_min_m"), "{err}");
+}
+
+#[test]
+fn search_b_reports_heights_failures_and_draws_figure_7_5() {
+    let dir = scratch_dir("search-b");
+    let path = dir.join("b.json");
+    let (code, out, err) = aaubot(&[
+        "search",
+        "--grid",
+        "b",
+        "--rate",
+        "20",
+        "--plot",
+        dir.to_str().unwrap(),
+        "--json",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("valid by min pelvis height: 0.78 m"), "{out}");
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(v["total"], 693);
+    assert_eq!(v["thesis"], true);
+    let heights = v["valid_by_height"].as_array().unwrap();
+    assert_eq!(heights.len(), 1);
+    assert_eq!(heights[0]["valid"], v["valid"]);
+    // Every invalid variant is counted once under its first failure.
+    let failed: u64 = v["failures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["count"].as_u64().unwrap())
+        .sum();
+    assert_eq!(failed + v["valid"].as_u64().unwrap(), 693);
+    // Table 7.3's sideways values come back as search B's best.
+    assert_eq!(v["best"]["pelvis_y_factor"], 1.12);
+    let png = std::fs::read(dir.join("search_b.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
 }

@@ -53,13 +53,13 @@ fn a_parameter_field_changes_the_gait_and_bad_values_are_refused() {
     // A valid value: the pelvis height rises by 1 cm.
     let field = h.get_by_label("pelvis_height_min_m");
     field.focus();
-    field.type_text("5"); // appended: 0.81 -> 0.815
+    field.type_text("5"); // appended: 0.78 -> 0.785
     h.run_steps(1);
     h.key_press(egui::Key::Enter);
     h.run_steps(2);
     let after = h.state().gait().clone();
     assert!(
-        (after.pelvis_height_min_m - 0.815).abs() < 1e-12,
+        (after.pelvis_height_min_m - 0.785).abs() < 1e-12,
         "{} -> {}",
         before.pelvis_height_min_m,
         after.pelvis_height_min_m

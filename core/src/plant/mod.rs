@@ -191,8 +191,9 @@ pub enum Fall {
     PelvisLow(f64),
     /// The pelvis (planned level) tilted more than 45 deg from upright [rad].
     PelvisTilt(f64),
-    /// The torso tilted more than 70 deg from upright [rad] (the gait itself leans it up to
-    /// theta_17,max = 36 deg, plus the balance correction).
+    /// The torso tilted more than 45 deg from upright [rad], as the pelvis: Table 7.3's gait
+    /// leans it by theta_17,max = 23.1 deg, plus at most the balance correction's 0.1 rad
+    /// (29 deg in all). The limit was 70 deg while our former gait leant 36 deg.
     TorsoTilt(f64),
     /// A link other than the feet and toes touches the ground (link number).
     LinkOnGround(usize),
@@ -644,7 +645,7 @@ impl Plant {
             return Some(Fall::PelvisTilt(pelvis));
         }
         let torso = tilt(LINK_TORSO);
-        if torso > 70f64.to_radians() {
+        if torso > core::f64::consts::FRAC_PI_4 {
             return Some(Fall::TorsoTilt(torso));
         }
         for k in 0..NUM_LINKS {

@@ -14,12 +14,14 @@
 //! | 21-30 | SSP-R | the left foot swings forward |
 //!
 //! Figure 7.3's four situations per step are the keyframes at t = 0, 6, 9, 15 (and mirrored at
-//! 15, 21, 24, 30): (1) DSP, pelvis over the rear foot; (2) lift-off, pelvis over the front foot;
-//! (3) the swing ankle at its highest; (4) touch-down. Pelvis, torso and arms are cubic splines
-//! (not-a-knot, MATLAB's `spline`) through the keyframes of three consecutive cycles, evaluated on
-//! the middle one, so that one cycle joins the next smoothly; the swing foot follows a clamped
-//! spline (zero speed at lift-off and touch-down) and stands still otherwise. Feet stay flat and
-//! the pelvis keeps its orientation (Table 7.2's note). `docs/trajectory.md` has the pictures.
+//! 15, 21, 24, 30): (1) touch-down, the weight on the rear foot; (2) lift-off, the weight on the
+//! front foot; (3) the swing ankle at its highest; (4) touch-down ([`Keyframes`]). Pelvis, torso
+//! and arms join their keyframes with MATLAB's `spline` per segment with zero end slopes
+//! ([`spline::SegmentSpline`]), so Table 7.1's min and max values are the extremes of the motion
+//! and one cycle joins the next smoothly; the swing foot follows a clamped spline (zero speed at
+//! lift-off and touch-down) and stands still otherwise. Feet stay flat and the pelvis keeps its
+//! orientation (Table 7.2's note). The default gait is Table 7.3. `docs/trajectory.md` has the
+//! readings, the arithmetic behind them and the pictures.
 
 pub mod search;
 pub mod spline;
