@@ -939,8 +939,8 @@ fn number(a: &args::Args, name: &str, default: f64, lo: f64, hi: f64) -> Result<
     }
 }
 
-/// Gait parameters from `--gait FILE` (JSON, any subset of the fields; the rest as our default
-/// gait) or our default gait ([`aaubot_core::trajectory::GaitParams::ours`]).
+/// Gait parameters from `--gait FILE` (JSON, any subset of the fields; the rest as Table 7.3)
+/// or Table 7.3 ([`aaubot_core::trajectory::GaitParams::thesis_best`]).
 pub fn load_gait(path: Option<&str>) -> Result<aaubot_core::trajectory::GaitParams, CliError> {
     let Some(p) = path else {
         return Ok(aaubot_core::trajectory::GaitParams::default());
