@@ -46,6 +46,7 @@ pub mod ik;
 
 pub mod io;
 pub mod kinematics;
+pub mod limits;
 pub mod math;
 pub mod model;
 pub mod operator;

@@ -634,16 +634,19 @@ impl ClosedLoop {
         .validate()
         .map_err(setup)?;
         let rate = settings.control_rate_hz;
-        if !(10.0..=2000.0).contains(&rate) {
+        use crate::limits::{MAX_CONTROL_RATE_HZ, MIN_CONTROL_RATE_HZ};
+        if !(MIN_CONTROL_RATE_HZ..=MAX_CONTROL_RATE_HZ).contains(&rate) {
             return Err(setup(format!(
-                "control rate {rate} Hz must be in 10..=2000"
+                "control_rate_hz = {rate}: must be in {MIN_CONTROL_RATE_HZ}..={MAX_CONTROL_RATE_HZ} Hz (below 100 Hz the loop falls within a second; docs/limits.md)"
             )));
         }
-        let plan =
-            GaitPlan::new(model, &settings.gait).map_err(|e| setup(format!("gait: {e:?}")))?;
-        let refs = plan
-            .reference(rate)
-            .map_err(|e| setup(format!("gait reference: {e:?}")))?;
+        let plan = GaitPlan::new(model, &settings.gait).map_err(|e| setup(format!("gait: {e}")))?;
+        let refs = plan.reference(rate).map_err(|e| {
+            setup(format!(
+                "gait reference at t = {:.2} s: {}",
+                e.time_s, e.reason
+            ))
+        })?;
         let plant_model = perturbed_model(model, &spec.perturbation).map_err(setup)?;
         let mut plant_settings = settings.plant;
         let substeps = libm::round(1.0 / (rate * plant_settings.dt_s)).max(1.0) as usize;

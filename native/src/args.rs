@@ -63,7 +63,8 @@ pub fn parse(command: &str, argv: &[String], specs: &[OptSpec]) -> Result<Args, 
             .find(|s| s.name == key || s.short == Some(key))
             .ok_or_else(|| {
                 format!(
-                    "unknown option {a} for `aaubot {command}`\n{}",
+                    "unknown option {} for `aaubot {command}`\n{}",
+                    aaubot_core::limits::echo(a),
                     usage(specs)
                 )
             })?;

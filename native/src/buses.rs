@@ -53,9 +53,7 @@ pub fn capture(
         ));
         logs[b].push('\n');
     }
-    let write = |name: &str, bytes: &[u8]| {
-        std::fs::write(dir.join(name), bytes).map_err(|e| format!("{name}: {e}"))
-    };
+    let write = |name: &str, bytes: &[u8]| crate::files::write_atomic(dir.join(name), bytes);
     for (b, log) in logs.iter().enumerate() {
         write(&format!("can{}.log", b + 1), log.as_bytes())?;
     }

@@ -410,11 +410,20 @@ pub fn encode_can(
                     .filter(|s| (1..=4).contains(s))
                     .ok_or("--size is 1-4")?;
                 let v = need("value")?;
+                // The value must fit the size: 0x1FFFF in 2 bytes is refused, not cut; a
+                // negative value is its two's complement in `size` bytes.
+                let bits = 8 * u32::from(size);
+                let (lo, hi) = (-(1i64 << (bits - 1)), (1i64 << bits) - 1);
+                if !(lo..=hi).contains(&v) {
+                    return Err(format!(
+                        "--value {v} does not fit --size {size} bytes ({lo}..={hi})"
+                    ));
+                }
                 Sdo::Download {
                     index,
                     sub,
                     size,
-                    value: v as u32,
+                    value: (v as u64 & ((1u64 << bits) - 1)) as u32,
                 }
             };
             Ok(vec![line(

@@ -11,6 +11,7 @@ pub mod busload;
 pub mod codecs;
 pub mod export;
 pub mod figures;
+pub mod files;
 pub mod params;
 pub mod plot;
 pub mod render;
@@ -562,12 +563,12 @@ const FRAME_OPTS: [OptSpec; 6] = [
 /// The bus settings of the [`FRAME_OPTS`].
 fn bus_settings(a: &args::Args) -> Result<aaubot_core::io::bus::BusSettings, CliError> {
     let mut b = aaubot_core::io::bus::BusSettings {
-        txpdos: number(a, "txpdos", 1.0, 1.0, 3.0)? as u8,
+        txpdos: integer(a, "txpdos", 1, 1, 3)? as u8,
         ..Default::default()
     };
     b.faults.frame_loss = number(a, "frame-loss", 0.0, 0.0, 1.0)?;
     b.faults.corruption = number(a, "corruption", 0.0, 0.0, 1.0)?;
-    b.faults.seed = number(a, "fault-seed", 1.0, 0.0, 1e15)? as u64;
+    b.faults.seed = integer(a, "fault-seed", 1, 0, 1_000_000_000_000_000)?;
     if let Some(f) = a.value("drive-fault") {
         let parsed = f
             .split_once(':')
@@ -739,7 +740,8 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             Ok(())
         }
         other => Err(CliError::Usage(format!(
-            "unknown command {other:?}\n\n{}",
+            "unknown command {}\n\n{}",
+            aaubot_core::limits::echo(&format!("{other:?}")),
             help_text()
         ))),
     };
@@ -753,6 +755,10 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
             let _ = writeln!(err, "error: {m}");
             1
         }
+        Err(CliError::Help(text)) => {
+            let _ = write!(out, "{text}");
+            0
+        }
     }
 }
 
@@ -763,17 +769,63 @@ pub enum CliError {
     Usage(String),
     /// The command could not do its work (exit code 1).
     Failed(String),
+    /// `--help`: the command's options, printed to standard output (exit code 0).
+    Help(String),
 }
 
 fn io(e: std::io::Error) -> CliError {
     CliError::Failed(format!("write failed: {e}"))
 }
 
+/// Parses a command's options; `--help` or `-h` anywhere prints its options instead (exit 0).
+fn parse_opts(cmd: &str, argv: &[String], specs: &[OptSpec]) -> Result<args::Args, CliError> {
+    let help = |a: &String| a == "--help" || a == "-h";
+    if argv.iter().any(help) && !specs.iter().any(|s| s.name == "help") {
+        return Err(CliError::Help(format!(
+            "usage: aaubot {cmd} [OPTIONS]\n{}",
+            usage(specs)
+        )));
+    }
+    parse(cmd, argv, specs).map_err(CliError::Usage)
+}
+
+/// Parses a whole-number option within `[lo, hi]`: `1.5` or `1e3` are refused, not cut.
+fn integer(a: &args::Args, name: &str, default: u64, lo: u64, hi: u64) -> Result<u64, CliError> {
+    match a.value(name) {
+        None => Ok(default),
+        Some(s) => s
+            .parse::<u64>()
+            .ok()
+            .filter(|v| (lo..=hi).contains(v))
+            .ok_or_else(|| {
+                CliError::Usage(format!(
+                    "--{name} {}: give a whole number in [{lo}, {hi}]",
+                    aaubot_core::limits::echo(&format!("{s:?}"))
+                ))
+            }),
+    }
+}
+
+/// The control rate option: refused outside the loop's limits, warned below the rate that
+/// holds the ideal cycle (docs/limits.md).
+fn control_rate(a: &args::Args, err: &mut dyn Write) -> Result<f64, CliError> {
+    use aaubot_core::limits::{HOLDING_CONTROL_RATE_HZ, MAX_CONTROL_RATE_HZ, MIN_CONTROL_RATE_HZ};
+    let rate = number(a, "rate", 250.0, MIN_CONTROL_RATE_HZ, MAX_CONTROL_RATE_HZ)?;
+    if rate < HOLDING_CONTROL_RATE_HZ {
+        let _ = writeln!(
+            err,
+            "warning: --rate {rate}: below {HOLDING_CONTROL_RATE_HZ} Hz the loop does not hold the ideal cycle (150 Hz falls at 6.3 s, 100 Hz at 1.3 s; docs/limits.md)"
+        );
+    }
+    Ok(rate)
+}
+
 fn no_positionals(cmd: &str, a: &args::Args, specs: &[OptSpec]) -> Result<(), CliError> {
     match a.positional.first() {
         None => Ok(()),
         Some(p) => Err(CliError::Usage(format!(
-            "unexpected argument {p:?} for `aaubot {cmd}`\n{}",
+            "unexpected argument {} for `aaubot {cmd}`\n{}",
+            aaubot_core::limits::echo(&format!("{p:?}")),
             usage(specs)
         ))),
     }
@@ -784,7 +836,7 @@ fn load(a: &args::Args) -> Result<aaubot_core::model::RobotModel, CliError> {
 }
 
 fn cmd_model(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("model", argv, MODEL_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("model", argv, MODEL_OPTS)?;
     no_positionals("model", &a, MODEL_OPTS)?;
     let model = load(&a)?;
     if a.has("json") {
@@ -797,7 +849,7 @@ fn cmd_model(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn cmd_inspect(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("inspect", argv, INSPECT_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("inspect", argv, INSPECT_OPTS)?;
     no_positionals("inspect", &a, INSPECT_OPTS)?;
     let model = load(&a)?;
     let q = match a.value("q") {
@@ -871,7 +923,7 @@ fn cmd_inspect(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn cmd_export(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("export", argv, EXPORT_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("export", argv, EXPORT_OPTS)?;
     let model = load(&a)?;
     let text = match a.positional.as_slice() {
         [k] if k == "urdf" => export::urdf(&model),
@@ -885,7 +937,7 @@ fn cmd_export(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     };
     match a.value("out") {
         Some(path) => {
-            std::fs::write(path, text).map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+            files::write_atomic(path, text).map_err(CliError::Failed)?;
             let _ = writeln!(err, "wrote {path}");
             Ok(())
         }
@@ -894,7 +946,7 @@ fn cmd_export(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
 }
 
 fn cmd_bench(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("bench", argv, BENCH_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("bench", argv, BENCH_OPTS)?;
     no_positionals("bench", &a, BENCH_OPTS)?;
     let seconds = match a.value("seconds") {
         None => 0.5,
@@ -934,7 +986,10 @@ fn number(a: &args::Args, name: &str, default: f64, lo: f64, hi: f64) -> Result<
             .ok()
             .filter(|v| v.is_finite() && *v >= lo && *v <= hi)
             .ok_or_else(|| {
-                CliError::Usage(format!("--{name} {s:?}: give a number in [{lo}, {hi}]"))
+                CliError::Usage(format!(
+                    "--{name} {}: give a number in [{lo}, {hi}]",
+                    aaubot_core::limits::echo(&format!("{s:?}"))
+                ))
             }),
     }
 }
@@ -945,12 +1000,15 @@ pub fn load_gait(path: Option<&str>) -> Result<aaubot_core::trajectory::GaitPara
     let Some(p) = path else {
         return Ok(aaubot_core::trajectory::GaitParams::default());
     };
-    let text = std::fs::read_to_string(p)
-        .map_err(|e| CliError::Failed(format!("{p}: cannot read: {e}")))?;
+    let text = files::read_config(p).map_err(CliError::Failed)?;
     let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| CliError::Failed(format!("{p}: not valid JSON: {e}")))?;
     let gait: aaubot_core::trajectory::GaitParams = serde_path_to_error::deserialize(value)
-        .map_err(|e| CliError::Failed(format!("{p}: field `{}`: {}", e.path(), e.inner())))?;
+        .map_err(|e| {
+            let (path, inner) = (e.path().to_string(), e.inner().to_string());
+            let echo = aaubot_core::limits::echo;
+            CliError::Failed(format!("{p}: field `{}`: {}", echo(&path), echo(&inner)))
+        })?;
     gait.validate()
         .map_err(|e| CliError::Failed(format!("{p}: {e}")))?;
     Ok(gait)
@@ -958,7 +1016,7 @@ pub fn load_gait(path: Option<&str>) -> Result<aaubot_core::trajectory::GaitPara
 
 fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     use aaubot_core::trajectory::search::{SearchGrid, best};
-    let a = parse("search", argv, SEARCH_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("search", argv, SEARCH_OPTS)?;
     no_positionals("search", &a, SEARCH_OPTS)?;
     let (name, grid) = match a.value("grid") {
         Some("a") => ("A", SearchGrid::a()),
@@ -974,7 +1032,7 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     let model = load(&a)?;
     let base = load_gait(a.value("gait"))?;
     let mut settings = search::SearchSettings::default();
-    settings.threads = number(&a, "threads", settings.threads as f64, 1.0, 256.0)? as usize;
+    settings.threads = integer(&a, "threads", settings.threads as u64, 1, 256)? as usize;
     settings.rate_hz = number(&a, "rate", 100.0, 1.0, 2000.0)?;
     settings.full_cycle = a.has("full");
     let _ = writeln!(
@@ -1095,11 +1153,11 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
             "full_cycle": settings.full_cycle,
             "variants": results.iter().map(variant).collect::<Vec<_>>(),
         });
-        std::fs::write(
+        files::write_atomic(
             path,
             serde_json::to_string_pretty(&doc).map_err(|e| CliError::Failed(e.to_string()))?,
         )
-        .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+        .map_err(CliError::Failed)?;
         let _ = writeln!(err, "wrote {path}");
     }
     Ok(())
@@ -1111,7 +1169,7 @@ fn cmd_trajectory(
     err: &mut dyn Write,
 ) -> Result<(), CliError> {
     use aaubot_core::trajectory::GaitPlan;
-    let a = parse("trajectory", argv, TRAJECTORY_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("trajectory", argv, TRAJECTORY_OPTS)?;
     no_positionals("trajectory", &a, TRAJECTORY_OPTS)?;
     let model = load(&a)?;
     let gait = load_gait(a.value("gait"))?;
@@ -1142,8 +1200,7 @@ fn cmd_trajectory(
         writeln!(out, "gait: {verdict}; minimum stability margin {:.4} m at {:.2} s ({} samples at {rate} Hz)", ev.min_margin_m, ev.min_margin_time_s, reference.len()).map_err(io)?;
     }
     if let Some(path) = a.value("csv") {
-        std::fs::write(path, trajectory_csv(&reference))
-            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+        files::write_atomic(path, trajectory_csv(&reference)).map_err(CliError::Failed)?;
         let _ = writeln!(err, "wrote {path}");
     }
     if let Some(dir) = a.value("plot") {
@@ -1219,7 +1276,7 @@ fn read_input(path: Option<&str>) -> Result<Vec<u8>, CliError> {
 }
 
 fn cmd_decode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("decode", argv, DECODE_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("decode", argv, DECODE_OPTS)?;
     let (kind, file) = match a.positional.as_slice() {
         [k] => (k.as_str(), None),
         [k, f] => (k.as_str(), Some(f.as_str())),
@@ -1262,7 +1319,7 @@ fn cmd_decode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
 }
 
 fn cmd_encode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("encode", argv, ENCODE_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("encode", argv, ENCODE_OPTS)?;
     let (kind, what) = match a.positional.as_slice() {
         [k, w] => (k.as_str(), w.as_str()),
         _ => {
@@ -1292,7 +1349,7 @@ fn cmd_encode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
     };
     match a.value("out") {
         Some(p) => {
-            std::fs::write(p, &bytes).map_err(|e| CliError::Failed(format!("{p}: {e}")))?;
+            files::write_atomic(p, &bytes).map_err(CliError::Failed)?;
             let _ = writeln!(err, "wrote {} bytes to {p}", bytes.len());
             Ok(())
         }
@@ -1302,7 +1359,7 @@ fn cmd_encode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
 
 fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
     use aaubot_core::io::fts::simulate_calibration;
-    let a = parse("fts-calibration", argv, CALIBRATION_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("fts-calibration", argv, CALIBRATION_OPTS)?;
     no_positionals("fts-calibration", &a, CALIBRATION_OPTS)?;
     let model = load(&a)?;
     let p = model.params();
@@ -1314,7 +1371,7 @@ fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliEr
     let noise = number(&a, "noise", 0.5, 0.0, 100.0)? / 100.0;
     let floor = number(&a, "floor", 0.5, 0.0, 1e6)?;
     let roll = number(&a, "roll", 10.0, -90.0, 90.0)?;
-    let seed = number(&a, "seed", 1.0, 0.0, 1e18)? as u64;
+    let seed = integer(&a, "seed", 1, 0, 1_000_000_000_000_000_000)?;
     let report =
         simulate_calibration(&truth, p.gravity_mps2, roll, noise, floor, seed).map_err(|e| {
             CliError::Failed(format!(
@@ -1357,7 +1414,7 @@ fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliEr
 }
 
 fn cmd_render(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("render", argv, RENDER_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("render", argv, RENDER_OPTS)?;
     no_positionals("render", &a, RENDER_OPTS)?;
     let Some(out_dir) = a.value("out") else {
         return Err(CliError::Usage(format!(
@@ -1440,8 +1497,7 @@ fn load_with_preset(
     let Some(path) = a.value("preset") else {
         return Ok((model, gait, "walk".to_string()));
     };
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::Failed(format!("{path}: cannot read: {e}")))?;
+    let text = files::read_config(path).map_err(CliError::Failed)?;
     let mut app = aaubot_viewer::app::App::new(model, gait);
     app.load_preset(&text)
         .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
@@ -1453,11 +1509,11 @@ fn load_with_preset(
 }
 
 fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("view", argv, VIEW_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("view", argv, VIEW_OPTS)?;
     no_positionals("view", &a, VIEW_OPTS)?;
     let camera = camera_arg(&a)?;
     let frames = match a.value("frames") {
-        Some(_) => Some(number(&a, "frames", 1.0, 1.0, 1e9)? as u64),
+        Some(_) => Some(integer(&a, "frames", 1, 1, 1_000_000_000)?),
         None => None,
     };
     let (model, gait, preset_scenario) = load_with_preset(&a)?;
@@ -1478,7 +1534,7 @@ fn cmd_view(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("scene", argv, SCENE_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("scene", argv, SCENE_OPTS)?;
     no_positionals("scene", &a, SCENE_OPTS)?;
     let model = load(&a)?;
     let t = number(&a, "t", 0.0, 0.0, 3600.0)?;
@@ -1527,7 +1583,7 @@ fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn cmd_estimate_friction(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("estimate-friction", argv, ESTIMATE_FRICTION_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("estimate-friction", argv, ESTIMATE_FRICTION_OPTS)?;
     no_positionals("estimate-friction", &a, ESTIMATE_FRICTION_OPTS)?;
     let model = load(&a)?;
     let exp = aaubot_core::identify::Experiment::default();
@@ -1579,10 +1635,10 @@ fn cmd_estimate_friction(argv: &[String], out: &mut dyn Write) -> Result<(), Cli
 }
 
 fn cmd_busload(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("busload", argv, BUSLOAD_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("busload", argv, BUSLOAD_OPTS)?;
     no_positionals("busload", &a, BUSLOAD_OPTS)?;
     let rate = number(&a, "rate", 250.0, 1.0, 10000.0)?;
-    let txpdos = number(&a, "txpdos", 1.0, 0.0, 3.0)?;
+    let txpdos = integer(&a, "txpdos", 1, 0, 3)? as f64;
     if txpdos.fract() != 0.0 {
         return Err(CliError::Usage(format!(
             "--txpdos {txpdos}: a whole number 0-3"
@@ -1609,21 +1665,21 @@ fn cmd_busload(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
 }
 
 fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("run", argv, RUN_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("run", argv, RUN_OPTS)?;
     no_positionals("run", &a, RUN_OPTS)?;
     if a.has("list") {
         return write!(out, "{}", run::list_text()).map_err(io);
     }
     let spec = scenario_arg(&a)?;
     let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
-    let rate = number(&a, "rate", 250.0, 10.0, 2000.0)?;
+    let rate = control_rate(&a, err)?;
     let model = load(&a)?;
     let mut settings = aaubot_core::scenario::LoopSettings {
         control_rate_hz: rate,
         ..Default::default()
     };
     settings.gait = load_gait(a.value("gait"))?;
-    settings.sensors.seed = number(&a, "seed", 1.0, 1.0, 1e15)? as u64;
+    settings.sensors.seed = integer(&a, "seed", 1, 1, 1_000_000_000_000_000)?;
     let frame_options = [
         "txpdos",
         "frame-loss",
@@ -1636,24 +1692,45 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
     } else if let Some(o) = frame_options.iter().find(|o| a.value(o).is_some()) {
         return Err(CliError::Usage(format!("--{o} needs --frames")));
     }
+    // Every output path is checked before the run, and the outputs are staged: a command that
+    // fails writes none of them.
+    for name in ["csv", "json"] {
+        if let Some(p) = a.value(name).filter(|p| *p != "-" || name == "csv") {
+            files::check_output(p).map_err(|e| CliError::Usage(format!("--{name}: {e}")))?;
+        }
+    }
+    let mut staged = files::Staged::new();
+    let plots_tmp = match a.value("plots") {
+        Some(dir) => Some(
+            staged
+                .folder(std::path::Path::new(dir))
+                .map_err(|e| CliError::Failed(format!("--plots: {e}")))?,
+        ),
+        None => None,
+    };
     let (run, report) =
         run::run_scenario(&model, spec, &settings, seconds, err).map_err(CliError::Failed)?;
     if let Some(path) = a.value("csv") {
-        std::fs::write(path, run::csv(&run))
-            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+        staged
+            .write(std::path::Path::new(path), run::csv(&run).as_bytes())
+            .map_err(CliError::Failed)?;
     }
-    if let Some(dir) = a.value("plots") {
-        let files = run::figures(&run, std::path::Path::new(dir))
-            .map_err(|e| CliError::Failed(format!("{dir}: {e}")))?;
+    if let (Some(dir), Some(tmp)) = (a.value("plots"), plots_tmp.as_ref()) {
+        let files = run::figures(&run, tmp).map_err(|e| CliError::Failed(format!("{dir}: {e}")))?;
         let _ = writeln!(err, "figures: {}", files.join(", "));
     }
     let json =
         serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
     match a.value("json") {
-        Some("-") => writeln!(out, "{json}").map_err(io)?,
-        Some(path) => std::fs::write(path, json + "\n")
-            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?,
+        Some("-") => {}
+        Some(path) => staged
+            .write(std::path::Path::new(path), (json.clone() + "\n").as_bytes())
+            .map_err(CliError::Failed)?,
         None => {}
+    }
+    staged.commit().map_err(CliError::Failed)?;
+    if a.value("json") == Some("-") {
+        writeln!(out, "{json}").map_err(io)?;
     }
     if a.value("json") != Some("-") {
         write!(out, "{}", run::summary(&report)).map_err(io)?;
@@ -1679,7 +1756,7 @@ fn scenario_arg(a: &args::Args) -> Result<&'static aaubot_core::scenario::Scenar
 }
 
 fn cmd_capture(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("capture", argv, CAPTURE_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("capture", argv, CAPTURE_OPTS)?;
     no_positionals("capture", &a, CAPTURE_OPTS)?;
     let spec = scenario_arg(&a)?;
     let dir = a.value("out").ok_or_else(|| {
@@ -1690,7 +1767,7 @@ fn cmd_capture(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Res
     })?;
     let seconds = number(&a, "seconds", 2.0, 0.0, 600.0)?;
     let settings = aaubot_core::scenario::LoopSettings {
-        control_rate_hz: number(&a, "rate", 250.0, 10.0, 2000.0)?,
+        control_rate_hz: control_rate(&a, err)?,
         bus: Some(bus_settings(&a)?),
         ..Default::default()
     };
@@ -1718,7 +1795,7 @@ fn cmd_capture(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Res
 }
 
 fn cmd_operator(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
-    let a = parse("operator", argv, OPERATOR_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("operator", argv, OPERATOR_OPTS)?;
     if a.positional.is_empty() {
         return Err(CliError::Usage(format!(
             "`aaubot operator` needs commands separated by `,` (`wait SECONDS` runs the session): {}\n{}",
@@ -1728,7 +1805,7 @@ fn cmd_operator(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Re
     }
     let spec = scenario_arg(&a)?;
     let settings = aaubot_core::scenario::LoopSettings {
-        control_rate_hz: number(&a, "rate", 250.0, 10.0, 2000.0)?,
+        control_rate_hz: control_rate(&a, err)?,
         bus: Some(bus_settings(&a)?),
         ..Default::default()
     };
@@ -1756,7 +1833,7 @@ fn cmd_operator(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Re
 
 fn cmd_sim(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     use aaubot_core::plant::{Plant, PlantSettings};
-    let a = parse("sim", argv, SIM_OPTS).map_err(CliError::Usage)?;
+    let a = parse_opts("sim", argv, SIM_OPTS)?;
     no_positionals("sim", &a, SIM_OPTS)?;
     let seconds = match a.value("hold") {
         Some(_) => number(&a, "hold", 10.0, 0.0, 3600.0)?,

@@ -2,7 +2,6 @@
 //! parameter object. Errors name the file and the field.
 
 use aaubot_core::model::{RobotModel, RobotParams};
-use std::path::Path;
 
 /// Parses parameters from JSON text: either a bare [`RobotParams`] object or the output of
 /// `aaubot model --json`, whose `params` key holds them.
@@ -34,8 +33,7 @@ pub fn load_model(path: Option<&str>) -> Result<RobotModel, String> {
     match path {
         None => Ok(RobotModel::thesis()),
         Some(p) => {
-            let text = std::fs::read_to_string(Path::new(p))
-                .map_err(|e| format!("{p}: cannot read: {e}"))?;
+            let text = crate::files::read_config(p)?;
             model_from_json(&text).map_err(|e| format!("{p}: {e}"))
         }
     }

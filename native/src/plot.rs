@@ -214,7 +214,7 @@ impl Canvas {
 
     /// Writes the canvas as a PNG file.
     pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        std::fs::write(path, self.to_png())
+        crate::files::write_atomic(path, self.to_png()).map_err(std::io::Error::other)
     }
 }
 

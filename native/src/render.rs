@@ -94,6 +94,26 @@ pub struct RenderReport {
     pub source: String,
 }
 
+/// Removes the frames and contact sheet of an earlier render from `dir` (files named
+/// `frame_NNNNN.png` and `contact_sheet.png` only; anything else stays), so that a shorter render
+/// into the same folder does not leave old frames behind.
+pub fn clear_old_frames(dir: &Path) -> Result<(), String> {
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let frame = name
+            .strip_prefix("frame_")
+            .and_then(|r| r.strip_suffix(".png"))
+            .is_some_and(|d| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()));
+        if frame || name == "contact_sheet.png" {
+            std::fs::remove_file(e.path()).map_err(|err| {
+                format!("{}: cannot remove an old frame: {err}", e.path().display())
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// Renders a scenario to numbered PNG frames and `contact_sheet.png`; `progress` gets a line
 /// per tenth.
 pub fn render_frames(
@@ -105,9 +125,21 @@ pub fn render_frames(
     let mut run = ScenarioRun::new(job.scenario, model, gait)?;
     let seconds = job.seconds.unwrap_or_else(|| run.default_seconds());
     let source = run.describe();
-    let n = ((seconds * job.fps).floor() as usize + 1).max(1);
+    let frames = (seconds * job.fps).floor() + 1.0;
+    let max = aaubot_core::limits::MAX_RENDER_FRAMES;
+    if !(frames.is_finite() && frames <= max as f64) {
+        return Err(format!(
+            "{seconds} s at {} fps is {frames} frames, more than {max} (limits::MAX_RENDER_FRAMES): shorten --seconds or lower --fps",
+            job.fps
+        ));
+    }
+    let n = (frames as usize).max(1);
+    if job.out_dir.as_os_str().is_empty() {
+        return Err("--out: an empty folder name".into());
+    }
     std::fs::create_dir_all(job.out_dir)
         .map_err(|e| format!("{}: cannot create: {e}", job.out_dir.display()))?;
+    clear_old_frames(job.out_dir)?;
     let mut off =
         aaubot_viewer::Offscreen::new(job.width, job.height).map_err(|e| e.to_string())?;
     // With --overlay the app drives the scenario, so the panels and the picture agree.
@@ -143,8 +175,7 @@ pub fn render_frames(
         .map_err(|e| e.to_string())?;
         render_s += started.elapsed().as_secs_f64();
         let path = job.out_dir.join(format!("frame_{k:05}.png"));
-        std::fs::write(&path, rgba_png(job.width, job.height, &rgba))
-            .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        crate::files::write_atomic(&path, rgba_png(job.width, job.height, &rgba))?;
         if k % every == 0 {
             thumbs.push(rgba);
         }
@@ -156,8 +187,7 @@ pub fn render_frames(
     let shrink = (job.width / 320).max(1);
     let (sw, sh, sheet) = contact_sheet(&thumbs, job.width, job.height, shrink, 4);
     let path = job.out_dir.join("contact_sheet.png");
-    std::fs::write(&path, rgba_png(sw, sh, &sheet))
-        .map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+    crate::files::write_atomic(&path, rgba_png(sw, sh, &sheet))?;
     Ok(RenderReport {
         frames: n,
         seconds,

@@ -198,3 +198,104 @@ fn mjcf_is_well_formed_and_matches_the_model() {
         walk(pelvis, DMat3::IDENTITY, start, &q, &ours, start, &vec3);
     }
 }
+
+/// A name from random pieces: the safe set, and the characters an XML writer must not pass
+/// through (quotes, angle brackets, ampersands, non-ASCII, control characters).
+fn random_name(seed: &mut u64) -> String {
+    const PIECES: &[&str] = &[
+        "a",
+        "Z",
+        "7",
+        "_",
+        "-",
+        ".",
+        "knee",
+        "\"",
+        "'",
+        "<",
+        ">",
+        "&",
+        "é",
+        "⟨",
+        "\u{0}",
+        "\n",
+        "\t",
+        " ",
+        "/",
+        "=",
+        "<joint name=\"x\"/>",
+    ];
+    let mut next = || {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 33) as usize
+    };
+    let n = 1 + next() % 6;
+    // Half the names from the safe pieces only, so that both outcomes are exercised.
+    let pool = if next() % 2 == 0 { 7 } else { PIECES.len() };
+    (0..n).map(|_| PIECES[next() % pool]).collect()
+}
+
+#[test]
+fn random_names_are_refused_by_name_or_read_back_unchanged_by_the_parsers() {
+    // Property test over 300 parameter sets with random link and joint names: a model either
+    // refuses a name (the error names the field) or exports URDF and MJCF that urdf-rs and
+    // roxmltree read back with the same 20 links, 19 joints and the same names.
+    let base = RobotModel::thesis().params().clone();
+    let mut seed = 11u64;
+    let (mut refused, mut accepted) = (0, 0);
+    for _ in 0..300 {
+        let mut p = base.clone();
+        let k = (seed % NUM_LINKS as u64) as usize;
+        p.links[k].name = random_name(&mut seed);
+        let j = (seed % NUM_JOINTS as u64) as usize;
+        p.joints[j].name = random_name(&mut seed);
+        let model = match RobotModel::new(p.clone()) {
+            Err(e) => {
+                let e = e.to_string();
+                assert!(
+                    e.contains(&format!("links[{k}].name"))
+                        || e.contains(&format!("joints[{j}].name")),
+                    "{e}"
+                );
+                refused += 1;
+                continue;
+            }
+            Ok(m) => m,
+        };
+        accepted += 1;
+        let urdf = urdf_rs::read_from_string(&export::urdf(&model)).expect("URDF parses");
+        assert_eq!(urdf.links.len(), NUM_LINKS);
+        assert_eq!(urdf.joints.len(), NUM_JOINTS);
+        for (n, l) in urdf.links.iter().enumerate() {
+            assert_eq!(l.name, model.link_label(n));
+        }
+        let mjcf = export::mjcf(&model);
+        let doc = roxmltree::Document::parse(&mjcf).expect("MJCF is well-formed XML");
+        let bodies: Vec<&str> = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("body"))
+            .filter_map(|n| n.attribute("name"))
+            .collect();
+        let hinges = doc
+            .descendants()
+            .filter(|n| n.has_tag_name("joint") && n.attribute("type") == Some("hinge"))
+            .count();
+        assert_eq!(bodies.len(), NUM_LINKS);
+        assert_eq!(hinges, NUM_JOINTS);
+        assert!(bodies.contains(&model.link_label(k).as_str()));
+    }
+    assert!(
+        refused > 50 && accepted > 20,
+        "{refused} refused, {accepted} accepted"
+    );
+    // The crafted name of the report: an extra joint smuggled in through a joint name.
+    let mut p = base.clone();
+    p.joints[3].name = "knee\"/><joint name=\"evil".into();
+    let e = RobotModel::new(p).unwrap_err().to_string();
+    assert!(
+        e.contains("joints[3].name") && e.contains("not a name"),
+        "{e}"
+    );
+}

@@ -713,6 +713,7 @@ fn validate_structure(p: &RobotParams) -> Result<Structure, ModelError> {
             "joint 1 must start at link 1 (right toe)",
         ));
     }
+    validate_identifiers(p)?;
     // Every link but the root has exactly one inboard joint; with 19 joints and 20 links and
     // predecessors pointing at earlier parents, this makes a tree. Reject cycles explicitly.
     for (i, j) in p.joints.iter().enumerate() {
@@ -730,6 +731,88 @@ fn validate_structure(p: &RobotParams) -> Result<Structure, ModelError> {
         }
     }
     Ok((parent, child, axis))
+}
+
+/// Longest link, joint or drive name.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// A name that exports (URDF, MJCF), CSV headers and file names carry unchanged: 1-64 of ASCII
+/// letters, digits, `_`, `-` and `.`. Anything else (quotes, angle brackets, spaces, control or
+/// non-ASCII characters) is refused here rather than escaped everywhere it is written.
+fn check_name(field: &str, name: &str) -> Result<(), ModelError> {
+    let ok = |b: u8| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.');
+    if name.is_empty() || name.len() > MAX_NAME_LEN || !name.bytes().all(ok) {
+        return Err(invalid(
+            field,
+            format!(
+                "{:?} is not a name: 1-{MAX_NAME_LEN} of ASCII letters, digits, '_', '-', '.'",
+                crate::limits::echo(name)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Names unique and safe ([`check_name`]); EPOS node ids 1-127 (CANopen's node-id range),
+/// unique across the robot, one or two per driven joint and none on a passive one, each joint's
+/// drives on one CAN bus 1-5.
+fn validate_identifiers(p: &RobotParams) -> Result<(), ModelError> {
+    for (i, l) in p.links.iter().enumerate() {
+        check_name(&format!("links[{i}].name"), &l.name)?;
+        if let Some(k) = p.links[..i].iter().position(|o| o.name == l.name) {
+            return Err(invalid(
+                format!("links[{i}].name"),
+                format!("{:?} is also links[{k}].name", l.name),
+            ));
+        }
+    }
+    for (i, d) in p.drives.iter().enumerate() {
+        check_name(&format!("drives[{i}].name"), &d.name)?;
+    }
+    let mut owner = [None::<usize>; 128];
+    for (i, j) in p.joints.iter().enumerate() {
+        let f = |name: &str| format!("joints[{i}].{name}");
+        check_name(&f("name"), &j.name)?;
+        if let Some(k) = p.joints[..i].iter().position(|o| o.name == j.name) {
+            return Err(invalid(
+                f("name"),
+                format!("{:?} is also joints[{k}].name", j.name),
+            ));
+        }
+        let expected = if j.drive.is_some() { 1..=2 } else { 0..=0 };
+        if !expected.contains(&j.epos_ids.len()) {
+            return Err(invalid(
+                f("epos_ids"),
+                "a driven joint has one or two EPOS ids (two: a dual-motor joint), a passive one none",
+            ));
+        }
+        for (n, &id) in j.epos_ids.iter().enumerate() {
+            if !(1..=127).contains(&id) {
+                return Err(invalid(
+                    format!("joints[{i}].epos_ids[{n}]"),
+                    format!("{id} is not a CANopen node id (1-127)"),
+                ));
+            }
+            if let Some(k) = owner[usize::from(id)] {
+                return Err(invalid(
+                    format!("joints[{i}].epos_ids[{n}]"),
+                    format!("EPOS id {id} is already joints[{k}]'s"),
+                ));
+            }
+            owner[usize::from(id)] = Some(i);
+        }
+        match (j.epos_ids.is_empty(), j.can_bus) {
+            (true, None) => {}
+            (false, Some(b)) if (1..=5).contains(&b) => {}
+            (false, _) => {
+                return Err(invalid(f("can_bus"), "a driven joint is on CAN bus 1-5"));
+            }
+            (true, Some(_)) => {
+                return Err(invalid(f("can_bus"), "a joint without EPOS has no CAN bus"));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Section 5.3.1: the mass missing from the drawing (wires, small parts) is added to the thighs,

@@ -161,6 +161,22 @@ impl GaitParams {
                 });
             }
         }
+        use crate::limits::{MAX_CYCLE_S, MAX_STEP_LENGTH_M, MIN_CYCLE_S};
+        if self.step_length_m > MAX_STEP_LENGTH_M {
+            return Err(GaitError::Limit {
+                field: "step_length_m",
+                value: self.step_length_m,
+                limit: "at most 2 m (limits::MAX_STEP_LENGTH_M)",
+            });
+        }
+        let cycle = self.cycle_s();
+        if !(MIN_CYCLE_S..=MAX_CYCLE_S).contains(&cycle) {
+            return Err(GaitError::Limit {
+                field: "average_speed_mps",
+                value: self.average_speed_mps,
+                limit: "the cycle step_length_m / average_speed_mps must last 1-600 s (limits::MIN_CYCLE_S, MAX_CYCLE_S)",
+            });
+        }
         let t = self.max_ankle_height_time_fraction;
         if !(t > 1.0 - self.ssp_fraction && t < 1.0) {
             return Err(GaitError::InvalidParameter {
@@ -198,6 +214,15 @@ pub enum GaitError {
         /// Its value.
         value: f64,
     },
+    /// A parameter that would size the plan beyond [`crate::limits`].
+    Limit {
+        /// Field name in [`GaitParams`].
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The limit, in words.
+        limit: &'static str,
+    },
     /// The model's legs do not suit the closed-form IK.
     Geometry(UnsupportedGeometry),
     /// A keyframe spline could not be built.
@@ -210,8 +235,13 @@ impl fmt::Display for GaitError {
             GaitError::InvalidParameter { field, value } => {
                 write!(f, "gait parameter {field} = {value} is out of range")
             }
+            GaitError::Limit {
+                field,
+                value,
+                limit,
+            } => write!(f, "gait parameter {field} = {value}: {limit}"),
             GaitError::Geometry(g) => write!(f, "{g}"),
-            GaitError::Spline(s) => write!(f, "{s}"),
+            GaitError::Spline(s) => write!(f, "keyframes: {s}"),
         }
     }
 }
@@ -239,6 +269,9 @@ pub enum InvalidReason {
     Margin(f64),
     /// The cycle holds no sample at the rate asked for: nothing was checked.
     NoSamples,
+    /// The cycle holds more samples at the rate asked for than
+    /// [`crate::limits::MAX_CYCLE_SAMPLES`]: nothing was checked.
+    TooManySamples,
 }
 
 impl InvalidReason {
@@ -249,6 +282,7 @@ impl InvalidReason {
             InvalidReason::Angle(_) => "angle",
             InvalidReason::Margin(_) => "margin",
             InvalidReason::NoSamples => "no-samples",
+            InvalidReason::TooManySamples => "too-many-samples",
         }
     }
 }
@@ -266,6 +300,11 @@ impl fmt::Display for InvalidReason {
             InvalidReason::NoSamples => {
                 f.write_str("the cycle holds no sample at this rate: nothing was checked")
             }
+            InvalidReason::TooManySamples => write!(
+                f,
+                "the cycle holds more than {} samples at this rate (limits::MAX_CYCLE_SAMPLES)",
+                crate::limits::MAX_CYCLE_SAMPLES
+            ),
         }
     }
 }
@@ -674,12 +713,30 @@ impl GaitPlan {
         Ok((sample, failed))
     }
 
+    /// Samples in one cycle at `rate_hz`; `None` beyond [`crate::limits::MAX_CYCLE_SAMPLES`] (or
+    /// for a rate that is not a positive number).
+    pub fn sample_count(&self, rate_hz: f64) -> Option<usize> {
+        let n = self.cycle_s() * rate_hz;
+        (n.is_finite() && n >= 0.0 && n <= crate::limits::MAX_CYCLE_SAMPLES as f64)
+            .then(|| libm::round(n) as usize)
+    }
+
     /// Samples the whole cycle at `rate_hz`. The minimum margin is taken over every sample the
     /// legs reach, valid or not, so an invalid gait reports the margin its plot shows. With
     /// `stop_early` the sampling stops at the first invalid sample, as the thesis's assertion
     /// blocks stop a variant (the margin then covers the samples up to it).
     pub fn evaluate(&self, rate_hz: f64, limit_margin_rad: f64, stop_early: bool) -> Evaluation {
-        let n = libm::round(self.cycle_s() * rate_hz) as usize;
+        let Some(n) = self.sample_count(rate_hz) else {
+            return Evaluation {
+                samples: 0,
+                min_margin_m: f64::NAN,
+                min_margin_time_s: 0.0,
+                first_invalid: Some(Invalid {
+                    time_s: 0.0,
+                    reason: InvalidReason::TooManySamples,
+                }),
+            };
+        };
         let mut data = KinematicsData::default();
         let mut ev = Evaluation {
             samples: 0,
@@ -722,7 +779,16 @@ impl GaitPlan {
     /// rates and accelerations (central differences of the IK, step `1e-4` s), GCoM and phase.
     /// Samples that fail IK are an error: plan only valid gaits.
     pub fn reference(&self, rate_hz: f64) -> Result<Vec<ReferenceSample>, Invalid> {
-        let n = libm::round(self.cycle_s() * rate_hz) as usize;
+        let n = self.sample_count(rate_hz).ok_or(Invalid {
+            time_s: 0.0,
+            reason: InvalidReason::TooManySamples,
+        })?;
+        if n == 0 {
+            return Err(Invalid {
+                time_s: 0.0,
+                reason: InvalidReason::NoSamples,
+            });
+        }
         let mut data = KinematicsData::default();
         let mut out = Vec::with_capacity(n);
         let h = 1e-4;
