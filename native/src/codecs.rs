@@ -7,7 +7,7 @@ use aaubot_core::io::canopen::{self, CanMessage, CommandKind, EposMap, Sdo};
 use aaubot_core::io::lorenz::{self, LorenzDecoder, LorenzEvent, SosmPacket, Telegram};
 use aaubot_core::io::xsens::{self, MtDecoder, MtEvent, MtFrame, Orientation};
 use serde_json::{Value, json};
-use std::io::Write;
+use std::io::{Read, Write};
 
 /// Hex of bytes, no separators.
 pub fn hex(bytes: &[u8]) -> String {
@@ -152,64 +152,247 @@ pub fn can_json(msg: &CanMessage, map: &EposMap) -> Value {
     }
 }
 
-/// Decodes a candump log.
-pub fn decode_can(text: &str, map: &EposMap, out: &mut dyn Write) -> std::io::Result<Summary> {
-    let mut s = Summary::default();
-    for (n, line) in text.lines().enumerate() {
-        if line.trim().is_empty() {
-            continue;
+/// Bytes read from the input at a time: decoding memory is this, one candump line
+/// ([`MAX_CANDUMP_LINE`]) and the output buffer, whatever the input's length.
+pub const READ_CHUNK: usize = 64 * 1024;
+
+/// Bytes handed to a byte-stream decoder at a time: its events are collected per piece, so a
+/// run of garbage is reported with its byte count to within this.
+const PIECE: usize = 4096;
+
+/// Longest candump line [bytes] (a line is `(time) ifname ID#DATA`, under 60 bytes); longer ones
+/// are one error each, skipped without being held in memory.
+pub const MAX_CANDUMP_LINE: usize = 256;
+
+/// Longest CAN interface name (Linux's IFNAMSIZ less the terminator).
+const MAX_INTERFACE: usize = 15;
+
+/// Consecutive decoding errors, reported as one line when the run ends.
+#[derive(Default)]
+struct ErrorRun {
+    first: Option<String>,
+    count: u64,
+    skipped_at_start: u64,
+    first_line: u64,
+}
+
+impl ErrorRun {
+    fn add(&mut self, message: String, skipped_now: u64, line: u64) {
+        if self.first.is_none() {
+            self.first = Some(message);
+            self.skipped_at_start = skipped_now;
+            self.first_line = line;
         }
-        let v = match parse_candump(line) {
-            Err(e) => {
-                s.errors += 1;
-                json!({ "error": e.to_string(), "line": n + 1 })
-            }
-            Ok(l) => {
-                let data = embedded_can::Frame::data(&l.frame);
-                let base = json!({ "time_s": l.time_s, "interface": l.interface, "id": format!("0x{:03X}", l.frame.cob_id()), "data": hex(data) });
-                match canopen::decode(&l.frame) {
-                    Ok(msg) => {
-                        s.frames += 1;
-                        let mut v = can_json(&msg, map);
-                        for (k, x) in base.as_object().into_iter().flatten() {
-                            v[k] = x.clone();
-                        }
-                        v
-                    }
-                    Err(e) => {
-                        s.errors += 1;
-                        let mut v = base;
-                        v["error"] = json!(e.to_string());
-                        v["line"] = json!(n + 1);
-                        v
+        self.count += 1;
+    }
+
+    /// Writes the run (if any) as one line: the first error, how many, the bytes skipped.
+    fn flush(
+        &mut self,
+        skipped_now: u64,
+        last_line: u64,
+        out: &mut dyn Write,
+    ) -> std::io::Result<()> {
+        let Some(first) = self.first.take() else {
+            return Ok(());
+        };
+        let mut v = json!({ "error": first, "errors": self.count, "skipped_bytes": skipped_now - self.skipped_at_start });
+        if self.first_line > 0 {
+            v["lines"] = json!([self.first_line, last_line]);
+        }
+        self.count = 0;
+        writeln!(out, "{v}")
+    }
+}
+
+/// One decoder event reduced to what is written: a JSON line, or an error message.
+enum Decoded {
+    Line(Value),
+    Error(String),
+}
+
+/// Feeds `input` to a byte-stream decoder in pieces and writes its events, errors coalesced
+/// into runs; `skipped` reads the decoder's count of skipped bytes between pieces.
+fn stream_bytes<D>(
+    input: &mut dyn Read,
+    decoder: &mut D,
+    feed: &mut dyn FnMut(&mut D, &[u8], &mut Vec<Decoded>),
+    skipped: &dyn Fn(&D) -> u64,
+    out: &mut dyn Write,
+) -> std::io::Result<()> {
+    let mut buf = vec![0u8; READ_CHUNK];
+    let mut events = Vec::new();
+    let mut run = ErrorRun::default();
+    loop {
+        let n = match input.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        for piece in buf[..n].chunks(PIECE) {
+            let before = skipped(decoder);
+            feed(decoder, piece, &mut events);
+            let after = skipped(decoder);
+            for e in events.drain(..) {
+                match e {
+                    Decoded::Error(m) => run.add(m, before, 0),
+                    Decoded::Line(v) => {
+                        run.flush(after, 0, out)?;
+                        writeln!(out, "{v}")?;
                     }
                 }
             }
-        };
-        writeln!(out, "{v}")?;
+        }
     }
-    Ok(s)
+    run.flush(skipped(decoder), 0, out)
 }
 
-/// Decodes a raw RS485 capture of a Lorenz amplifier.
-pub fn decode_fts(bytes: &[u8], sosm: bool, out: &mut dyn Write) -> std::io::Result<Summary> {
+/// The state of a candump decode between lines.
+struct Candump<'a> {
+    map: &'a EposMap,
+    summary: Summary,
+    run: ErrorRun,
+    /// Bytes of bad lines so far (the error runs' byte counts).
+    skipped: u64,
+    number: u64,
+}
+
+impl Candump<'_> {
+    /// Decodes line `self.number` (`len` bytes with its newline; `too_long`: not kept whole).
+    fn line(
+        &mut self,
+        line: &[u8],
+        too_long: bool,
+        len: u64,
+        out: &mut dyn Write,
+    ) -> std::io::Result<()> {
+        let text = String::from_utf8_lossy(line);
+        if !too_long && text.trim().is_empty() {
+            return Ok(());
+        }
+        let decoded = if too_long {
+            Err(format!("line longer than {MAX_CANDUMP_LINE} bytes"))
+        } else {
+            self.decode(&text)
+        };
+        match decoded {
+            Err(m) => {
+                self.summary.errors += 1;
+                self.run.add(m, self.skipped, self.number);
+                self.skipped += len;
+                Ok(())
+            }
+            Ok(v) => {
+                self.run.flush(self.skipped, self.number - 1, out)?;
+                writeln!(out, "{v}")
+            }
+        }
+    }
+
+    /// One line's JSON; an error for a line that is not a candump line at all.
+    fn decode(&mut self, text: &str) -> Result<Value, String> {
+        let l = parse_candump(text).map_err(|e| e.to_string())?;
+        if l.interface.len() > MAX_INTERFACE {
+            return Err(format!("interface name longer than {MAX_INTERFACE} bytes"));
+        }
+        let data = embedded_can::Frame::data(&l.frame);
+        let base = json!({ "time_s": l.time_s, "interface": l.interface, "id": format!("0x{:03X}", l.frame.cob_id()), "data": hex(data) });
+        Ok(match canopen::decode(&l.frame) {
+            Ok(msg) => {
+                self.summary.frames += 1;
+                let mut v = can_json(&msg, self.map);
+                for (k, x) in base.as_object().into_iter().flatten() {
+                    v[k] = x.clone();
+                }
+                v
+            }
+            Err(e) => {
+                // A well-formed line whose frame is not CANopen: reported on its own line.
+                self.summary.errors += 1;
+                let mut v = base;
+                v["error"] = json!(e.to_string());
+                v["line"] = json!(self.number);
+                v
+            }
+        })
+    }
+}
+
+/// Decodes a candump log line by line as it is read; lines longer than [`MAX_CANDUMP_LINE`]
+/// are errors and skipped without being buffered; consecutive bad lines are one error line.
+pub fn decode_can(
+    input: &mut dyn Read,
+    map: &EposMap,
+    out: &mut dyn Write,
+) -> std::io::Result<Summary> {
+    let mut c = Candump {
+        map,
+        summary: Summary::default(),
+        run: ErrorRun::default(),
+        skipped: 0,
+        number: 0,
+    };
+    let mut buf = vec![0u8; READ_CHUNK];
+    let mut line: Vec<u8> = Vec::with_capacity(MAX_CANDUMP_LINE);
+    let (mut line_bytes, mut too_long) = (0u64, false);
+    loop {
+        let n = match input.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        let mut rest = &buf[..n];
+        while !rest.is_empty() {
+            let (part, newline) = match rest.iter().position(|&b| b == b'\n') {
+                Some(i) => (&rest[..i], true),
+                None => (rest, false),
+            };
+            line_bytes += part.len() as u64 + u64::from(newline);
+            if line.len() + part.len() > MAX_CANDUMP_LINE {
+                too_long = true;
+            } else {
+                line.extend_from_slice(part);
+            }
+            rest = &rest[part.len() + usize::from(newline)..];
+            if newline {
+                c.number += 1;
+                c.line(&line, too_long, line_bytes, out)?;
+                line.clear();
+                (line_bytes, too_long) = (0, false);
+            }
+        }
+    }
+    if line_bytes > 0 {
+        c.number += 1;
+        c.line(&line, too_long, line_bytes, out)?;
+    }
+    c.run.flush(c.skipped, c.number, out)?;
+    Ok(c.summary)
+}
+
+/// Decodes a raw RS485 capture of a Lorenz amplifier as it is read.
+pub fn decode_fts(
+    input: &mut dyn Read,
+    sosm: bool,
+    out: &mut dyn Write,
+) -> std::io::Result<Summary> {
     let mut d = if sosm {
         LorenzDecoder::streaming(2)
     } else {
         LorenzDecoder::new()
     };
-    let mut result = Ok(());
-    d.feed(bytes, |e| {
-        let v = match e {
-            LorenzEvent::Telegram(t) => json!({ "kind": "telegram", "cmd": format!("0x{:02X}", t.cmd), "rx_addr": t.rx_addr, "tx_addr": t.tx_addr, "data": hex(t.data()) }),
-            LorenzEvent::Sosm(p) => json!({ "kind": "sosm", "sync": p.sync, "a": p.a, "b": p.b }),
-            LorenzEvent::Error(e) => json!({ "error": e.to_string() }),
-        };
-        if result.is_ok() {
-            result = writeln!(out, "{v}");
-        }
-    });
-    result?;
+    let mut feed = |d: &mut LorenzDecoder, bytes: &[u8], events: &mut Vec<Decoded>| {
+        d.feed(bytes, |e| {
+            events.push(match e {
+                LorenzEvent::Telegram(t) => Decoded::Line(json!({ "kind": "telegram", "cmd": format!("0x{:02X}", t.cmd), "rx_addr": t.rx_addr, "tx_addr": t.tx_addr, "data": hex(t.data()) })),
+                LorenzEvent::Sosm(p) => Decoded::Line(json!({ "kind": "sosm", "sync": p.sync, "a": p.a, "b": p.b })),
+                LorenzEvent::Error(e) => Decoded::Error(e.to_string()),
+            })
+        });
+    };
+    stream_bytes(input, &mut d, &mut feed, &|d| d.stats().skipped_bytes, out)?;
     let st = d.stats();
     Ok(Summary {
         frames: st.telegrams + st.packets,
@@ -219,66 +402,75 @@ pub fn decode_fts(bytes: &[u8], sosm: bool, out: &mut dyn Write) -> std::io::Res
     })
 }
 
-/// Decodes a raw RS232 capture of the Xsens MTi. `mode` and `settings` are the configuration
-/// MTData is read with; SetOutputMode / SetOutputSettings frames in the capture update them.
+/// The JSON of one MTi frame; SetOutputMode / SetOutputSettings update the configuration that
+/// later MTData frames are read with.
+fn mt_json(f: &xsens::MtView<'_>, mode: &mut u16, settings: &mut u32) -> Value {
+    let mut v = json!({ "mid": format!("0x{:02X}", f.mid), "name": xsens::mid_name(f.mid), "data": hex(f.data) });
+    match (f.mid, f.data.len()) {
+        (xsens::mid::SET_OUTPUT_MODE, 2) => *mode = u16::from_be_bytes([f.data[0], f.data[1]]),
+        (xsens::mid::SET_OUTPUT_SETTINGS, 4) => {
+            *settings = u32::from_be_bytes([f.data[0], f.data[1], f.data[2], f.data[3]])
+        }
+        (xsens::mid::ERROR, 1) => v["error_code"] = json!(f.data[0]),
+        _ => {}
+    }
+    if f.mid == xsens::mid::ERROR && f.data.len() == 1 {
+        v["error_name"] = json!(xsens::error_name(f.data[0]));
+    }
+    if f.mid == xsens::mid::MT_DATA {
+        match xsens::parse_mtdata(f.data, *mode, *settings) {
+            Ok(m) => {
+                match m.orientation {
+                    Some(Orientation::Euler {
+                        roll_deg,
+                        pitch_deg,
+                        yaw_deg,
+                    }) => {
+                        v["roll_deg"] = json!(roll_deg);
+                        v["pitch_deg"] = json!(pitch_deg);
+                        v["yaw_deg"] = json!(yaw_deg);
+                    }
+                    Some(Orientation::Quaternion(q)) => v["quaternion"] = json!(q),
+                    Some(Orientation::Matrix(mx)) => v["matrix"] = json!(mx),
+                    None => {}
+                }
+                if let Some(c) = m.sample_counter {
+                    v["sample_counter"] = json!(c);
+                }
+                for (k, x) in [("acc", m.acc), ("gyr", m.gyr), ("mag", m.mag)] {
+                    if let Some(x) = x {
+                        v[k] = json!(x);
+                    }
+                }
+                if let Some(t) = m.temperature {
+                    v["temperature"] = json!(t);
+                }
+            }
+            Err(e) => v["mtdata_error"] = json!(e.to_string()),
+        }
+    }
+    v
+}
+
+/// Decodes a raw RS232 capture of the Xsens MTi as it is read. `mode` and `settings` are the
+/// configuration MTData is read with; SetOutputMode / SetOutputSettings frames in the capture
+/// update them.
 pub fn decode_imu(
-    bytes: &[u8],
+    input: &mut dyn Read,
     mut mode: u16,
     mut settings: u32,
     out: &mut dyn Write,
 ) -> std::io::Result<Summary> {
     let mut d = MtDecoder::new();
-    let mut result = Ok(());
-    d.feed(bytes, |e| {
-        let v = match e {
-            MtEvent::Frame(f) => {
-                let mut v = json!({ "mid": format!("0x{:02X}", f.mid), "name": xsens::mid_name(f.mid), "data": hex(f.data) });
-                match (f.mid, f.data.len()) {
-                    (xsens::mid::SET_OUTPUT_MODE, 2) => mode = u16::from_be_bytes([f.data[0], f.data[1]]),
-                    (xsens::mid::SET_OUTPUT_SETTINGS, 4) => settings = u32::from_be_bytes([f.data[0], f.data[1], f.data[2], f.data[3]]),
-                    (xsens::mid::ERROR, 1) => v["error_code"] = json!(f.data[0]),
-                    _ => {}
-                }
-                if f.mid == xsens::mid::ERROR && f.data.len() == 1 {
-                    v["error_name"] = json!(xsens::error_name(f.data[0]));
-                }
-                if f.mid == xsens::mid::MT_DATA {
-                    match xsens::parse_mtdata(f.data, mode, settings) {
-                        Ok(m) => {
-                            match m.orientation {
-                                Some(Orientation::Euler { roll_deg, pitch_deg, yaw_deg }) => {
-                                    v["roll_deg"] = json!(roll_deg);
-                                    v["pitch_deg"] = json!(pitch_deg);
-                                    v["yaw_deg"] = json!(yaw_deg);
-                                }
-                                Some(Orientation::Quaternion(q)) => v["quaternion"] = json!(q),
-                                Some(Orientation::Matrix(mx)) => v["matrix"] = json!(mx),
-                                None => {}
-                            }
-                            if let Some(c) = m.sample_counter {
-                                v["sample_counter"] = json!(c);
-                            }
-                            for (k, x) in [("acc", m.acc), ("gyr", m.gyr), ("mag", m.mag)] {
-                                if let Some(x) = x {
-                                    v[k] = json!(x);
-                                }
-                            }
-                            if let Some(t) = m.temperature {
-                                v["temperature"] = json!(t);
-                            }
-                        }
-                        Err(e) => v["mtdata_error"] = json!(e.to_string()),
-                    }
-                }
-                v
-            }
-            MtEvent::Error(e) => json!({ "error": e.to_string() }),
-        };
-        if result.is_ok() {
-            result = writeln!(out, "{v}");
-        }
-    });
-    result?;
+    let mut feed = |d: &mut MtDecoder, bytes: &[u8], events: &mut Vec<Decoded>| {
+        d.feed(bytes, |e| {
+            events.push(match e {
+                MtEvent::Frame(f) => Decoded::Line(mt_json(&f, &mut mode, &mut settings)),
+                MtEvent::Error(e) => Decoded::Error(e.to_string()),
+            })
+        });
+    };
+    stream_bytes(input, &mut d, &mut feed, &|d| d.stats().skipped_bytes, out)?;
     let st = d.stats();
     Ok(Summary {
         frames: st.frames,

@@ -773,6 +773,15 @@ pub enum CliError {
     Help(String),
 }
 
+/// A decode's I/O error: a closed standard output (`| head`) ends it quietly, at once.
+fn decode_io(e: std::io::Error) -> CliError {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        CliError::Failed("standard output closed".into())
+    } else {
+        CliError::Failed(format!("decode: {e}"))
+    }
+}
+
 fn io(e: std::io::Error) -> CliError {
     CliError::Failed(format!("write failed: {e}"))
 }
@@ -1263,15 +1272,14 @@ pub fn trajectory_csv(reference: &[aaubot_core::trajectory::ReferenceSample]) ->
     s
 }
 
-fn read_input(path: Option<&str>) -> Result<Vec<u8>, CliError> {
+/// The input of `decode`: a file, or standard input for none or `-`, read as a stream.
+fn open_input(path: Option<&str>) -> Result<Box<dyn std::io::Read>, CliError> {
     match path {
-        None | Some("-") => {
-            let mut buf = Vec::new();
-            std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut buf)
-                .map_err(|e| CliError::Failed(format!("stdin: {e}")))?;
-            Ok(buf)
-        }
-        Some(p) => std::fs::read(p).map_err(|e| CliError::Failed(format!("{p}: cannot read: {e}"))),
+        None | Some("-") => Ok(Box::new(std::io::stdin())),
+        Some("") => Err(CliError::Usage("an empty input file name".into())),
+        Some(p) => std::fs::File::open(p)
+            .map(|f| Box::new(f) as Box<dyn std::io::Read>)
+            .map_err(|e| CliError::Failed(format!("{p}: cannot read: {e}"))),
     }
 }
 
@@ -1296,17 +1304,17 @@ fn cmd_decode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
         "can" => {
             let model = load(&a)?;
             let map = aaubot_core::io::canopen::EposMap::new(&model);
-            let bytes = read_input(file)?;
-            let text = String::from_utf8_lossy(&bytes);
-            codecs::decode_can(&text, &map, out).map_err(io)?
+            codecs::decode_can(&mut *open_input(file)?, &map, out).map_err(decode_io)?
         }
-        "fts" => codecs::decode_fts(&read_input(file)?, a.has("sosm"), out).map_err(io)?,
+        "fts" => {
+            codecs::decode_fts(&mut *open_input(file)?, a.has("sosm"), out).map_err(decode_io)?
+        }
         "imu" => {
             let mode = u16::try_from(int("mode", 0x0004)?)
                 .map_err(|_| CliError::Usage("--mode is 16 bits".into()))?;
             let settings = u32::try_from(int("settings", 0x0000_0005)?)
                 .map_err(|_| CliError::Usage("--settings is 32 bits".into()))?;
-            codecs::decode_imu(&read_input(file)?, mode, settings, out).map_err(io)?
+            codecs::decode_imu(&mut *open_input(file)?, mode, settings, out).map_err(decode_io)?
         }
         other => {
             return Err(CliError::Usage(format!(
