@@ -23,7 +23,12 @@ pub fn parse_int(s: &str) -> Result<i64, String> {
     } else {
         t.parse::<i64>()
     }
-    .map_err(|_| format!("{s:?} is not a number (decimal or 0x hex)"))?;
+    .map_err(|_| {
+        format!(
+            "{} is not a number (decimal or 0x hex)",
+            aaubot_core::limits::echo(&format!("{s:?}"))
+        )
+    })?;
     Ok(if neg { -v } else { v })
 }
 
@@ -31,11 +36,21 @@ pub fn parse_int(s: &str) -> Result<i64, String> {
 pub fn parse_hex_bytes(s: &str) -> Result<Vec<u8>, String> {
     let clean: String = s.chars().filter(|c| !c.is_whitespace()).collect();
     if clean.len() % 2 != 0 {
-        return Err(format!("{s:?}: hex bytes come in pairs"));
+        return Err(format!(
+            "{}: hex bytes come in pairs",
+            aaubot_core::limits::echo(&format!("{s:?}"))
+        ));
     }
     (0..clean.len())
         .step_by(2)
-        .map(|i| u8::from_str_radix(&clean[i..i + 2], 16).map_err(|_| format!("{s:?} is not hex")))
+        .map(|i| {
+            u8::from_str_radix(&clean[i..i + 2], 16).map_err(|_| {
+                format!(
+                    "{} is not hex",
+                    aaubot_core::limits::echo(&format!("{s:?}"))
+                )
+            })
+        })
         .collect()
 }
 
@@ -537,19 +552,29 @@ pub fn encode_can(
             let mut lines = Vec::new();
             let mut frames: Vec<(u16, canopen::Command)> = Vec::new();
             for part in spec.split(',') {
-                let (j, v) = part
-                    .split_once('=')
-                    .ok_or_else(|| format!("{part:?}: expected JOINT=VALUE"))?;
-                let j: usize = j
-                    .trim()
-                    .parse()
-                    .map_err(|_| format!("{j:?} is not a joint number"))?;
+                let (j, v) = part.split_once('=').ok_or_else(|| {
+                    format!(
+                        "{}: expected JOINT=VALUE",
+                        aaubot_core::limits::echo(&format!("{part:?}"))
+                    )
+                })?;
+                let j: usize = j.trim().parse().map_err(|_| {
+                    format!(
+                        "{} is not a joint number",
+                        aaubot_core::limits::echo(&format!("{j:?}"))
+                    )
+                })?;
                 let v: f64 = v
                     .trim()
                     .parse()
                     .ok()
                     .filter(|x: &f64| x.is_finite())
-                    .ok_or_else(|| format!("{v:?} is not a finite number"))?;
+                    .ok_or_else(|| {
+                        format!(
+                            "{} is not a finite number",
+                            aaubot_core::limits::echo(&format!("{v:?}"))
+                        )
+                    })?;
                 let axis = map
                     .axes()
                     .find(|a| a.joint + 1 == j && !a.second_motor)
@@ -731,7 +756,7 @@ pub fn encode_imu(what: &str, opt: &dyn Fn(&str) -> Option<String>) -> Result<Ve
             let n = xsens::encode_mtdata(&d, 0x0004, settings, &mut buf).map_err(|e| e.to_string())?;
             MtFrame::new(xsens::mid::MT_DATA, &buf[..n])
         }
-        other => return Err(format!("unknown IMU frame {other:?}: goto-config, goto-measurement, req-data, set-period, set-output-mode, set-output-settings, mtdata")),
+        other => return Err(format!("unknown IMU frame {}: goto-config, goto-measurement, req-data, set-period, set-output-mode, set-output-settings, mtdata", aaubot_core::limits::echo(&format!("{other:?}")))),
     }
     .ok_or("payload too long")?;
     let mut buf = [0u8; xsens::MAX_FRAME];

@@ -877,7 +877,12 @@ fn cmd_inspect(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
                     .parse::<f64>()
                     .ok()
                     .filter(|v| v.is_finite())
-                    .ok_or_else(|| CliError::Usage(format!("--qd: {x:?} is not a finite number")))
+                    .ok_or_else(|| {
+                        CliError::Usage(format!(
+                            "--qd: {} is not a finite number",
+                            aaubot_core::limits::echo(&format!("{x:?}"))
+                        ))
+                    })
             })
             .collect::<Result<_, _>>()?,
     };
@@ -963,7 +968,12 @@ fn cmd_bench(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resul
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite() && *v > 0.0 && *v <= 60.0)
-            .ok_or_else(|| CliError::Usage(format!("--seconds {s:?}: give a number in (0, 60]")))?,
+            .ok_or_else(|| {
+                CliError::Usage(format!(
+                    "--seconds {}: give a number in (0, 60]",
+                    aaubot_core::limits::echo(&format!("{s:?}"))
+                ))
+            })?,
     };
     if cfg!(debug_assertions) {
         let _ = writeln!(
@@ -1374,7 +1384,12 @@ fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliEr
     let (truth, thesis_rms) = match a.value("foot").unwrap_or("right") {
         "right" => (p.fts.calibration_right, [4.7, 0.9, 0.7, 0.4, 0.9, 1.9]),
         "left" => (p.fts.calibration_left, [9.8, 6.1, 0.7, 0.9, 0.6, 7.1]),
-        other => return Err(CliError::Usage(format!("--foot {other:?}: right or left"))),
+        other => {
+            return Err(CliError::Usage(format!(
+                "--foot {}: right or left",
+                aaubot_core::limits::echo(&format!("{other:?}"))
+            )));
+        }
     };
     let noise = number(&a, "noise", 0.5, 0.0, 100.0)? / 100.0;
     let floor = number(&a, "floor", 0.5, 0.0, 1e6)?;
@@ -1872,7 +1887,10 @@ fn cmd_sim(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
             com0 = Some(last.com);
         }
         if let Some(f) = plant.fall(&s) {
-            fell = Some((format!("{f:?}"), s.time_s));
+            fell = Some((
+                format!("{}", aaubot_core::limits::echo(&format!("{f:?}"))),
+                s.time_s,
+            ));
             break;
         }
         if k > 0 && k % (steps / 10).max(1) == 0 {
