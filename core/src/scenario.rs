@@ -948,7 +948,7 @@ impl ClosedLoop {
             pelvis_m: pelvis.to_array(),
         });
         if let Some(f) = self.plant.fall(&self.state) {
-            self.fell = Some(format!("{f:?} at t = {:.2} s", self.time_s()));
+            self.fell = Some(format!("{f} at t = {:.2} s", self.time_s()));
             return false;
         }
         true

@@ -226,12 +226,15 @@ enum Decoded {
     Error(String),
 }
 
+/// Hands a piece of bytes to a decoder, collecting its events.
+type Feed<'a, D> = dyn FnMut(&mut D, &[u8], &mut Vec<Decoded>) + 'a;
+
 /// Feeds `input` to a byte-stream decoder in pieces and writes its events, errors coalesced
 /// into runs; `skipped` reads the decoder's count of skipped bytes between pieces.
 fn stream_bytes<D>(
     input: &mut dyn Read,
     decoder: &mut D,
-    feed: &mut dyn FnMut(&mut D, &[u8], &mut Vec<Decoded>),
+    feed: &mut Feed<'_, D>,
     skipped: &dyn Fn(&D) -> u64,
     out: &mut dyn Write,
 ) -> std::io::Result<()> {

@@ -1887,10 +1887,7 @@ fn cmd_sim(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
             com0 = Some(last.com);
         }
         if let Some(f) = plant.fall(&s) {
-            fell = Some((
-                format!("{}", aaubot_core::limits::echo(&format!("{f:?}"))),
-                s.time_s,
-            ));
+            fell = Some((f.to_string(), s.time_s));
             break;
         }
         if k > 0 && k % (steps / 10).max(1) == 0 {

@@ -225,7 +225,7 @@ impl ScenarioRun {
                     **last = plant.step(state, &i);
                     if let Some(f) = plant.fall(state) {
                         return Err(format!(
-                            "the robot fell at t = {:.2} s: {f:?}",
+                            "the robot fell at t = {:.2} s: {f}",
                             state.time_s
                         ));
                     }

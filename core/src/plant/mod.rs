@@ -201,6 +201,18 @@ pub enum Fall {
     NonFinite,
 }
 
+impl core::fmt::Display for Fall {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Fall::PelvisLow(z) => write!(f, "pelvis centre down to {z:.2} m (below 0.45 m)"),
+            Fall::PelvisTilt(a) => write!(f, "pelvis tilted {:.1} deg (over 45)", a.to_degrees()),
+            Fall::TorsoTilt(a) => write!(f, "torso tilted {:.1} deg (over 45)", a.to_degrees()),
+            Fall::LinkOnGround(k) => write!(f, "link {k} on the ground"),
+            Fall::NonFinite => f.write_str("the state became non-finite"),
+        }
+    }
+}
+
 /// Contact points per foot: the four corners of Section 5.3.3 (toe front left/right on the toe,
 /// heel left/right on the foot) and two under the toe joint on the foot. The toe joint lies on the
 /// ground line (Appendix D); without points there the sole would fold at its passive toe hinge,
