@@ -316,9 +316,7 @@ fn run_experiment(model: &RobotModel, exp: &Experiment) -> Result<Recording, Str
             ));
         }
         if let Some(f) = plant.fall(&state) {
-            return Err(alloc::format!(
-                "the robot fell during the experiment: {f}"
-            ));
+            return Err(alloc::format!("the robot fell during the experiment: {f}"));
         }
     }
     Ok(Recording {

@@ -1270,6 +1270,14 @@ pub struct Report {
     pub min_stability_margin_m: f64,
     /// Peak |current| / i_N per joint.
     pub peak_current_over_nominal: Vec<f64>,
+    /// Time each joint's current spent above its nominal current i_N [s], in the order of
+    /// `joints` (Figure 6.14: "below the nominal value or only shortly exceed").
+    pub seconds_over_nominal: Vec<f64>,
+    /// Time each joint's current spent at the controller's limit (Eq. 6.17) [s].
+    pub seconds_at_limit: Vec<f64>,
+    /// Full-scale reversals of each joint's current: from at least 90 % of the limit one way to
+    /// at least 90 % the other way between consecutive control samples (the 250 Hz limit cycle).
+    pub current_reversals: Vec<usize>,
     /// Time spent in each estimated phase [s].
     pub phase_seconds: PhaseSeconds,
     /// Largest balance corrections of theta_16 and theta_17 [deg].
@@ -1309,6 +1317,9 @@ impl Report {
         let mut margin = f64::INFINITY;
         let mut comp = [0.0f64; 2];
         let cm = crate::control::model::ControlModel::new(&run.model);
+        let nominal: [f64; N] = core::array::from_fn(|a| cm.drives[a].nominal_current_a);
+        let limit_factor = run.settings.posture.current_limit_factor;
+        let duty = CurrentDuty::of(tel.iter().map(|s| &s.current_a), &nominal, limit_factor, dt);
         for s in tel {
             for a in 0..N {
                 max_err[a] = max_err[a].max(libm::fabs(s.q_ref[a] - s.q[a]));
@@ -1348,6 +1359,9 @@ impl Report {
             ukf_rms_angle_error_rad: ukf,
             min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
             peak_current_over_nominal: peak.to_vec(),
+            seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
+            seconds_at_limit: duty.seconds_at_limit.to_vec(),
+            current_reversals: duty.reversals.to_vec(),
             phase_seconds: phases,
             max_compensation_deg: comp,
             pelvis_advance_m: advance,
@@ -1360,6 +1374,55 @@ impl Report {
             }),
             wall_seconds,
         }
+    }
+}
+
+/// How each drive's current used its rating over a run: time over nominal, time at the limit and
+/// full-scale reversals between consecutive samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CurrentDuty {
+    /// Time with |i| above i_N [s].
+    pub seconds_over_nominal: [f64; N],
+    /// Time with |i| at the limit (limit factor x i_N, to 1e-6) [s].
+    pub seconds_at_limit: [f64; N],
+    /// Sign changes between consecutive samples with both magnitudes at least 90 % of the limit.
+    pub reversals: [usize; N],
+}
+
+impl CurrentDuty {
+    /// The duty of the currents `samples` (one per control period `dt`) against the nominal
+    /// currents `nominal` and the limit `limit_factor` x nominal.
+    pub fn of<'a>(
+        samples: impl Iterator<Item = &'a Actuated>,
+        nominal: &[f64; N],
+        limit_factor: f64,
+        dt: f64,
+    ) -> Self {
+        let mut d = Self {
+            seconds_over_nominal: [0.0; N],
+            seconds_at_limit: [0.0; N],
+            reversals: [0; N],
+        };
+        let mut previous: Option<&Actuated> = None;
+        for i in samples {
+            for a in 0..N {
+                let (m, lim) = (libm::fabs(i[a]), limit_factor * nominal[a]);
+                if m > nominal[a] {
+                    d.seconds_over_nominal[a] += dt;
+                }
+                if m >= lim * (1.0 - 1e-6) {
+                    d.seconds_at_limit[a] += dt;
+                }
+                if let Some(p) = previous {
+                    let full = 0.9 * lim;
+                    if libm::fabs(p[a]) >= full && m >= full && p[a] * i[a] < 0.0 {
+                        d.reversals[a] += 1;
+                    }
+                }
+            }
+            previous = Some(i);
+        }
+        d
     }
 }
 

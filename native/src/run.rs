@@ -78,7 +78,41 @@ pub fn summary(r: &Report) -> String {
         r.phase_seconds.right_support,
         r.wall_seconds,
         r.seconds / r.wall_seconds.max(1e-9),
+    ) + &duty_line(r)
+}
+
+/// The drives' duty in one line: the joints longest over nominal, at the limit, and with the
+/// most full-scale current reversals.
+fn duty_line(r: &Report) -> String {
+    let top = |v: &[f64]| {
+        let mut k: Vec<usize> = (0..v.len()).collect();
+        k.sort_by(|a, b| v[*b].total_cmp(&v[*a]));
+        k.iter()
+            .take(3)
+            .filter(|&&j| v[j] > 0.0)
+            .map(|&j| format!("{} {:.1} s", r.joints[j], v[j]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let reversals: Vec<f64> = r.current_reversals.iter().map(|&n| n as f64).collect();
+    let mut k: Vec<usize> = (0..reversals.len()).collect();
+    k.sort_by(|a, b| reversals[*b].total_cmp(&reversals[*a]));
+    let rev: Vec<String> = k
+        .iter()
+        .take(3)
+        .filter(|&&j| reversals[j] > 0.0)
+        .map(|&j| format!("{} {}", r.joints[j], r.current_reversals[j]))
+        .collect();
+    format!(
+        "  over i_N: {}; at the limit: {}; full-scale reversals: {}\n",
+        or_none(top(&r.seconds_over_nominal)),
+        or_none(top(&r.seconds_at_limit)),
+        or_none(rev.join(", "))
     )
+}
+
+fn or_none(s: String) -> String {
+    if s.is_empty() { "none".into() } else { s }
 }
 
 /// Telemetry as CSV (`ClosedLoop::telemetry_csv`, shared with the app's export).

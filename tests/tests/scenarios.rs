@@ -182,3 +182,42 @@ fn the_independent_joint_controller_fails_where_computed_torque_walks() {
         r.seconds
     );
 }
+
+#[test]
+fn current_duty_counts_time_over_nominal_at_the_limit_and_full_scale_reversals() {
+    use aaubot_core::control::model::ACTUATED_COUNT as N;
+    use aaubot_core::scenario::CurrentDuty;
+    let nominal = [2.0; N];
+    // Joint 0: +2 i_N, -2 i_N, +2 i_N (two full-scale reversals, all at the limit); joint 1:
+    // 1.5 i_N then -0.5 i_N (over nominal once, no reversal: the second is not near the limit).
+    let mut s = vec![[0.0; N]; 3];
+    (s[0][0], s[1][0], s[2][0]) = (4.0, -4.0, 4.0);
+    (s[0][1], s[1][1]) = (3.0, -1.0);
+    let d = CurrentDuty::of(s.iter(), &nominal, 2.0, 0.004);
+    assert_eq!(d.reversals[0], 2);
+    assert!((d.seconds_at_limit[0] - 0.012).abs() < 1e-12);
+    assert!((d.seconds_over_nominal[0] - 0.012).abs() < 1e-12);
+    assert_eq!(d.reversals[1], 0);
+    assert!((d.seconds_over_nominal[1] - 0.004).abs() < 1e-12);
+    assert_eq!(d.seconds_at_limit[1], 0.0);
+    assert_eq!(d.seconds_over_nominal[2], 0.0);
+}
+
+#[test]
+fn the_report_gives_the_drive_duty_per_joint() {
+    // The ideal cycle at 250 Hz: one number per joint, in the order of `joints`; the time at
+    // the limit never exceeds the time over nominal.
+    let r = run("ideal", 30.0);
+    let n = r.joints.len();
+    assert_eq!(r.seconds_over_nominal.len(), n);
+    assert_eq!(r.seconds_at_limit.len(), n);
+    assert_eq!(r.current_reversals.len(), n);
+    for j in 0..n {
+        assert!(
+            r.seconds_at_limit[j] <= r.seconds_over_nominal[j] + 1e-9,
+            "{}",
+            r.joints[j]
+        );
+        assert!(r.seconds_over_nominal[j] <= r.seconds + 1e-9);
+    }
+}

@@ -224,10 +224,7 @@ impl ScenarioRun {
                     let i = plant.hold_currents(state, &reference, 2.0, 0.01);
                     **last = plant.step(state, &i);
                     if let Some(f) = plant.fall(state) {
-                        return Err(format!(
-                            "the robot fell at t = {:.2} s: {f}",
-                            state.time_s
-                        ));
+                        return Err(format!("the robot fell at t = {:.2} s: {f}", state.time_s));
                     }
                 }
                 Scene::from_plant(plant, state, last).map_err(|e| e.to_string())
