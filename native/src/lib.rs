@@ -1130,14 +1130,15 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
         }
         None => writeln!(out, "no valid variant").map_err(io)?,
     }
-    if let Some(dir) = a.value("plot") {
-        let dir = std::path::Path::new(dir);
-        std::fs::create_dir_all(dir)
-            .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
-        let file = dir.join(format!("search_{}.png", name.to_lowercase()));
-        figures::search_variants(name, &grid, &results, &file)
-            .map_err(|e| CliError::Failed(format!("{}: {e}", file.display())))?;
-        let _ = writeln!(err, "wrote {}", file.display());
+    let mut staged = files::Staged::new();
+    if let Some(out) = a.value("plot") {
+        let dir = staged
+            .folder(std::path::Path::new(out))
+            .map_err(|e| CliError::Failed(format!("--plot: {e}")))?;
+        let file = format!("search_{}.png", name.to_lowercase());
+        figures::search_variants(name, &grid, &results, &dir.join(&file))
+            .map_err(|e| CliError::Failed(format!("{out}: {file}: {e}")))?;
+        let _ = writeln!(err, "wrote {file} in {out}");
     }
     if let Some(path) = a.value("json") {
         let variant = |r: &aaubot_core::trajectory::search::VariantResult| {
@@ -1172,13 +1173,17 @@ fn cmd_search(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
             "full_cycle": settings.full_cycle,
             "variants": results.iter().map(variant).collect::<Vec<_>>(),
         });
-        files::write_atomic(
-            path,
-            serde_json::to_string_pretty(&doc).map_err(|e| CliError::Failed(e.to_string()))?,
-        )
-        .map_err(CliError::Failed)?;
+        staged
+            .write(
+                std::path::Path::new(path),
+                serde_json::to_string_pretty(&doc)
+                    .map_err(|e| CliError::Failed(e.to_string()))?
+                    .as_bytes(),
+            )
+            .map_err(CliError::Failed)?;
         let _ = writeln!(err, "wrote {path}");
     }
+    staged.commit().map_err(CliError::Failed)?;
     Ok(())
 }
 
@@ -1218,36 +1223,43 @@ fn cmd_trajectory(
     } else {
         writeln!(out, "gait: {verdict}; minimum stability margin {:.4} m at {:.2} s ({} samples at {rate} Hz)", ev.min_margin_m, ev.min_margin_time_s, reference.len()).map_err(io)?;
     }
+    // The outputs are staged: a command that fails writes none of them.
+    let mut staged = files::Staged::new();
     if let Some(path) = a.value("csv") {
-        files::write_atomic(path, trajectory_csv(&reference)).map_err(CliError::Failed)?;
-        let _ = writeln!(err, "wrote {path}");
+        staged
+            .write(
+                std::path::Path::new(path),
+                trajectory_csv(&reference).as_bytes(),
+            )
+            .map_err(CliError::Failed)?;
     }
-    if let Some(dir) = a.value("plot") {
-        let dir = std::path::Path::new(dir);
-        std::fs::create_dir_all(dir)
-            .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
-        let fail = |e: std::io::Error| CliError::Failed(format!("{}: {e}", dir.display()));
+    if let Some(out) = a.value("plot") {
+        let dir = staged
+            .folder(std::path::Path::new(out))
+            .map_err(|e| CliError::Failed(format!("--plot: {e}")))?;
+        let fail = |e: std::io::Error| CliError::Failed(format!("{out}: {e}"));
         figures::joint_angles(&plan, &reference, &dir.join("joint_angles.png")).map_err(fail)?;
         figures::stability_margin(&plan, &reference, &dir.join("stability_margin.png"))
             .map_err(fail)?;
         figures::gcom_path(&plan, &reference, &dir.join("gcom_path.png")).map_err(fail)?;
         figures::keyframes(&plan, &dir.join("keyframes.png")).map_err(fail)?;
-        let _ = writeln!(
-            err,
-            "wrote joint_angles.png, stability_margin.png, gcom_path.png, keyframes.png in {}",
-            dir.display()
-        );
         // Figure 7.9 needs a renderer (a GPU or Mesa's CPU driver): without one the other
         // figures stand and the reason is said.
-        let views = dir.join("step_views.png");
-        match render::step_views(&model, &gait, 640, 480, &views) {
-            Ok(()) => {
-                let _ = writeln!(err, "wrote {}", views.display());
-            }
+        let views = match render::step_views(&model, &gait, 640, 480, &dir.join("step_views.png")) {
+            Ok(()) => ", step_views.png",
             Err(e) => {
                 let _ = writeln!(err, "warning: step_views.png (Figure 7.9) not drawn: {e}");
+                ""
             }
-        }
+        };
+        let _ = writeln!(
+            err,
+            "wrote joint_angles.png, stability_margin.png, gcom_path.png, keyframes.png{views} in {out}"
+        );
+    }
+    staged.commit().map_err(CliError::Failed)?;
+    if let Some(path) = a.value("csv") {
+        let _ = writeln!(err, "wrote {path}");
     }
     Ok(())
 }

@@ -101,6 +101,31 @@ fn a_failing_run_leaves_none_of_its_outputs() {
     ]);
     assert_eq!(code, 1, "{err}");
     assert!(!a.exists() && !b.exists(), "no output of a failed run");
+    // The same for `trajectory --csv A --plot BAD` and `search --plot BAD --json B`.
+    let (code, _, err) = aaubot(&[
+        "trajectory",
+        "--rate",
+        "10",
+        "--csv",
+        a.to_str().unwrap(),
+        "--plot",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!a.exists(), "no CSV of a failed trajectory");
+    let (code, _, err) = aaubot(&[
+        "search",
+        "--grid",
+        "b",
+        "--rate",
+        "5",
+        "--plot",
+        bad.to_str().unwrap(),
+        "--json",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(!b.exists(), "no JSON of a failed search");
     // Empty paths are refused before any work.
     let (code, _, err) = aaubot(&["run", "--seconds", "0.1", "--csv", ""]);
     assert_eq!(code, 2, "{err}");
