@@ -206,6 +206,39 @@ fn native_hash(seconds: &str) -> String {
 #[ignore = "needs the built site and Chromium: `cargo xtask test` runs it"]
 fn the_page_runs_the_app_in_headless_chromium() {
     let url = std::env::var("AAUBOT_WEB_URL").expect("AAUBOT_WEB_URL (set by cargo xtask test)");
+    // The site folder holds the site alone (a static host gets exactly these files).
+    if let Some(site) = std::env::var_os("AAUBOT_WEB_SITE") {
+        let site = std::path::PathBuf::from(site);
+        let mut files = Vec::new();
+        let mut stack = vec![site.clone()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).expect("site folder").flatten() {
+                if e.path().is_dir() {
+                    stack.push(e.path());
+                } else {
+                    let rel = e
+                        .path()
+                        .strip_prefix(&site)
+                        .unwrap()
+                        .to_string_lossy()
+                        .replace('\\', "/");
+                    files.push(rel);
+                }
+            }
+        }
+        files.sort();
+        assert_eq!(
+            files,
+            [
+                "hash.html",
+                "index.html",
+                "pkg/aaubot_web.js",
+                "pkg/aaubot_web_bg.wasm"
+            ],
+            "only site files in {}",
+            site.display()
+        );
+    }
     let out_dir = std::env::var_os("AAUBOT_BROWSER_OUT")
         .map(std::path::PathBuf::from)
         .unwrap_or_else(|| std::env::temp_dir().join("aaubot-browser"));

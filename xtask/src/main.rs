@@ -181,7 +181,11 @@ fn browser_test() -> Result<(), String> {
             // One browser at a time: two software-rendering Chromiums on two cores crawl.
             "--test-threads=1",
         ],
-        &[("AAUBOT_WEB_URL", &url), ("AAUBOT_BROWSER_OUT", &out)],
+        &[
+            ("AAUBOT_WEB_URL", &url),
+            ("AAUBOT_BROWSER_OUT", &out),
+            ("AAUBOT_WEB_SITE", &site.to_string_lossy()),
+        ],
     )?;
     eprintln!("xtask: browser screenshot and figures in {out}");
     Ok(())

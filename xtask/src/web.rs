@@ -1,5 +1,6 @@
 //! `cargo xtask web [--build-only] [--port N]`: builds the browser page (the shared app in
-//! wasm32, release, wasm-opt when installed) into `target/web/` and serves it on 127.0.0.1 (a
+//! wasm32, release, wasm-opt when installed) into `target/site/`, the site alone (cargo's own
+//! outputs of the `web` profile stay in `target/web/`), and serves it on 127.0.0.1 (a
 //! secure context, as WebGPU requires). Installs the rustup target and wasm-bindgen-cli
 //! 0.2.130 (the version of the `wasm-bindgen` crate) when missing.
 
@@ -77,7 +78,9 @@ pub fn build() -> Result<PathBuf, String> {
         ],
     )?;
     let target = target_dir();
-    let site = target.join("web");
+    // Not `target/web`: cargo keeps the `web` profile's host outputs (deps, build scripts,
+    // fingerprints) there, and the site folder is what gets copied to a static host.
+    let site = target.join("site");
     let pkg = site.join("pkg");
     std::fs::create_dir_all(&pkg).map_err(|e| format!("{}: {e}", pkg.display()))?;
     let wasm = target.join(WASM).join("web").join("aaubot_web.wasm");
@@ -94,6 +97,7 @@ pub fn build() -> Result<PathBuf, String> {
         .map_err(|e| format!("web/index.html: {e}"))?;
     std::fs::copy("web/hash.html", site.join("hash.html"))
         .map_err(|e| format!("web/hash.html: {e}"))?;
+    remove_strays(&site)?;
     let size = std::fs::metadata(&bg).map(|m| m.len()).unwrap_or(0);
     eprintln!(
         "xtask: site in {} (wasm {:.2} MB)",
@@ -101,6 +105,40 @@ pub fn build() -> Result<PathBuf, String> {
         size as f64 / 1e6
     );
     Ok(site)
+}
+
+/// The files of the site, relative to its folder: nothing else is left in it.
+pub const SITE_FILES: [&str; 4] = [
+    "index.html",
+    "hash.html",
+    "pkg/aaubot_web.js",
+    "pkg/aaubot_web_bg.wasm",
+];
+
+/// Removes from the site folder anything that is not one of [`SITE_FILES`] (an earlier build's
+/// leftovers), so the folder can be copied to a static host as it is.
+fn remove_strays(site: &Path) -> Result<(), String> {
+    for dir in [site.to_path_buf(), site.join("pkg")] {
+        let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for e in entries.flatten() {
+            let rel = e
+                .path()
+                .strip_prefix(site)
+                .map(|r| r.to_string_lossy().replace('\\', "/"))
+                .unwrap_or_default();
+            if rel == "pkg" || SITE_FILES.contains(&rel.as_str()) {
+                continue;
+            }
+            let p = e.path();
+            let removed = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            removed.map_err(|err| format!("{}: {err}", p.display()))?;
+        }
+    }
+    Ok(())
 }
 
 /// wasm-bindgen's JS glue into `pkg`, then wasm-opt on `bg` when it is installed.
