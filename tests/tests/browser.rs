@@ -336,6 +336,21 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         .collect();
     assert!(foreign.is_empty(), "requests outside {origin}: {foreign:?}");
 
+    // The page opens on the closed loop, playing, with no click: simulated time advances.
+    assert_eq!(
+        get_param(c, "scenario").await,
+        json!("ideal"),
+        "opens on the closed loop"
+    );
+    assert_eq!(get_param(c, "playing").await, json!(true), "plays at once");
+    wait_for(
+        c,
+        Duration::from_secs(120),
+        "time to advance without a click",
+        |s| s["time_s"].as_f64().unwrap_or(0.0) > 0.2,
+    )
+    .await;
+
     // The closed loop plays: time advances and the support phase changes (double support,
     // then single support on the right foot after the first DSP).
     assert_eq!(set_param(c, "scenario", "ideal").await, "ok");

@@ -323,7 +323,11 @@ mod browser {
                     eframe::WebOptions::default(),
                     Box::new(|cc| {
                         CTX.with(|c| *c.borrow_mut() = Some(cc.egui_ctx.clone()));
+                        // The front door: the closed loop on the thesis's gait, playing; a URL
+                        // hash (a preset) can choose otherwise.
                         let mut app = App::default();
+                        app.set_scenario("ideal");
+                        app.playing = true;
                         apply_url_hash(&mut app);
                         let app = Rc::new(RefCell::new(app));
                         APP.with(|a| *a.borrow_mut() = Some(app.clone()));
