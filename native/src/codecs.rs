@@ -226,6 +226,16 @@ enum Decoded {
     Error(String),
 }
 
+/// Reads what `input` has into `buf` (0 at its end), retrying reads a signal interrupted.
+fn read_some(input: &mut dyn Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    loop {
+        match input.read(buf) {
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            other => return other,
+        }
+    }
+}
+
 /// Hands a piece of bytes to a decoder, collecting its events.
 type Feed<'a, D> = dyn FnMut(&mut D, &[u8], &mut Vec<Decoded>) + 'a;
 
@@ -242,12 +252,10 @@ fn stream_bytes<D>(
     let mut events = Vec::new();
     let mut run = ErrorRun::default();
     loop {
-        let n = match input.read(&mut buf) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e),
-        };
+        let n = read_some(input, &mut buf)?;
+        if n == 0 {
+            break;
+        }
         for piece in buf[..n].chunks(PIECE) {
             let before = skipped(decoder);
             feed(decoder, piece, &mut events);
@@ -355,12 +363,10 @@ pub fn decode_can(
     let mut line: Vec<u8> = Vec::with_capacity(MAX_CANDUMP_LINE);
     let (mut line_bytes, mut too_long) = (0u64, false);
     loop {
-        let n = match input.read(&mut buf) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(e),
-        };
+        let n = read_some(input, &mut buf)?;
+        if n == 0 {
+            break;
+        }
         let mut rest = &buf[..n];
         while !rest.is_empty() {
             let (part, newline) = match rest.iter().position(|&b| b == b'\n') {

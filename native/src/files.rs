@@ -61,17 +61,29 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(
     if path.as_os_str().is_empty() {
         return Err("an empty output path".into());
     }
+    let tmp = write_partial(path, bytes)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("{}: cannot write: {e}", path.display())
+    })
+}
+
+/// Writes `bytes` whole to the temporary name of `path` (synced); returns that name. On failure
+/// nothing is left behind.
+fn write_partial(path: &Path, bytes: &[u8]) -> Result<PathBuf, String> {
     let tmp = partial_path(path);
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
+        f.sync_all()
     })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("{}: cannot write: {e}", path.display())
-    })
+    match result {
+        Ok(()) => Ok(tmp),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(format!("{}: cannot write: {e}", path.display()))
+        }
+    }
 }
 
 /// Outputs of one command, staged: each is written to its temporary name as it is produced and
@@ -96,22 +108,9 @@ impl Staged {
         if path.as_os_str().is_empty() {
             return Err("an empty output path".into());
         }
-        let tmp = partial_path(path);
-        let result = (|| {
-            let mut f = std::fs::File::create(&tmp)?;
-            f.write_all(bytes)?;
-            f.sync_all()
-        })();
-        match result {
-            Ok(()) => {
-                self.files.push((tmp, path.to_path_buf()));
-                Ok(())
-            }
-            Err(e) => {
-                let _ = std::fs::remove_file(&tmp);
-                Err(format!("{}: cannot write: {e}", path.display()))
-            }
-        }
+        let tmp = write_partial(path, bytes)?;
+        self.files.push((tmp, path.to_path_buf()));
+        Ok(())
     }
 
     /// A private folder inside `dir` (created, with `dir`) for code that writes several files
