@@ -57,6 +57,11 @@ pub fn echo(text: &str) -> alloc::string::String {
     alloc::format!("{}... ({} bytes)", &text[..end], text.len())
 }
 
+/// `text` quoted (as `{:?}` writes it) and cut by [`echo`]: how an error shows offending input.
+pub fn echo_quoted(text: &str) -> alloc::string::String {
+    echo(&alloc::format!("{text:?}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

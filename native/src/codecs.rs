@@ -26,7 +26,7 @@ pub fn parse_int(s: &str) -> Result<i64, String> {
     .map_err(|_| {
         format!(
             "{} is not a number (decimal or 0x hex)",
-            aaubot_core::limits::echo(&format!("{s:?}"))
+            aaubot_core::limits::echo_quoted(s)
         )
     })?;
     Ok(if neg { -v } else { v })
@@ -38,18 +38,14 @@ pub fn parse_hex_bytes(s: &str) -> Result<Vec<u8>, String> {
     if clean.len() % 2 != 0 {
         return Err(format!(
             "{}: hex bytes come in pairs",
-            aaubot_core::limits::echo(&format!("{s:?}"))
+            aaubot_core::limits::echo_quoted(s)
         ));
     }
     (0..clean.len())
         .step_by(2)
         .map(|i| {
-            u8::from_str_radix(&clean[i..i + 2], 16).map_err(|_| {
-                format!(
-                    "{} is not hex",
-                    aaubot_core::limits::echo(&format!("{s:?}"))
-                )
-            })
+            u8::from_str_radix(&clean[i..i + 2], 16)
+                .map_err(|_| format!("{} is not hex", aaubot_core::limits::echo_quoted(s)))
         })
         .collect()
 }
@@ -564,13 +560,13 @@ pub fn encode_can(
                 let (j, v) = part.split_once('=').ok_or_else(|| {
                     format!(
                         "{}: expected JOINT=VALUE",
-                        aaubot_core::limits::echo(&format!("{part:?}"))
+                        aaubot_core::limits::echo_quoted(part)
                     )
                 })?;
                 let j: usize = j.trim().parse().map_err(|_| {
                     format!(
                         "{} is not a joint number",
-                        aaubot_core::limits::echo(&format!("{j:?}"))
+                        aaubot_core::limits::echo_quoted(j)
                     )
                 })?;
                 let v: f64 = v
@@ -581,7 +577,7 @@ pub fn encode_can(
                     .ok_or_else(|| {
                         format!(
                             "{} is not a finite number",
-                            aaubot_core::limits::echo(&format!("{v:?}"))
+                            aaubot_core::limits::echo_quoted(v)
                         )
                     })?;
                 let axis = map
@@ -765,7 +761,7 @@ pub fn encode_imu(what: &str, opt: &dyn Fn(&str) -> Option<String>) -> Result<Ve
             let n = xsens::encode_mtdata(&d, 0x0004, settings, &mut buf).map_err(|e| e.to_string())?;
             MtFrame::new(xsens::mid::MT_DATA, &buf[..n])
         }
-        other => return Err(format!("unknown IMU frame {}: goto-config, goto-measurement, req-data, set-period, set-output-mode, set-output-settings, mtdata", aaubot_core::limits::echo(&format!("{other:?}")))),
+        other => return Err(format!("unknown IMU frame {}: goto-config, goto-measurement, req-data, set-period, set-output-mode, set-output-settings, mtdata", aaubot_core::limits::echo_quoted(other))),
     }
     .ok_or("payload too long")?;
     let mut buf = [0u8; xsens::MAX_FRAME];

@@ -741,7 +741,7 @@ pub fn run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> i32 {
         }
         other => Err(CliError::Usage(format!(
             "unknown command {}\n\n{}",
-            aaubot_core::limits::echo(&format!("{other:?}")),
+            aaubot_core::limits::echo_quoted(other),
             help_text()
         ))),
     };
@@ -809,7 +809,7 @@ fn integer(a: &args::Args, name: &str, default: u64, lo: u64, hi: u64) -> Result
             .ok_or_else(|| {
                 CliError::Usage(format!(
                     "--{name} {}: give a whole number in [{lo}, {hi}]",
-                    aaubot_core::limits::echo(&format!("{s:?}"))
+                    aaubot_core::limits::echo_quoted(s)
                 ))
             }),
     }
@@ -834,7 +834,7 @@ fn no_positionals(cmd: &str, a: &args::Args, specs: &[OptSpec]) -> Result<(), Cl
         None => Ok(()),
         Some(p) => Err(CliError::Usage(format!(
             "unexpected argument {} for `aaubot {cmd}`\n{}",
-            aaubot_core::limits::echo(&format!("{p:?}")),
+            aaubot_core::limits::echo_quoted(p),
             usage(specs)
         ))),
     }
@@ -880,7 +880,7 @@ fn cmd_inspect(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
                     .ok_or_else(|| {
                         CliError::Usage(format!(
                             "--qd: {} is not a finite number",
-                            aaubot_core::limits::echo(&format!("{x:?}"))
+                            aaubot_core::limits::echo_quoted(x)
                         ))
                     })
             })
@@ -971,7 +971,7 @@ fn cmd_bench(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resul
             .ok_or_else(|| {
                 CliError::Usage(format!(
                     "--seconds {}: give a number in (0, 60]",
-                    aaubot_core::limits::echo(&format!("{s:?}"))
+                    aaubot_core::limits::echo_quoted(s)
                 ))
             })?,
     };
@@ -1007,7 +1007,7 @@ fn number(a: &args::Args, name: &str, default: f64, lo: f64, hi: f64) -> Result<
             .ok_or_else(|| {
                 CliError::Usage(format!(
                     "--{name} {}: give a number in [{lo}, {hi}]",
-                    aaubot_core::limits::echo(&format!("{s:?}"))
+                    aaubot_core::limits::echo_quoted(s)
                 ))
             }),
     }
@@ -1202,7 +1202,7 @@ fn cmd_trajectory(
     let ev = plan.evaluate(rate, 2f64.to_radians(), false);
     let reference = plan.reference(rate).map_err(|i| {
         CliError::Failed(format!(
-            "the legs cannot reach at t = {:.2} s: {}",
+            "no reference at t = {:.2} s: {}",
             i.time_s, i.reason
         ))
     })?;
@@ -1399,7 +1399,7 @@ fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliEr
         other => {
             return Err(CliError::Usage(format!(
                 "--foot {}: right or left",
-                aaubot_core::limits::echo(&format!("{other:?}"))
+                aaubot_core::limits::echo_quoted(other)
             )));
         }
     };

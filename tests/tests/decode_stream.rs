@@ -1,6 +1,6 @@
 //! `aaubot decode` on inputs far larger than its memory: the decoders read 64 KiB at a time,
-//! so memory stays under 8 MiB (a read buffer, one piece's events, one candump line, the
-//! decoder state and the output's buffer: about 1 MiB) whatever the input's length; a run of garbage is one error line with its
+//! so memory stays under 8 MiB (a 64 KiB read buffer, one 4 KiB piece's events, one candump
+//! line, the decoder state and the output's buffer) whatever the input's length; a run of garbage is one error line with its
 //! byte count; a closed output ends the decode at once. One test in this file, so that the
 //! process's peak memory is this decode's.
 

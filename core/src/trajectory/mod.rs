@@ -394,15 +394,15 @@ impl Keyframes {
         ];
         // The second step mirrors the first, a step later and half a stride ahead; the cycle
         // closes on its first keyframe one cycle later (a stride ahead in x).
-        let cycle = |first: &[(f64, f64)], mirror: &dyn Fn(f64, f64) -> f64| {
+        let cycle = |first: &[(f64, f64)], mirror: &dyn Fn(f64) -> f64| {
             let mut v: Vec<(f64, f64)> = first.to_vec();
-            v.extend(first.iter().map(|&(t, y)| (t + t_step, mirror(y, 1.0))));
-            v.push((2.0 * t_step, mirror(mirror(first[0].1, 1.0), 1.0)));
+            v.extend(first.iter().map(|&(t, y)| (t + t_step, mirror(y))));
+            v.push((2.0 * t_step, mirror(mirror(first[0].1))));
             v
         };
-        let x_of = |x: f64, _: f64| x + half_stride;
-        let flip = |w: f64, _: f64| -w;
-        let same = |z: f64, _: f64| z;
+        let x_of = |x: f64| x + half_stride;
+        let flip = |w: f64| -w;
+        let same = |z: f64| z;
         let w = cycle(&step_w, &flip);
         Self {
             pelvis_x: cycle(&step_x, &x_of),
