@@ -41,6 +41,7 @@ extern crate std;
 pub mod control;
 pub mod dynamics;
 pub mod estimator;
+pub mod fts;
 pub mod identify;
 pub mod ik;
 
@@ -51,6 +52,7 @@ pub mod math;
 pub mod model;
 pub mod operator;
 pub mod plant;
+pub mod readings;
 pub mod scenario;
 pub mod scene;
 pub mod support;

@@ -151,6 +151,83 @@ pub fn max_abs_diff(a: &DMat3, b: &DMat3) -> f64 {
         .max_element()
 }
 
+/// 6 x 6 algebra for the force-torque sensors (Appendix A): a calibration matrix and its
+/// inverse, the least-squares fit of Eq. (A.2).
+/// A 6 x 6 matrix, rows of columns: `m[row][col]`.
+pub type Mat6 = [[f64; 6]; 6];
+/// A 6-vector: Fx, Fy, Fz, Mx, My, Mz or six strain signals.
+pub type Vec6 = [f64; 6];
+
+/// `m v` for a 6 x 6 matrix.
+pub fn mat_vec(m: &Mat6, v: &Vec6) -> Vec6 {
+    core::array::from_fn(|r| (0..6).map(|c| m[r][c] * v[c]).sum())
+}
+
+/// A matrix that cannot be inverted (the load cases do not excite all six axes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Singular;
+
+impl core::fmt::Display for Singular {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str("matrix is singular: the measurements do not span all six axes")
+    }
+}
+
+/// Inverse of a 6 x 6 matrix by Gauss-Jordan elimination with partial pivoting.
+pub fn invert(m: &Mat6) -> Result<Mat6, Singular> {
+    let mut a = *m;
+    let mut inv: Mat6 =
+        core::array::from_fn(|r| core::array::from_fn(|c| if r == c { 1.0 } else { 0.0 }));
+    let scale = m.iter().flatten().fold(0.0f64, |s, v| s.max(v.abs()));
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(Singular);
+    }
+    for col in 0..6 {
+        let piv = (col..6)
+            .max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+            .unwrap_or(col);
+        if !(a[piv][col].abs() > 1e-12 * scale) {
+            return Err(Singular);
+        }
+        a.swap(col, piv);
+        inv.swap(col, piv);
+        let p = a[col][col];
+        for k in 0..6 {
+            a[col][k] /= p;
+            inv[col][k] /= p;
+        }
+        for r in 0..6 {
+            if r != col {
+                let f = a[r][col];
+                for k in 0..6 {
+                    a[r][k] -= f * a[col][k];
+                    inv[r][k] -= f * inv[col][k];
+                }
+            }
+        }
+    }
+    Ok(inv)
+}
+
+/// Least-squares calibration matrix, Eq. (A.2): C = F V^T (V V^T)^-1 from `m` pairs of applied
+/// wrench F and zero-corrected strain V.
+pub fn least_squares(wrenches: &[Vec6], strains: &[Vec6]) -> Result<Mat6, Singular> {
+    let mut fvt = [[0.0; 6]; 6];
+    let mut vvt = [[0.0; 6]; 6];
+    for (f, v) in wrenches.iter().zip(strains) {
+        for r in 0..6 {
+            for c in 0..6 {
+                fvt[r][c] += f[r] * v[c];
+                vvt[r][c] += v[r] * v[c];
+            }
+        }
+    }
+    let inv = invert(&vvt)?;
+    Ok(core::array::from_fn(|r| {
+        core::array::from_fn(|c| (0..6).map(|k| fvt[r][k] * inv[k][c]).sum())
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,18 +9,18 @@
 
 use crate::control::balance::{BalanceController, BalanceSettings};
 use crate::control::independent::{IndependentController, IndependentSettings};
-use crate::control::model::{
-    ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
-    to_joints,
-};
 use crate::control::phase::{
     PhaseEstimator, PhaseSettings, WeightMode, ZmpSource, force_weight, zmp_source,
 };
 use crate::control::posture::{PostureController, PostureSettings};
+use crate::dynamics::control_model::{
+    ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
+    to_joints,
+};
 use crate::estimator::robot::{FilterSettings, RobotFilter};
+use crate::fts::wrench_from_strain;
 use crate::io::bus::serial::SerialDevices;
 use crate::io::bus::{BusSettings, BusStats, Host, RobotBus};
-use crate::io::fts::wrench_from_strain;
 use crate::io::xsens::Orientation;
 use crate::kinematics::{
     JointVector, KinematicsData, Root, center_of_mass, cop_from_wrench, forward_kinematics,
@@ -1316,7 +1316,7 @@ impl Report {
         let mut phases = PhaseSeconds::default();
         let mut margin = f64::INFINITY;
         let mut comp = [0.0f64; 2];
-        let cm = crate::control::model::ControlModel::new(&run.model);
+        let cm = crate::dynamics::control_model::ControlModel::new(&run.model);
         let nominal: [f64; N] = core::array::from_fn(|a| cm.drives[a].nominal_current_a);
         let limit_factor = run.settings.posture.current_limit_factor;
         let duty = CurrentDuty::of(tel.iter().map(|s| &s.current_a), &nominal, limit_factor, dt);

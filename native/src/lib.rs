@@ -1388,7 +1388,7 @@ fn cmd_encode(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Resu
 }
 
 fn cmd_fts_calibration(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
-    use aaubot_core::io::fts::simulate_calibration;
+    use aaubot_core::fts::simulate_calibration;
     let a = parse_opts("fts-calibration", argv, CALIBRATION_OPTS)?;
     no_positionals("fts-calibration", &a, CALIBRATION_OPTS)?;
     let model = load(&a)?;

@@ -2,7 +2,7 @@
 //! telemetry and the figures of Sections 8.4 and 9.2.
 
 use crate::plot::{Axes, Canvas, colors, legend};
-use aaubot_core::control::model::ACTUATED_COUNT;
+use aaubot_core::dynamics::control_model::ACTUATED_COUNT;
 use aaubot_core::model::RobotModel;
 use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry};
 use std::io::Write;
@@ -165,7 +165,7 @@ fn joint_grid(
             .fold(f64::NEG_INFINITY, f64::max);
         let pad = 0.08 * (hi - lo).max(1e-9);
         let axes = Axes::new(rect, (0.0, t_end), (lo - pad, hi + pad));
-        let j = aaubot_core::control::model::ACTUATED[a];
+        let j = aaubot_core::dynamics::control_model::ACTUATED[a];
         axes.draw_frame(&mut c, &model.joint_label(j), "t [s]", unit);
         for (k, (_, color)) in labels.iter().enumerate() {
             axes.series(&mut c, &t, &values[k], *color, 1.2);
@@ -211,7 +211,7 @@ pub fn figures(run: &ClosedLoop, dir: &Path) -> std::io::Result<Vec<String>> {
     })?;
     save("fig9_3_balance.png", &|p| balance_figure(run, p))?;
     save("fig9_4_currents.png", &|p| {
-        let cm = aaubot_core::control::model::ControlModel::new(run.plant().model());
+        let cm = aaubot_core::dynamics::control_model::ControlModel::new(run.plant().model());
         let nominal: Vec<f64> = cm.drives.iter().map(|d| d.nominal_current_a).collect();
         joint_grid(
             run,

@@ -59,7 +59,10 @@ fn every_chapter_9_scenario_keeps_its_state_hash_direct_and_through_frames() {
                 })
             })
             .collect();
-        handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
     });
     for (name, direct, frames) in &got {
         println!("    (\"{name}\", 0x{direct:016x}, 0x{frames:016x}),");
@@ -67,7 +70,10 @@ fn every_chapter_9_scenario_keeps_its_state_hash_direct_and_through_frames() {
     for ((name, direct, frames), (pinned_name, d, f)) in got.iter().zip(PINNED) {
         assert_eq!(name, pinned_name);
         assert_eq!(*direct, d, "{name}: the direct run's state hash changed");
-        assert_eq!(*frames, f, "{name}: the frame-routed run's state hash changed");
+        assert_eq!(
+            *frames, f,
+            "{name}: the frame-routed run's state hash changed"
+        );
     }
 }
 

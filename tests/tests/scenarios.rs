@@ -185,7 +185,7 @@ fn the_independent_joint_controller_fails_where_computed_torque_walks() {
 
 #[test]
 fn current_duty_counts_time_over_nominal_at_the_limit_and_full_scale_reversals() {
-    use aaubot_core::control::model::ACTUATED_COUNT as N;
+    use aaubot_core::dynamics::control_model::ACTUATED_COUNT as N;
     use aaubot_core::scenario::CurrentDuty;
     let nominal = [2.0; N];
     // Joint 0: +2 i_N, -2 i_N, +2 i_N (two full-scale reversals, all at the limit); joint 1:

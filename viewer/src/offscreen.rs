@@ -3,15 +3,9 @@
 
 use crate::app::App;
 use crate::camera::CameraView;
-use crate::renderer::{DEPTH_FORMAT, SceneRenderer, target_texture};
+use crate::renderer::{DEPTH_FORMAT, FRAME_FORMAT, SAMPLES, SceneRenderer, target_texture};
 use crate::viewport::Viewport3d;
 use aaubot_core::scene::Scene;
-
-/// Colour format of offscreen frames (sRGB-encoded 8-bit RGBA, what PNG files hold).
-pub const FRAME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-
-/// Multisampling of offscreen frames (lavapipe and llvmpipe both support 4).
-pub const SAMPLES: u32 = 4;
 
 /// Why offscreen rendering could not start.
 #[derive(Debug)]

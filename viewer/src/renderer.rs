@@ -9,6 +9,12 @@ use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
+/// Colour format of the frames the renderer draws into (offscreen and in the app's 3-D view) (sRGB-encoded 8-bit RGBA, what PNG files hold).
+pub const FRAME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+/// Multisampling of those frames (lavapipe and llvmpipe both support 4).
+pub const SAMPLES: u32 = 4;
+
 /// Depth buffer format of every pass.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 

@@ -5,8 +5,7 @@
 //! `egui_wgpu::Renderer`) and in any other egui-wgpu host.
 
 use crate::camera::CameraView;
-use crate::offscreen::{FRAME_FORMAT, SAMPLES};
-use crate::renderer::{DEPTH_FORMAT, SceneRenderer, target_texture};
+use crate::renderer::{DEPTH_FORMAT, FRAME_FORMAT, SAMPLES, SceneRenderer, target_texture};
 use aaubot_core::scene::Scene;
 
 /// Colour, multisample and depth targets of one size.

@@ -10,8 +10,8 @@
 //! central difference). For the swing leg's joints the same formula gives the pendulum (E.4).
 
 use super::lqr::{LqrError, lqr};
-use super::model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::dynamics::DofMatrix;
+use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::model::RobotModel;
 use nalgebra::DMatrix;
 
@@ -188,7 +188,7 @@ impl IndependentController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::control::model::ACTUATED;
+    use crate::dynamics::control_model::ACTUATED;
 
     #[test]
     fn the_stance_ankle_is_an_inverted_pendulum_and_the_loops_are_stable() {

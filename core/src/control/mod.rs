@@ -5,6 +5,5 @@
 pub mod balance;
 pub mod independent;
 pub mod lqr;
-pub mod model;
 pub mod phase;
 pub mod posture;

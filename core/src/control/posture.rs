@@ -4,8 +4,10 @@
 //! of joint torques to motor currents with the saturation of Eq. (6.17).
 
 use super::lqr::{JointGains, JointWeights, LqrError, joint_gains};
-use super::model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DriveConsts};
 use crate::dynamics::DofMatrix;
+use crate::dynamics::control_model::{
+    ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DriveConsts,
+};
 use crate::model::RobotModel;
 
 /// The friction compensation of Eq. (6.11).

@@ -16,6 +16,7 @@
 //!   Base velocity coordinates are the pelvis's linear then angular velocity in the pelvis frame
 //!   (as Pinocchio's free-flyer): `base_vx, base_vy, base_vz, base_wx, base_wy, base_wz`.
 
+pub mod control_model;
 pub mod friction;
 pub mod spatial;
 

@@ -18,8 +18,8 @@
 //! with one matrix for all sigma points, factorised once per sample (docs/control.md).
 
 use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams};
-use crate::control::model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::dynamics::DofMatrix;
+use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
 use crate::model::RobotModel;
 use nalgebra::{DMatrix, DVector};

@@ -1,6 +1,6 @@
 use super::*;
 use crate::math::rotation_rpy;
-use crate::model::RobotModel;
+use crate::model::{LINK_LEFT_TOE, RobotModel};
 use crate::test_rng::Lcg;
 
 /// A random posture inside the joint limits (arms within +-60 deg).

@@ -11,7 +11,8 @@
 
 mod thesis;
 
-use crate::kinematics::{KinematicTree, Root};
+pub mod tree;
+
 use crate::math::Axis;
 use alloc::format;
 use alloc::string::String;
@@ -19,9 +20,17 @@ use alloc::vec::Vec;
 use core::fmt;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
+use tree::{KinematicTree, Root};
 
 /// Number of joints (19: 17 actuated, 2 passive toes).
 pub const NUM_JOINTS: usize = 19;
+
+/// Number of actuated joints.
+pub const ACTUATED_COUNT: usize = 17;
+
+/// The actuated joints (0-based thesis numbers): all but the passive toes 1 and 14.
+pub const ACTUATED: [usize; ACTUATED_COUNT] =
+    [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 15, 16, 17, 18];
 /// Number of links (Table 5.4).
 pub const NUM_LINKS: usize = 20;
 

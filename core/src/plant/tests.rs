@@ -163,7 +163,7 @@ fn sensors_read_the_standing_robot() {
     );
     // Strain -> wrench with the calibration matrix and the zero point gives the wrench back.
     let zero = sensors.fts_zero();
-    let w = crate::io::fts::wrench_from_strain(
+    let w = crate::fts::wrench_from_strain(
         &m.params().fts.calibration_right,
         &r.fts_strain[0],
         &zero[0],

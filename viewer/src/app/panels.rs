@@ -3,7 +3,7 @@
 
 use super::{App, scenario_plant};
 use crate::tuning::{GROUPS, Kind, Tunable, group};
-use aaubot_core::control::model::ACTUATED;
+use aaubot_core::dynamics::control_model::ACTUATED;
 use aaubot_core::model::RobotModel;
 use aaubot_core::scenario::{ClosedLoop, ControlParams, Perturbation, Telemetry};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};

@@ -1,5 +1,5 @@
 use super::*;
-use crate::control::model::{ACTUATED, actuated_of};
+use crate::dynamics::control_model::{ACTUATED, actuated_of};
 use crate::plant::sensors::{SensorSettings, Sensors};
 use crate::plant::{Plant, PlantSettings};
 use crate::scenario::encoders;

@@ -24,7 +24,7 @@ use super::canopen::{
     self, CanMessage, Cia402State, CommandKind, EposMap, Feedback, OperationMode, Sdo, nmt, object,
 };
 use crate::model::{NUM_JOINTS, RobotModel};
-use crate::plant::sensors::SensorReadings;
+use crate::readings::SensorReadings;
 use alloc::string::String;
 use alloc::vec::Vec;
 

@@ -12,7 +12,7 @@ use crate::io::lorenz::{LorenzDecoder, LorenzEvent, SosmPacket};
 use crate::io::xsens::{
     self, MtData, MtDecoder, MtEvent, MtFrame, Orientation, output_mode, output_settings,
 };
-use crate::plant::sensors::SensorReadings;
+use crate::readings::SensorReadings;
 use alloc::vec::Vec;
 
 /// RS485 lines to the Lorenz amplifiers.

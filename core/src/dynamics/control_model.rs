@@ -9,12 +9,7 @@ use crate::kinematics::JointVector;
 use crate::model::{NUM_JOINTS, RobotModel};
 use glam::DMat3;
 
-/// Number of actuated joints.
-pub const ACTUATED_COUNT: usize = 17;
-
-/// The actuated joints (0-based thesis numbers): all but the passive toes 1 and 14.
-pub const ACTUATED: [usize; ACTUATED_COUNT] =
-    [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 15, 16, 17, 18];
+pub use crate::model::{ACTUATED, ACTUATED_COUNT};
 
 /// Waist pitch theta_16 and waist roll theta_17 (0-based joint numbers): the balance
 /// controller's joints (Section 6.4).
