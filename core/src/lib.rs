@@ -53,8 +53,8 @@ pub mod model;
 pub mod operator;
 pub mod plant;
 pub mod readings;
-pub mod scenario;
 pub mod scene;
+pub mod sim;
 pub mod support;
 pub mod trajectory;
 

@@ -62,6 +62,24 @@ pub fn echo_quoted(text: &str) -> alloc::string::String {
     echo(&alloc::format!("{text:?}"))
 }
 
+/// `Ok` for a finite `v >= 0`; the error names `name` (a configuration key).
+pub fn non_negative(name: &str, v: f64) -> Result<(), alloc::string::String> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(alloc::format!("{name} = {v}: must be finite and >= 0"))
+    }
+}
+
+/// `Ok` for a finite `v > 0`; the error names `name`.
+pub fn positive(name: &str, v: f64) -> Result<(), alloc::string::String> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(alloc::format!("{name} = {v}: must be finite and > 0"))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

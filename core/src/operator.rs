@@ -13,7 +13,7 @@ use crate::io::bus::{BusStats, Host, emcy};
 use crate::io::can::CanFrame;
 use crate::io::canopen::{self, CanMessage, Cia402State, CommandKind, OperationMode, Sdo, nmt};
 use crate::model::{NUM_JOINTS, RobotModel};
-use crate::scenario::{ClosedLoop, LoopSettings, ScenarioSpec};
+use crate::sim::{ClosedLoop, LoopSettings, ScenarioSpec};
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
 

@@ -3,7 +3,7 @@
 //! one simulated second of the closed loop runs without a panic, an abort or a hang.
 #![no_main]
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{
+use aaubot_core::sim::{
     ClosedLoop, ControlParams, LoopSettings, Perturbation, SCENARIOS, ScenarioSpec,
 };
 use aaubot_core::trajectory::GaitParams;

@@ -413,24 +413,27 @@ impl Default for PlantStep {
 pub struct ControlStep {
     filter: aaubot_core::estimator::robot::RobotFilter,
     controller: aaubot_core::control::posture::PostureController,
-    last: aaubot_core::scenario::LastSample,
+    last: aaubot_core::sim::LastSample,
 }
 
 impl ControlStep {
     /// Runs the ideal scenario for 8 s to get there (about a second of set-up).
     pub fn new() -> Self {
         let model = RobotModel::thesis();
-        let spec = aaubot_core::scenario::scenario("ideal").expect("the ideal scenario exists");
-        let mut run = aaubot_core::scenario::ClosedLoop::new(&model, spec, &Default::default())
+        let spec = aaubot_core::sim::scenario("ideal").expect("the ideal scenario exists");
+        let mut run = aaubot_core::sim::ClosedLoop::new(&model, spec, &Default::default())
             .expect("the ideal scenario sets up");
         run.run(8.0, &mut |_| {});
+        let c = run
+            .thesis_controller()
+            .expect("ideal runs Chapter 6's controller");
         Self {
-            filter: run.filter().clone(),
-            controller: run
+            filter: c.filter().clone(),
+            controller: c
                 .posture_controller()
                 .expect("ideal uses computed torque")
                 .clone(),
-            last: run.last_sample().clone(),
+            last: c.last_sample().clone(),
         }
     }
 
@@ -479,17 +482,17 @@ pub fn scenario_ideal_s() -> f64 {
 /// Wall time of the ideal scenario's 30 s cycle with its sensors and commands routed through
 /// the simulated buses [s].
 pub fn scenario_frames_s() -> f64 {
-    scenario_wall_s(&aaubot_core::scenario::LoopSettings {
+    scenario_wall_s(&aaubot_core::sim::LoopSettings {
         bus: Some(Default::default()),
         ..Default::default()
     })
 }
 
-fn scenario_wall_s(settings: &aaubot_core::scenario::LoopSettings) -> f64 {
+fn scenario_wall_s(settings: &aaubot_core::sim::LoopSettings) -> f64 {
     let model = RobotModel::thesis();
-    let spec = aaubot_core::scenario::scenario("ideal").expect("the ideal scenario exists");
+    let spec = aaubot_core::sim::scenario("ideal").expect("the ideal scenario exists");
     let started = Instant::now();
-    let mut run = aaubot_core::scenario::ClosedLoop::new(&model, spec, settings)
+    let mut run = aaubot_core::sim::ClosedLoop::new(&model, spec, settings)
         .expect("the ideal scenario sets up");
     run.run(30.0, &mut |_| {});
     black_box(run.time_s());

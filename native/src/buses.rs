@@ -7,7 +7,7 @@ use aaubot_core::io::bus::{BUSES, BusSettings};
 use aaubot_core::io::can::format_candump;
 use aaubot_core::model::RobotModel;
 use aaubot_core::operator::{Command, Operator, Reply};
-use aaubot_core::scenario::{BusReport, ClosedLoop, LoopSettings, ScenarioSpec};
+use aaubot_core::sim::{BusReport, ClosedLoop, LoopSettings, ScenarioSpec};
 use std::io::Write;
 use std::path::Path;
 

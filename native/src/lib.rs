@@ -1709,7 +1709,7 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
     let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
     let rate = control_rate(&a, err)?;
     let model = load(&a)?;
-    let mut settings = aaubot_core::scenario::LoopSettings {
+    let mut settings = aaubot_core::sim::LoopSettings {
         control_rate_hz: rate,
         ..Default::default()
     };
@@ -1777,16 +1777,16 @@ fn cmd_run(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<
         writeln!(
             out,
             "state hash {:016x}",
-            aaubot_core::scenario::state_hash(run.state())
+            aaubot_core::sim::state_hash(run.state())
         )
         .map_err(io)?;
     }
     Ok(())
 }
 
-fn scenario_arg(a: &args::Args) -> Result<&'static aaubot_core::scenario::ScenarioSpec, CliError> {
+fn scenario_arg(a: &args::Args) -> Result<&'static aaubot_core::sim::ScenarioSpec, CliError> {
     let name = a.value("scenario").unwrap_or("ideal");
-    aaubot_core::scenario::scenario(name)
+    aaubot_core::sim::scenario(name)
         .ok_or_else(|| CliError::Usage(format!("unknown scenario {name:?}\n{}", run::list_text())))
 }
 
@@ -1801,7 +1801,7 @@ fn cmd_capture(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Res
         ))
     })?;
     let seconds = number(&a, "seconds", 2.0, 0.0, 600.0)?;
-    let settings = aaubot_core::scenario::LoopSettings {
+    let settings = aaubot_core::sim::LoopSettings {
         control_rate_hz: control_rate(&a, err)?,
         bus: Some(bus_settings(&a)?),
         ..Default::default()
@@ -1839,7 +1839,7 @@ fn cmd_operator(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Re
         )));
     }
     let spec = scenario_arg(&a)?;
-    let settings = aaubot_core::scenario::LoopSettings {
+    let settings = aaubot_core::sim::LoopSettings {
         control_rate_hz: control_rate(&a, err)?,
         bus: Some(bus_settings(&a)?),
         ..Default::default()

@@ -4,7 +4,7 @@
 use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::dynamics::control_model::ACTUATED_COUNT;
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry};
+use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry};
 use std::io::Write;
 use std::path::Path;
 

@@ -7,7 +7,7 @@ use aaubot_core::io::bus::{BusSettings, emcy};
 use aaubot_core::io::busload::{CycleMode, cycle_load};
 use aaubot_core::io::canopen::{CanMessage, Cia402State, CommandKind, controlword, encode};
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, SCENARIOS, scenario, state_hash};
+use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, SCENARIOS, scenario, state_hash};
 
 fn run(name: &str, seconds: f64, bus: Option<BusSettings>) -> (ClosedLoop, Report) {
     let model = RobotModel::thesis();

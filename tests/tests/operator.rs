@@ -6,7 +6,7 @@ use aaubot_core::io::bus::{BusSettings, emcy};
 use aaubot_core::io::canopen::{Cia402State, OperationMode};
 use aaubot_core::model::RobotModel;
 use aaubot_core::operator::{Command, Operator, Reply, Stage};
-use aaubot_core::scenario::{LoopSettings, scenario};
+use aaubot_core::sim::{LoopSettings, scenario};
 
 fn session(bus: BusSettings) -> Operator {
     let settings = LoopSettings {

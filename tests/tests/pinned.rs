@@ -9,7 +9,7 @@
 use aaubot_core::io::bus::BusSettings;
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{ClosedLoop, LoopSettings, SCENARIOS, state_hash};
+use aaubot_core::sim::{ClosedLoop, LoopSettings, SCENARIOS, state_hash};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};
 
 /// (scenario, hash after 30 s direct, hash after 30 s through frames). A run that falls stops

@@ -3,7 +3,7 @@
 //! is checked against the thesis's figures. One test per scenario.
 
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{ClosedLoop, LoopSettings, Report, scenario};
+use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, scenario};
 
 fn run(name: &str, seconds: f64) -> Report {
     let model = RobotModel::thesis();
@@ -186,7 +186,7 @@ fn the_independent_joint_controller_fails_where_computed_torque_walks() {
 #[test]
 fn current_duty_counts_time_over_nominal_at_the_limit_and_full_scale_reversals() {
     use aaubot_core::dynamics::control_model::ACTUATED_COUNT as N;
-    use aaubot_core::scenario::CurrentDuty;
+    use aaubot_core::sim::CurrentDuty;
     let nominal = [2.0; N];
     // Joint 0: +2 i_N, -2 i_N, +2 i_N (two full-scale reversals, all at the limit); joint 1:
     // 1.5 i_N then -0.5 i_N (over nominal once, no reversal: the second is not near the limit).

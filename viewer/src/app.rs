@@ -10,8 +10,8 @@
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
 use crate::scenario::{ScenarioRun, scenarios};
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{ControlParams, Perturbation};
 use aaubot_core::scene::{MarkerKind, Scene};
+use aaubot_core::sim::{ControlParams, Perturbation};
 use aaubot_core::trajectory::GaitParams;
 
 /// The documented keyboard shortcuts (key, action).
@@ -982,7 +982,7 @@ impl App {
 
 /// The plant perturbation scenario `name` comes with (none for the kinematic ones).
 fn scenario_plant(name: &str) -> Perturbation {
-    aaubot_core::scenario::scenario(name).map_or_else(Perturbation::default, |s| s.perturbation)
+    aaubot_core::sim::scenario(name).map_or_else(Perturbation::default, |s| s.perturbation)
 }
 
 /// Signed distance of the GCoM to the support polygon's edge (positive inside) [m].

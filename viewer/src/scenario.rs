@@ -3,8 +3,8 @@
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::model::{NUM_JOINTS, RobotModel};
 use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
-use aaubot_core::scenario::{ClosedLoop, ControlParams, Perturbation};
 use aaubot_core::scene::Scene;
+use aaubot_core::sim::{ClosedLoop, ControlParams, Perturbation};
 use aaubot_core::trajectory::{GaitParams, GaitPlan, InvalidReason};
 
 /// The kinematic and standing scenarios; [`scenarios`] adds the closed-loop ones.
@@ -26,11 +26,7 @@ pub fn scenarios() -> Vec<(&'static str, &'static str)> {
     SCENARIOS
         .iter()
         .copied()
-        .chain(
-            aaubot_core::scenario::SCENARIOS
-                .iter()
-                .map(|s| (s.name, s.what)),
-        )
+        .chain(aaubot_core::sim::SCENARIOS.iter().map(|s| (s.name, s.what)))
         .collect()
 }
 
@@ -119,12 +115,12 @@ impl ScenarioRun {
                     last: Box::default(),
                 })
             }
-            other if aaubot_core::scenario::scenario(other).is_some() => {
-                let mut spec = *aaubot_core::scenario::scenario(other).expect("checked");
+            other if aaubot_core::sim::scenario(other).is_some() => {
+                let mut spec = *aaubot_core::sim::scenario(other).expect("checked");
                 if let Some(p) = plant {
                     spec.perturbation = *p;
                 }
-                let mut settings = control.loop_settings(gait);
+                let mut settings = aaubot_core::sim::LoopSettings::with_control(control, gait);
                 if frames {
                     settings.bus = Some(Default::default());
                 }
@@ -252,8 +248,8 @@ mod tests {
         let ScenarioRun::Closed(run) = run else {
             panic!("ideal is a closed-loop scenario");
         };
-        assert_eq!(run.settings().balance.limit_rad, 0.05);
-        assert_eq!(run.settings().posture.feedforward, 0.5);
+        assert_eq!(run.settings().control.balance.limit_rad, 0.05);
+        assert_eq!(run.settings().control.posture.feedforward, 0.5);
         control.posture.legs.effort = 0.0;
         assert!(
             ScenarioRun::with_control(

@@ -403,10 +403,7 @@ fn control_parameters_are_edited_by_path_validated_and_reach_the_closed_loop() {
     );
     assert_eq!(app.control().balance.limit_rad, 0.05);
     app.reset_control();
-    assert_eq!(
-        app.control(),
-        &aaubot_core::scenario::ControlParams::default()
-    );
+    assert_eq!(app.control(), &aaubot_core::sim::ControlParams::default());
 }
 
 #[test]

@@ -291,7 +291,7 @@ mod browser {
     /// `aaubot run --scenario ideal --seconds N --hash` prints natively (libm everywhere).
     #[wasm_bindgen(js_name = hashOfRun)]
     pub fn hash_of_run(seconds: f64) -> Result<String, JsValue> {
-        use aaubot_core::scenario::{ClosedLoop, LoopSettings, scenario, state_hash};
+        use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario, state_hash};
         if !(seconds.is_finite() && (0.0..=3600.0).contains(&seconds)) {
             return Err(JsValue::from_str("seconds must be in 0..=3600"));
         }

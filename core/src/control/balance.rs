@@ -7,6 +7,14 @@
 //! per radian of theta_16 and theta_17 in the gait's first posture (`sensitivity`), so a
 //! positive x error always leans the torso the way that moves the GCoM forward.
 
+use crate::dynamics::control_model::{WAIST_PITCH, WAIST_ROLL};
+use crate::kinematics::{JointVector, KinematicsData, Root, center_of_mass, forward_kinematics};
+use crate::limits::non_negative;
+use crate::math::Pose;
+use crate::model::RobotModel;
+use alloc::format;
+use alloc::string::String;
+
 /// Gains and limits (not in the thesis: docs/control.md).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -40,6 +48,19 @@ impl Default for BalanceSettings {
             filter_time_constant_s: 0.3,
             start_delay_s: 1.0,
         }
+    }
+}
+
+impl BalanceSettings {
+    /// Checks every value's domain; the error names the field (relative to the settings).
+    pub fn validate(&self) -> Result<(), String> {
+        for k in 0..2 {
+            non_negative(&format!("kp_rad_per_m/{k}"), self.kp_rad_per_m[k])?;
+            non_negative(&format!("ki_rad_per_m_s/{k}"), self.ki_rad_per_m_s[k])?;
+        }
+        non_negative("limit_rad", self.limit_rad)?;
+        non_negative("filter_time_constant_s", self.filter_time_constant_s)?;
+        non_negative("start_delay_s", self.start_delay_s)
     }
 }
 
@@ -123,6 +144,26 @@ impl BalanceController {
     pub fn output(&self) -> [f64; 2] {
         self.output
     }
+}
+
+/// How the GCoM moves per radian of waist pitch (x) and roll (y) at posture `q` [m/rad]: the
+/// `sensitivity` of [`BalanceController::new`], by a forward difference of 1 mrad.
+pub fn torso_sensitivity(model: &RobotModel, q: &JointVector) -> [f64; 2] {
+    let mut kin = KinematicsData::default();
+    let gcom = |q: &JointVector, kin: &mut KinematicsData| {
+        forward_kinematics(model, model.tree(Root::RightFoot), &Pose::IDENTITY, q, kin);
+        center_of_mass(model, kin)
+    };
+    let h = 1e-3;
+    let base = gcom(q, &mut kin);
+    let mut qx = *q;
+    qx[WAIST_PITCH] += h;
+    let mut qy = *q;
+    qy[WAIST_ROLL] += h;
+    [
+        (gcom(&qx, &mut kin).x - base.x) / h,
+        (gcom(&qy, &mut kin).y - base.y) / h,
+    ]
 }
 
 #[cfg(test)]

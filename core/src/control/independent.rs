@@ -12,7 +12,10 @@
 use super::lqr::{LqrError, lqr};
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
+use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
+use alloc::format;
+use alloc::string::String;
 use nalgebra::DMatrix;
 
 /// Tuning of the joint LQRs (weights on angle, rate, integral and current).
@@ -43,6 +46,24 @@ impl Default for IndependentSettings {
             feedforward: 0.0,
             current_limit_factor: 2.0,
         }
+    }
+}
+
+impl IndependentSettings {
+    /// Checks every value's domain; the error names the field (relative to the settings).
+    pub fn validate(&self) -> Result<(), String> {
+        non_negative("angle", self.angle)?;
+        non_negative("rate", self.rate)?;
+        non_negative("integral", self.integral)?;
+        positive("effort", self.effort)?;
+        non_negative("feedforward", self.feedforward)?;
+        if !(self.current_limit_factor > 0.0 && self.current_limit_factor <= 4.0) {
+            return Err(format!(
+                "current_limit_factor = {}: must be in (0, 4]",
+                self.current_limit_factor
+            ));
+        }
+        Ok(())
     }
 }
 

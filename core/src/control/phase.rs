@@ -14,6 +14,8 @@
 //! (docs/control.md).
 
 use crate::trajectory::SupportPhase;
+use alloc::format;
+use alloc::string::String;
 
 /// Thresholds of the phase estimator.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -68,6 +70,22 @@ impl Default for PhaseSettings {
             left_fts_defective: true,
             weight_mode: WeightMode::Gcom,
         }
+    }
+}
+
+impl PhaseSettings {
+    /// Checks the thresholds' order; the error names the fields.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.off_fraction >= 0.0
+            && self.off_fraction < self.on_fraction
+            && self.on_fraction <= 1.0)
+        {
+            return Err(format!(
+                "on_fraction/off_fraction: need 0 <= off_fraction ({}) < on_fraction ({}) <= 1",
+                self.off_fraction, self.on_fraction
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -8,7 +8,10 @@ use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DriveConsts,
 };
+use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
+use alloc::format;
+use alloc::string::String;
 
 /// The friction compensation of Eq. (6.11).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -91,6 +94,35 @@ impl Default for PostureSettings {
             current_limit_factor: 2.0,
             motor_inertia: true,
         }
+    }
+}
+
+impl PostureSettings {
+    /// Checks every value's domain; the error names the field (relative to the settings).
+    pub fn validate(&self) -> Result<(), String> {
+        for (group, w) in [
+            ("legs", self.legs),
+            ("waist", self.waist),
+            ("arms", self.arms),
+        ] {
+            non_negative(&format!("{group}.angle"), w.angle)?;
+            non_negative(&format!("{group}.rate"), w.rate)?;
+            non_negative(&format!("{group}.integral"), w.integral)?;
+            positive(&format!("{group}.effort"), w.effort)?;
+        }
+        non_negative("feedforward", self.feedforward)?;
+        let f = &self.friction;
+        non_negative("friction.coulomb_nm", f.coulomb_nm)?;
+        non_negative("friction.viscous_nms_per_rad", f.viscous_nms_per_rad)?;
+        non_negative("friction.epsilon_rate_rad_s", f.epsilon_rate_rad_s)?;
+        non_negative("friction.epsilon_error_rad", f.epsilon_error_rad)?;
+        if !(self.current_limit_factor > 0.0 && self.current_limit_factor <= 4.0) {
+            return Err(format!(
+                "current_limit_factor = {}: must be in (0, 4] (Eq. 6.16)",
+                self.current_limit_factor
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -21,7 +21,10 @@ use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams};
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
+use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
+use alloc::format;
+use alloc::string::{String, ToString};
 use nalgebra::{DMatrix, DVector};
 
 /// Number of states.
@@ -63,6 +66,23 @@ impl Default for FilterSettings {
             dead_zone_rad_s: 1e-3,
             dt_s: 1.0 / 250.0,
         }
+    }
+}
+
+impl FilterSettings {
+    /// Checks every value's domain; the error names the field (relative to the settings).
+    pub fn validate(&self) -> Result<(), String> {
+        for (k, q) in self.process_noise.iter().enumerate() {
+            positive(&format!("process_noise/{k}"), *q)?;
+        }
+        for (k, r) in self.observation_noise.iter().enumerate() {
+            positive(&format!("observation_noise/{k}"), *r)?;
+        }
+        positive("initial_covariance", self.initial_covariance)?;
+        non_negative("dead_zone_rad_s", self.dead_zone_rad_s)?;
+        super::Weights::new(68, &self.ukf)
+            .map_err(|_| "ukf: alpha and kappa must give alpha^2 (n + kappa) > 0".to_string())?;
+        Ok(())
     }
 }
 

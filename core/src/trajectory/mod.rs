@@ -775,6 +775,13 @@ impl GaitPlan {
         ev
     }
 
+    /// The posture at t = 0 (where a closed loop's plant starts standing): the first sample of
+    /// [`GaitPlan::reference`].
+    pub fn initial_posture(&self) -> Result<JointVector, Invalid> {
+        let mut data = KinematicsData::default();
+        Ok(self.sample_checked(0.0, 0.0, &mut data)?.0.q)
+    }
+
     /// The reference trajectory for the controller at `rate_hz` (250 Hz in the thesis): angles,
     /// rates and accelerations (central differences of the IK, step `1e-4` s), GCoM and phase.
     /// Samples that fail IK are an error: plan only valid gaits.
@@ -839,6 +846,52 @@ impl Evaluation {
     /// Valid: every sample passed V_l, V_a and V_sm.
     pub fn valid(&self) -> bool {
         self.first_invalid.is_none()
+    }
+}
+
+impl GaitPlan {
+    /// The planned ZMP of each reference sample by the cart-table model, ZMP = GCoM - (z_c / g)
+    /// a_c (Eq. 2.9 without the rate of angular momentum): the CoM from the posture on its planned
+    /// stance foot, its acceleration by central differences over the periodic cycle. `refs` are
+    /// [`GaitPlan::reference`] at `rate` [Hz].
+    pub fn planned_zmp(&self, refs: &[ReferenceSample], rate: f64) -> Vec<DVec2> {
+        let (model, plan) = (self.model(), self);
+        let mut kin = KinematicsData::default();
+        let com: Vec<DVec3> = refs
+            .iter()
+            .map(|r| {
+                let t = r.sample.time_s;
+                let (right, left) = plan.feet(t);
+                let (root, toe) = match plan.phase(t) {
+                    SupportPhase::LeftSupport => (Root::LeftFoot, left),
+                    _ => (Root::RightFoot, right),
+                };
+                forward_kinematics(
+                    model,
+                    model.tree(root),
+                    &Pose::new(DMat3::IDENTITY, toe),
+                    &r.sample.q,
+                    &mut kin,
+                );
+                center_of_mass(model, &kin)
+            })
+            .collect();
+        let n = com.len();
+        let stride = plan.params().step_length_m;
+        // Neighbours across the cycle's ends are a stride apart in x.
+        let at = |i: isize| {
+            let k = i.rem_euclid(n as isize) as usize;
+            let shift = i.div_euclid(n as isize) as f64 * stride;
+            com[k] + DVec3::new(shift, 0.0, 0.0)
+        };
+        let g = model.gravity();
+        (0..n as isize)
+            .map(|i| {
+                let c = at(i);
+                let a = (at(i + 1) - 2.0 * c + at(i - 1)) * rate * rate;
+                DVec2::new(c.x - c.z / g * a.x, c.y - c.z / g * a.y)
+            })
+            .collect()
     }
 }
 

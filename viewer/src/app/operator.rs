@@ -34,14 +34,14 @@ impl App {
     /// Starts an operator session on the current closed-loop scenario (through frames; the
     /// drives switched off, the robot in its harness until the order to go).
     pub fn start_operator_session(&mut self) -> Result<(), String> {
-        let mut spec = *aaubot_core::scenario::scenario(&self.scenario).ok_or_else(|| {
+        let mut spec = *aaubot_core::sim::scenario(&self.scenario).ok_or_else(|| {
             format!(
                 "{}: operator sessions run on the closed-loop scenarios",
                 self.scenario
             )
         })?;
         spec.perturbation = self.plant;
-        let mut settings = self.control.loop_settings(&self.gait);
+        let mut settings = aaubot_core::sim::LoopSettings::with_control(&self.control, &self.gait);
         settings.bus = Some(Default::default());
         let session = Operator::new(&self.model, &spec, &settings)?;
         self.history.clear();

@@ -5,7 +5,7 @@ use super::{App, scenario_plant};
 use crate::tuning::{GROUPS, Kind, Tunable, group};
 use aaubot_core::dynamics::control_model::ACTUATED;
 use aaubot_core::model::RobotModel;
-use aaubot_core::scenario::{ClosedLoop, ControlParams, Perturbation, Telemetry};
+use aaubot_core::sim::{ClosedLoop, ControlParams, Perturbation, Telemetry};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};
 use egui_plot::{Bar, BarChart, Line, Plot, PlotPoints, Polygon};
 
@@ -187,7 +187,7 @@ impl App {
         let plant: Perturbation =
             serde_json::from_value(json).map_err(|e| format!("plant/{field}: {e}"))?;
         // Checked here too: the kinematic scenarios do not build a plant.
-        aaubot_core::scenario::perturbed_model(&self.model, &plant)
+        aaubot_core::sim::perturbed_model(&self.model, &plant)
             .map_err(|e| format!("plant/{field} = {text}: {e}"))?;
         self.try_run(&self.model, &self.gait, &self.control, &plant)
             .map_err(|e| format!("plant/{field} = {text}: {e}"))?;

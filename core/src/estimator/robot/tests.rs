@@ -1,8 +1,8 @@
 use super::*;
+use crate::control::controller::encoders;
 use crate::dynamics::control_model::{ACTUATED, actuated_of};
 use crate::plant::sensors::{SensorSettings, Sensors};
 use crate::plant::{Plant, PlantSettings};
-use crate::scenario::encoders;
 use crate::trajectory::{GaitParams, GaitPlan};
 
 /// Runs the plant (its gears `gear_factor` times as stiff as the filter's) holding the gait's

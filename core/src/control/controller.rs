@@ -1,0 +1,447 @@
+//! The controller block of Figure 6.1 as one value: encoders -> UKF (Chapter 8) -> phase
+//! (Section 6.5) -> model weight (Eq. 6.15) -> balance point (Section 6.2) -> balance (6.4) ->
+//! posture (6.3, or Appendix E) -> motor currents. It sees sensor readings only, never the
+//! plant, and is built from the nominal model, the control parameters and the gait plan.
+//!
+//! [`Controller`] is the interface every controller of the workbench offers the closed loop;
+//! [`ThesisController`] is Chapter 6's, with the posture law of Section 6.3 or of Appendix E.
+
+use super::ControlParams;
+use super::balance::{BalanceController, torso_sensitivity};
+use super::independent::IndependentController;
+use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
+use super::posture::PostureController;
+use super::zmp::{PlannedFeet, ZmpEstimator};
+use crate::dynamics::control_model::{
+    ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
+};
+use crate::estimator::robot::RobotFilter;
+use crate::math::Vec6;
+use crate::model::RobotModel;
+use crate::readings::SensorReadings;
+use crate::support::double_support_weight;
+use crate::trajectory::{GaitPlan, ReferenceSample, SupportPhase};
+use alloc::boxed::Box;
+use alloc::string::{String, ToString};
+use alloc::vec::Vec;
+use glam::DVec2;
+
+/// What one control sample decided, and why: the currents and the quantities behind them
+/// (for telemetry; the loop does not read them back).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControlStep {
+    /// Commanded current per motor [A].
+    pub current_a: Actuated,
+    /// Reference angles with the balance corrections [rad].
+    pub q_ref: Actuated,
+    /// Estimated joint angles [rad].
+    pub q_est: Actuated,
+    /// Estimated joint rates [rad/s].
+    pub qd_est: Actuated,
+    /// Balance corrections of theta_16, theta_17 [rad].
+    pub compensation_rad: [f64; 2],
+    /// Planned GCoM (x, y) [m].
+    pub gcom_ref: [f64; 2],
+    /// The balance point used (x, y) [m].
+    pub zmp_est: [f64; 2],
+    /// Where it came from.
+    pub zmp_source: ZmpSource,
+    /// Estimated phase.
+    pub phase: SupportPhase,
+    /// Right model weight w (Eq. 6.15).
+    pub weight: f64,
+}
+
+/// A controller of the closed loop: one call per control period, from t = 0, with the readings
+/// of that instant; it returns the currents to command until the next call.
+pub trait Controller: core::fmt::Debug + Send {
+    /// A short name for reports.
+    fn name(&self) -> &'static str;
+    /// The control rate it was built for [Hz].
+    fn rate_hz(&self) -> f64;
+    /// One control sample.
+    fn step(&mut self, readings: &SensorReadings) -> ControlStep;
+    /// Samples its estimator refused (the estimate was kept).
+    fn faults(&self) -> usize;
+    /// For inspection and benchmarks: the concrete controller.
+    fn as_any(&self) -> &dyn core::any::Any;
+    /// A copy behind a new box (the closed loop is `Clone`).
+    fn boxed_clone(&self) -> Box<dyn Controller>;
+}
+
+impl Clone for Box<dyn Controller> {
+    fn clone(&self) -> Self {
+        self.boxed_clone()
+    }
+}
+
+/// The posture law in use: Section 6.3's computed torque + LQR, or Appendix E's independent
+/// joint LQRs.
+#[derive(Clone, Debug)]
+pub enum PostureLaw {
+    /// Computed torque + LQR (Section 6.3).
+    ComputedTorque(Box<PostureController>),
+    /// Independent joint LQRs (Appendix E).
+    Independent(Box<IndependentController>),
+}
+
+impl PostureLaw {
+    /// Currents for the references and the estimates, one sample of `dt`.
+    fn currents(
+        &mut self,
+        reference: [&Actuated; 3],
+        q_est: &Actuated,
+        qd_est: &Actuated,
+        weight: f64,
+        dt: f64,
+    ) -> Actuated {
+        let [q_ref, qd_ref, qdd_ref] = reference;
+        match self {
+            PostureLaw::ComputedTorque(c) => {
+                c.step(q_ref, qd_ref, qdd_ref, q_est, qd_est, weight, dt)
+                    .current_a
+            }
+            PostureLaw::Independent(c) => c.step(q_ref, qd_ref, q_est, qd_est, dt).0,
+        }
+    }
+}
+
+/// The inputs of the last control sample's estimator and controller (for benchmarks and
+/// inspection).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LastSample {
+    /// Currents the filter was given (applied during the previous period) [A].
+    pub filter_current_a: Actuated,
+    /// Motor angles from the encoders [rad].
+    pub motor_angle_rad: Actuated,
+    /// Motor rates from the encoders [rad/s].
+    pub motor_rate_rad_s: Actuated,
+    /// Right model weight.
+    pub weight: f64,
+    /// References (with the balance corrections) and their rates and accelerations.
+    pub q_ref: Actuated,
+    /// Reference rates [rad/s].
+    pub qd_ref: Actuated,
+    /// Reference accelerations [rad/s^2].
+    pub qdd_ref: Actuated,
+}
+
+/// Which posture law [`ThesisController::new`] builds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Computed torque + LQR (Section 6.3).
+    ComputedTorque,
+    /// Independent joint LQRs (Appendix E).
+    IndependentJoint,
+}
+
+/// The controller of Chapter 6.
+#[derive(Clone, Debug)]
+pub struct ThesisController {
+    model: RobotModel,
+    params: ControlParams,
+    rate_hz: f64,
+    plan: GaitPlan,
+    refs: Vec<ReferenceSample>,
+    /// Planned ZMP (x, y) of each reference sample: what a measured CoP is compared with.
+    planned_zmp: Vec<DVec2>,
+    filter: RobotFilter,
+    posture: PostureLaw,
+    balance: BalanceController,
+    phase: PhaseEstimator,
+    zmp: ZmpEstimator,
+    tick: usize,
+    /// Currents commanded at the last sample (the filter's input at the next one).
+    current: Actuated,
+    faults: usize,
+    last: LastSample,
+}
+
+impl ThesisController {
+    /// The controller for `plan` on the nominal `model`, at `rate_hz`, with the FTS zero points
+    /// `fts_zero` taken at start-up; `params` must have been validated
+    /// ([`ControlParams::validate`]).
+    pub fn new(
+        model: &RobotModel,
+        params: &ControlParams,
+        kind: ControllerKind,
+        plan: GaitPlan,
+        rate_hz: f64,
+        fts_zero: [Vec6; 2],
+    ) -> Result<Self, String> {
+        let refs = plan
+            .reference(rate_hz)
+            .map_err(|e| alloc::format!("gait reference at t = {:.2} s: {}", e.time_s, e.reason))?;
+        let q0 = refs[0].sample.q;
+        let mut filter_settings = params.filter;
+        filter_settings.dt_s = 1.0 / rate_hz;
+        let filter = RobotFilter::new(model, &filter_settings, &actuated_of(&q0), 1.0)
+            .map_err(|e| e.to_string())?;
+        let posture = match kind {
+            ControllerKind::ComputedTorque => PostureLaw::ComputedTorque(Box::new(
+                PostureController::new(model, params.posture).map_err(|e| e.to_string())?,
+            )),
+            ControllerKind::IndependentJoint => {
+                // Designed in the single-support posture of the middle of the SSP-R.
+                let g = plan.params();
+                let t = 0.5 * (g.step_s() + g.dsp_s()) + g.step_s();
+                let k = ((t * rate_hz) as usize).min(refs.len() - 1);
+                PostureLaw::Independent(Box::new(
+                    IndependentController::new(
+                        model,
+                        params.independent,
+                        &actuated_of(&refs[k].sample.q),
+                    )
+                    .map_err(|e| e.to_string())?,
+                ))
+            }
+        };
+        let balance = BalanceController::new(params.balance, torso_sensitivity(model, &q0));
+        let planned_zmp = plan.planned_zmp(&refs, rate_hz);
+        let weight_n = model.total_mass_kg * model.gravity();
+        let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport);
+        let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective);
+        Ok(Self {
+            model: model.clone(),
+            params: params.clone(),
+            rate_hz,
+            plan,
+            refs,
+            planned_zmp,
+            filter,
+            posture,
+            balance,
+            phase,
+            zmp,
+            tick: 0,
+            current: [0.0; N],
+            faults: 0,
+            last: LastSample::default(),
+        })
+    }
+
+    /// The estimator.
+    pub fn filter(&self) -> &RobotFilter {
+        &self.filter
+    }
+
+    /// The computed-torque posture controller, when it is the one in use.
+    pub fn posture_controller(&self) -> Option<&PostureController> {
+        match &self.posture {
+            PostureLaw::ComputedTorque(c) => Some(c),
+            PostureLaw::Independent(_) => None,
+        }
+    }
+
+    /// The inputs of the last sample's estimator and controller.
+    pub fn last_sample(&self) -> &LastSample {
+        &self.last
+    }
+
+    /// The gait plan it follows.
+    pub fn plan(&self) -> &GaitPlan {
+        &self.plan
+    }
+
+    /// The parameters it was built with.
+    pub fn params(&self) -> &ControlParams {
+        &self.params
+    }
+
+    /// The reference sample of tick `k` (the gait repeats every cycle, a stride further on).
+    fn reference(&self, k: usize) -> ReferenceSample {
+        let n = self.refs.len();
+        let mut r = self.refs[k % n].clone();
+        r.sample.gcom.x += (k / n) as f64 * self.plan.params().step_length_m;
+        r
+    }
+
+    /// The planned ZMP at tick `k` (the gait repeats every cycle, a stride further on).
+    fn planned_zmp_at(&self, k: usize) -> DVec2 {
+        let n = self.planned_zmp.len();
+        let mut p = self.planned_zmp[k % n];
+        p.x += (k / n) as f64 * self.plan.params().step_length_m;
+        p
+    }
+
+    /// Eq. (6.15): the right model's weight, 1 in SSP-R, 0 in SSP-L, and in double support
+    /// from the model GCoM between the soles (or from the foot forces, or 1/2, by setting).
+    fn weight(&mut self, phase: SupportPhase, feet: &PlannedFeet<'_>, fz: [f64; 2]) -> f64 {
+        match phase {
+            SupportPhase::RightSupport => 1.0,
+            SupportPhase::LeftSupport => 0.0,
+            SupportPhase::DoubleSupport => match self.params.phase.weight_mode {
+                WeightMode::Gcom => {
+                    // The model GCoM from the previous estimate decides the weight.
+                    let q_prev = self.filter.angles();
+                    let g = self.zmp.model_gcom(&q_prev, feet, 0.5);
+                    double_support_weight(
+                        g,
+                        &self.plan.foot_outline(feet.right_toe),
+                        &self.plan.foot_outline(feet.left_toe),
+                    )
+                }
+                WeightMode::Forces => force_weight(fz[0], self.phase.left_force_n(fz[0], fz[1])),
+                WeightMode::Half => 0.5,
+            },
+        }
+    }
+
+    /// Section 6.2: the balance point and what it is compared with. Like with like: a measured
+    /// CoP against the planned ZMP, the model GCoM against the planned GCoM (they differ while
+    /// the robot accelerates).
+    fn balance_point(
+        &mut self,
+        q_est: &Actuated,
+        wrenches: &[crate::kinematics::Wrench; 2],
+        phase: SupportPhase,
+        feet: &PlannedFeet<'_>,
+        weight: f64,
+        gcom_ref: DVec2,
+    ) -> (DVec2, DVec2, ZmpSource) {
+        let mut source = zmp_source(phase, self.params.phase.left_fts_defective);
+        let gcom_est = self.zmp.model_gcom(q_est, feet, weight);
+        let zmp_ref = self.planned_zmp_at(self.tick);
+        let (zmp, reference) = match source {
+            ZmpSource::ModelGcom => (gcom_est, gcom_ref),
+            _ => match self.zmp.measured_cop(q_est, wrenches, phase, feet) {
+                None => {
+                    source = ZmpSource::ModelGcom;
+                    (gcom_est, gcom_ref)
+                }
+                Some(p) if source == ZmpSource::SplitForces => (
+                    DVec2::new(gcom_est.x, p.y),
+                    DVec2::new(gcom_ref.x, zmp_ref.y),
+                ),
+                Some(p) => (p, zmp_ref),
+            },
+        };
+        (zmp, reference, source)
+    }
+}
+
+impl Controller for ThesisController {
+    fn name(&self) -> &'static str {
+        match self.posture {
+            PostureLaw::ComputedTorque(_) => "computed-torque",
+            PostureLaw::Independent(_) => "independent-joint",
+        }
+    }
+
+    fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    fn step(&mut self, readings: &SensorReadings) -> ControlStep {
+        let dt = 1.0 / self.rate_hz;
+        let t = self.tick as f64 / self.rate_hz;
+        let (motor_angle, motor_rate) = encoders(&self.model, readings);
+        // Phase from the foot forces the FTS measure. Before the first plant step there are no
+        // contact forces to read: keep the initial phase (double support).
+        let wrenches = self.zmp.wrenches(readings);
+        let fz = [wrenches[0].force_n.z, wrenches[1].force_n.z];
+        let phase = if self.tick == 0 {
+            self.phase.phase()
+        } else {
+            self.phase.update(fz[0], fz[1])
+        };
+        let reference = self.reference(self.tick);
+        let (right_toe, left_toe) = self.plan.feet(t);
+        let defective_dsp =
+            self.params.phase.left_fts_defective && phase == SupportPhase::DoubleSupport;
+        let left_outline = if defective_dsp {
+            self.plan.foot_outline(left_toe)
+        } else {
+            Vec::new()
+        };
+        let feet = PlannedFeet {
+            right_toe,
+            left_toe,
+            left_outline: &left_outline,
+        };
+        let weight = self.weight(phase, &feet, fz);
+        // Estimation (Chapter 8), with the currents applied during the last period.
+        self.last.filter_current_a = self.current;
+        self.last.motor_angle_rad = motor_angle;
+        self.last.motor_rate_rad_s = motor_rate;
+        self.last.weight = weight;
+        if self.tick > 0
+            && self
+                .filter
+                .step(&self.current, &motor_angle, &motor_rate, weight)
+                .is_err()
+        {
+            self.faults += 1;
+        }
+        let q_est = self.filter.angles();
+        let qd_est = self.filter.rates();
+        // Balance (Section 6.4) on the balance point of Section 6.2.
+        let gcom_ref = reference.sample.gcom;
+        let (zmp, balance_ref, source) =
+            self.balance_point(&q_est, &wrenches, phase, &feet, weight, gcom_ref);
+        let comp = self
+            .balance
+            .step([balance_ref.x, balance_ref.y], [zmp.x, zmp.y], dt);
+        // Posture (Section 6.3 / Appendix E), the corrections on the waist references.
+        let mut q_ref = actuated_of(&reference.sample.q);
+        let qd_ref = actuated_of(&reference.qd);
+        let qdd_ref = actuated_of(&reference.qdd);
+        q_ref[PITCH_SLOT] += comp[0];
+        q_ref[ROLL_SLOT] += comp[1];
+        self.last.q_ref = q_ref;
+        self.last.qd_ref = qd_ref;
+        self.last.qdd_ref = qdd_ref;
+        let current =
+            self.posture
+                .currents([&q_ref, &qd_ref, &qdd_ref], &q_est, &qd_est, weight, dt);
+        self.current = current;
+        self.tick += 1;
+        ControlStep {
+            current_a: current,
+            q_ref,
+            q_est,
+            qd_est,
+            compensation_rad: comp,
+            gcom_ref: [gcom_ref.x, gcom_ref.y],
+            zmp_est: [zmp.x, zmp.y],
+            zmp_source: source,
+            phase,
+            weight,
+        }
+    }
+
+    fn faults(&self) -> usize {
+        self.faults
+    }
+
+    fn as_any(&self) -> &dyn core::any::Any {
+        self
+    }
+
+    fn boxed_clone(&self) -> Box<dyn Controller> {
+        Box::new(self.clone())
+    }
+}
+
+/// Where the balance corrections go in the actuated-joint vectors.
+const PITCH_SLOT: usize = match actuated_index(WAIST_PITCH) {
+    Some(a) => a,
+    None => panic!("the waist pitch is actuated"),
+};
+const ROLL_SLOT: usize = match actuated_index(WAIST_ROLL) {
+    Some(a) => a,
+    None => panic!("the waist roll is actuated"),
+};
+
+/// Motor angle [rad] (middle of the count) and rate [rad/s] from the encoder readings.
+pub fn encoders(model: &RobotModel, r: &SensorReadings) -> (Actuated, Actuated) {
+    let qc = f64::from(model.params().sensors.encoder_quadcounts_per_rev);
+    let angle = core::array::from_fn(|a| {
+        (f64::from(r.encoder_qc[ACTUATED[a]]) + 0.5) * core::f64::consts::TAU / qc
+    });
+    let rate = core::array::from_fn(|a| {
+        f64::from(r.motor_rpm[ACTUATED[a]]) * core::f64::consts::TAU / 60.0
+    });
+    (angle, rate)
+}

@@ -1,0 +1,404 @@
+//! The closed loop: plant + sensors + link + controller + telemetry (Figure 6.1 as a loop).
+//!
+//! The plant runs at its physics rate (2 kHz); the controller at the control rate (250 Hz),
+//! seeing only sensor readings: encoder counts and speeds, the FTS strain signals and the
+//! currents it commands itself. Never the plant state. A step is: read the sensors, pass the
+//! readings over the link, let the controller decide, deliver its currents over the link, run
+//! the plant for one control period, record.
+
+use super::link::{FrameIo, Link};
+use super::report::{BusReport, Report, RunRecord};
+use super::scenarios::{ScenarioSpec, perturbed_model};
+use crate::control::phase::ZmpSource;
+use crate::control::{ControlParams, ControlStep, Controller, ThesisController};
+use crate::dynamics::control_model::{Actuated, actuated_of, to_joints};
+use crate::io::bus::BusSettings;
+use crate::model::RobotModel;
+use crate::plant::sensors::{SensorSettings, Sensors};
+use crate::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
+use crate::trajectory::{GaitParams, GaitPlan, SupportPhase};
+use alloc::boxed::Box;
+use alloc::format;
+use alloc::string::{String, ToString};
+use alloc::vec::Vec;
+use glam::DVec2;
+
+/// Every setting of a closed-loop run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopSettings {
+    /// Control rate [Hz] (250; 400 and 500 on request).
+    pub control_rate_hz: f64,
+    /// The gait.
+    pub gait: GaitParams,
+    /// The controller's tunables.
+    pub control: ControlParams,
+    /// Plant.
+    pub plant: PlantSettings,
+    /// Sensor noise.
+    pub sensors: SensorSettings,
+    /// Route the drives' readings and commands through simulated CAN frames (`None`: read
+    /// the sensor models directly).
+    pub bus: Option<BusSettings>,
+    /// Give the direct path the devices' resolutions: currents in the EPOS's mA, strains in
+    /// the Lorenz amplifiers' counts. The frame path always has them; with this set the two
+    /// paths give bit-identical runs (tests/tests/buses.rs).
+    pub device_units: bool,
+}
+
+impl Default for LoopSettings {
+    fn default() -> Self {
+        Self {
+            control_rate_hz: 250.0,
+            gait: GaitParams::default(),
+            control: ControlParams::default(),
+            plant: PlantSettings::default(),
+            sensors: SensorSettings::default(),
+            bus: None,
+            device_units: false,
+        }
+    }
+}
+
+impl LoopSettings {
+    /// Loop settings with `control` and `gait` and everything else at its default.
+    pub fn with_control(control: &ControlParams, gait: &GaitParams) -> Self {
+        Self {
+            gait: gait.clone(),
+            control: control.clone(),
+            ..Default::default()
+        }
+    }
+}
+
+/// One control sample of telemetry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Telemetry {
+    /// Time [s].
+    pub time_s: f64,
+    /// Reference angles with the balance corrections [rad].
+    pub q_ref: Actuated,
+    /// True joint angles (plant) [rad].
+    pub q: Actuated,
+    /// Estimated joint angles [rad].
+    pub q_est: Actuated,
+    /// True joint rates (plant) [rad/s].
+    pub qd: Actuated,
+    /// Estimated joint rates [rad/s].
+    pub qd_est: Actuated,
+    /// Commanded current per motor [A].
+    pub current_a: Actuated,
+    /// Balance corrections of theta_16, theta_17 [rad].
+    pub compensation_rad: [f64; 2],
+    /// Planned GCoM (x, y) [m].
+    pub gcom_ref: [f64; 2],
+    /// True GCoM of the plant (x, y) [m].
+    pub gcom: [f64; 2],
+    /// The balance point the controller used (x, y) [m].
+    pub zmp_est: [f64; 2],
+    /// Its source.
+    pub zmp_source: ZmpSource,
+    /// Estimated phase.
+    pub phase: SupportPhase,
+    /// Planned phase.
+    pub phase_plan: SupportPhase,
+    /// Right model weight w.
+    pub weight: f64,
+    /// Vertical foot forces of the plant (right, left) [N].
+    pub foot_force_n: [f64; 2],
+    /// Signed distance of the true GCoM to the true support polygon [m].
+    pub margin_m: f64,
+    /// Pelvis position in the world [m].
+    pub pelvis_m: [f64; 3],
+}
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LoopError {
+    /// The gait, the model or a setting was refused.
+    Setup(String),
+}
+
+impl core::fmt::Display for LoopError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LoopError::Setup(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// The closed loop.
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    spec: ScenarioSpec,
+    settings: LoopSettings,
+    model: RobotModel,
+    plan: GaitPlan,
+    plant: Plant,
+    state: PlantState,
+    out: PlantOutputs,
+    sensors: Sensors,
+    link: Link,
+    controller: Box<dyn Controller>,
+    substeps: usize,
+    tick: usize,
+    /// Telemetry, one entry per control sample.
+    pub telemetry: Vec<Telemetry>,
+    fell: Option<String>,
+}
+
+impl ClosedLoop {
+    /// Sets up scenario `spec` with `settings` on the nominal `model`.
+    pub fn new(
+        model: &RobotModel,
+        spec: &ScenarioSpec,
+        settings: &LoopSettings,
+    ) -> Result<Self, LoopError> {
+        let setup = LoopError::Setup;
+        settings.control.validate().map_err(setup)?;
+        let rate = settings.control_rate_hz;
+        use crate::limits::{MAX_CONTROL_RATE_HZ, MIN_CONTROL_RATE_HZ};
+        if !(MIN_CONTROL_RATE_HZ..=MAX_CONTROL_RATE_HZ).contains(&rate) {
+            return Err(setup(format!(
+                "control_rate_hz = {rate}: must be in {MIN_CONTROL_RATE_HZ}..={MAX_CONTROL_RATE_HZ} Hz (below 100 Hz the loop falls within a second; docs/limits.md)"
+            )));
+        }
+        let plan = GaitPlan::new(model, &settings.gait).map_err(|e| setup(format!("gait: {e}")))?;
+        let plant_model = perturbed_model(model, &spec.perturbation).map_err(setup)?;
+        let mut plant_settings = settings.plant;
+        let substeps = libm::round(1.0 / (rate * plant_settings.dt_s)).max(1.0) as usize;
+        plant_settings.dt_s = 1.0 / (rate * substeps as f64);
+        let plant = Plant::new(&plant_model, plant_settings).map_err(|e| setup(e.to_string()))?;
+        let sensors = Sensors::new(&plant, settings.sensors);
+        let controller = ThesisController::new(
+            model,
+            &settings.control,
+            spec.controller,
+            plan.clone(),
+            rate,
+            sensors.fts_zero(),
+        )
+        .map_err(setup)?;
+        let q0 = plan.initial_posture().map_err(|e| {
+            setup(format!(
+                "gait reference at t = {:.2} s: {}",
+                e.time_s, e.reason
+            ))
+        })?;
+        let state = plant.standing(&q0);
+        let link =
+            Link::new(&plant_model, rate, settings.bus, settings.device_units).map_err(setup)?;
+        Ok(Self {
+            spec: *spec,
+            settings: settings.clone(),
+            model: model.clone(),
+            plan,
+            plant,
+            state,
+            out: PlantOutputs::default(),
+            sensors,
+            link,
+            controller: Box::new(controller),
+            substeps,
+            tick: 0,
+            telemetry: Vec::new(),
+            fell: None,
+        })
+    }
+
+    /// One control sample: read the sensors, let the controller decide, and run the plant for
+    /// one control period. Returns `false` once the robot has fallen (nothing more happens).
+    pub fn step(&mut self) -> bool {
+        if self.fell.is_some() {
+            return false;
+        }
+        let dt = 1.0 / self.settings.control_rate_hz;
+        let t = self.time_s();
+        let reading = self.sensors.read(&self.plant, &self.state, &self.out);
+        let decided = {
+            let seen = self.link.read(t, dt, &reading);
+            self.controller.step(&seen)
+        };
+        let full = self
+            .link
+            .deliver(to_joints(&decided.current_a), &reading, &self.state.q);
+        for _ in 0..self.substeps {
+            self.out = self.plant.step(&mut self.state, &full);
+        }
+        self.tick += 1;
+        self.record(t, decided);
+        if let Some(f) = self.plant.fall(&self.state) {
+            self.fell = Some(format!("{f} at t = {:.2} s", self.time_s()));
+            return false;
+        }
+        true
+    }
+
+    /// Telemetry of the sample at `t` (with the plant state at its end).
+    fn record(&mut self, t: f64, c: ControlStep) {
+        let gcom = self.out.com.truncate();
+        let margin = self.true_margin();
+        self.telemetry.push(Telemetry {
+            time_s: t,
+            q_ref: c.q_ref,
+            q: actuated_of(&self.state.q),
+            q_est: c.q_est,
+            qd: actuated_of(&self.state.qd),
+            qd_est: c.qd_est,
+            current_a: c.current_a,
+            compensation_rad: c.compensation_rad,
+            gcom_ref: c.gcom_ref,
+            gcom: [gcom.x, gcom.y],
+            zmp_est: c.zmp_est,
+            zmp_source: c.zmp_source,
+            phase: c.phase,
+            phase_plan: self.plan.phase(t),
+            weight: c.weight,
+            foot_force_n: self.out.foot_normal_n,
+            margin_m: margin,
+            pelvis_m: self.state.base.translation.to_array(),
+        });
+    }
+
+    /// Runs until `seconds` of simulated time (or a fall), calling `progress` with the time
+    /// reached every simulated second.
+    pub fn run(&mut self, seconds: f64, progress: &mut dyn FnMut(f64)) {
+        let ticks = libm::round(seconds * self.settings.control_rate_hz) as usize;
+        let per_second = self.settings.control_rate_hz as usize;
+        while self.tick < ticks {
+            if !self.step() {
+                break;
+            }
+            if self.tick % per_second.max(1) == 0 {
+                progress(self.time_s());
+            }
+        }
+    }
+
+    /// Signed distance of the plant's GCoM to its support polygon [m].
+    fn true_margin(&self) -> f64 {
+        let kin = self.plant.kinematics(&self.state);
+        let points = self.plant.contact_points(&kin);
+        let touching: Vec<DVec2> = points
+            .iter()
+            .zip(self.out.corner_force_n.iter())
+            .filter(|(_, f)| f.z > 1.0)
+            .map(|(p, _)| p.truncate())
+            .collect();
+        if touching.len() < 3 {
+            return -1.0;
+        }
+        let hull = crate::support::convex_hull(&touching);
+        crate::support::signed_distance(&hull, self.out.com.truncate())
+    }
+
+    /// One cycle of the buses while the robot hangs in its harness before the order to go
+    /// (Section 4.4's wait mode): the drives answer the SYNC with the held plant's readings and
+    /// act on `frames`; the plant does not move and the loop's time does not advance. Returns
+    /// the SDO answers and EMCYs of the cycle; `None` without a frame path.
+    pub fn harness_cycle(
+        &mut self,
+        time_s: f64,
+        frames: &[crate::io::can::CanFrame],
+    ) -> Option<crate::io::bus::HostReadings> {
+        let reading = self.sensors.read(&self.plant, &self.state, &self.out);
+        let period = 1.0 / self.settings.control_rate_hz;
+        let q = self.state.q;
+        let io = self.link.frames_mut()?;
+        Some(io.harness_cycle(time_s, period, frames, &reading, &q))
+    }
+
+    /// The scenario.
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &LoopSettings {
+        &self.settings
+    }
+
+    /// The nominal model (the controller's).
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The plant state now.
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// The plant's outputs of its last step (contact forces, CoM).
+    pub fn outputs(&self) -> &PlantOutputs {
+        &self.out
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The gait plan.
+    pub fn plan(&self) -> &GaitPlan {
+        &self.plan
+    }
+
+    /// Simulated time [s].
+    pub fn time_s(&self) -> f64 {
+        self.tick as f64 / self.settings.control_rate_hz
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &dyn Controller {
+        self.controller.as_ref()
+    }
+
+    /// The controller as Chapter 6's, when it is (for inspection and benchmarks).
+    pub fn thesis_controller(&self) -> Option<&ThesisController> {
+        self.controller.as_any().downcast_ref()
+    }
+
+    /// Why the robot fell, if it did.
+    pub fn fell(&self) -> Option<&str> {
+        self.fell.as_deref()
+    }
+
+    /// Samples the controller's filter refused (its estimate was kept).
+    pub fn filter_faults(&self) -> usize {
+        self.controller.faults()
+    }
+
+    /// Telemetry as CSV (see [`super::report::telemetry_csv`]).
+    pub fn telemetry_csv(&self) -> String {
+        super::report::telemetry_csv(self.plant.model(), &self.telemetry)
+    }
+
+    /// The frame path, when the loop runs through frames.
+    pub fn frame_io(&self) -> Option<&FrameIo> {
+        self.link.frames()
+    }
+
+    /// The frame path, to queue operator frames.
+    pub fn frame_io_mut(&mut self) -> Option<&mut FrameIo> {
+        self.link.frames_mut()
+    }
+
+    /// The report of the run so far; `wall_seconds` is the caller's clock.
+    pub fn report(&self, wall_seconds: f64) -> Report {
+        let bus = self.frame_io().map(|io| BusReport {
+            buses: io.bus.stats().to_vec(),
+            emcy: io.emcy.clone(),
+            missing_txpdos: io.missing_txpdos,
+        });
+        let record = RunRecord {
+            name: self.spec.name,
+            seconds: self.time_s(),
+            settings: &self.settings,
+            model: &self.model,
+            telemetry: &self.telemetry,
+            fell: self.fell.as_deref(),
+            filter_faults: self.filter_faults(),
+            bus,
+        };
+        Report::of(record, wall_seconds)
+    }
+}

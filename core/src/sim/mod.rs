@@ -1,0 +1,22 @@
+//! The closed loop and the system tests of Chapter 9: the plant with its sensors, the link to
+//! the controller (direct, in the devices' units, or through frames), the controller of
+//! [`crate::control`], telemetry and the run's report.
+//!
+//! Each scenario is one gait cycle (30 s, two steps) from double support with the GCoM over
+//! the right foot; its perturbation changes the plant only, the controller and the filter keep
+//! the nominal model, as in the thesis.
+
+pub mod closed_loop;
+pub mod link;
+pub mod report;
+pub mod scenarios;
+
+pub use crate::control::{ControlParams, ControllerKind, LastSample};
+pub use closed_loop::{ClosedLoop, LoopError, LoopSettings, Telemetry};
+pub use link::{FrameIo, Link};
+pub use report::{
+    BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, state_hash, telemetry_csv,
+};
+pub use scenarios::{
+    MassPlacement, Perturbation, SCENARIOS, ScenarioSpec, perturbed_model, scenario,
+};

@@ -1,0 +1,341 @@
+//! What a closed-loop run shows: its report (the JSON of `aaubot run`), the drives' duty, the
+//! telemetry CSV and the plant state hash, each computed from the run's record rather than the
+//! loop.
+
+use super::closed_loop::{LoopSettings, Telemetry};
+use crate::dynamics::control_model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel};
+use crate::io::bus::BusStats;
+use crate::model::{NUM_JOINTS, RobotModel};
+use crate::plant::PlantState;
+use crate::trajectory::SupportPhase;
+use alloc::format;
+use alloc::string::{String, ToString};
+use alloc::vec::Vec;
+
+/// The figures of a run (the JSON report of `aaubot run`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Report {
+    /// Scenario name.
+    pub scenario: String,
+    /// Simulated time [s].
+    pub seconds: f64,
+    /// No fall and the contact pattern as planned.
+    pub completed: bool,
+    /// Whether the robot fell.
+    pub fell: bool,
+    /// Why and when it fell.
+    pub fall_reason: Option<String>,
+    /// Whether the feet touched the ground as planned in the middle of every phase.
+    pub contact_as_planned: bool,
+    /// Names of the actuated joints, in report order.
+    pub joints: Vec<String>,
+    /// Largest |reference - actual| per actuated joint [deg].
+    pub max_tracking_error_deg: Vec<f64>,
+    /// The largest of them [deg].
+    pub max_tracking_error_deg_all: f64,
+    /// RMS of the UKF's angle error per joint [rad].
+    pub ukf_rms_angle_error_rad: Vec<f64>,
+    /// The largest of them [rad].
+    pub ukf_rms_angle_error_rad_all: f64,
+    /// Smallest signed distance of the actual GCoM to the actual support polygon [m].
+    pub min_stability_margin_m: f64,
+    /// Peak |current| / i_N per joint.
+    pub peak_current_over_nominal: Vec<f64>,
+    /// Time each joint's current spent above its nominal current i_N [s], in the order of
+    /// `joints` (Figure 6.14: "below the nominal value or only shortly exceed").
+    pub seconds_over_nominal: Vec<f64>,
+    /// Time each joint's current spent at the controller's limit (Eq. 6.17) [s].
+    pub seconds_at_limit: Vec<f64>,
+    /// Full-scale reversals of each joint's current: from at least 90 % of the limit one way to
+    /// at least 90 % the other way between consecutive control samples (the 250 Hz limit cycle).
+    pub current_reversals: Vec<usize>,
+    /// Time spent in each estimated phase [s].
+    pub phase_seconds: PhaseSeconds,
+    /// Largest balance corrections of theta_16 and theta_17 [deg].
+    pub max_compensation_deg: [f64; 2],
+    /// How far the pelvis moved forward [m].
+    pub pelvis_advance_m: f64,
+    /// Samples the filter refused.
+    pub filter_faults: usize,
+    /// Control rate [Hz].
+    pub control_rate_hz: f64,
+    /// Bus figures when the loop ran through frames.
+    #[serde(default)]
+    pub bus: Option<BusReport>,
+    /// Wall-clock time of the run [s].
+    pub wall_seconds: f64,
+}
+
+/// Seconds per estimated phase.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PhaseSeconds {
+    /// Double support.
+    pub double_support: f64,
+    /// On the left foot.
+    pub left_support: f64,
+    /// On the right foot.
+    pub right_support: f64,
+}
+
+impl Report {
+    /// The figures of a run: its scenario `name`, the `telemetry` of its samples under
+    /// `settings` on the nominal `model`, how it ended (`fell`), the samples its filter
+    /// refused, its bus figures and the caller's wall-clock time.
+    pub fn of(run: RunRecord<'_>, wall_seconds: f64) -> Self {
+        let tel = run.telemetry;
+        let dt = 1.0 / run.settings.control_rate_hz;
+        let mut max_err = [0.0f64; N];
+        let mut ukf2 = [0.0f64; N];
+        let mut peak = [0.0f64; N];
+        let mut phases = PhaseSeconds::default();
+        let mut margin = f64::INFINITY;
+        let mut comp = [0.0f64; 2];
+        let cm = ControlModel::new(run.model);
+        let nominal: [f64; N] = core::array::from_fn(|a| cm.drives[a].nominal_current_a);
+        let limit_factor = run.settings.control.posture.current_limit_factor;
+        let duty = CurrentDuty::of(tel.iter().map(|s| &s.current_a), &nominal, limit_factor, dt);
+        for s in tel {
+            for a in 0..N {
+                max_err[a] = max_err[a].max(libm::fabs(s.q_ref[a] - s.q[a]));
+                ukf2[a] += (s.q_est[a] - s.q[a]) * (s.q_est[a] - s.q[a]);
+                peak[a] = peak[a].max(libm::fabs(s.current_a[a]) / cm.drives[a].nominal_current_a);
+            }
+            match s.phase {
+                SupportPhase::DoubleSupport => phases.double_support += dt,
+                SupportPhase::LeftSupport => phases.left_support += dt,
+                SupportPhase::RightSupport => phases.right_support += dt,
+            }
+            margin = margin.min(s.margin_m);
+            for k in 0..2 {
+                comp[k] = comp[k].max(libm::fabs(s.compensation_rad[k]).to_degrees());
+            }
+        }
+        let n = tel.len().max(1) as f64;
+        let max_tracking_error_deg: Vec<f64> = max_err.iter().map(|e| e.to_degrees()).collect();
+        let ukf: Vec<f64> = ukf2.iter().map(|s| libm::sqrt(s / n)).collect();
+        let contact = contact_as_planned(&run);
+        let fell = run.fell.is_some();
+        let advance = match (tel.first(), tel.last()) {
+            (Some(a), Some(b)) => b.pelvis_m[0] - a.pelvis_m[0],
+            _ => 0.0,
+        };
+        Self {
+            scenario: run.name.to_string(),
+            seconds: run.seconds,
+            completed: !fell && contact,
+            fell,
+            fall_reason: run.fell.map(String::from),
+            contact_as_planned: contact,
+            joints: ACTUATED.iter().map(|&j| run.model.joint_label(j)).collect(),
+            max_tracking_error_deg_all: max_tracking_error_deg.iter().copied().fold(0.0, f64::max),
+            max_tracking_error_deg,
+            ukf_rms_angle_error_rad_all: ukf.iter().copied().fold(0.0, f64::max),
+            ukf_rms_angle_error_rad: ukf,
+            min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
+            peak_current_over_nominal: peak.to_vec(),
+            seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
+            seconds_at_limit: duty.seconds_at_limit.to_vec(),
+            current_reversals: duty.reversals.to_vec(),
+            phase_seconds: phases,
+            max_compensation_deg: comp,
+            pelvis_advance_m: advance,
+            filter_faults: run.filter_faults,
+            control_rate_hz: run.settings.control_rate_hz,
+            bus: run.bus,
+            wall_seconds,
+        }
+    }
+}
+
+/// What a report is made of: a run's record, apart from the loop that made it.
+#[derive(Clone, Debug)]
+pub struct RunRecord<'a> {
+    /// Scenario name.
+    pub name: &'a str,
+    /// Simulated time reached [s].
+    pub seconds: f64,
+    /// The run's settings.
+    pub settings: &'a LoopSettings,
+    /// The nominal model.
+    pub model: &'a RobotModel,
+    /// One entry per control sample.
+    pub telemetry: &'a [Telemetry],
+    /// Why and when it fell.
+    pub fell: Option<&'a str>,
+    /// Samples the filter refused.
+    pub filter_faults: usize,
+    /// Bus figures of a frame-routed run.
+    pub bus: Option<BusReport>,
+}
+
+/// How each drive's current used its rating over a run: time over nominal, time at the limit and
+/// full-scale reversals between consecutive samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CurrentDuty {
+    /// Time with |i| above i_N [s].
+    pub seconds_over_nominal: [f64; N],
+    /// Time with |i| at the limit (limit factor x i_N, to 1e-6) [s].
+    pub seconds_at_limit: [f64; N],
+    /// Sign changes between consecutive samples with both magnitudes at least 90 % of the limit.
+    pub reversals: [usize; N],
+}
+
+impl CurrentDuty {
+    /// The duty of the currents `samples` (one per control period `dt`) against the nominal
+    /// currents `nominal` and the limit `limit_factor` x nominal.
+    pub fn of<'a>(
+        samples: impl Iterator<Item = &'a Actuated>,
+        nominal: &[f64; N],
+        limit_factor: f64,
+        dt: f64,
+    ) -> Self {
+        let mut d = Self {
+            seconds_over_nominal: [0.0; N],
+            seconds_at_limit: [0.0; N],
+            reversals: [0; N],
+        };
+        let mut previous: Option<&Actuated> = None;
+        for i in samples {
+            for a in 0..N {
+                let (m, lim) = (libm::fabs(i[a]), limit_factor * nominal[a]);
+                if m > nominal[a] {
+                    d.seconds_over_nominal[a] += dt;
+                }
+                if m >= lim * (1.0 - 1e-6) {
+                    d.seconds_at_limit[a] += dt;
+                }
+                if let Some(p) = previous {
+                    let full = 0.9 * lim;
+                    if libm::fabs(p[a]) >= full && m >= full && p[a] * i[a] < 0.0 {
+                        d.reversals[a] += 1;
+                    }
+                }
+            }
+            previous = Some(i);
+        }
+        d
+    }
+}
+
+/// What the buses did in a frame-routed run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BusReport {
+    /// Every bus's counters (load, deadline misses, lost and corrupted frames).
+    pub buses: Vec<BusStats>,
+    /// EMCYs received: time [s], node, code.
+    pub emcy: Vec<(f64, u8, u16)>,
+    /// TxPDOs that did not arrive.
+    pub missing_txpdos: u64,
+}
+
+/// In the middle of every planned phase reached, the plant's feet carry load as planned: both
+/// in double support, only the stance foot in single support (5 % of the weight as threshold).
+fn contact_as_planned(run: &RunRecord<'_>) -> bool {
+    let tel = run.telemetry;
+    if tel.is_empty() {
+        return false;
+    }
+    let g = &run.settings.gait;
+    let (step, dsp) = (g.step_s(), g.dsp_s());
+    let threshold = 0.05 * run.model.total_mass_kg * run.model.gravity();
+    let checks = [
+        (0.5 * dsp, [true, true]),
+        (dsp + 0.5 * (step - dsp), [false, true]),
+        (step + 0.5 * dsp, [true, true]),
+        (step + dsp + 0.5 * (step - dsp), [true, false]),
+    ];
+    let end = run.seconds;
+    let rate = run.settings.control_rate_hz;
+    let cycle = g.cycle_s();
+    let mut k = 0;
+    loop {
+        for (t, expect) in checks {
+            let t = t + k as f64 * cycle;
+            if t >= end {
+                return true;
+            }
+            let i = ((t * rate) as usize).min(tel.len() - 1);
+            let f = tel[i].foot_force_n;
+            let loaded = [f[0] > threshold, f[1] > threshold];
+            if loaded != expect {
+                return false;
+            }
+        }
+        k += 1;
+    }
+}
+
+/// A state hash of the plant (FNV-1a over the bits of time, base pose and joint angles), the
+/// same on every platform that runs the core (libm everywhere).
+pub fn state_hash(s: &PlantState) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: f64| {
+        for b in x.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    eat(s.time_s);
+    for v in s.base.translation.to_array() {
+        eat(v);
+    }
+    for c in [
+        s.base.rotation.x_axis,
+        s.base.rotation.y_axis,
+        s.base.rotation.z_axis,
+    ] {
+        for v in c.to_array() {
+            eat(v);
+        }
+    }
+    for j in 0..NUM_JOINTS {
+        eat(s.q[j]);
+        eat(s.qd[j]);
+    }
+    h
+}
+
+/// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
+/// then balance, GCoM, ZMP estimate, phase, weight and foot forces. `model` names the joints.
+pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
+    let names: Vec<String> = ACTUATED.iter().map(|&j| model.joint_label(j)).collect();
+    let mut s = String::from("t_s");
+    for n in &names {
+        s.push_str(&format!(",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a"));
+    }
+    s.push_str(",comp16_rad,comp17_rad,gcom_ref_x_m,gcom_ref_y_m,gcom_x_m,gcom_y_m,zmp_est_x_m,zmp_est_y_m,phase,weight,force_right_n,force_left_n,margin_m\n");
+    for t in telemetry {
+        s.push_str(&format!("{:.4}", t.time_s));
+        for a in 0..N {
+            s.push_str(&format!(
+                ",{:.6e},{:.6e},{:.6e},{:.5}",
+                t.q_ref[a], t.q[a], t.q_est[a], t.current_a[a]
+            ));
+        }
+        s.push_str(&format!(
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{:.4},{:.2},{:.2},{:.5}\n",
+            t.compensation_rad[0],
+            t.compensation_rad[1],
+            t.gcom_ref[0],
+            t.gcom_ref[1],
+            t.gcom[0],
+            t.gcom[1],
+            t.zmp_est[0],
+            t.zmp_est[1],
+            phase_name(t.phase),
+            t.weight,
+            t.foot_force_n[0],
+            t.foot_force_n[1],
+            t.margin_m
+        ));
+    }
+    s
+}
+
+fn phase_name(p: SupportPhase) -> &'static str {
+    match p {
+        SupportPhase::DoubleSupport => "DSP",
+        SupportPhase::LeftSupport => "SSP-L",
+        SupportPhase::RightSupport => "SSP-R",
+    }
+}
