@@ -238,6 +238,16 @@ pub struct Plant {
     kin: KinematicsData,
 }
 
+/// The equations of motion of one step, M a = tau - bias, as the stages build them.
+struct StepEquations {
+    /// Mass matrix (with the implicit gear and toe terms on its diagonal).
+    m: DofMatrix,
+    /// Bias forces (Coriolis, centrifugal, gravity).
+    bias: [f64; MAX_DOF],
+    /// Generalized forces: contacts, gear torques, toe springs.
+    tau: [f64; MAX_DOF],
+}
+
 impl Plant {
     /// A plant for `model`; settings outside their domain are refused.
     pub fn new(model: &RobotModel, settings: PlantSettings) -> Result<Self, InvalidSetting> {
@@ -432,11 +442,22 @@ impl Plant {
 
     /// Advances `s` by one step with motor currents `current_a` (per motor, thesis joint order;
     /// passive toes ignored). Returns contact forces and the CoM.
+    ///
+    /// The stages in the order MuJoCo's `mj_step` runs its own: positions, mass matrix and bias,
+    /// contact forces, actuation (drive trains), accelerations (with friction), integration.
     pub fn step(&mut self, s: &mut PlantState, current_a: &JointVector) -> PlantOutputs {
-        let dt = self.settings.dt_s;
-        let n = self.dyn_model.dof();
         let mut out = PlantOutputs::default();
-        // Stage 1: positions of links and contact corners.
+        self.positions(s, &mut out);
+        let mut eq = self.mass_and_bias(s);
+        self.contacts(s, &mut out, &mut eq);
+        let motor_acc = self.actuation(s, current_a, &mut eq);
+        let acc = self.accelerations(s, &eq);
+        self.integrate(s, &acc, &motor_acc);
+        out
+    }
+
+    /// Stage 1: positions of links and contact corners, and the CoM.
+    fn positions(&mut self, s: &PlantState, out: &mut PlantOutputs) {
         forward_kinematics(
             &self.model,
             self.model.tree(Root::Pelvis),
@@ -445,19 +466,31 @@ impl Plant {
             &mut self.kin,
         );
         out.com = center_of_mass(&self.model, &self.kin);
-        // Stage 2: mass matrix and bias (also the bodies' velocities).
+    }
+
+    /// Stage 2: mass matrix and bias (also the bodies' velocities).
+    fn mass_and_bias(&mut self, s: &PlantState) -> StepEquations {
+        let n = self.dyn_model.dof();
         let nu = self.generalized_velocity(s);
-        let mut m = DofMatrix::zeros(n);
-        let mut bias = [0.0; MAX_DOF];
+        let mut eq = StepEquations {
+            m: DofMatrix::zeros(n),
+            bias: [0.0; MAX_DOF],
+            tau: [0.0; MAX_DOF],
+        };
         self.dyn_model.mass_and_bias(
             &s.base.rotation,
             &s.q,
             &nu[..n],
             &mut self.data,
-            &mut m,
-            &mut bias[..n],
+            &mut eq.m,
+            &mut eq.bias[..n],
         );
-        // Stage 3: contact forces at the corners.
+        eq
+    }
+
+    /// Stage 3: contact forces at the corners, as generalized forces.
+    fn contacts(&mut self, s: &mut PlantState, out: &mut PlantOutputs, eq: &mut StepEquations) {
+        let n = self.dyn_model.dof();
         let mut f_ext = [Force::default(); NUM_LINKS];
         if self.settings.contact {
             for c in 0..CORNERS {
@@ -478,13 +511,21 @@ impl Plant {
                 };
             }
         }
-        let mut tau = [0.0; MAX_DOF];
         self.dyn_model
-            .external_generalized(&self.data, &f_ext, &mut tau[..n]);
-        // Stage 4: drive torques at the joints and the motor shafts' own dynamics. The gear's
-        // joint-side stiffness and damping, eta G^2 (mu_g + dt K_g), are far stiffer than light
-        // links (a foot, a toe) can follow with an explicit step: they go into the mass matrix's
-        // diagonal (linearly implicit Euler, (M + dt C) a = F), as does the toes' damping.
+            .external_generalized(&self.data, &f_ext, &mut eq.tau[..n]);
+    }
+
+    /// Stage 4: drive torques at the joints and the motor shafts' own dynamics. The gear's
+    /// joint-side stiffness and damping, eta G^2 (mu_g + dt K_g), are far stiffer than light
+    /// links (a foot, a toe) can follow with an explicit step: they go into the mass matrix's
+    /// diagonal (linearly implicit Euler, (M + dt C) a = F), as does the toes' damping.
+    fn actuation(
+        &mut self,
+        s: &PlantState,
+        current_a: &JointVector,
+        eq: &mut StepEquations,
+    ) -> [f64; NUM_JOINTS] {
+        let dt = self.settings.dt_s;
         let mut motor_acc = [0.0; NUM_JOINTS];
         let gear = self.model.params().gear.clone();
         let damping_g = if self.settings.gear_damping {
@@ -502,8 +543,8 @@ impl Plant {
                         * d.gear_ratio
                         * d.gear_ratio
                         * (damping_g + dt * gear.stiffness_nm_per_rad);
-                    m.a[6 + k][6 + k] += dt * c;
-                    tau[6 + k] += low;
+                    eq.m.a[6 + k][6 + k] += dt * c;
+                    eq.tau[6 + k] += low;
                     let i = current_a[j].clamp(-d.current_limit_a, d.current_limit_a);
                     let i = if i.is_finite() { i } else { 0.0 };
                     let tm = d.motors * d.torque_constant * i;
@@ -529,15 +570,21 @@ impl Plant {
                 }
                 None => {
                     // Passive toe: spring (Eq. 5.12) and damping.
-                    tau[6 + k] += -self.model.params().toe_spring_nm_per_rad * s.q[j]
+                    eq.tau[6 + k] += -self.model.params().toe_spring_nm_per_rad * s.q[j]
                         - self.settings.toe_damping_nms_per_rad * s.qd[j];
-                    m.a[6 + k][6 + k] += self.settings.toe_armature_kgm2
+                    eq.m.a[6 + k][6 + k] += self.settings.toe_armature_kgm2
                         + dt * (self.settings.toe_damping_nms_per_rad
                             + dt * self.model.params().toe_spring_nm_per_rad);
                 }
             }
         }
-        // Stage 5: accelerations, with the joint-side stick-slip friction.
+        motor_acc
+    }
+
+    /// Stage 5: accelerations, with the joint-side stick-slip friction.
+    fn accelerations(&self, s: &PlantState, eq: &StepEquations) -> [f64; MAX_DOF] {
+        let n = self.dyn_model.dof();
+        let (m, bias, tau) = (&eq.m, &eq.bias, &eq.tau);
         let mut acc = [0.0; MAX_DOF];
         if self.settings.friction {
             let mut coeffs = [JointFriction {
@@ -563,7 +610,7 @@ impl Plant {
             }
             let mut tau_f = [0.0; MAX_DOF];
             coupled_friction_with_mass(
-                &m,
+                m,
                 &prev[..n],
                 &rates[..n],
                 &tau[..n],
@@ -577,7 +624,12 @@ impl Plant {
                 core::array::from_fn(|k| if k < n { tau[k] - bias[k] } else { 0.0 });
             let _ = m.solve_spd(&rhs, &mut acc);
         }
-        // Stage 6: semi-implicit Euler: velocities, then positions.
+        acc
+    }
+
+    /// Stage 6: semi-implicit Euler: velocities, then positions.
+    fn integrate(&self, s: &mut PlantState, acc: &[f64; MAX_DOF], motor_acc: &[f64; NUM_JOINTS]) {
+        let dt = self.settings.dt_s;
         let bv = &mut s.base_velocity;
         bv.v += DVec3::new(acc[0], acc[1], acc[2]) * dt;
         bv.w += DVec3::new(acc[3], acc[4], acc[5]) * dt;
@@ -602,7 +654,6 @@ impl Plant {
             s.q[j] += s.qd[j] * dt;
         }
         s.time_s += dt;
-        out
     }
 
     /// Force of the ground on a corner at `p` moving at `v`, updating its anchor.
