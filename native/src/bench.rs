@@ -692,7 +692,7 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
 /// second and the renderer's median CPU time per frame [ms].
 pub fn headless_frames(budget: Duration) -> Result<(f64, f64), String> {
     let model = RobotModel::thesis();
-    let mut run = crate::render::ScenarioRun::new(
+    let mut run = crate::render::SceneSource::new(
         "walk",
         &model,
         &aaubot_core::trajectory::GaitParams::default(),

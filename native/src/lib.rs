@@ -1585,7 +1585,7 @@ fn cmd_scene(argv: &[String], out: &mut dyn Write) -> Result<(), CliError> {
         }
     };
     let gait = load_gait(a.value("gait"))?;
-    let mut run = render::ScenarioRun::new(scenario, &model, &gait).map_err(CliError::Failed)?;
+    let mut run = render::SceneSource::new(scenario, &model, &gait).map_err(CliError::Failed)?;
     let scene = run.scene_at(t).map_err(CliError::Failed)?;
     let what = run.describe();
     if let Some(path) = a.value("png") {

@@ -1,10 +1,10 @@
 //! `aaubot render`: PNG frames of a scenario drawn offscreen by the wgpu renderer (no window,
 //! no display; Mesa's CPU driver where there is no GPU), plus a contact sheet.
 
+pub use aaubot_core::config::source::{SCENARIOS, SceneSource, scenarios};
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::Trails;
 use aaubot_core::trajectory::GaitParams;
-pub use aaubot_viewer::scenario::{SCENARIOS, ScenarioRun, scenarios};
 use std::path::Path;
 
 /// Encodes RGBA rows as PNG bytes.
@@ -122,7 +122,7 @@ pub fn render_frames(
     job: &RenderJob,
     progress: &mut dyn std::io::Write,
 ) -> Result<RenderReport, String> {
-    let mut run = ScenarioRun::new(job.scenario, model, gait)?;
+    let mut run = SceneSource::new(job.scenario, model, gait)?;
     let seconds = job.seconds.unwrap_or_else(|| run.default_seconds());
     let source = run.describe();
     let frames = (seconds * job.fps).floor() + 1.0;
@@ -223,7 +223,7 @@ pub fn step_views(
     let plan = aaubot_core::trajectory::GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
     let step = plan.params().step_s();
     let seconds = (step.floor() as usize).max(1);
-    let mut run = ScenarioRun::new("walk", model, gait)?;
+    let mut run = SceneSource::new("walk", model, gait)?;
     let scenes = (0..=seconds)
         .map(|k| run.scene_at(k as f64))
         .collect::<Result<Vec<_>, _>>()?;

@@ -12,7 +12,7 @@ use aaubot_core::DVec3;
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::Scene;
 use aaubot_core::trajectory::{GaitParams, GaitPlan, SupportPhase};
-use aaubot_native::render::{ScenarioRun, rgba_png};
+use aaubot_native::render::{SceneSource, rgba_png};
 use aaubot_viewer::{CameraPreset, CameraView, Offscreen, OrbitCamera};
 use std::path::PathBuf;
 
@@ -27,7 +27,7 @@ fn golden_dir() -> PathBuf {
 
 fn scene_of(scenario: &str, t: f64) -> Scene {
     let model = RobotModel::thesis();
-    let mut run = ScenarioRun::new(scenario, &model, &GaitParams::default()).unwrap();
+    let mut run = SceneSource::new(scenario, &model, &GaitParams::default()).unwrap();
     run.scene_at(t).unwrap()
 }
 

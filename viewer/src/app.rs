@@ -8,10 +8,11 @@
 //! Keyboard: Space play/pause, Right arrow one step, R reset (see [`SHORTCUTS`]).
 
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
-use crate::scenario::{ScenarioRun, scenarios};
+use aaubot_core::config::Config;
+use aaubot_core::config::source::{SceneSource, scenarios};
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::{MarkerKind, Scene};
-use aaubot_core::sim::{ControlParams, Perturbation};
+use aaubot_core::sim::ControlParams;
 use aaubot_core::trajectory::GaitParams;
 
 /// The documented keyboard shortcuts (key, action).
@@ -37,32 +38,15 @@ pub const SPEEDS: [f64; 9] = [
     8.0,
 ];
 
-/// What a preset file holds: the scenario and every parameter (any subset; the rest keep the
-/// app's current values).
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Preset {
-    /// Scenario name (see [`scenarios`]).
-    pub scenario: Option<String>,
-    /// Gait parameters (any subset of the fields, as `--gait` files).
-    pub gait: Option<serde_json::Value>,
-    /// Model parameters (as `aaubot model --json`'s `params`).
-    pub model: Option<serde_json::Value>,
-    /// Control parameters of the closed-loop scenarios (`core::scenario::ControlParams`).
-    pub control: Option<serde_json::Value>,
-    /// The plant perturbation of the closed-loop scenarios (`core::scenario::Perturbation`;
-    /// choosing a scenario sets its own, this overrides it).
-    pub plant: Option<serde_json::Value>,
-    /// Closed-loop scenarios through the simulated CAN and serial frames.
-    pub frames: Option<bool>,
-}
+pub use aaubot_core::config::Preset;
 
 /// The application state.
 pub struct App {
-    model: RobotModel,
-    gait: GaitParams,
-    scenario: String,
-    run: Option<ScenarioRun>,
+    /// The configuration (scenario, model, gait, control, plant, frames): the one every front
+    /// shares; the rest of the app is UI state around it.
+    config: Config,
+    /// The run of `config`, built once per change.
+    run: Option<SceneSource>,
     /// Recorded scenes, every [`RECORD_DT_S`] of scenario time.
     history: Vec<Scene>,
     /// Index of the scene shown.
@@ -79,8 +63,6 @@ pub struct App {
     edits: Vec<(String, String)>,
     /// Text of each model parameter being edited, by JSON pointer (`/links/17/mass_kg`).
     model_edits: std::collections::BTreeMap<String, String>,
-    /// Control parameters of the closed-loop scenarios.
-    control: ControlParams,
     /// The actuated joint (index into `ACTUATED`) the closed-loop plots show.
     plot_joint: usize,
     /// Text of each control parameter being edited, by JSON pointer.
@@ -89,16 +71,12 @@ pub struct App {
     preset_text: String,
     /// The 3-D view.
     view: View3d,
-    /// The plant perturbation of the closed-loop scenarios.
-    plant: Perturbation,
     /// The validity verdict of the gait in use (Section 7.3).
     verdict: panels::GaitVerdict,
     /// Slider values being dragged, applied on release, by parameter key.
     drafts: std::collections::BTreeMap<String, f64>,
     /// The verdict of a gait slider's value while it is dragged.
     draft_verdict: Option<(String, panels::GaitVerdict)>,
-    /// Closed-loop scenarios run through the simulated CAN and serial frames.
-    frames: bool,
     /// The operator panel's last answer.
     operator_reply: String,
     /// Screen rectangle of each parameter's widget in the last frame (for tests).
@@ -149,10 +127,17 @@ impl Default for App {
 impl App {
     /// An app showing the `walk` scenario of `gait`.
     pub fn new(model: RobotModel, gait: GaitParams) -> Self {
-        let mut app = Self {
+        Self::with_config(Config {
             model,
             gait,
-            scenario: "walk".into(),
+            ..Config::for_scenario("walk")
+        })
+    }
+
+    /// An app showing `config` (its scenario from t = 0).
+    pub fn with_config(config: Config) -> Self {
+        let mut app = Self {
+            config,
             run: None,
             history: Vec::new(),
             cursor: 0,
@@ -162,17 +147,14 @@ impl App {
             message: None,
             edits: Vec::new(),
             model_edits: Default::default(),
-            control: ControlParams::default(),
             // The left knee: the largest tracking errors of the cycle (docs/control.md).
             plot_joint: 9,
             control_edits: Default::default(),
             preset_text: String::new(),
-            plant: Perturbation::default(),
             verdict: GaitVerdict::default(),
             drafts: Default::default(),
             draft_verdict: None,
             rects: Default::default(),
-            frames: false,
             operator_reply: String::new(),
             defaults: Default::default(),
             view: View3d {
@@ -185,14 +167,14 @@ impl App {
             },
         };
         app.refresh_edits();
-        app.verdict = GaitVerdict::of(&app.model, &app.gait);
+        app.verdict = GaitVerdict::of(&app.config.model, &app.config.gait);
         app.reset();
         app
     }
 
     /// The gait parameters in use.
     pub fn gait(&self) -> &GaitParams {
-        &self.gait
+        &self.config.gait
     }
 
     /// The scene shown now, if any.
@@ -229,13 +211,19 @@ impl App {
         self.history.clear();
         self.cursor = 0;
         self.pending_s = 0.0;
-        match self.try_run(&self.model, &self.gait, &self.control, &self.plant) {
-            Ok(run) => {
-                self.run = Some(run);
-                self.record_next();
-            }
-            Err(e) => self.stop(e),
+        match self.config.build() {
+            Ok(run) => self.start(run),
+            Err(e) => self.stop(e.message),
         }
+    }
+
+    /// Shows `run` from t = 0.
+    fn start(&mut self, run: SceneSource) {
+        self.history.clear();
+        self.cursor = 0;
+        self.pending_s = 0.0;
+        self.run = Some(run);
+        self.record_next();
     }
 
     fn stop(&mut self, why: String) {
@@ -282,141 +270,84 @@ impl App {
         }
     }
 
+    /// The configuration shown.
+    pub fn config(&self) -> &Config {
+        &self.config
+    }
+
+    /// Changes the configuration through `change` (one [`Config::set`] or
+    /// [`Config::merge_preset`], validated once there), builds its run once and shows it from
+    /// t = 0; on any problem the configuration and the run stay as they were and the message
+    /// says why (`context` prefixes a refusal of the build).
+    fn adopt(
+        &mut self,
+        change: Result<Config, aaubot_core::config::ConfigError>,
+        context: &str,
+    ) -> Result<(), String> {
+        let next = change.map_err(|e| e.message)?;
+        let run = next
+            .build()
+            .map_err(|e| format!("{context}{}", e.message))?;
+        if next.gait != self.config.gait || next.model.params() != self.config.model.params() {
+            self.verdict = GaitVerdict::of(&next.model, &next.gait);
+        }
+        self.config = next;
+        self.start(run);
+        Ok(())
+    }
+
+    /// Sets configuration `key` (the keys of [`aaubot_core::config`]) from the text `value`
+    /// and restarts; the message shows a refusal.
+    fn set_config(&mut self, key: &str, value: &str) -> Result<(), String> {
+        let change = self.config.set(key, value);
+        let context = format!("{key} = {}: ", aaubot_core::limits::echo(value.trim()));
+        let result = self.adopt(change, &context);
+        match &result {
+            Ok(()) => self.message = None,
+            Err(e) => {
+                self.playing = false;
+                self.message = Some(e.clone());
+            }
+        }
+        result
+    }
+
     /// Sets gait parameter `name` from the text `value`; on any problem the parameters stay as
     /// they were and the message says why.
     pub fn set_gait_parameter(&mut self, name: &str, value: &str) -> Result<(), String> {
-        let result = self.try_set(name, value);
-        match &result {
-            Ok(()) => {
-                self.message = None;
-                self.reset();
-            }
-            Err(e) => self.message = Some(e.clone()),
-        }
+        let result = self.set_config(&format!("gait.{name}"), value);
         self.refresh_edits();
         result
     }
 
-    fn try_set(&mut self, name: &str, value: &str) -> Result<(), String> {
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| format!("{name}: {value:?} is not a number"))?;
-        if !v.is_finite() {
-            return Err(format!("{name}: {value:?} is not a finite number"));
-        }
-        let mut json = serde_json::to_value(&self.gait).map_err(|e| e.to_string())?;
-        let slot = json
-            .get_mut(name)
-            .ok_or_else(|| format!("{name}: no such gait parameter"))?;
-        *slot = serde_json::Value::from(v);
-        let gait: GaitParams = serde_json::from_value(json).map_err(|e| format!("{name}: {e}"))?;
-        gait.validate().map_err(|e| format!("{name} = {v}: {e}"))?;
-        // A plan that cannot be built (a leg cannot reach) is refused too.
-        self.try_run(&self.model, &gait, &self.control, &self.plant)
-            .map_err(|e| format!("{name} = {v}: {e}"))?;
-        self.verdict = GaitVerdict::of(&self.model, &gait);
-        self.gait = gait;
-        Ok(())
-    }
-
     /// The current scenario and parameters as a preset (JSON).
     pub fn preset_json(&self) -> String {
-        let preset = Preset {
-            scenario: Some(self.scenario.clone()),
-            gait: serde_json::to_value(&self.gait).ok(),
-            model: serde_json::to_value(self.model.params()).ok(),
-            control: serde_json::to_value(&self.control).ok(),
-            plant: serde_json::to_value(self.plant).ok(),
-            frames: Some(self.frames),
-        };
-        serde_json::to_string_pretty(&preset).unwrap_or_default()
+        self.config.preset_json()
     }
 
     /// Loads a preset (see [`Preset`]). A bad preset (not JSON, an unknown field, an invalid
     /// value, an unknown scenario) is refused with the reason, and the running state is untouched.
     pub fn load_preset(&mut self, text: &str) -> Result<(), String> {
-        let result = self.try_load_preset(text);
+        let change = self.config.merge_preset(text);
+        let result = self.adopt(change, "");
         match &result {
             Ok(()) => {
                 self.message = None;
                 self.refresh_edits();
                 self.model_edits.clear();
-                self.reset();
+                self.control_edits.clear();
             }
             Err(e) => {
                 self.playing = false;
                 self.message = Some(format!("preset refused: {e}"));
             }
         }
-        result
-    }
-
-    fn try_load_preset(&mut self, text: &str) -> Result<(), String> {
-        let preset: Preset =
-            serde_json::from_str(text).map_err(|e| format!("not a valid preset: {e}"))?;
-        let model = match preset.model {
-            None => self.model.clone(),
-            Some(v) => {
-                let mut params =
-                    serde_json::to_value(self.model.params()).map_err(|e| e.to_string())?;
-                merge(&mut params, v);
-                let params: aaubot_core::model::RobotParams =
-                    serde_json::from_value(params).map_err(|e| format!("model: {e}"))?;
-                RobotModel::new(params).map_err(|e| format!("model: {e}"))?
-            }
-        };
-        let gait = match preset.gait {
-            None => self.gait.clone(),
-            Some(v) => {
-                let mut g = serde_json::to_value(&self.gait).map_err(|e| e.to_string())?;
-                merge(&mut g, v);
-                let gait: GaitParams =
-                    serde_json::from_value(g).map_err(|e| format!("gait: {e}"))?;
-                gait.validate().map_err(|e| format!("gait: {e}"))?;
-                gait
-            }
-        };
-        let control = match preset.control {
-            None => self.control.clone(),
-            Some(v) => {
-                let mut c = serde_json::to_value(&self.control).map_err(|e| e.to_string())?;
-                merge(&mut c, v);
-                let control: ControlParams =
-                    serde_json::from_value(c).map_err(|e| format!("control: {e}"))?;
-                control.validate().map_err(|e| format!("control: {e}"))?;
-                control
-            }
-        };
-        let scenario = preset.scenario.unwrap_or_else(|| self.scenario.clone());
-        // A new scenario brings its own plant; the preset's `plant` overrides it.
-        let mut plant = if scenario == self.scenario {
-            self.plant
-        } else {
-            scenario_plant(&scenario)
-        };
-        if let Some(v) = preset.plant {
-            let mut p = serde_json::to_value(plant).map_err(|e| e.to_string())?;
-            merge(&mut p, v);
-            plant = serde_json::from_value(p).map_err(|e| format!("plant: {e}"))?;
-        }
-        ScenarioRun::with_plant(&scenario, &model, &gait, &control, Some(&plant))?;
-        self.verdict = GaitVerdict::of(&model, &gait);
-        self.model = model;
-        self.gait = gait;
-        self.control = control;
-        self.control_edits.clear();
-        self.scenario = scenario;
-        self.plant = plant;
-        if let Some(f) = preset.frames {
-            self.frames = f;
-        }
-        Ok(())
+        result.map_err(|e| format!("preset refused: {e}"))
     }
 
     /// The control parameters of the closed-loop scenarios.
     pub fn control(&self) -> &ControlParams {
-        &self.control
+        &self.config.control
     }
 
     /// Sets the control parameter at JSON pointer `path` (into [`ControlParams`], e.g.
@@ -424,53 +355,9 @@ impl App {
     /// number, or true / false). Validated, and tried on the scenario; on any problem nothing
     /// changes and the message says why.
     pub fn set_control_parameter(&mut self, path: &str, value: &str) -> Result<(), String> {
-        let result = self.try_set_control(path, value);
-        match &result {
-            Ok(()) => {
-                self.message = None;
-                self.reset();
-            }
-            Err(e) => {
-                self.playing = false;
-                self.message = Some(e.clone());
-            }
-        }
+        let result = self.set_config(&format!("control{path}"), value);
         self.control_edits.remove(path);
         result
-    }
-
-    fn try_set_control(&mut self, path: &str, value: &str) -> Result<(), String> {
-        let mut json = serde_json::to_value(&self.control).map_err(|e| e.to_string())?;
-        let slot = json
-            .pointer_mut(path)
-            .ok_or_else(|| format!("{path}: no such control parameter"))?;
-        let text = value.trim();
-        *slot = match slot {
-            serde_json::Value::Bool(_) => match text {
-                "true" => serde_json::Value::Bool(true),
-                "false" => serde_json::Value::Bool(false),
-                _ => return Err(format!("{path}: {value:?} is not true or false")),
-            },
-            serde_json::Value::Number(_) => {
-                let v: f64 = text
-                    .parse()
-                    .map_err(|_| format!("{path}: {value:?} is not a number"))?;
-                if !v.is_finite() {
-                    return Err(format!("{path}: {v} is not finite"));
-                }
-                serde_json::Value::from(v)
-            }
-            // A choice (e.g. /phase/weight_mode): serde names the options when it is unknown.
-            serde_json::Value::String(_) => serde_json::Value::String(text.to_string()),
-            _ => return Err(format!("{path}: not a number, a switch or a choice")),
-        };
-        let control: ControlParams =
-            serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
-        control.validate()?;
-        self.try_run(&self.model, &self.gait, &control, &self.plant)
-            .map_err(|e| format!("{path} = {text}: {e}"))?;
-        self.control = control;
-        Ok(())
     }
 
     /// The closed loop's telemetry so far as CSV (every control sample; the columns of
@@ -484,14 +371,17 @@ impl App {
 
     /// Back to the thesis's and our documented defaults (docs/control.md).
     pub fn reset_control(&mut self) {
-        self.control = ControlParams::default();
+        let next = Config {
+            control: ControlParams::default(),
+            ..self.config.clone()
+        };
+        let _ = self.adopt(Ok(next), "");
         self.control_edits.clear();
         self.message = None;
-        self.reset();
     }
 
     fn control_panel(&mut self, ui: &mut egui::Ui) {
-        let json = serde_json::to_value(&self.control).unwrap_or_default();
+        let json = serde_json::to_value(&self.config.control).unwrap_or_default();
         let mut apply = None;
         let mut reset = false;
         ui.collapsing(
@@ -518,62 +408,25 @@ impl App {
 
     /// The scenario shown.
     pub fn scenario(&self) -> &str {
-        &self.scenario
+        &self.config.scenario
     }
 
     /// The robot model in use.
     pub fn model(&self) -> &RobotModel {
-        &self.model
+        &self.config.model
     }
 
     /// Sets the model parameter at JSON pointer `path` (as in `aaubot model --json`'s `params`,
     /// e.g. `/links/17/mass_kg`) from the text `value`. The model is rebuilt and validated; on
     /// any problem it stays as it was and the message says why.
     pub fn set_model_parameter(&mut self, path: &str, value: &str) -> Result<(), String> {
-        let result = self.try_set_model(path, value);
-        match &result {
-            Ok(()) => {
-                self.message = None;
-                self.reset();
-            }
-            Err(e) => self.message = Some(e.clone()),
-        }
+        let result = self.set_config(&format!("model{path}"), value);
         self.model_edits.remove(path);
         result
     }
 
-    fn try_set_model(&mut self, path: &str, value: &str) -> Result<(), String> {
-        let mut json = serde_json::to_value(self.model.params()).map_err(|e| e.to_string())?;
-        let slot = json
-            .pointer_mut(path)
-            .filter(|s| s.is_number() || s.is_boolean())
-            .ok_or_else(|| format!("{path}: no such numeric model parameter"))?;
-        let v = if slot.is_boolean() {
-            match value.trim() {
-                "true" => serde_json::Value::Bool(true),
-                "false" => serde_json::Value::Bool(false),
-                _ => return Err(format!("{path}: {value:?} is not true or false")),
-            }
-        } else {
-            let v: f64 = value
-                .trim()
-                .parse()
-                .map_err(|_| format!("{path}: {value:?} is not a number"))?;
-            serde_json::Value::from(v)
-        };
-        *slot = v.clone();
-        let params: aaubot_core::model::RobotParams =
-            serde_json::from_value(json).map_err(|e| format!("{path}: {e}"))?;
-        let model = RobotModel::new(params).map_err(|e| format!("{path} = {v}: {e}"))?;
-        self.try_run(&model, &self.gait, &self.control, &self.plant)
-            .map_err(|e| format!("{path} = {v}: {e}"))?;
-        self.verdict = GaitVerdict::of(&model, &self.gait);
-        self.model = model;
-        Ok(())
-    }
-
     fn model_panel(&mut self, ui: &mut egui::Ui) {
-        let json = serde_json::to_value(self.model.params()).unwrap_or_default();
+        let json = serde_json::to_value(self.config.model.params()).unwrap_or_default();
         let mut apply = None;
         ui.collapsing("Model parameters (as `aaubot model --json`)", |ui| {
             egui::ScrollArea::vertical()
@@ -589,7 +442,7 @@ impl App {
 
     /// The numeric fields of the gait parameters, generated from the struct itself.
     fn refresh_edits(&mut self) {
-        let json = serde_json::to_value(&self.gait).unwrap_or_default();
+        let json = serde_json::to_value(&self.config.gait).unwrap_or_default();
         self.edits = json
             .as_object()
             .map(|o| {
@@ -601,30 +454,9 @@ impl App {
     }
 
     fn choose_scenario(&mut self, name: &str) {
-        if self.scenario != name {
-            self.scenario = name.to_string();
-            self.plant = scenario_plant(name);
-            self.message = None;
-            self.reset();
+        if self.config.scenario != name {
+            let _ = self.set_config("scenario", name);
         }
-    }
-
-    /// The run of the current scenario with these parameters (to try them before use).
-    fn try_run(
-        &self,
-        model: &RobotModel,
-        gait: &GaitParams,
-        control: &ControlParams,
-        plant: &Perturbation,
-    ) -> Result<ScenarioRun, String> {
-        ScenarioRun::with_options(
-            &self.scenario,
-            model,
-            gait,
-            control,
-            Some(plant),
-            self.frames,
-        )
     }
 
     fn shortcuts(&mut self, ui: &egui::Ui) {
@@ -795,7 +627,7 @@ impl App {
 
     fn playback_bar(&mut self, ui: &mut egui::Ui) {
         ui.horizontal(|ui| {
-            let mut chosen = self.scenario.clone();
+            let mut chosen = self.config.scenario.clone();
             egui::ComboBox::from_label("Scenario")
                 .selected_text(chosen.clone())
                 .show_ui(ui, |ui| {
@@ -980,11 +812,6 @@ impl App {
     }
 }
 
-/// The plant perturbation scenario `name` comes with (none for the kinematic ones).
-fn scenario_plant(name: &str) -> Perturbation {
-    aaubot_core::sim::scenario(name).map_or_else(Perturbation::default, |s| s.perturbation)
-}
-
 /// Signed distance of the GCoM to the support polygon's edge (positive inside) [m].
 pub fn stability_margin_m(scene: &Scene) -> f64 {
     let hull: Vec<_> = scene
@@ -1075,22 +902,5 @@ fn value_ui(
                 ui.label(format!("{key}: {other}"));
             }
         }
-    }
-}
-
-/// Overlays `patch` on `base`: objects merge key by key, anything else replaces.
-fn merge(base: &mut serde_json::Value, patch: serde_json::Value) {
-    match (base, patch) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(p)) => {
-            for (k, v) in p {
-                match b.get_mut(&k) {
-                    Some(slot) => merge(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (slot, v) => *slot = v,
     }
 }

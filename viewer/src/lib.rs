@@ -7,7 +7,6 @@ pub mod app;
 pub mod camera;
 pub mod offscreen;
 pub mod renderer;
-pub mod scenario;
 pub mod tuning;
 pub mod viewport;
 

@@ -17,6 +17,7 @@ use crate::estimator::robot::FilterSettings;
 use alloc::format;
 use alloc::string::String;
 use balance::BalanceSettings;
+use core::sync::atomic::{AtomicUsize, Ordering};
 use independent::IndependentSettings;
 use phase::PhaseSettings;
 use posture::PostureSettings;
@@ -42,6 +43,7 @@ impl ControlParams {
     /// Checks every value's domain, each settings type by its own `validate`; the error names
     /// the field as `group.field` (the key under `control/`).
     pub fn validate(&self) -> Result<(), String> {
+        VALIDATIONS.fetch_add(1, Ordering::Relaxed);
         let within = |group: &str, r: Result<(), String>| r.map_err(|e| format!("{group}.{e}"));
         within("posture", self.posture.validate())?;
         within("balance", self.balance.validate())?;
@@ -49,4 +51,13 @@ impl ControlParams {
         within("phase", self.phase.validate())?;
         within("independent", self.independent.validate())
     }
+}
+
+/// Validations of control parameters in this process (see [`validations`]).
+static VALIDATIONS: AtomicUsize = AtomicUsize::new(0);
+
+/// How many times this process has run [`ControlParams::validate`]: the count behind the test
+/// that a slider change is validated once.
+pub fn validations() -> usize {
+    VALIDATIONS.load(Ordering::Relaxed)
 }

@@ -21,6 +21,7 @@ use alloc::boxed::Box;
 use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
+use core::sync::atomic::{AtomicUsize, Ordering};
 use glam::DVec2;
 
 /// Every setting of a closed-loop run.
@@ -126,6 +127,15 @@ impl core::fmt::Display for LoopError {
     }
 }
 
+/// Closed loops built in this process (see [`closed_loops_built`]).
+static BUILDS: AtomicUsize = AtomicUsize::new(0);
+
+/// How many closed loops this process has built: the count behind the test that a slider
+/// change builds its run once (a loop designs its LQRs and sets up its filter when built).
+pub fn closed_loops_built() -> usize {
+    BUILDS.load(Ordering::Relaxed)
+}
+
 /// The closed loop.
 #[derive(Clone, Debug)]
 pub struct ClosedLoop {
@@ -147,14 +157,26 @@ pub struct ClosedLoop {
 }
 
 impl ClosedLoop {
-    /// Sets up scenario `spec` with `settings` on the nominal `model`.
+    /// Sets up scenario `spec` with `settings` on the nominal `model`, after checking the
+    /// control parameters ([`ControlParams::validate`]).
     pub fn new(
         model: &RobotModel,
         spec: &ScenarioSpec,
         settings: &LoopSettings,
     ) -> Result<Self, LoopError> {
+        settings.control.validate().map_err(LoopError::Setup)?;
+        Self::build(model, spec, settings)
+    }
+
+    /// As [`ClosedLoop::new`] for control parameters validated already (by
+    /// [`crate::config::Config`], which validates each change once at its type).
+    pub fn build(
+        model: &RobotModel,
+        spec: &ScenarioSpec,
+        settings: &LoopSettings,
+    ) -> Result<Self, LoopError> {
+        BUILDS.fetch_add(1, Ordering::Relaxed);
         let setup = LoopError::Setup;
-        settings.control.validate().map_err(setup)?;
         let rate = settings.control_rate_hz;
         use crate::limits::{MAX_CONTROL_RATE_HZ, MIN_CONTROL_RATE_HZ};
         if !(MIN_CONTROL_RATE_HZ..=MAX_CONTROL_RATE_HZ).contains(&rate) {

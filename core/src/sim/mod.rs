@@ -12,7 +12,7 @@ pub mod report;
 pub mod scenarios;
 
 pub use crate::control::{ControlParams, ControllerKind, LastSample};
-pub use closed_loop::{ClosedLoop, LoopError, LoopSettings, Telemetry};
+pub use closed_loop::{ClosedLoop, LoopError, LoopSettings, Telemetry, closed_loops_built};
 pub use link::{FrameIo, Link};
 pub use report::{
     BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, state_hash, telemetry_csv,

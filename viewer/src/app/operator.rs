@@ -2,7 +2,7 @@
 //! its commands as buttons through the core's typed command API, and the buses' counters.
 
 use super::App;
-use crate::scenario::ScenarioRun;
+use aaubot_core::config::source::SceneSource;
 use aaubot_core::io::canopen::OperationMode;
 use aaubot_core::operator::{Command, Operator};
 
@@ -34,20 +34,21 @@ impl App {
     /// Starts an operator session on the current closed-loop scenario (through frames; the
     /// drives switched off, the robot in its harness until the order to go).
     pub fn start_operator_session(&mut self) -> Result<(), String> {
-        let mut spec = *aaubot_core::sim::scenario(&self.scenario).ok_or_else(|| {
+        let c = &self.config;
+        let mut spec = *aaubot_core::sim::scenario(&c.scenario).ok_or_else(|| {
             format!(
                 "{}: operator sessions run on the closed-loop scenarios",
-                self.scenario
+                c.scenario
             )
         })?;
-        spec.perturbation = self.plant;
-        let mut settings = aaubot_core::sim::LoopSettings::with_control(&self.control, &self.gait);
+        spec.perturbation = c.plant;
+        let mut settings = c.loop_settings();
         settings.bus = Some(Default::default());
-        let session = Operator::new(&self.model, &spec, &settings)?;
+        let session = Operator::new(&c.model, &spec, &settings)?;
         self.history.clear();
         self.cursor = 0;
         self.pending_s = 0.0;
-        self.run = Some(ScenarioRun::Operator {
+        self.run = Some(SceneSource::Operator {
             session: Box::new(session),
             time_s: 0.0,
         });
@@ -67,7 +68,7 @@ impl App {
     /// Runs `command` (called `what` in the answer) in the session.
     fn operator_execute(&mut self, command: Command, what: &str) -> Result<String, String> {
         let words = what;
-        let Some(ScenarioRun::Operator { session, .. }) = self.run.as_mut() else {
+        let Some(SceneSource::Operator { session, .. }) = self.run.as_mut() else {
             return Err("no operator session: start one first".into());
         };
         let result = session.command(command);
@@ -85,7 +86,7 @@ impl App {
 
     fn session_stage(&self) -> Option<aaubot_core::operator::Stage> {
         match &self.run {
-            Some(ScenarioRun::Operator { session, .. }) => Some(session.stage()),
+            Some(SceneSource::Operator { session, .. }) => Some(session.stage()),
             _ => None,
         }
     }
@@ -93,7 +94,7 @@ impl App {
     /// The panel: the frames switch, the session and its commands, the bus counters.
     pub(super) fn operator_panel(&mut self, ui: &mut egui::Ui) {
         ui.collapsing("Operator and buses (Section 4.4, Appendix B)", |ui| {
-            let mut frames = self.frames;
+            let mut frames = self.config.frames;
             let r = ui.checkbox(&mut frames, "closed loop through CAN and serial frames");
             self.rects.insert("frames".into(), r.rect);
             if r.changed() {

@@ -1,11 +1,12 @@
 //! The tuning panel (sliders generated from [`crate::tuning::TUNABLES`]), the gait's live
 //! verdict, the parameter keys shared with the web page's JS API, and the closed-loop plots.
 
-use super::{App, scenario_plant};
+use super::App;
 use crate::tuning::{GROUPS, Kind, Tunable, group};
+use aaubot_core::config::Config;
 use aaubot_core::dynamics::control_model::ACTUATED;
 use aaubot_core::model::RobotModel;
-use aaubot_core::sim::{ClosedLoop, ControlParams, Perturbation, Telemetry};
+use aaubot_core::sim::{ClosedLoop, Perturbation, Telemetry};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};
 use egui_plot::{Bar, BarChart, Line, Plot, PlotPoints, Polygon};
 
@@ -77,122 +78,66 @@ impl App {
     /// name). A bad key or value is refused with the reason and nothing changes.
     pub fn set_param(&mut self, key: &str, value: &str) -> Result<(), String> {
         match key {
-            "scenario" => {
-                self.set_scenario(value);
-                return match &self.message {
-                    Some(m) if self.scenario() != value => Err(m.clone()),
-                    _ => Ok(()),
-                };
-            }
             "speed" => {
-                let v: f64 = value
-                    .trim()
-                    .parse()
-                    .map_err(|_| format!("speed {value:?}: not a number"))?;
+                let v: f64 = value.trim().parse().map_err(|_| {
+                    format!(
+                        "speed {}: not a number",
+                        aaubot_core::limits::echo_quoted(value)
+                    )
+                })?;
                 if !(v.is_finite() && v > 0.0 && v <= 8.0) {
                     return Err(format!("speed {v}: must be in (0, 8]"));
                 }
                 self.speed = v;
-                return Ok(());
-            }
-            "frames" => {
-                self.frames = match value.trim() {
-                    "true" | "1" => true,
-                    "false" | "0" => false,
-                    other => return Err(format!("frames {other:?}: not true or false")),
-                };
-                self.reset();
-                return Ok(());
+                Ok(())
             }
             "playing" => {
                 self.playing = match value.trim() {
                     "true" | "1" => true,
                     "false" | "0" => false,
-                    other => return Err(format!("playing {other:?}: not true or false")),
+                    other => {
+                        return Err(format!(
+                            "playing {}: not true or false",
+                            aaubot_core::limits::echo_quoted(other)
+                        ));
+                    }
                 };
-                return Ok(());
+                Ok(())
             }
-            _ => {}
+            _ if key.starts_with("gait.") => {
+                self.set_gait_parameter(key.trim_start_matches("gait."), value)
+            }
+            _ => {
+                let result = self.set_config(key, value);
+                self.control_edits.clear();
+                self.model_edits.clear();
+                result
+            }
         }
-        if let Some(field) = key.strip_prefix("gait.") {
-            return self.set_gait_parameter(field, value);
-        }
-        if let Some(pointer) = key.strip_prefix("model") {
-            return self.set_model_parameter(pointer, value);
-        }
-        if let Some(pointer) = key.strip_prefix("control") {
-            return self.set_control_parameter(pointer, value);
-        }
-        if let Some(field) = key.strip_prefix("plant/") {
-            return self.set_plant_parameter(field, value);
-        }
-        Err(format!("unknown parameter {key:?}"))
     }
 
     /// Reads a parameter (the keys of [`App::set_param`]) as JSON.
     pub fn get_param(&self, key: &str) -> Result<serde_json::Value, String> {
         use serde_json::Value;
         match key {
-            "scenario" => return Ok(Value::from(self.scenario())),
-            "speed" => return Ok(Value::from(self.speed)),
-            "playing" => return Ok(Value::from(self.playing)),
-            "frames" => return Ok(Value::from(self.frames)),
-            _ => {}
+            "speed" => Ok(Value::from(self.speed)),
+            "playing" => Ok(Value::from(self.playing)),
+            _ => self.config.get(key).map_err(|e| e.message),
         }
-        lookup(key, &self.gait, &self.model, &self.control, &self.plant)
-            .ok_or_else(|| format!("unknown parameter {key:?}"))
     }
 
     /// The default of a parameter: the thesis's value the core's `Default` gives (the plant's
     /// is the current scenario's own perturbation).
     pub fn default_param(&self, key: &str) -> Result<serde_json::Value, String> {
-        lookup(
-            key,
-            &GaitParams::default(),
-            &RobotModel::thesis(),
-            &ControlParams::default(),
-            &scenario_plant(&self.scenario),
-        )
-        .ok_or_else(|| format!("unknown parameter {key:?}"))
+        Config::for_scenario(&self.config.scenario)
+            .get(key)
+            .map_err(|e| e.message)
     }
 
     /// Sets field `field` of the closed-loop plant's perturbation (`mass`:
     /// nominal / torso / legs, `gear_stiffness_factor`, `coulomb_factor`).
     pub fn set_plant_parameter(&mut self, field: &str, value: &str) -> Result<(), String> {
-        let result = self.try_set_plant(field, value);
-        match &result {
-            Ok(()) => {
-                self.message = None;
-                self.reset();
-            }
-            Err(e) => self.message = Some(e.clone()),
-        }
-        result
-    }
-
-    fn try_set_plant(&mut self, field: &str, value: &str) -> Result<(), String> {
-        let mut json = serde_json::to_value(self.plant).map_err(|e| e.to_string())?;
-        let slot = json
-            .get_mut(field)
-            .ok_or_else(|| format!("plant/{field}: no such plant parameter"))?;
-        let text = value.trim();
-        *slot = if slot.is_string() {
-            serde_json::Value::from(text)
-        } else {
-            let v: f64 = text
-                .parse()
-                .map_err(|_| format!("plant/{field}: {value:?} is not a number"))?;
-            serde_json::Value::from(v)
-        };
-        let plant: Perturbation =
-            serde_json::from_value(json).map_err(|e| format!("plant/{field}: {e}"))?;
-        // Checked here too: the kinematic scenarios do not build a plant.
-        aaubot_core::sim::perturbed_model(&self.model, &plant)
-            .map_err(|e| format!("plant/{field} = {text}: {e}"))?;
-        self.try_run(&self.model, &self.gait, &self.control, &plant)
-            .map_err(|e| format!("plant/{field} = {text}: {e}"))?;
-        self.plant = plant;
-        Ok(())
+        self.set_config(&format!("plant/{field}"), value)
     }
 
     /// What a test or a user script wants to know of the run shown: `time_s`, `scenario`,
@@ -232,7 +177,7 @@ impl App {
 
     /// The plant perturbation of the closed-loop scenarios.
     pub fn plant(&self) -> &Perturbation {
-        &self.plant
+        &self.config.plant
     }
 
     /// The gait's validity verdict (Section 7.3), kept up to date with every gait change.
@@ -248,18 +193,14 @@ impl App {
 
     /// Back to the thesis defaults: gait, model, control and the scenario's own plant.
     pub fn reset_all(&mut self) {
-        self.model = RobotModel::thesis();
-        self.gait = GaitParams::default();
-        self.control = ControlParams::default();
-        self.plant = scenario_plant(&self.scenario);
-        self.verdict = GaitVerdict::of(&self.model, &self.gait);
+        let defaults = Config::for_scenario(&self.config.scenario);
+        let _ = self.adopt(Ok(defaults), "");
         self.drafts.clear();
         self.draft_verdict = None;
         self.control_edits.clear();
         self.model_edits.clear();
         self.refresh_edits();
         self.message = None;
-        self.reset();
     }
 
     /// The gait verdict line, live while a trajectory slider is dragged.
@@ -288,7 +229,7 @@ impl App {
         });
         self.verdict_line(ui);
         // The configuration as JSON once per frame, not once per slider.
-        let values = Values::of(&self.gait, &self.control, &self.plant);
+        let values = Values::of(&self.config);
         for (k, name) in GROUPS.iter().enumerate() {
             egui::CollapsingHeader::new(*name)
                 .id_salt(*name)
@@ -391,25 +332,25 @@ impl App {
     /// The defaults of the table's entries for the hover texts, computed once per scenario
     /// (only the plant's depend on it).
     fn default_param_cached(&mut self, key: &str) -> Option<serde_json::Value> {
-        if self.defaults.0 != self.scenario {
+        if self.defaults.0 != self.config.scenario {
             let table = crate::tuning::TUNABLES
                 .iter()
                 .filter_map(|t| Some((t.key.to_string(), self.default_param(t.key).ok()?)))
                 .collect();
-            self.defaults = (self.scenario.clone(), table);
+            self.defaults = (self.config.scenario.clone(), table);
         }
         self.defaults.1.get(key).cloned()
     }
 
     /// The verdict of the gait with `field` at `value` (a slider being dragged).
     fn preview_gait(&mut self, key: &str, field: &str, value: f64) {
-        let mut json = serde_json::to_value(&self.gait).unwrap_or_default();
+        let mut json = serde_json::to_value(&self.config.gait).unwrap_or_default();
         if let Some(slot) = json.get_mut(field) {
             *slot = serde_json::Value::from(value);
         }
         let verdict = match serde_json::from_value::<GaitParams>(json) {
             Ok(g) => match g.validate() {
-                Ok(()) => GaitVerdict::of(&self.model, &g),
+                Ok(()) => GaitVerdict::of(&self.config.model, &g),
                 Err(e) => GaitVerdict {
                     valid: false,
                     reason: format!("{e}"),
@@ -436,11 +377,11 @@ struct Values {
 }
 
 impl Values {
-    fn of(gait: &GaitParams, control: &ControlParams, plant: &Perturbation) -> Self {
+    fn of(config: &Config) -> Self {
         Self {
-            gait: serde_json::to_value(gait).unwrap_or_default(),
-            control: serde_json::to_value(control).unwrap_or_default(),
-            plant: serde_json::to_value(plant).unwrap_or_default(),
+            gait: serde_json::to_value(&config.gait).unwrap_or_default(),
+            control: serde_json::to_value(&config.control).unwrap_or_default(),
+            plant: serde_json::to_value(config.plant).unwrap_or_default(),
         }
     }
 
@@ -455,24 +396,6 @@ impl Values {
         } else {
             None
         }
-    }
-}
-
-/// Parameter `key` (the keys of [`App::set_param`] but the playback ones) of this
-/// configuration.
-fn lookup(
-    key: &str,
-    gait: &GaitParams,
-    model: &RobotModel,
-    control: &ControlParams,
-    plant: &Perturbation,
-) -> Option<serde_json::Value> {
-    match key.strip_prefix("model") {
-        Some(pointer) => serde_json::to_value(model.params())
-            .ok()?
-            .pointer(pointer)
-            .cloned(),
-        None => Values::of(gait, control, plant).get(key),
     }
 }
 

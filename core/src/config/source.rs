@@ -1,11 +1,18 @@
-//! Scenarios: what produces the scene at each time, for `aaubot render`, the app and the tests.
+//! The scenarios as data, and what produces the scene of each at increasing times: the
+//! kinematic `walk` replay of the plan, the plant `stand`ing with its joints held, a Chapter 9
+//! closed loop, or an operator session on one. For `aaubot render`, the app and the tests.
 
-use aaubot_core::kinematics::KinematicsData;
-use aaubot_core::model::{NUM_JOINTS, RobotModel};
-use aaubot_core::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
-use aaubot_core::scene::Scene;
-use aaubot_core::sim::{ClosedLoop, ControlParams, Perturbation};
-use aaubot_core::trajectory::{GaitParams, GaitPlan, InvalidReason};
+use super::Config;
+use crate::kinematics::KinematicsData;
+use crate::model::{NUM_JOINTS, RobotModel};
+use crate::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
+use crate::scene::Scene;
+use crate::sim::ClosedLoop;
+use crate::trajectory::{GaitParams, GaitPlan, InvalidReason};
+use alloc::boxed::Box;
+use alloc::format;
+use alloc::string::{String, ToString};
+use alloc::vec::Vec;
 
 /// The kinematic and standing scenarios; [`scenarios`] adds the closed-loop ones.
 pub const SCENARIOS: &[(&str, &str)] = &[
@@ -20,18 +27,18 @@ pub const SCENARIOS: &[(&str, &str)] = &[
 ];
 
 /// Every scenario `aaubot render`, `aaubot view` and the app know: [`SCENARIOS`], then the
-/// closed-loop system tests of Chapter 9 (`core::scenario::SCENARIOS`: the simulated robot
+/// closed-loop system tests of Chapter 9 ([`crate::sim::SCENARIOS`]: the simulated robot
 /// walking under the UKF, computed torque and balance control).
 pub fn scenarios() -> Vec<(&'static str, &'static str)> {
     SCENARIOS
         .iter()
         .copied()
-        .chain(aaubot_core::sim::SCENARIOS.iter().map(|s| (s.name, s.what)))
+        .chain(crate::sim::SCENARIOS.iter().map(|s| (s.name, s.what)))
         .collect()
 }
 
 /// Produces the scene of a scenario at increasing times.
-pub enum ScenarioRun {
+pub enum SceneSource {
     /// Kinematic replay of the gait plan.
     Walk {
         /// The plan.
@@ -44,7 +51,7 @@ pub enum ScenarioRun {
     /// An operator session (Section 4.4) on a closed-loop scenario's robot, through frames.
     Operator {
         /// The session.
-        session: Box<aaubot_core::operator::Operator>,
+        session: Box<crate::operator::Operator>,
         /// Session time [s]: harness cycles before the order to go, the walk after it.
         time_s: f64,
     },
@@ -59,48 +66,26 @@ pub enum ScenarioRun {
     },
 }
 
-impl ScenarioRun {
-    /// Starts scenario `name` (see [`scenarios`]) with the default control parameters.
+impl SceneSource {
+    /// Starts scenario `name` (see [`scenarios`]) with the default control parameters and the
+    /// scenario's own plant.
     pub fn new(name: &str, model: &RobotModel, gait: &GaitParams) -> Result<Self, String> {
-        Self::with_control(name, model, gait, &ControlParams::default())
+        let config = Config {
+            model: model.clone(),
+            gait: gait.clone(),
+            ..Config::for_scenario(name)
+        };
+        Self::of_config(&config)
     }
 
-    /// Starts scenario `name` with `control` for the closed-loop scenarios.
-    pub fn with_control(
-        name: &str,
-        model: &RobotModel,
-        gait: &GaitParams,
-        control: &ControlParams,
-    ) -> Result<Self, String> {
-        Self::with_plant(name, model, gait, control, None)
-    }
-
-    /// Starts scenario `name` with `control`; `plant`, when given, replaces a closed-loop
-    /// scenario's own plant perturbation (the perturbation panel's sliders).
-    pub fn with_plant(
-        name: &str,
-        model: &RobotModel,
-        gait: &GaitParams,
-        control: &ControlParams,
-        plant: Option<&Perturbation>,
-    ) -> Result<Self, String> {
-        Self::with_options(name, model, gait, control, plant, false)
-    }
-
-    /// As [`ScenarioRun::with_plant`]; `frames` routes a closed loop through the simulated
-    /// buses.
-    pub fn with_options(
-        name: &str,
-        model: &RobotModel,
-        gait: &GaitParams,
-        control: &ControlParams,
-        plant: Option<&Perturbation>,
-        frames: bool,
-    ) -> Result<Self, String> {
-        match name {
+    /// The run of `config` (validated by its type: the control parameters are not checked
+    /// again here).
+    pub fn of_config(config: &Config) -> Result<Self, String> {
+        let (model, gait) = (&config.model, &config.gait);
+        match config.scenario.as_str() {
             "walk" => {
                 let plan = GaitPlan::new(model, gait).map_err(|e| e.to_string())?;
-                Ok(ScenarioRun::Walk {
+                Ok(SceneSource::Walk {
                     plan: Box::new(plan),
                     ground_z_m: model.params().foot.sole_z_m,
                 })
@@ -109,28 +94,24 @@ impl ScenarioRun {
                 let plant =
                     Plant::new(model, PlantSettings::default()).map_err(|e| e.to_string())?;
                 let state = plant.standing(&[0.0; NUM_JOINTS]);
-                Ok(ScenarioRun::Stand {
+                Ok(SceneSource::Stand {
                     plant: Box::new(plant),
                     state: Box::new(state),
                     last: Box::default(),
                 })
             }
-            other if aaubot_core::sim::scenario(other).is_some() => {
-                let mut spec = *aaubot_core::sim::scenario(other).expect("checked");
-                if let Some(p) = plant {
-                    spec.perturbation = *p;
-                }
-                let mut settings = aaubot_core::sim::LoopSettings::with_control(control, gait);
-                if frames {
-                    settings.bus = Some(Default::default());
-                }
-                let run = ClosedLoop::new(model, &spec, &settings).map_err(|e| e.to_string())?;
-                Ok(ScenarioRun::Closed(Box::new(run)))
+            other if crate::sim::scenario(other).is_some() => {
+                let mut spec = *crate::sim::scenario(other).expect("checked");
+                spec.perturbation = config.plant;
+                let run = ClosedLoop::build(model, &spec, &config.loop_settings())
+                    .map_err(|e| e.to_string())?;
+                Ok(SceneSource::Closed(Box::new(run)))
             }
             other => {
                 let names: Vec<&str> = scenarios().iter().map(|s| s.0).collect();
                 Err(format!(
-                    "unknown scenario {other:?}; known: {}",
+                    "unknown scenario {}; known: {}",
+                    crate::limits::echo_quoted(other),
                     names.join(", ")
                 ))
             }
@@ -140,14 +121,14 @@ impl ScenarioRun {
     /// How the scenario is computed, for the output.
     pub fn describe(&self) -> String {
         match self {
-            ScenarioRun::Walk { .. } => SCENARIOS[0].1.to_string(),
-            ScenarioRun::Stand { .. } => SCENARIOS[1].1.to_string(),
-            ScenarioRun::Operator { session, .. } => format!(
+            SceneSource::Walk { .. } => SCENARIOS[0].1.to_string(),
+            SceneSource::Stand { .. } => SCENARIOS[1].1.to_string(),
+            SceneSource::Operator { session, .. } => format!(
                 "an operator session (Section 4.4) on {}: stage {:?}",
                 session.run().spec().name,
                 session.stage()
             ),
-            ScenarioRun::Closed(run) => format!(
+            SceneSource::Closed(run) => format!(
                 "the simulated robot in the closed loop (UKF + computed torque + balance at {:.0} Hz): {}",
                 run.settings().control_rate_hz,
                 run.spec().what
@@ -158,8 +139,8 @@ impl ScenarioRun {
     /// The closed loop behind the run (a scenario's, or an operator session's).
     pub fn closed_loop(&self) -> Option<&ClosedLoop> {
         match self {
-            ScenarioRun::Closed(run) => Some(run),
-            ScenarioRun::Operator { session, .. } => Some(session.run()),
+            SceneSource::Closed(run) => Some(run),
+            SceneSource::Operator { session, .. } => Some(session.run()),
             _ => None,
         }
     }
@@ -167,17 +148,17 @@ impl ScenarioRun {
     /// Natural length [s]: one gait cycle, or 2 s of standing.
     pub fn default_seconds(&self) -> f64 {
         match self {
-            ScenarioRun::Walk { plan, .. } => plan.cycle_s(),
-            ScenarioRun::Closed(run) => run.plan().cycle_s(),
-            ScenarioRun::Operator { session, .. } => session.run().plan().cycle_s(),
-            ScenarioRun::Stand { .. } => 2.0,
+            SceneSource::Walk { plan, .. } => plan.cycle_s(),
+            SceneSource::Closed(run) => run.plan().cycle_s(),
+            SceneSource::Operator { session, .. } => session.run().plan().cycle_s(),
+            SceneSource::Stand { .. } => 2.0,
         }
     }
 
     /// The scene at time `t` (not before the previous call's time).
     pub fn scene_at(&mut self, t: f64) -> Result<Scene, String> {
         match self {
-            ScenarioRun::Walk { plan, ground_z_m } => {
+            SceneSource::Walk { plan, ground_z_m } => {
                 let mut kin = KinematicsData::default();
                 // Limits are not checked (a huge negative margin): the scene shows the posture
                 // even where the gait is invalid; only an unreachable posture stops it.
@@ -189,7 +170,7 @@ impl ScenarioRun {
                 Scene::from_kinematics(plan.model(), &kin, t, *ground_z_m)
                     .map_err(|e| e.to_string())
             }
-            ScenarioRun::Closed(run) => {
+            SceneSource::Closed(run) => {
                 // At least one control sample, then every sample up to t.
                 while run.telemetry.is_empty() || run.time_s() < t - 1e-9 {
                     if !run.step() {
@@ -200,7 +181,7 @@ impl ScenarioRun {
                 Scene::from_plant(run.plant(), run.state(), run.outputs())
                     .map_err(|e| e.to_string())
             }
-            ScenarioRun::Operator { session, time_s } => {
+            SceneSource::Operator { session, time_s } => {
                 let dt = 1.0 / session.run().settings().control_rate_hz;
                 while *time_s < t - 1e-9 {
                     session.tick();
@@ -213,7 +194,7 @@ impl ScenarioRun {
                 Scene::from_plant(run.plant(), run.state(), run.outputs())
                     .map_err(|e| e.to_string())
             }
-            ScenarioRun::Stand { plant, state, last } => {
+            SceneSource::Stand { plant, state, last } => {
                 let reference = [0.0; NUM_JOINTS];
                 // At least one step: the contact forces (and their CoP) come from a step.
                 while state.time_s == 0.0 || state.time_s < t - 0.5 * plant.settings().dt_s {
@@ -232,33 +213,21 @@ impl ScenarioRun {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::ControlParams;
 
     #[test]
     fn the_control_parameters_reach_the_closed_loop() {
         let mut control = ControlParams::default();
         control.balance.limit_rad = 0.05;
         control.posture.feedforward = 0.5;
-        let run = ScenarioRun::with_control(
-            "ideal",
-            &RobotModel::thesis(),
-            &GaitParams::default(),
-            &control,
-        )
-        .unwrap();
-        let ScenarioRun::Closed(run) = run else {
+        let config = Config {
+            control,
+            ..Config::default()
+        };
+        let SceneSource::Closed(run) = SceneSource::of_config(&config).unwrap() else {
             panic!("ideal is a closed-loop scenario");
         };
         assert_eq!(run.settings().control.balance.limit_rad, 0.05);
         assert_eq!(run.settings().control.posture.feedforward, 0.5);
-        control.posture.legs.effort = 0.0;
-        assert!(
-            ScenarioRun::with_control(
-                "ideal",
-                &RobotModel::thesis(),
-                &GaitParams::default(),
-                &control
-            )
-            .is_err()
-        );
     }
 }
