@@ -1,0 +1,79 @@
+//! `aaubot capture`: a frame-routed run's bus traffic (candump, raw serial).
+
+use super::{
+    FRAME_OPTS, bus_settings, control_rate, io, no_positionals, number, parse_opts, scenario_arg,
+};
+use crate::CliError;
+use crate::args::{OptSpec, usage};
+use crate::buses;
+use std::io::Write;
+
+/// The options of `aaubot capture`.
+pub const OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "scenario name (default ideal)",
+    },
+    OptSpec {
+        name: "seconds",
+        short: None,
+        takes_value: true,
+        help: "simulated time (default 2)",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "control rate in Hz (default 250)",
+    },
+    OptSpec {
+        name: "out",
+        short: Some("o"),
+        takes_value: true,
+        help: "folder for the capture",
+    },
+    FRAME_OPTS[1],
+    FRAME_OPTS[2],
+    FRAME_OPTS[3],
+    FRAME_OPTS[4],
+    FRAME_OPTS[5],
+];
+
+/// Runs `aaubot capture` with `argv`, the arguments after its name.
+pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse_opts("capture", argv, OPTS)?;
+    no_positionals("capture", &a, OPTS)?;
+    let spec = scenario_arg(&a)?;
+    let dir = a.value("out").ok_or_else(|| {
+        CliError::Usage(format!("`aaubot capture` needs --out DIR\n{}", usage(OPTS)))
+    })?;
+    let seconds = number(&a, "seconds", 2.0, 0.0, 600.0)?;
+    let settings = aaubot_core::sim::LoopSettings {
+        control_rate_hz: control_rate(&a, err)?,
+        bus: Some(bus_settings(&a)?),
+        ..Default::default()
+    };
+    let model = aaubot_core::model::RobotModel::thesis();
+    let _ = writeln!(err, "capture {}: {seconds} s through frames ...", spec.name);
+    let (run, files) = buses::capture(&model, spec, &settings, seconds, std::path::Path::new(dir))
+        .map_err(CliError::Failed)?;
+    let report = run.report(0.0);
+    writeln!(
+        out,
+        "capture of {} ({:.2} s) in {dir}: {}",
+        spec.name,
+        run.time_s(),
+        files.join(", ")
+    )
+    .map_err(io)?;
+    if let Some(b) = &report.bus {
+        write!(out, "{}", buses::bus_summary(b)).map_err(io)?;
+    }
+    writeln!(
+        out,
+        "decode with `aaubot decode can {dir}/can1.log`, `aaubot decode fts --sosm {dir}/fts1.sosm`, `aaubot decode imu {dir}/imu.mt`"
+    )
+    .map_err(io)
+}

@@ -1,0 +1,167 @@
+//! `aaubot run`: the closed-loop scenarios of Chapter 9 (--list names them).
+
+use super::{
+    FRAME_OPTS, PARAMS, bus_settings, control_rate, integer, io, load, load_gait, no_positionals,
+    number, parse_opts, scenario_arg,
+};
+use crate::CliError;
+use crate::args::OptSpec;
+use crate::{buses, files, run};
+use std::io::Write;
+
+/// The options of `aaubot run`.
+pub const OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "scenario name (see --list; default ideal)",
+    },
+    OptSpec {
+        name: "list",
+        short: None,
+        takes_value: false,
+        help: "name the scenarios",
+    },
+    OptSpec {
+        name: "seconds",
+        short: None,
+        takes_value: true,
+        help: "simulated time (default 30: one gait cycle)",
+    },
+    OptSpec {
+        name: "rate",
+        short: None,
+        takes_value: true,
+        help: "control rate in Hz (default 250; 400 and 500 as Appendix B)",
+    },
+    OptSpec {
+        name: "json",
+        short: None,
+        takes_value: true,
+        help: "write the report as JSON to FILE (- for standard output)",
+    },
+    OptSpec {
+        name: "csv",
+        short: None,
+        takes_value: true,
+        help: "write the telemetry (every control sample) to FILE",
+    },
+    OptSpec {
+        name: "plots",
+        short: None,
+        takes_value: true,
+        help: "write Figures 9.1-9.4 and 8.5-8.7 of the run into DIR",
+    },
+    OptSpec {
+        name: "hash",
+        short: None,
+        takes_value: false,
+        help: "print the plant state hash at the end (compares native and wasm runs)",
+    },
+    OptSpec {
+        name: "seed",
+        short: None,
+        takes_value: true,
+        help: "seed of the sensor noise (default 1)",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters",
+    },
+    PARAMS,
+    FRAME_OPTS[0],
+    FRAME_OPTS[1],
+    FRAME_OPTS[2],
+    FRAME_OPTS[3],
+    FRAME_OPTS[4],
+    FRAME_OPTS[5],
+];
+
+/// Runs `aaubot run` with `argv`, the arguments after its name.
+pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse_opts("run", argv, OPTS)?;
+    no_positionals("run", &a, OPTS)?;
+    if a.has("list") {
+        return write!(out, "{}", run::list_text()).map_err(io);
+    }
+    let spec = scenario_arg(&a)?;
+    let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
+    let rate = control_rate(&a, err)?;
+    let model = load(&a)?;
+    let mut settings = aaubot_core::sim::LoopSettings {
+        control_rate_hz: rate,
+        ..Default::default()
+    };
+    settings.gait = load_gait(a.value("gait"))?;
+    settings.sensors.seed = integer(&a, "seed", 1, 1, 1_000_000_000_000_000)?;
+    let frame_options = [
+        "txpdos",
+        "frame-loss",
+        "corruption",
+        "fault-seed",
+        "drive-fault",
+    ];
+    if a.has("frames") {
+        settings.bus = Some(bus_settings(&a)?);
+    } else if let Some(o) = frame_options.iter().find(|o| a.value(o).is_some()) {
+        return Err(CliError::Usage(format!("--{o} needs --frames")));
+    }
+    // Every output path is checked before the run, and the outputs are staged: a command that
+    // fails writes none of them.
+    for name in ["csv", "json"] {
+        if let Some(p) = a.value(name).filter(|p| *p != "-" || name == "csv") {
+            files::check_output(p).map_err(|e| CliError::Usage(format!("--{name}: {e}")))?;
+        }
+    }
+    let mut staged = files::Staged::new();
+    let plots_tmp = match a.value("plots") {
+        Some(dir) => Some(
+            staged
+                .folder(std::path::Path::new(dir))
+                .map_err(|e| CliError::Failed(format!("--plots: {e}")))?,
+        ),
+        None => None,
+    };
+    let (run, report) =
+        run::run_scenario(&model, spec, &settings, seconds, err).map_err(CliError::Failed)?;
+    if let Some(path) = a.value("csv") {
+        staged
+            .write(std::path::Path::new(path), run::csv(&run).as_bytes())
+            .map_err(CliError::Failed)?;
+    }
+    if let (Some(dir), Some(tmp)) = (a.value("plots"), plots_tmp.as_ref()) {
+        let files = run::figures(&run, tmp).map_err(|e| CliError::Failed(format!("{dir}: {e}")))?;
+        let _ = writeln!(err, "figures: {}", files.join(", "));
+    }
+    let json =
+        serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
+    match a.value("json") {
+        Some("-") => {}
+        Some(path) => staged
+            .write(std::path::Path::new(path), (json.clone() + "\n").as_bytes())
+            .map_err(CliError::Failed)?,
+        None => {}
+    }
+    staged.commit().map_err(CliError::Failed)?;
+    if a.value("json") == Some("-") {
+        writeln!(out, "{json}").map_err(io)?;
+    }
+    if a.value("json") != Some("-") {
+        write!(out, "{}", run::summary(&report)).map_err(io)?;
+        if let Some(b) = &report.bus {
+            write!(out, "{}", buses::bus_summary(b)).map_err(io)?;
+        }
+    }
+    if a.has("hash") {
+        writeln!(
+            out,
+            "state hash {:016x}",
+            aaubot_core::sim::state_hash(run.state())
+        )
+        .map_err(io)?;
+    }
+    Ok(())
+}

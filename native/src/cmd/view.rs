@@ -1,0 +1,68 @@
+//! `aaubot view`: the app in a desktop window (needs a display).
+
+use super::{PARAMS, camera_arg, integer, load_with_preset, no_positionals, parse_opts};
+use crate::CliError;
+use crate::args::OptSpec;
+use crate::{render, view};
+use std::io::Write;
+
+/// The options of `aaubot view`.
+pub const OPTS: &[OptSpec] = &[
+    OptSpec {
+        name: "scenario",
+        short: None,
+        takes_value: true,
+        help: "walk (default), stand, or a closed-loop scenario of `aaubot run --list`",
+    },
+    OptSpec {
+        name: "camera",
+        short: None,
+        takes_value: true,
+        help: "front, side, top or follow (default follow)",
+    },
+    OptSpec {
+        name: "frames",
+        short: None,
+        takes_value: true,
+        help: "close after N frames (smoke tests)",
+    },
+    OptSpec {
+        name: "gait",
+        short: None,
+        takes_value: true,
+        help: "JSON gait parameters",
+    },
+    OptSpec {
+        name: "preset",
+        short: None,
+        takes_value: true,
+        help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
+    },
+    PARAMS,
+];
+
+/// Runs `aaubot view` with `argv`, the arguments after its name.
+pub fn exec(argv: &[String], out: &mut dyn Write, _err: &mut dyn Write) -> Result<(), CliError> {
+    let a = parse_opts("view", argv, OPTS)?;
+    no_positionals("view", &a, OPTS)?;
+    let camera = camera_arg(&a)?;
+    let frames = match a.value("frames") {
+        Some(_) => Some(integer(&a, "frames", 1, 1, 1_000_000_000)?),
+        None => None,
+    };
+    let (model, gait, preset_scenario) = load_with_preset(&a)?;
+    let scenario = a.value("scenario").unwrap_or(preset_scenario.as_str());
+    let known = render::scenarios();
+    if !known.iter().any(|s| s.0 == scenario) {
+        let names: Vec<&str> = known.iter().map(|s| s.0).collect();
+        return Err(CliError::Usage(format!(
+            "unknown scenario {scenario:?}; known: {}",
+            names.join(", ")
+        )));
+    }
+    let mut app = aaubot_viewer::app::App::new(model, gait);
+    app.set_scenario(scenario);
+    let drawn = view::run_window(app, camera, frames).map_err(CliError::Failed)?;
+    let _ = writeln!(out, "view: {drawn} frames drawn");
+    Ok(())
+}
