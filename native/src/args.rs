@@ -21,8 +21,10 @@ pub struct OptSpec {
 pub struct Args {
     /// Positional arguments.
     pub positional: Vec<String>,
-    /// Options with their values (`""` for flags).
+    /// Options with their values (`""` for flags); the last one of a repeated option.
     pub options: BTreeMap<&'static str, String>,
+    /// Every option in the order given, repeated ones each time (`--set A=1 --set B=2`).
+    pub given: Vec<(&'static str, String)>,
 }
 
 impl Args {
@@ -31,9 +33,17 @@ impl Args {
         self.options.contains_key(name)
     }
 
-    /// The value of an option.
+    /// The value of an option (the last, when repeated).
     pub fn value(&self, name: &str) -> Option<&str> {
         self.options.get(name).map(String::as_str)
+    }
+
+    /// Every value of a repeatable option, in the order given.
+    pub fn values<'a>(&'a self, name: &'a str) -> impl Iterator<Item = &'a str> + 'a {
+        self.given
+            .iter()
+            .filter(move |(n, _)| *n == name)
+            .map(|(_, v)| v.as_str())
     }
 }
 
@@ -86,6 +96,7 @@ pub fn parse(command: &str, argv: &[String], specs: &[OptSpec]) -> Result<Args, 
         } else {
             String::new()
         };
+        out.given.push((spec.name, value.clone()));
         out.options.insert(spec.name, value);
         i += 1;
     }
@@ -144,6 +155,13 @@ mod tests {
         assert!(a.has("json"));
         assert_eq!(a.value("out"), Some("x.urdf"));
         assert_eq!(a.value("q"), Some("1,2"));
+    }
+
+    #[test]
+    fn repeated_options_keep_every_value_in_order() {
+        let a = parse("t", &v(&["--q", "1", "--json", "--q=2"]), SPECS).unwrap();
+        assert_eq!(a.values("q").collect::<Vec<_>>(), ["1", "2"]);
+        assert_eq!(a.value("q"), Some("2"));
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! `aaubot render`: PNG frames of a scenario drawn offscreen by the wgpu renderer (no window,
 //! no display; Mesa's CPU driver where there is no GPU), plus a contact sheet.
 
+use aaubot_core::config::Config;
 pub use aaubot_core::config::source::{SCENARIOS, SceneSource, scenarios};
 use aaubot_core::model::RobotModel;
 use aaubot_core::scene::Trails;
@@ -62,8 +63,6 @@ pub fn contact_sheet(
 
 /// Frame settings of `aaubot render`.
 pub struct RenderJob<'a> {
-    /// Scenario name.
-    pub scenario: &'a str,
     /// Length [s].
     pub seconds: Option<f64>,
     /// Frames per second.
@@ -117,12 +116,11 @@ pub fn clear_old_frames(dir: &Path) -> Result<(), String> {
 /// Renders a scenario to numbered PNG frames and `contact_sheet.png`; `progress` gets a line
 /// per tenth.
 pub fn render_frames(
-    model: &RobotModel,
-    gait: &GaitParams,
+    config: &Config,
     job: &RenderJob,
     progress: &mut dyn std::io::Write,
 ) -> Result<RenderReport, String> {
-    let mut run = SceneSource::new(job.scenario, model, gait)?;
+    let mut run = SceneSource::of_config(config)?;
     let seconds = job.seconds.unwrap_or_else(|| run.default_seconds());
     let source = run.describe();
     let frames = (seconds * job.fps).floor() + 1.0;
@@ -144,8 +142,7 @@ pub fn render_frames(
         aaubot_viewer::Offscreen::new(job.width, job.height).map_err(|e| e.to_string())?;
     // With --overlay the app drives the scenario, so the panels and the picture agree.
     let mut app = job.overlay.then(|| {
-        let mut app = aaubot_viewer::app::App::new(model.clone(), gait.clone());
-        app.set_scenario(job.scenario);
+        let mut app = aaubot_viewer::app::App::with_config(config.clone());
         app.set_camera(job.camera);
         app
     });

@@ -186,10 +186,12 @@ fn robot_pixels(png_bytes: &[u8]) -> (usize, u32, u32) {
 }
 
 fn native_hash(seconds: &str) -> String {
-    let argv: Vec<String> = ["run", "--scenario", "ideal", "--seconds", seconds, "--hash"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    native_hash_of(&["run", "--scenario", "ideal", "--seconds", seconds, "--hash"])
+}
+
+/// The state hash `aaubot ARGV` prints.
+fn native_hash_of(args: &[&str]) -> String {
+    let argv: Vec<String> = args.iter().map(|s| s.to_string()).collect();
     let (mut out, mut err) = (Vec::new(), Vec::new());
     let code = aaubot_native::run(&argv, &mut out, &mut err);
     assert_eq!(code, 0, "{}", String::from_utf8_lossy(&err));
@@ -509,6 +511,36 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
     let wasm_hash = timed[0].as_str().unwrap_or("").to_string();
     let wall_ms = timed[1].as_f64().unwrap_or(f64::NAN);
     assert_eq!(wasm_hash, native_hash("30"), "wasm and native state hashes");
+    // A tuning made on the page replays natively: its preset, saved by the page, gives
+    // `aaubot run --preset FILE --hash` the page's hash (the test dragged the y gain above).
+    let tuned = js(c, "return aaubot.presetJson();").await;
+    let tuned = tuned.as_str().expect("preset text").to_string();
+    let page_hash = js(
+        c,
+        &format!("return aaubot.hashOfRun(3, {});", json!(tuned.as_str())),
+    )
+    .await;
+    let file = std::env::temp_dir().join(format!("aaubot-page-preset-{}.json", std::process::id()));
+    std::fs::write(&file, &tuned).unwrap();
+    let replayed = native_hash_of(&[
+        "run",
+        "--preset",
+        file.to_str().unwrap(),
+        "--seconds",
+        "3",
+        "--hash",
+    ]);
+    let _ = std::fs::remove_file(&file);
+    assert_eq!(
+        page_hash,
+        json!(replayed),
+        "the page's preset replayed natively"
+    );
+    assert_ne!(
+        replayed,
+        native_hash("3"),
+        "the page's tuning changes the run"
+    );
     let errors = js(c, "return window.aaubotErrors;").await;
     assert_eq!(errors, json!([]), "console errors during the test");
 

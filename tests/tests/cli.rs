@@ -651,3 +651,118 @@ fn the_bus_commands_run_and_refuse_clearly() {
         &out[..out.len().min(400)]
     );
 }
+
+/// The hash `aaubot run ARGS --hash` prints.
+fn run_hash(args: &[&str]) -> String {
+    let mut argv = vec!["run"];
+    argv.extend_from_slice(args);
+    argv.push("--hash");
+    let (code, out, err) = aaubot(&argv);
+    assert_eq!(code, 0, "{err}");
+    out.lines()
+        .find_map(|l| l.strip_prefix("state hash "))
+        .unwrap_or_else(|| panic!("no hash in {out}"))
+        .to_string()
+}
+
+#[test]
+fn preset_prints_the_configuration_and_run_replays_it_with_sets_on_top() {
+    let dir = scratch_dir("replay");
+    let (code, preset, err) = aaubot(&["preset"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&preset).unwrap();
+    assert_eq!(v["scenario"], "ideal");
+    for section in ["gait", "model", "control", "plant", "frames"] {
+        assert!(!v[section].is_null(), "{section}");
+    }
+    let file = dir.join("default.json");
+    std::fs::write(&file, &preset).unwrap();
+    let path = file.to_str().unwrap();
+    // The default preset is the default run; a --set changes it, and the same --set gives the
+    // same run whether set on the command line or saved in a preset by `aaubot preset --set`.
+    let plain = run_hash(&["--seconds", "2"]);
+    assert_eq!(run_hash(&["--preset", path, "--seconds", "2"]), plain);
+    let key = "control/balance/kp_rad_per_m/1=3.1";
+    let tuned = run_hash(&["--preset", path, "--seconds", "2", "--set", key]);
+    assert_ne!(tuned, plain);
+    let tuned_file = dir.join("tuned.json");
+    let (code, _, err) = aaubot(&["preset", "--set", key, "-o", tuned_file.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(
+        run_hash(&["--preset", tuned_file.to_str().unwrap(), "--seconds", "2"]),
+        tuned
+    );
+    // Later --set wins; a scenario from --set or the preset is the one run.
+    let twice = run_hash(&[
+        "--seconds",
+        "2",
+        "--set",
+        "control/balance/kp_rad_per_m/1=9",
+        "--set",
+        key,
+    ]);
+    assert_eq!(twice, tuned);
+    let (code, out, err) = aaubot(&["run", "--set", "scenario=mass-to-legs", "--seconds", "1"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("mass-to-legs"), "{out}");
+}
+
+#[test]
+fn a_bad_set_is_refused_with_its_key_and_exit_2() {
+    for (set, named) in [
+        (
+            "control/balance/kp_rad_per_m/9=1",
+            "control/balance/kp_rad_per_m/9",
+        ),
+        ("control/balance/kp_rad_per_m/1=-1", "kp_rad_per_m/1"),
+        ("control/balance/kp_rad_per_m/1=abc", "kp_rad_per_m/1"),
+        ("gait.step_length_m=0", "step_length_m"),
+        ("plant/mass=moon", "plant/mass"),
+        ("nonsense=1", "nonsense"),
+        ("no-equals-sign", "KEY=VALUE"),
+    ] {
+        for cmd in ["run", "preset"] {
+            let (code, out, err) = aaubot(&[cmd, "--set", set, "--seconds", "1"]);
+            let (code, err) = if cmd == "preset" && code == 2 && err.contains("--seconds") {
+                // `preset` has no --seconds: ask again without it.
+                let (c, _, e) = aaubot(&[cmd, "--set", set]);
+                (c, e)
+            } else {
+                (code, err)
+            };
+            assert_eq!(code, 2, "{cmd} --set {set}: {out}{err}");
+            assert!(err.contains(named), "{cmd} --set {set}: {err}");
+        }
+    }
+    // render and view read the same configuration (view refuses before opening a window).
+    let dir = scratch_dir("badset");
+    let (code, _, err) = aaubot(&[
+        "render",
+        "--set",
+        "gait.nope=1",
+        "--out",
+        dir.join("f").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("gait.nope"), "{err}");
+    let (code, _, err) = aaubot(&["view", "--set", "gait.nope=1"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn every_command_answers_help_from_its_table() {
+    let (_, help, _) = aaubot(&["help"]);
+    for c in aaubot_native::cmd::COMMANDS {
+        assert!(help.contains(c.name), "{} missing from help", c.name);
+        let (code, out, err) = aaubot(&[c.name, "--help"]);
+        assert_eq!(code, 0, "{} --help: {err}", c.name);
+        for o in c.opts {
+            assert!(
+                out.contains(&format!("--{}", o.name)),
+                "{} --help lacks --{}",
+                c.name,
+                o.name
+            );
+        }
+    }
+}

@@ -287,18 +287,23 @@ mod browser {
         fn log(s: &str);
     }
 
-    /// The plant state hash after `seconds` of the ideal scenario, as hex: the same number
-    /// `aaubot run --scenario ideal --seconds N --hash` prints natively (libm everywhere).
+    /// The plant state hash after `seconds` of a closed loop, as hex: the default
+    /// configuration's (the ideal scenario), or with `preset` (the JSON of `presetJson()`)
+    /// merged in. The same number `aaubot run --seconds N --hash [--preset FILE]` prints
+    /// natively (libm everywhere).
     #[wasm_bindgen(js_name = hashOfRun)]
-    pub fn hash_of_run(seconds: f64) -> Result<String, JsValue> {
-        use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario, state_hash};
+    pub fn hash_of_run(seconds: f64, preset: Option<String>) -> Result<String, JsValue> {
+        use aaubot_core::config::Config;
+        use aaubot_core::sim::state_hash;
         if !(seconds.is_finite() && (0.0..=3600.0).contains(&seconds)) {
             return Err(JsValue::from_str("seconds must be in 0..=3600"));
         }
-        let model = aaubot_core::model::RobotModel::thesis();
-        let spec = scenario("ideal").ok_or_else(|| JsValue::from_str("no ideal scenario"))?;
-        let mut run = ClosedLoop::new(&model, spec, &LoopSettings::default())
-            .map_err(|e| JsValue::from_str(&e.to_string()))?;
+        let fail = |e: aaubot_core::config::ConfigError| JsValue::from_str(&e.message);
+        let config = match preset {
+            None => Config::default(),
+            Some(text) => Config::default().merge_preset(&text).map_err(fail)?,
+        };
+        let mut run = config.closed_loop().map_err(fail)?;
         run.run(seconds, &mut |_| {});
         Ok(format!("{:016x}", state_hash(run.state())))
     }

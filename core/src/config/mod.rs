@@ -31,7 +31,7 @@ pub mod source;
 
 use crate::control::ControlParams;
 use crate::model::{RobotModel, RobotParams};
-use crate::sim::{LoopSettings, Perturbation, perturbed_model};
+use crate::sim::{ClosedLoop, LoopSettings, Perturbation, perturbed_model};
 use crate::trajectory::GaitParams;
 use alloc::format;
 use alloc::string::{String, ToString};
@@ -247,6 +247,24 @@ impl Config {
         settings
     }
 
+    /// The closed loop of this configuration's scenario at the loop's defaults (250 Hz, sensor
+    /// seed 1): what `aaubot run --preset` runs and the page's `hashOfRun` hashes. Refused for
+    /// the replays (`walk`, `stand`).
+    pub fn closed_loop(&self) -> Result<ClosedLoop, ConfigError> {
+        let spec = crate::sim::scenario(&self.scenario).ok_or_else(|| {
+            error(
+                "scenario",
+                format!("{} is a replay, not a closed-loop scenario", self.scenario),
+            )
+        })?;
+        let spec = crate::sim::ScenarioSpec {
+            perturbation: self.plant,
+            ..*spec
+        };
+        ClosedLoop::build(&self.model, &spec, &self.loop_settings())
+            .map_err(|e| error("scenario", e.to_string()))
+    }
+
     /// The run of this configuration, built once (a closed loop designs its LQRs and sets up
     /// its filter here). Refused when the gait cannot be planned on the model.
     pub fn build(&self) -> Result<SceneSource, ConfigError> {
@@ -425,3 +443,6 @@ fn switch(path: &str, value: &str) -> Result<Value, String> {
         )),
     }
 }
+
+#[cfg(test)]
+mod tests;

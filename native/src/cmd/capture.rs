@@ -1,7 +1,8 @@
 //! `aaubot capture`: a frame-routed run's bus traffic (candump, raw serial).
 
 use super::{
-    FRAME_OPTS, bus_settings, control_rate, io, no_positionals, number, parse_opts, scenario_arg,
+    FRAME_OPTS, PRESET, SET, bus_settings, closed_loop_spec, config_arg, control_rate, io,
+    no_positionals, number, parse_opts,
 };
 use crate::CliError;
 use crate::args::{OptSpec, usage};
@@ -34,6 +35,8 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "folder for the capture",
     },
+    PRESET,
+    SET,
     FRAME_OPTS[1],
     FRAME_OPTS[2],
     FRAME_OPTS[3],
@@ -45,19 +48,18 @@ pub const OPTS: &[OptSpec] = &[
 pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let a = parse_opts("capture", argv, OPTS)?;
     no_positionals("capture", &a, OPTS)?;
-    let spec = scenario_arg(&a)?;
+    let config = config_arg(&a, "ideal")?;
+    let spec = closed_loop_spec(&config, "capture")?;
     let dir = a.value("out").ok_or_else(|| {
         CliError::Usage(format!("`aaubot capture` needs --out DIR\n{}", usage(OPTS)))
     })?;
     let seconds = number(&a, "seconds", 2.0, 0.0, 600.0)?;
-    let settings = aaubot_core::sim::LoopSettings {
-        control_rate_hz: control_rate(&a, err)?,
-        bus: Some(bus_settings(&a)?),
-        ..Default::default()
-    };
-    let model = aaubot_core::model::RobotModel::thesis();
+    let mut settings = config.loop_settings();
+    settings.control_rate_hz = control_rate(&a, err)?;
+    settings.bus = Some(bus_settings(&a)?);
+    let model = &config.model;
     let _ = writeln!(err, "capture {}: {seconds} s through frames ...", spec.name);
-    let (run, files) = buses::capture(&model, spec, &settings, seconds, std::path::Path::new(dir))
+    let (run, files) = buses::capture(model, &spec, &settings, seconds, std::path::Path::new(dir))
         .map_err(CliError::Failed)?;
     let report = run.report(0.0);
     writeln!(

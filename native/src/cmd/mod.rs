@@ -13,6 +13,7 @@ pub mod fts_calibration;
 pub mod inspect;
 pub mod model;
 pub mod operator;
+pub mod preset;
 pub mod render;
 pub mod run;
 pub mod scene;
@@ -24,6 +25,7 @@ pub mod view;
 use crate::CliError;
 use crate::args::{OptSpec, parse, usage};
 use crate::{args, files, params};
+use aaubot_core::config::Config;
 use std::io::Write;
 
 /// A subcommand's body: arguments after its name, standard output, standard error.
@@ -114,6 +116,12 @@ pub const COMMANDS: &[Command] = &[
         summary: "the calibration of Appendix A on simulated loads",
         opts: fts_calibration::OPTS,
         exec: fts_calibration::exec,
+    },
+    Command {
+        name: "preset",
+        summary: "the configuration as the page's preset JSON (defaults, or --preset / --set applied)",
+        opts: preset::OPTS,
+        exec: preset::exec,
     },
     Command {
         name: "run",
@@ -340,31 +348,73 @@ fn camera_arg(a: &args::Args) -> Result<aaubot_viewer::CameraPreset, CliError> {
     })
 }
 
-/// Model, gait and scenario from `--params`, `--gait` and then `--preset FILE` on top.
-fn load_with_preset(
-    a: &args::Args,
-) -> Result<
-    (
-        aaubot_core::model::RobotModel,
-        aaubot_core::trajectory::GaitParams,
-        String,
-    ),
-    CliError,
-> {
-    let model = load(a)?;
-    let gait = load_gait(a.value("gait"))?;
-    let Some(path) = a.value("preset") else {
-        return Ok((model, gait, "walk".to_string()));
+/// `--preset FILE` and `--set KEY=VALUE` (repeatable): the options of every front that reads
+/// the configuration ([`aaubot_core::config::Config`]).
+const PRESET: OptSpec = OptSpec {
+    name: "preset",
+    short: None,
+    takes_value: true,
+    help: "a preset JSON file (the page's \"save preset\"; any subset of its sections)",
+};
+const SET: OptSpec = OptSpec {
+    name: "set",
+    short: None,
+    takes_value: true,
+    help: "KEY=VALUE on top of the preset, repeatable: gait.<field>, control/<pointer>, plant/<field>, model/<pointer>, scenario, frames",
+};
+
+/// The configuration of the arguments: the defaults with scenario `default_scenario`, then
+/// `--params FILE`, `--gait FILE`, `--preset FILE`, `--scenario NAME` and every `--set
+/// KEY=VALUE` in the order given. A bad preset file fails (exit 1, the file and the field
+/// named); a bad `--scenario` or `--set` is a usage error (exit 2, the key named).
+fn config_arg(a: &args::Args, default_scenario: &str) -> Result<Config, CliError> {
+    let mut config = Config {
+        model: load(a)?,
+        gait: load_gait(a.value("gait"))?,
+        ..Config::for_scenario(default_scenario)
     };
-    let text = files::read_config(path).map_err(CliError::Failed)?;
-    let mut app = aaubot_viewer::app::App::new(model, gait);
-    app.load_preset(&text)
-        .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
-    Ok((
-        app.model().clone(),
-        app.gait().clone(),
-        app.scenario().to_string(),
-    ))
+    if let Some(path) = a.value("preset") {
+        let text = files::read_config(path).map_err(CliError::Failed)?;
+        config = config
+            .merge_preset(&text)
+            .map_err(|e| CliError::Failed(format!("{path}: {e}")))?;
+    }
+    if let Some(name) = a.value("scenario") {
+        config = config
+            .set("scenario", name)
+            .map_err(|e| CliError::Usage(format!("--scenario: {e}")))?;
+    }
+    for assignment in a.values("set") {
+        let (key, value) = assignment.split_once('=').ok_or_else(|| {
+            CliError::Usage(format!(
+                "--set {}: give KEY=VALUE (e.g. control/balance/kp_rad_per_m/1=3.1)",
+                aaubot_core::limits::echo_quoted(assignment)
+            ))
+        })?;
+        config = config
+            .set(key.trim(), value)
+            .map_err(|e| CliError::Usage(format!("--set {}: {e}", e.key)))?;
+    }
+    Ok(config)
+}
+
+/// The closed-loop scenario of `config` with the configuration's plant (its own unless a preset
+/// or `--set plant/...` changed it); the replays `walk` and `stand` are refused with the list.
+fn closed_loop_spec(
+    config: &Config,
+    cmd: &str,
+) -> Result<aaubot_core::sim::ScenarioSpec, CliError> {
+    let spec = aaubot_core::sim::scenario(&config.scenario).ok_or_else(|| {
+        CliError::Usage(format!(
+            "`aaubot {cmd}` runs the closed-loop scenarios; {} is a replay\n{}",
+            config.scenario,
+            crate::run::list_text()
+        ))
+    })?;
+    Ok(aaubot_core::sim::ScenarioSpec {
+        perturbation: config.plant,
+        ..*spec
+    })
 }
 
 fn scenario_arg(a: &args::Args) -> Result<&'static aaubot_core::sim::ScenarioSpec, CliError> {

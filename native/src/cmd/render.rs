@@ -1,6 +1,6 @@
 //! `aaubot render`: PNG frames drawn offscreen (no window, no GPU needed) + contact sheet.
 
-use super::{JSON, PARAMS, camera_arg, load_with_preset, no_positionals, number, parse_opts};
+use super::{JSON, PARAMS, SET, camera_arg, config_arg, no_positionals, number, parse_opts};
 use crate::CliError;
 use crate::args::{OptSpec, usage};
 use crate::render;
@@ -63,6 +63,7 @@ pub const OPTS: &[OptSpec] = &[
         help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
     },
     JSON,
+    SET,
     PARAMS,
 ];
 
@@ -92,9 +93,12 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         Some(_) => Some(number(&a, "seconds", 1.0, 0.0, 3600.0)?),
         None => None,
     };
-    let (model, gait, preset_scenario) = load_with_preset(&a)?;
+    // An unknown scenario has always failed the render (exit 1), as a scenario that falls does.
+    let config = config_arg(&a, "walk").map_err(|e| match e {
+        CliError::Usage(m) if m.starts_with("--scenario") => CliError::Failed(m),
+        e => e,
+    })?;
     let job = render::RenderJob {
-        scenario: a.value("scenario").unwrap_or(preset_scenario.as_str()),
         seconds,
         fps,
         width,
@@ -103,7 +107,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         out_dir: std::path::Path::new(out_dir),
         overlay: a.has("overlay"),
     };
-    let report = render::render_frames(&model, &gait, &job, err).map_err(CliError::Failed)?;
+    let report = render::render_frames(&config, &job, err).map_err(CliError::Failed)?;
     let fps_rendered = report.frames as f64 / report.render_s.max(1e-9);
     if a.has("json") {
         let v = serde_json::json!({

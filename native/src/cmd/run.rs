@@ -1,8 +1,8 @@
 //! `aaubot run`: the closed-loop scenarios of Chapter 9 (--list names them).
 
 use super::{
-    FRAME_OPTS, PARAMS, bus_settings, control_rate, integer, io, load, load_gait, no_positionals,
-    number, parse_opts, scenario_arg,
+    FRAME_OPTS, PARAMS, PRESET, SET, bus_settings, closed_loop_spec, config_arg, control_rate,
+    integer, io, no_positionals, number, parse_opts,
 };
 use crate::CliError;
 use crate::args::OptSpec;
@@ -71,6 +71,8 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "JSON gait parameters",
     },
+    PRESET,
+    SET,
     PARAMS,
     FRAME_OPTS[0],
     FRAME_OPTS[1],
@@ -87,15 +89,12 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     if a.has("list") {
         return write!(out, "{}", run::list_text()).map_err(io);
     }
-    let spec = scenario_arg(&a)?;
+    let config = config_arg(&a, "ideal")?;
+    let spec = closed_loop_spec(&config, "run")?;
     let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
     let rate = control_rate(&a, err)?;
-    let model = load(&a)?;
-    let mut settings = aaubot_core::sim::LoopSettings {
-        control_rate_hz: rate,
-        ..Default::default()
-    };
-    settings.gait = load_gait(a.value("gait"))?;
+    let mut settings = config.loop_settings();
+    settings.control_rate_hz = rate;
     settings.sensors.seed = integer(&a, "seed", 1, 1, 1_000_000_000_000_000)?;
     let frame_options = [
         "txpdos",
@@ -125,8 +124,8 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         ),
         None => None,
     };
-    let (run, report) =
-        run::run_scenario(&model, spec, &settings, seconds, err).map_err(CliError::Failed)?;
+    let (run, report) = run::run_scenario(&config.model, &spec, &settings, seconds, err)
+        .map_err(CliError::Failed)?;
     if let Some(path) = a.value("csv") {
         staged
             .write(std::path::Path::new(path), run::csv(&run).as_bytes())

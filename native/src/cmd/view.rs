@@ -1,9 +1,9 @@
 //! `aaubot view`: the app in a desktop window (needs a display).
 
-use super::{PARAMS, camera_arg, integer, load_with_preset, no_positionals, parse_opts};
+use super::{PARAMS, SET, camera_arg, config_arg, integer, no_positionals, parse_opts};
 use crate::CliError;
 use crate::args::OptSpec;
-use crate::{render, view};
+use crate::view;
 use std::io::Write;
 
 /// The options of `aaubot view`.
@@ -38,6 +38,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
     },
+    SET,
     PARAMS,
 ];
 
@@ -50,18 +51,8 @@ pub fn exec(argv: &[String], out: &mut dyn Write, _err: &mut dyn Write) -> Resul
         Some(_) => Some(integer(&a, "frames", 1, 1, 1_000_000_000)?),
         None => None,
     };
-    let (model, gait, preset_scenario) = load_with_preset(&a)?;
-    let scenario = a.value("scenario").unwrap_or(preset_scenario.as_str());
-    let known = render::scenarios();
-    if !known.iter().any(|s| s.0 == scenario) {
-        let names: Vec<&str> = known.iter().map(|s| s.0).collect();
-        return Err(CliError::Usage(format!(
-            "unknown scenario {scenario:?}; known: {}",
-            names.join(", ")
-        )));
-    }
-    let mut app = aaubot_viewer::app::App::new(model, gait);
-    app.set_scenario(scenario);
+    let config = config_arg(&a, "walk")?;
+    let app = aaubot_viewer::app::App::with_config(config);
     let drawn = view::run_window(app, camera, frames).map_err(CliError::Failed)?;
     let _ = writeln!(out, "view: {drawn} frames drawn");
     Ok(())
