@@ -13,10 +13,11 @@
 //! SYNC, as on the robot. The other joints are held by the plant's hold loop standing in for
 //! their drives' position loops.
 
-use crate::io::bus::{BusSettings, Host, RobotBus};
+use crate::host::Host;
 use crate::model::RobotModel;
 use crate::plant::sensors::{SensorSettings, Sensors};
 use crate::plant::{Plant, PlantSettings};
+use crate::rig::{BusSettings, RobotBus};
 use crate::trajectory::{GaitParams, GaitPlan};
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;

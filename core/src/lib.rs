@@ -43,6 +43,7 @@ pub mod control;
 pub mod dynamics;
 pub mod estimator;
 pub mod fts;
+pub mod host;
 pub mod identify;
 pub mod ik;
 
@@ -54,6 +55,7 @@ pub mod model;
 pub mod operator;
 pub mod plant;
 pub mod readings;
+pub mod rig;
 pub mod scene;
 pub mod sim;
 pub mod support;

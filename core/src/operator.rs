@@ -9,10 +9,11 @@
 //! command in the wrong stage is refused with a typed [`Refusal`] saying what it needs; nothing
 //! changes then.
 
-use crate::io::bus::{BusStats, Host, emcy};
+use crate::host::Host;
 use crate::io::can::CanFrame;
 use crate::io::canopen::{self, CanMessage, Cia402State, CommandKind, OperationMode, Sdo, nmt};
 use crate::model::{NUM_JOINTS, RobotModel};
+use crate::rig::{BusStats, emcy};
 use crate::sim::{ClosedLoop, LoopSettings, ScenarioSpec};
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
@@ -331,7 +332,7 @@ impl Operator {
     }
 
     /// Frames out now (one harness cycle), answers back.
-    fn exchange(&mut self, frames: &[CanFrame]) -> crate::io::bus::HostReadings {
+    fn exchange(&mut self, frames: &[CanFrame]) -> crate::host::HostReadings {
         let t = self.harness_s;
         self.harness_s += 1.0 / self.run.settings().control_rate_hz;
         if self.stage == Stage::Running {
@@ -344,7 +345,7 @@ impl Operator {
                 .frame_io()
                 .map(|io| io.pending_sdo())
                 .unwrap_or_default();
-            return crate::io::bus::HostReadings {
+            return crate::host::HostReadings {
                 sdo,
                 ..Default::default()
             };
@@ -410,7 +411,7 @@ impl Operator {
             }
             FtsStatus => {
                 let io = self.run.frame_io().expect("the session has buses");
-                let stats: Vec<_> = (0..crate::io::bus::serial::FTS_LINES)
+                let stats: Vec<_> = (0..crate::rig::serial::FTS_LINES)
                     .filter_map(|k| io.serial.fts_stats(k))
                     .collect();
                 Ok(Reply::FtsStatus {

@@ -502,9 +502,9 @@ fn scenario_wall_s(settings: &aaubot_core::sim::LoopSettings) -> f64 {
 /// One 250 Hz cycle of the bus layer: SYNC and 23 TxPDOs, the host decoding them, six SOSM
 /// lines and the IMU, the current RxPDOs encoded and delivered to the drives.
 pub struct BusCycle {
-    bus: aaubot_core::io::bus::RobotBus,
-    host: aaubot_core::io::bus::Host,
-    serial: aaubot_core::io::bus::serial::SerialDevices,
+    bus: aaubot_core::rig::RobotBus,
+    host: aaubot_core::host::Host,
+    serial: aaubot_core::rig::serial::SerialDevices,
     reading: aaubot_core::plant::sensors::SensorReadings,
     q: [f64; aaubot_core::model::NUM_JOINTS],
     current: [f64; aaubot_core::model::NUM_JOINTS],
@@ -520,9 +520,10 @@ impl Default for BusCycle {
 impl BusCycle {
     /// Started drives and the readings of the robot standing.
     pub fn new() -> Self {
-        use aaubot_core::io::bus::{Host, RobotBus, serial::SerialDevices};
+        use aaubot_core::host::Host;
         use aaubot_core::model::NUM_JOINTS;
         use aaubot_core::plant::{Plant, PlantSettings, sensors::Sensors};
+        use aaubot_core::rig::{RobotBus, serial::SerialDevices};
         let model = RobotModel::thesis();
         let plant = Plant::new(&model, PlantSettings::default()).expect("the plant");
         let state = plant.standing(&[0.0; NUM_JOINTS]);

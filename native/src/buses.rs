@@ -2,11 +2,11 @@
 //! per serial line, and the inputs the controller used), `aaubot operator` (operator commands
 //! against a scenario) and the bus figures `aaubot run --frames` adds to its report.
 
-use aaubot_core::io::bus::serial::FTS_LINES;
-use aaubot_core::io::bus::{BUSES, BusSettings};
 use aaubot_core::io::can::format_candump;
 use aaubot_core::model::RobotModel;
 use aaubot_core::operator::{Command, Operator, Reply};
+use aaubot_core::rig::serial::FTS_LINES;
+use aaubot_core::rig::{BUSES, BusSettings};
 use aaubot_core::sim::{BusReport, ClosedLoop, LoopSettings, ScenarioSpec};
 use std::io::Write;
 use std::path::Path;

@@ -3,10 +3,10 @@
 //! bus figures agree with the load model; quick stop, disabled transmissions and a drive fault
 //! show as the operator would see them.
 
-use aaubot_core::io::bus::{BusSettings, emcy};
 use aaubot_core::io::busload::{CycleMode, cycle_load};
 use aaubot_core::io::canopen::{CanMessage, Cia402State, CommandKind, controlword, encode};
 use aaubot_core::model::RobotModel;
+use aaubot_core::rig::{BusSettings, emcy};
 use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, SCENARIOS, scenario, state_hash};
 
 fn run(name: &str, seconds: f64, bus: Option<BusSettings>) -> (ClosedLoop, Report) {
@@ -249,10 +249,10 @@ fn seeded_frame_faults_are_counted_and_reproducible() {
 
 #[test]
 fn a_capture_decodes_back_to_exactly_what_the_controller_used() {
-    use aaubot_core::io::bus::serial::{UM_M_PER_COUNT, line_channels};
     use aaubot_core::io::can::parse_candump;
     use aaubot_core::io::canopen::{EposMap, Feedback, decode};
     use aaubot_core::io::lorenz::{LorenzDecoder, LorenzEvent};
+    use aaubot_core::rig::serial::{UM_M_PER_COUNT, line_channels};
     let dir = std::env::temp_dir().join(format!("aaubot-capture-{}", std::process::id()));
     let model = RobotModel::thesis();
     let (run, files) = aaubot_native::buses::capture(

@@ -2,10 +2,10 @@
 //! commands in the wrong stage refused with what they need, the order to go starting the walk,
 //! quick stop, disabled transmissions and a drive fault as the operator sees them.
 
-use aaubot_core::io::bus::{BusSettings, emcy};
 use aaubot_core::io::canopen::{Cia402State, OperationMode};
 use aaubot_core::model::RobotModel;
 use aaubot_core::operator::{Command, Operator, Reply, Stage};
+use aaubot_core::rig::{BusSettings, emcy};
 use aaubot_core::sim::{LoopSettings, scenario};
 
 fn session(bus: BusSettings) -> Operator {

@@ -6,9 +6,9 @@
 //! The hashes are bit-exact (libm everywhere, no parallel reduction): a change of the physics,
 //! the controller or the gait must re-pin them on purpose, saying why in its commit.
 
-use aaubot_core::io::bus::BusSettings;
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::model::RobotModel;
+use aaubot_core::rig::BusSettings;
 use aaubot_core::sim::{ClosedLoop, LoopSettings, SCENARIOS, state_hash};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};
 

@@ -3,7 +3,6 @@
 //! MTi. No allocation in any decode path, no panic on any
 //! input: every decoder takes arbitrary bytes and returns typed errors.
 
-pub mod bus;
 pub mod busload;
 pub mod can;
 pub mod canopen;

@@ -9,108 +9,20 @@
 use super::link::{FrameIo, Link};
 use super::report::{BusReport, Report, RunRecord};
 use super::scenarios::{ScenarioSpec, perturbed_model};
-use crate::control::phase::ZmpSource;
-use crate::control::{ControlParams, ControlStep, Controller, ThesisController};
-use crate::dynamics::control_model::{Actuated, actuated_of, to_joints};
-use crate::io::bus::BusSettings;
+use super::settings::LoopSettings;
+use super::telemetry::Telemetry;
+use crate::control::{ControlStep, Controller, ThesisController};
+use crate::dynamics::control_model::{actuated_of, to_joints};
 use crate::model::RobotModel;
-use crate::plant::sensors::{SensorSettings, Sensors};
-use crate::plant::{Plant, PlantOutputs, PlantSettings, PlantState};
-use crate::trajectory::{GaitParams, GaitPlan, SupportPhase};
+use crate::plant::sensors::Sensors;
+use crate::plant::{Plant, PlantOutputs, PlantState};
+use crate::trajectory::GaitPlan;
 use alloc::boxed::Box;
 use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
 use core::sync::atomic::{AtomicUsize, Ordering};
 use glam::DVec2;
-
-/// Every setting of a closed-loop run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LoopSettings {
-    /// Control rate [Hz] (250; 400 and 500 on request).
-    pub control_rate_hz: f64,
-    /// The gait.
-    pub gait: GaitParams,
-    /// The controller's tunables.
-    pub control: ControlParams,
-    /// Plant.
-    pub plant: PlantSettings,
-    /// Sensor noise.
-    pub sensors: SensorSettings,
-    /// Route the drives' readings and commands through simulated CAN frames (`None`: read
-    /// the sensor models directly).
-    pub bus: Option<BusSettings>,
-    /// Give the direct path the devices' resolutions: currents in the EPOS's mA, strains in
-    /// the Lorenz amplifiers' counts. The frame path always has them; with this set the two
-    /// paths give bit-identical runs (tests/tests/buses.rs).
-    pub device_units: bool,
-}
-
-impl Default for LoopSettings {
-    fn default() -> Self {
-        Self {
-            control_rate_hz: 250.0,
-            gait: GaitParams::default(),
-            control: ControlParams::default(),
-            plant: PlantSettings::default(),
-            sensors: SensorSettings::default(),
-            bus: None,
-            device_units: false,
-        }
-    }
-}
-
-impl LoopSettings {
-    /// Loop settings with `control` and `gait` and everything else at its default.
-    pub fn with_control(control: &ControlParams, gait: &GaitParams) -> Self {
-        Self {
-            gait: gait.clone(),
-            control: control.clone(),
-            ..Default::default()
-        }
-    }
-}
-
-/// One control sample of telemetry.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Telemetry {
-    /// Time [s].
-    pub time_s: f64,
-    /// Reference angles with the balance corrections [rad].
-    pub q_ref: Actuated,
-    /// True joint angles (plant) [rad].
-    pub q: Actuated,
-    /// Estimated joint angles [rad].
-    pub q_est: Actuated,
-    /// True joint rates (plant) [rad/s].
-    pub qd: Actuated,
-    /// Estimated joint rates [rad/s].
-    pub qd_est: Actuated,
-    /// Commanded current per motor [A].
-    pub current_a: Actuated,
-    /// Balance corrections of theta_16, theta_17 [rad].
-    pub compensation_rad: [f64; 2],
-    /// Planned GCoM (x, y) [m].
-    pub gcom_ref: [f64; 2],
-    /// True GCoM of the plant (x, y) [m].
-    pub gcom: [f64; 2],
-    /// The balance point the controller used (x, y) [m].
-    pub zmp_est: [f64; 2],
-    /// Its source.
-    pub zmp_source: ZmpSource,
-    /// Estimated phase.
-    pub phase: SupportPhase,
-    /// Planned phase.
-    pub phase_plan: SupportPhase,
-    /// Right model weight w.
-    pub weight: f64,
-    /// Vertical foot forces of the plant (right, left) [N].
-    pub foot_force_n: [f64; 2],
-    /// Signed distance of the true GCoM to the true support polygon [m].
-    pub margin_m: f64,
-    /// Pelvis position in the world [m].
-    pub pelvis_m: [f64; 3],
-}
 
 /// Why a run stopped early.
 #[derive(Clone, Debug, PartialEq)]
@@ -321,7 +233,7 @@ impl ClosedLoop {
         &mut self,
         time_s: f64,
         frames: &[crate::io::can::CanFrame],
-    ) -> Option<crate::io::bus::HostReadings> {
+    ) -> Option<crate::host::HostReadings> {
         let reading = self.sensors.read(&self.plant, &self.state, &self.out);
         let period = 1.0 / self.settings.control_rate_hz;
         let q = self.state.q;

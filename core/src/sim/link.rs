@@ -3,13 +3,14 @@
 //! carried by the simulated CAN frames and serial telegrams (Chapters 3-4) and decoded by the
 //! host as the robot's on-board computer does.
 
-use crate::io::bus::serial::SerialDevices;
-use crate::io::bus::{BusSettings, Host, HostReadings, RobotBus};
+use crate::host::{Host, HostReadings};
 use crate::io::can::CanFrame;
 use crate::io::xsens::Orientation;
 use crate::kinematics::JointVector;
 use crate::model::{NUM_JOINTS, RobotModel};
 use crate::readings::SensorReadings;
+use crate::rig::serial::SerialDevices;
+use crate::rig::{BusSettings, RobotBus};
 use alloc::borrow::Cow;
 use alloc::boxed::Box;
 use alloc::string::String;
@@ -241,7 +242,7 @@ impl FrameIo {
 /// The readings as the devices' frames carry them: strains in amplifier counts (encoders and
 /// speeds are integers already).
 fn in_device_units(r: &SensorReadings) -> SensorReadings {
-    use crate::io::bus::serial::{UM_M_PER_COUNT, strain_count};
+    use crate::rig::serial::{UM_M_PER_COUNT, strain_count};
     let mut seen = r.clone();
     for v in seen.fts_strain.iter_mut().flatten() {
         *v = f64::from(strain_count(*v)) * UM_M_PER_COUNT;
@@ -252,7 +253,7 @@ fn in_device_units(r: &SensorReadings) -> SensorReadings {
 /// `current` rounded to mA, as the EPOS takes it.
 fn milliamperes(mut current: JointVector) -> JointVector {
     for i in &mut current {
-        *i = f64::from(crate::io::bus::milliamperes(*i)) / 1000.0;
+        *i = f64::from(crate::rig::milliamperes(*i)) / 1000.0;
     }
     current
 }

@@ -10,9 +10,11 @@ pub mod closed_loop;
 pub mod link;
 pub mod report;
 pub mod scenarios;
+pub mod settings;
+pub mod telemetry;
 
 pub use crate::control::{ControlParams, ControllerKind, LastSample};
-pub use closed_loop::{ClosedLoop, LoopError, LoopSettings, Telemetry, closed_loops_built};
+pub use closed_loop::{ClosedLoop, LoopError, closed_loops_built};
 pub use link::{FrameIo, Link};
 pub use report::{
     BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, state_hash, telemetry_csv,
@@ -20,3 +22,5 @@ pub use report::{
 pub use scenarios::{
     MassPlacement, Perturbation, SCENARIOS, ScenarioSpec, perturbed_model, scenario,
 };
+pub use settings::LoopSettings;
+pub use telemetry::Telemetry;

@@ -2,11 +2,12 @@
 //! telemetry CSV and the plant state hash, each computed from the run's record rather than the
 //! loop.
 
-use super::closed_loop::{LoopSettings, Telemetry};
+use super::settings::LoopSettings;
+use super::telemetry::Telemetry;
 use crate::dynamics::control_model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel};
-use crate::io::bus::BusStats;
 use crate::model::{NUM_JOINTS, RobotModel};
 use crate::plant::PlantState;
+use crate::rig::BusStats;
 use crate::trajectory::SupportPhase;
 use alloc::format;
 use alloc::string::{String, ToString};

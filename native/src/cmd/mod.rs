@@ -217,8 +217,8 @@ const FRAME_OPTS: [OptSpec; 6] = [
 ];
 
 /// The bus settings of the [`FRAME_OPTS`].
-fn bus_settings(a: &args::Args) -> Result<aaubot_core::io::bus::BusSettings, CliError> {
-    let mut b = aaubot_core::io::bus::BusSettings {
+fn bus_settings(a: &args::Args) -> Result<aaubot_core::rig::BusSettings, CliError> {
+    let mut b = aaubot_core::rig::BusSettings {
         txpdos: integer(a, "txpdos", 1, 1, 3)? as u8,
         ..Default::default()
     };

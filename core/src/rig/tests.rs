@@ -1,4 +1,6 @@
 use super::*;
+use crate::host::Host;
+use crate::io::canopen::Cia402State;
 use crate::model::RobotModel;
 use alloc::vec;
 
