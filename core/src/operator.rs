@@ -263,8 +263,7 @@ impl Operator {
         settings.bus = Some(bus);
         let mut run = ClosedLoop::new(model, spec, &settings).map_err(|e| e.to_string())?;
         if let Some(io) = run.frame_io_mut() {
-            io.serial.fts_streaming = false;
-            io.serial.imu_measuring = false;
+            io.serial = crate::rig::serial::SerialDevices::idle();
         }
         Ok(Self {
             run,
@@ -391,7 +390,7 @@ impl Operator {
             StartFtsStreaming | StopFtsStreaming => {
                 let on = c == StartFtsStreaming;
                 let io = self.run.frame_io_mut().expect("the session has buses");
-                if io.serial.fts_streaming == on {
+                if io.serial.fts_streaming() == on {
                     let name = if on {
                         "start-fts-streaming"
                     } else {
@@ -406,7 +405,11 @@ impl Operator {
                         },
                     ));
                 }
-                io.serial.fts_streaming = on;
+                if on {
+                    io.serial.start_fts_streaming();
+                } else {
+                    io.serial.stop_fts_streaming();
+                }
                 Ok(Reply::Done)
             }
             FtsStatus => {
@@ -415,7 +418,7 @@ impl Operator {
                     .filter_map(|k| io.serial.fts_stats(k))
                     .collect();
                 Ok(Reply::FtsStatus {
-                    streaming: io.serial.fts_streaming,
+                    streaming: io.serial.fts_streaming(),
                     packets: stats.iter().map(|s| s.packets).collect(),
                     errors: stats.iter().map(|s| s.errors).collect(),
                 })
@@ -431,14 +434,14 @@ impl Operator {
             ImuSetup | ImuStop => {
                 let on = c == ImuSetup;
                 let io = self.run.frame_io_mut().expect("the session has buses");
-                io.serial.imu_measuring = on;
+                io.serial.set_imu_measuring(on);
                 Ok(Reply::Done)
             }
             ImuCounters => {
                 let io = self.run.frame_io().expect("the session has buses");
                 let s = io.serial.imu_stats();
                 Ok(Reply::ImuCounters {
-                    measuring: io.serial.imu_measuring,
+                    measuring: io.serial.imu_measuring(),
                     frames: s.frames,
                     errors: s.errors,
                 })
@@ -658,7 +661,7 @@ impl Operator {
                     ));
                 }
                 let io = self.run.frame_io().expect("the session has buses");
-                if !io.serial.fts_streaming {
+                if !io.serial.fts_streaming() {
                     return Err(self.refuse("go", "the FTS streaming (start-fts-streaming): the phase estimator needs the foot forces"));
                 }
                 if self.zero_positioning && !self.at_zero {

@@ -7,8 +7,15 @@
 //! that rate), so the SOSM packets of one period repeat the period's strain; the sync byte
 //! counts on. The host decodes the byte streams with the codecs of `io::lorenz` and
 //! `io::xsens` and uses the newest packet of each line.
+//!
+//! The host commands the devices with their own telegrams, sent on the lines: a Lorenz
+//! GotoSpecialMode (SOSM mode #3, 1250 Hz, both channels) starts an amplifier's stream and it
+//! answers ACK; a lone 0x02 stops it (PROTOCOLS.md 4.5; the thesis reports that stopping at
+//! full rate is unreliable, Section 4.3.1: here it always works). The MTi takes GoToMeasurement
+//! and GoToConfig and acknowledges each. A device acts on a telegram when it arrives; its answer
+//! goes out with the line's next cycle.
 
-use crate::io::lorenz::{LorenzDecoder, LorenzEvent, SosmPacket};
+use crate::io::lorenz::{self, LorenzDecoder, LorenzEvent, SosmPacket, Telegram};
 use crate::io::xsens::{
     self, MtData, MtDecoder, MtEvent, MtFrame, Orientation, output_mode, output_settings,
 };
@@ -17,6 +24,9 @@ use alloc::vec::Vec;
 
 /// RS485 lines to the Lorenz amplifiers.
 pub const FTS_LINES: usize = 6;
+
+/// The Lorenz address of each line's amplifier (one amplifier a line; not in the thesis).
+pub const AMPLIFIER_ADDRESS: u8 = 1;
 
 /// SOSM sample rate [Hz] (Section 4.3.1: the most two channels allow at 115 200 baud).
 pub const SOSM_RATE_HZ: f64 = 1250.0;
@@ -65,10 +75,16 @@ pub struct SerialDevices {
     imu_latest: Option<MtData>,
     /// Bytes sent per line in the last cycle (0-5 FTS, 6 the IMU).
     pub cycle_bytes: [usize; FTS_LINES + 1],
-    /// The amplifiers stream (the operator starts and stops them).
-    pub fts_streaming: bool,
+    /// Each amplifier streams (a GotoSpecialMode started it, a lone 0x02 stops it).
+    streaming: [bool; FTS_LINES],
     /// The MTi is in measurement mode.
-    pub imu_measuring: bool,
+    measuring: bool,
+    /// Each amplifier's parser of the host's telegrams.
+    amplifier_rx: [LorenzDecoder; FTS_LINES],
+    /// The MTi's parser of the host's messages.
+    mti_rx: MtDecoder,
+    /// Answers owed to the host, sent with the next cycle (0-5 FTS, 6 the IMU).
+    answers: [Vec<u8>; FTS_LINES + 1],
     capture: Option<[Vec<u8>; FTS_LINES + 1]>,
 }
 
@@ -101,9 +117,133 @@ impl SerialDevices {
             imu_counter: 0,
             imu_latest: None,
             cycle_bytes: [0; FTS_LINES + 1],
-            fts_streaming: true,
-            imu_measuring: true,
+            streaming: [true; FTS_LINES],
+            measuring: true,
+            amplifier_rx: core::array::from_fn(|_| LorenzDecoder::new()),
+            mti_rx: MtDecoder::new(),
+            answers: core::array::from_fn(|_| Vec::new()),
             capture: None,
+        }
+    }
+
+    /// The devices as they power up: the amplifiers in Lorenz (telegram) mode, the MTi in its
+    /// config state, the host's decoders waiting for telegrams.
+    pub fn idle() -> Self {
+        Self {
+            decoders: core::array::from_fn(|_| LorenzDecoder::new()),
+            streaming: [false; FTS_LINES],
+            measuring: false,
+            ..Self::new()
+        }
+    }
+
+    /// Every amplifier streams.
+    pub fn fts_streaming(&self) -> bool {
+        self.streaming.iter().all(|s| *s)
+    }
+
+    /// The MTi is in measurement mode.
+    pub fn imu_measuring(&self) -> bool {
+        self.measuring
+    }
+
+    /// The operator's "start FTS streaming": a GotoSpecialMode for SOSM mode #3 at 1250 Hz,
+    /// both channels, on every line.
+    pub fn start_fts_streaming(&mut self) {
+        let request = Telegram::start_streaming(AMPLIFIER_ADDRESS, SOSM_RATE_HZ as u32)
+            .expect("1250 Hz is an SOSM rate (5000 / 1250 = 4)");
+        let mut wire = [0; lorenz::MAX_WIRE_LEN];
+        let n = request.encode(&mut wire);
+        for k in 0..FTS_LINES {
+            self.host_sends_fts(k, &wire[..n]);
+        }
+    }
+
+    /// The operator's "stop FTS streaming": a lone 0x02 on every line.
+    pub fn stop_fts_streaming(&mut self) {
+        for k in 0..FTS_LINES {
+            self.host_sends_fts(k, &[lorenz::STX]);
+        }
+    }
+
+    /// The host sends `bytes` on FTS line `k`. The host's decoder notes its own request (it
+    /// then takes the amplifier's ACK as the start of the stream) and starts afresh when it
+    /// stops the stream; the amplifier acts on the telegram at once.
+    pub fn host_sends_fts(&mut self, k: usize, bytes: &[u8]) {
+        if k >= FTS_LINES {
+            return;
+        }
+        if self.streaming[k] {
+            // A streaming amplifier listens for the start byte alone (A-L5).
+            if bytes.contains(&lorenz::STX) {
+                self.streaming[k] = false;
+                self.decoders[k] = LorenzDecoder::new();
+            }
+            return;
+        }
+        self.decoders[k].feed(bytes, |_| {});
+        let mut start = false;
+        self.amplifier_rx[k].feed(bytes, |e| {
+            if let LorenzEvent::Telegram(t) = e
+                && t.cmd == lorenz::cmd::GOTO_SPECIAL_MODE
+                && t.data().first() == Some(&0x03)
+            {
+                start = true;
+            }
+        });
+        if start {
+            // The amplifier's own parser must not take the ACK it sends for its stream.
+            self.amplifier_rx[k] = LorenzDecoder::new();
+            if let Some(ack) = Telegram::new(
+                lorenz::cmd::ACK,
+                lorenz::HOST_ADDRESS,
+                AMPLIFIER_ADDRESS,
+                &[],
+            ) {
+                let mut wire = [0; lorenz::MAX_WIRE_LEN];
+                let n = ack.encode(&mut wire);
+                self.answers[k].extend_from_slice(&wire[..n]);
+            }
+            self.streaming[k] = true;
+        }
+    }
+
+    /// The operator's "IMU setup" (GoToMeasurement) or "IMU stop" (GoToConfig).
+    pub fn set_imu_measuring(&mut self, on: bool) {
+        let mid = if on {
+            xsens::mid::GOTO_MEASUREMENT
+        } else {
+            xsens::mid::GOTO_CONFIG
+        };
+        if let Some(frame) = MtFrame::new(mid, &[]) {
+            let mut wire = [0; xsens::MAX_FRAME];
+            let n = frame.encode(&mut wire);
+            self.host_sends_imu(&wire[..n]);
+        }
+    }
+
+    /// The host sends `bytes` to the MTi, which acts on GoToMeasurement and GoToConfig and
+    /// acknowledges them (MID + 1).
+    pub fn host_sends_imu(&mut self, bytes: &[u8]) {
+        let mut acks = Vec::new();
+        let mut measuring = self.measuring;
+        self.mti_rx.feed(bytes, |e| {
+            if let MtEvent::Frame(v) = e {
+                match v.mid {
+                    xsens::mid::GOTO_MEASUREMENT => measuring = true,
+                    xsens::mid::GOTO_CONFIG => measuring = false,
+                    _ => return,
+                }
+                acks.push(v.mid + 1);
+            }
+        });
+        self.measuring = measuring;
+        for mid in acks {
+            if let Some(frame) = MtFrame::new(mid, &[]) {
+                let mut wire = [0; xsens::MAX_FRAME];
+                let n = frame.encode(&mut wire);
+                self.answers[FTS_LINES].extend_from_slice(&wire[..n]);
+            }
         }
     }
 
@@ -134,11 +274,12 @@ impl SerialDevices {
         self.owed += period_s * SOSM_RATE_HZ;
         let packets = libm::floor(self.owed + 1e-9) as usize;
         self.owed -= packets as f64;
-        let packets = if self.fts_streaming { packets } else { 0 };
         for k in 0..FTS_LINES {
             let (foot, ch) = line_channels(k);
             let count = |c: usize| strain_count(r.fts_strain[foot][c]);
-            let mut bytes = Vec::with_capacity(10 * packets);
+            let packets = if self.streaming[k] { packets } else { 0 };
+            let mut bytes = core::mem::take(&mut self.answers[k]);
+            bytes.reserve(10 * packets);
             for _ in 0..packets {
                 let p = SosmPacket {
                     sync: self.sync[k],
@@ -153,10 +294,10 @@ impl SerialDevices {
             self.receive_fts(k, &bytes);
         }
         self.imu_owed += period_s * IMU_RATE_HZ;
-        let mut imu = Vec::new();
+        let mut imu = core::mem::take(&mut self.answers[FTS_LINES]);
         while self.imu_owed >= 1.0 - 1e-9 {
             self.imu_owed -= 1.0;
-            if self.imu_measuring {
+            if self.measuring {
                 imu.extend(self.imu_frame(r));
             }
         }
@@ -301,6 +442,45 @@ mod tests {
         // included), an MTData frame 93 %.
         let load = s.line_load(0.004);
         assert!(load[..FTS_LINES].iter().all(|l| *l < 0.7), "{load:?}");
+    }
+
+    #[test]
+    fn the_devices_start_and_stop_on_their_telegrams() {
+        let mut s = SerialDevices::idle();
+        let mut r = SensorReadings::default();
+        r.fts_strain[0][0] = 100.0;
+        assert!(s.cycle(0.004, &r).is_none(), "idle lines deliver nothing");
+        assert_eq!(s.cycle_bytes, [0; FTS_LINES + 1]);
+        s.start_fts_streaming();
+        s.set_imu_measuring(true);
+        assert!(s.fts_streaming() && s.imu_measuring());
+        let got = (0..3)
+            .fold(None, |_, _| s.cycle(0.004, &r))
+            .expect("streams decoded");
+        assert_eq!(got.fts_strain[0][0], 100.0);
+        assert!(got.imu.is_some(), "MTData after GoToMeasurement");
+        for k in 0..FTS_LINES {
+            let st = s.fts_stats(k).unwrap();
+            // The host's own request and the amplifier's ACK, then the packets.
+            assert_eq!(st.telegrams, 2, "line {k}");
+            assert_eq!((st.packets, st.errors), (15, 0), "line {k}");
+        }
+        s.stop_fts_streaming();
+        s.set_imu_measuring(false);
+        assert!(!s.fts_streaming() && !s.imu_measuring());
+        s.cycle(0.004, &r);
+        assert!(
+            s.cycle_bytes[..FTS_LINES].iter().all(|b| *b == 0),
+            "{:?}",
+            s.cycle_bytes
+        );
+        assert!(s.cycle_bytes[FTS_LINES] > 0, "the GoToConfig acknowledge");
+        s.cycle(0.004, &r);
+        assert_eq!(s.cycle_bytes, [0; FTS_LINES + 1]);
+        // And again: a stream restarts on a new request.
+        s.start_fts_streaming();
+        s.cycle(0.004, &r);
+        assert!(s.fts_streaming() && s.cycle_bytes[0] >= 25);
     }
 
     #[test]
