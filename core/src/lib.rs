@@ -7,15 +7,30 @@
 //! The crate is `#![no_std]` with `alloc`; every transcendental function goes through `libm` so
 //! native, wasm and bare-metal builds give bit-identical numbers. Units are SI (m, kg, s, rad, N).
 //!
-//! Layout, one module per block of the thesis (Figure 5.1):
-//! - [`model`]: parameters (Tables 3.1, 3.2, 5.1, 5.4-5.6, 7.2, A.5/A.6, App. C) and the validated,
-//!   immutable [`model::RobotModel`] built from them.
-//! - [`kinematics`]: forward kinematics over the SSP-R, SSP-L and pelvis-rooted trees (Eq. 5.2-5.7),
-//!   CoM (2.1), GCoM (2.2), ZMP (2.8-2.9), CoP (2.3, 3.4-3.5).
-//! - [`support`]: support area as a convex hull, signed distances, stability margin and the double
-//!   support weight factor (6.15 / D.9).
-//! - [`ik`]: Pieper's closed-form inverse kinematics (Eq. 5.40-5.58).
-//! - [`trajectory`]: the static gait of Chapter 7: keyframes, splines, validity, search.
+//! Layout, one module per block of the thesis, in its order (a map with the closed loop's data
+//! walk is `docs/architecture.md`; equation -> file is `docs/equations.md`):
+//! - Chapter 2, walking: [`support`] (support area as a convex hull, stability margin, the
+//!   double-support weight 6.15 / D.9); [`kinematics`]' CoM (2.1), GCoM (2.2), ZMP (2.8-2.9),
+//!   CoP (2.3, 3.4-3.5).
+//! - Chapter 3, the robot: [`model`] (Tables 3.1, 3.2, 5.1, 5.4-5.6, 7.2, A.5/A.6, App. C; the
+//!   validated, immutable [`model::RobotModel`] and its link tree); [`readings`] (one reading of
+//!   every sensor, Section 3.2); [`fts`] (force-torque sensor calibration, 3.2.2 and Appendix A).
+//! - Chapter 4, the electronics: [`io`] (codecs of the CAN, Lorenz and Xsens frames); [`rig`]
+//!   (the simulated buses, EPOS drives and serial lines, Appendix B); [`host`] (the on-board
+//!   computer's CAN side); [`operator`] (the operator program of Section 4.4).
+//! - Chapter 5, the model: [`math`] (rotations 5.2-5.4, 6x6 algebra); [`kinematics`] (forward
+//!   kinematics over the SSP-R, SSP-L and pelvis-rooted trees, 5.2-5.7); [`dynamics`] (rigid-body
+//!   dynamics, gears, friction and the control model, 5.3); [`plant`] (the simulated robot with
+//!   ground contact and its sensors); [`ik`] (Pieper's closed-form IK, 5.40-5.58).
+//! - Chapter 6, control: [`control`] (computed torque + LQR, balance, phase and ZMP estimation,
+//!   saturation, Appendix E; the controller block as [`control::Controller`]).
+//! - Chapter 7, the static gait: [`trajectory`] (keyframes, splines, validity, searches A-C).
+//! - Chapter 8, estimation: [`estimator`] (the unscented Kalman filter and its robot models).
+//! - Chapter 9, system tests: [`sim`] (the closed loop, its link, telemetry, report and the
+//!   scenarios as data).
+//! - Appendix C: [`identify`] (friction estimation).
+//! - The workbench: [`scene`] (what the renderer draws), [`config`] (one configuration for every
+//!   front, and the scene sources), [`limits`] (the bounds on every input).
 //!
 //! ```
 //! use aaubot_core::kinematics::{center_of_mass, forward_kinematics, KinematicsData, Root};
@@ -38,28 +53,57 @@ extern crate alloc;
 #[cfg(feature = "std")]
 extern crate std;
 
-pub mod config;
-pub mod control;
-pub mod dynamics;
-pub mod estimator;
+// Chapter 2
+pub mod support;
+
+// Chapter 3
+pub mod model;
+
+pub mod readings;
+
 pub mod fts;
+
+// Chapter 4
+pub mod io;
+
+pub mod rig;
+
 pub mod host;
-pub mod identify;
+
+pub mod operator;
+
+// Chapter 5
+pub mod math;
+
+pub mod kinematics;
+
+pub mod dynamics;
+
+pub mod plant;
+
 pub mod ik;
 
-pub mod io;
-pub mod kinematics;
-pub mod limits;
-pub mod math;
-pub mod model;
-pub mod operator;
-pub mod plant;
-pub mod readings;
-pub mod rig;
-pub mod scene;
-pub mod sim;
-pub mod support;
+// Chapter 6
+pub mod control;
+
+// Chapter 7
 pub mod trajectory;
+
+// Chapter 8
+pub mod estimator;
+
+// Chapter 9
+pub mod sim;
+
+// Appendix C
+pub mod identify;
+
+// The workbench
+pub mod scene;
+
+pub mod config;
+
+pub mod limits;
 
 pub use glam::{DMat3, DVec3};
 

@@ -54,6 +54,26 @@ pub struct ControlStep {
 
 /// A controller of the closed loop: one call per control period, from t = 0, with the readings
 /// of that instant; it returns the currents to command until the next call.
+///
+/// ```
+/// use aaubot_core::control::{ControlParams, Controller, ControllerKind, ThesisController};
+/// use aaubot_core::model::RobotModel;
+/// use aaubot_core::readings::SensorReadings;
+/// use aaubot_core::trajectory::{GaitParams, GaitPlan};
+///
+/// let model = RobotModel::thesis();
+/// let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+/// let params = ControlParams::default();
+/// params.validate().unwrap();
+/// let mut c = ThesisController::new(
+///     &model, &params, ControllerKind::ComputedTorque, plan, 250.0, [[0.0; 6]; 2],
+/// )
+/// .unwrap();
+/// // Readings of a robot hanging at the zero pose: the controller asks for currents.
+/// let step = c.step(&SensorReadings::default());
+/// assert!(step.current_a.iter().all(|i| i.is_finite()));
+/// assert_eq!(c.rate_hz(), 250.0);
+/// ```
 pub trait Controller: core::fmt::Debug + Send {
     /// A short name for reports.
     fn name(&self) -> &'static str;

@@ -185,6 +185,30 @@ impl Weights {
 }
 
 /// An unscented Kalman filter of `n` states and `m` observations.
+///
+/// ```
+/// use aaubot_core::estimator::{ObservationModel, ProcessModel, Ukf, UkfParams};
+/// use nalgebra::{DMatrix, DVector};
+///
+/// /// A constant that the filter estimates from noisy readings of itself.
+/// struct Constant;
+/// impl ProcessModel for Constant {
+///     fn propagate(&self, _x: &mut [f64], _u: &[f64]) {}
+/// }
+/// impl ObservationModel for Constant {
+///     fn dimension(&self) -> usize { 1 }
+///     fn observe(&self, x: &[f64], _u: &[f64], z: &mut [f64]) { z[0] = x[0]; }
+/// }
+/// let one = |v: f64| DMatrix::from_element(1, 1, v);
+/// let mut ukf =
+///     Ukf::new(DVector::from_element(1, 0.0), one(1.0), one(1e-9), one(0.01), UkfParams::default())
+///         .unwrap();
+/// for z in [1.1, 0.9, 1.05, 0.95, 1.0] {
+///     ukf.step(&mut Constant, &Constant, &[], &[z]).unwrap();
+/// }
+/// assert!((ukf.state()[0] - 1.0).abs() < 0.05);
+/// assert!(ukf.covariance()[(0, 0)] < 0.01);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Ukf {
     /// State estimate x(k|k).

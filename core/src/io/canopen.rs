@@ -486,6 +486,17 @@ fn decode_sdo(d: &[u8], request: bool) -> Result<Sdo, CanError> {
 }
 
 /// Decodes a frame. Frames of ids AAU-BOT1 does not use give [`CanError::UnknownId`].
+///
+/// ```
+/// use aaubot_core::io::canopen::{decode, encode, CanMessage};
+///
+/// // An EMCY of node 3: over-current 0x2310, error register 0x02 (PROTOCOLS.md 2.6).
+/// let frame = aaubot_core::io::can::CanFrame::data_frame(0x083, &[0x10, 0x23, 0x02, 0, 0, 0, 0, 0])
+///     .unwrap();
+/// let msg = decode(&frame).unwrap();
+/// assert!(matches!(msg, CanMessage::Emcy { node: 3, code: 0x2310, .. }));
+/// assert_eq!(encode(&msg).unwrap(), frame);
+/// ```
 pub fn decode(frame: &CanFrame) -> Result<CanMessage, CanError> {
     let id = frame.cob_id();
     let node = (id & 0x7F) as u8;

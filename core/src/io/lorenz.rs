@@ -267,6 +267,21 @@ enum Mode {
 }
 
 /// Incremental decoder for one RS485 line.
+///
+/// ```
+/// use aaubot_core::io::lorenz::{LorenzDecoder, LorenzEvent, SosmPacket};
+///
+/// let mut wire = [0u8; 10];
+/// let mut bytes = Vec::new();
+/// for sync in 0..4u8 {
+///     let n = SosmPacket { sync, a: 513, b: Some(-2) }.encode(&mut wire); // 513 = 0x0201
+///     bytes.extend_from_slice(&wire[..n]);
+/// }
+/// let mut d = LorenzDecoder::streaming(2);
+/// let mut got = Vec::new();
+/// d.feed(&bytes, |e| if let LorenzEvent::Sosm(p) = e { got.push((p.a, p.b)) });
+/// assert!(!got.is_empty() && got.iter().all(|p| *p == (513, Some(-2)))); // 0x02 undoubled
+/// ```
 #[derive(Clone)]
 pub struct LorenzDecoder {
     mode: Mode,

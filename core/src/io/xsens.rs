@@ -204,6 +204,19 @@ pub struct MtStats {
 
 /// Incremental MT frame decoder: push bytes in any chunks, frames and errors come out.
 #[derive(Clone)]
+///
+/// ```
+/// use aaubot_core::io::xsens::{mid, MtDecoder, MtEvent, MtFrame, MAX_FRAME};
+///
+/// let frame = MtFrame::new(mid::GOTO_CONFIG, &[]).unwrap();
+/// let mut wire = [0u8; MAX_FRAME];
+/// let n = frame.encode(&mut wire);
+/// let mut noisy = vec![0x00, 0x13]; // line noise before the preamble
+/// noisy.extend_from_slice(&wire[..n]);
+/// let mut mids = Vec::new();
+/// MtDecoder::new().feed(&noisy, |e| if let MtEvent::Frame(f) = e { mids.push(f.mid) });
+/// assert_eq!(mids, [mid::GOTO_CONFIG]);
+/// ```
 pub struct MtDecoder {
     buf: [u8; MAX_FRAME],
     len: usize,

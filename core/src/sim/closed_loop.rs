@@ -49,6 +49,21 @@ pub fn closed_loops_built() -> usize {
 }
 
 /// The closed loop.
+///
+/// ```
+/// use aaubot_core::model::RobotModel;
+/// use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario, state_hash};
+///
+/// let model = RobotModel::thesis();
+/// let mut run = ClosedLoop::new(&model, scenario("ideal").unwrap(), &LoopSettings::default())
+///     .unwrap();
+/// run.run(1.0, &mut |_| {}); // one simulated second at 250 Hz (2 kHz physics)
+/// assert_eq!(run.telemetry.len(), 250);
+/// assert!(run.fell().is_none());
+/// let report = run.report(0.0);
+/// assert!(report.max_tracking_error_deg_all < 2.0);
+/// let _hash = state_hash(run.state()); // the same on every platform (libm everywhere)
+/// ```
 #[derive(Clone, Debug)]
 pub struct ClosedLoop {
     spec: ScenarioSpec,

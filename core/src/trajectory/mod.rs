@@ -416,6 +416,20 @@ impl Keyframes {
 
 /// The gait's world frame: origin on the ground at the right toe joint at t = 0, x forward.
 /// Foot poses are at the toe joints.
+///
+/// ```
+/// use aaubot_core::kinematics::KinematicsData;
+/// use aaubot_core::model::RobotModel;
+/// use aaubot_core::trajectory::{GaitParams, GaitPlan, SupportPhase};
+///
+/// let model = RobotModel::thesis();
+/// let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap(); // Table 7.3
+/// assert!((plan.cycle_s() - 30.0).abs() < 1e-9); // l_step / v_avg = 0.3 m / 0.01 m/s
+/// let mut kin = KinematicsData::default();
+/// let s = plan.sample(10.0, 0.0, &mut kin).unwrap(); // valid: V_l, V_a, V_sm hold
+/// assert_eq!(s.phase, SupportPhase::LeftSupport); // the right foot swings first
+/// assert!(s.margin_m > 0.02); // the GCoM 2 cm inside the left sole at least
+/// ```
 #[derive(Clone, Debug)]
 pub struct GaitPlan {
     model: RobotModel,
