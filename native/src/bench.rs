@@ -676,6 +676,8 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         black_box(can.run());
     });
     out.push(("can_decode_mframes_s", can.frames.len() as f64 / us));
+    let _ = writeln!(progress, "bench: slider_release_ms ...");
+    out.push(("slider_release_ms", slider_release_ms(budget)));
     let _ = writeln!(progress, "bench: headless_fps_720p ...");
     match headless_frames(budget) {
         Ok((fps, cpu_ms)) => {
@@ -687,6 +689,30 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         }
     }
     out
+}
+
+/// From a slider's release to the first scene of the new run, in the app (native): the balance
+/// gain of the closed-loop ideal scenario set to alternating values, each change validated,
+/// built (LQR design, UKF set-up, the gait's reference) and its first scene computed. Median
+/// [ms]; the frame's drawing is `renderer_cpu_ms`.
+pub fn slider_release_ms(budget: Duration) -> f64 {
+    let mut app = aaubot_viewer::app::App::with_config(aaubot_core::config::Config::default());
+    let key = "control/balance/kp_rad_per_m/1";
+    let mut samples = Vec::new();
+    let start = Instant::now();
+    while start.elapsed() < budget || samples.len() < 5 {
+        let value = if samples.len() % 2 == 0 { "2.9" } else { "3.1" };
+        let t = Instant::now();
+        let changed = app.set_param(key, value);
+        let shown = app.scene().is_some();
+        samples.push(t.elapsed().as_secs_f64() * 1e3);
+        assert!(
+            changed.is_ok() && shown,
+            "the slider change is applied and shown"
+        );
+    }
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
 }
 
 /// Offscreen 1280x720 frames of the walking scene (render + readback): median frames per

@@ -1,6 +1,7 @@
 //! `docs/equations.md` stays true (issue 14): every row's file cites its equation and defines
 //! its items, and every equation the core cites (`Eq. X.Y` in a comment, test code aside) has a
-//! row for each file that cites it.
+//! row for each file that cites it. The table is generated from the code by this test:
+//! `AAUBOT_BLESS=1 cargo test -p aaubot-tests --test equations` rewrites it.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -50,6 +51,91 @@ fn cited(code: &str) -> BTreeSet<String> {
     out
 }
 
+/// The name of the item a line defines (`pub fn name`, `struct Name`, `impl Trait for Type`).
+fn item_name(line: &str) -> Option<String> {
+    let t = line.trim_start();
+    if t.starts_with("//") {
+        return None;
+    }
+    let mut words = t.split_whitespace().peekable();
+    while let Some(w) = words.peek() {
+        if *w == "pub" || w.starts_with("pub(") || *w == "const" && t.contains("const fn") {
+            words.next();
+        } else {
+            break;
+        }
+    }
+    let kind = words.next()?;
+    if !matches!(
+        kind,
+        "fn" | "struct" | "enum" | "const" | "type" | "impl" | "mod" | "trait" | "static"
+    ) {
+        return None;
+    }
+    let ident = |w: &str| -> String {
+        w.chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+            .collect()
+    };
+    let mut name = ident(words.next()?.trim_start_matches('<'));
+    if kind == "impl"
+        && let (Some("for"), Some(ty)) = (words.next(), words.next())
+    {
+        name = format!("{name} for {}", ident(ty));
+    }
+    (!name.is_empty()).then_some(name)
+}
+
+/// The rows the code implies: (equation, file, items), in chapter order.
+fn table_of_code(root: &Path) -> Vec<(String, String, Vec<String>)> {
+    let mut files = Vec::new();
+    core_files(&root.join("core/src"), &mut files);
+    files.sort();
+    let mut rows: Vec<(String, String, Vec<String>)> = Vec::new();
+    for path in files {
+        let rel = path
+            .strip_prefix(root)
+            .unwrap()
+            .to_string_lossy()
+            .replace('\\', "/");
+        let code = code_of(&path);
+        let lines: Vec<&str> = code.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            for eq in cited(line) {
+                let item = if line.trim_start().starts_with("//!") {
+                    Some("(module)".to_string())
+                } else {
+                    lines[i..lines.len().min(i + 40)]
+                        .iter()
+                        .find_map(|l| item_name(l))
+                };
+                let at = match rows.iter().position(|r| r.0 == eq && r.1 == rel) {
+                    Some(at) => at,
+                    None => {
+                        rows.push((eq.clone(), rel.clone(), Vec::new()));
+                        rows.len() - 1
+                    }
+                };
+                if let Some(item) = item
+                    && !rows[at].2.contains(&item)
+                    && rows[at].2.len() < 4
+                {
+                    rows[at].2.push(item);
+                }
+            }
+        }
+    }
+    let order = |eq: &str| {
+        let (chapter, n) = eq.split_once('.').unwrap();
+        let chapter = chapter
+            .parse::<u32>()
+            .unwrap_or_else(|_| 100 + chapter.as_bytes()[0] as u32);
+        (chapter, n.parse::<u32>().unwrap_or(0))
+    };
+    rows.sort_by(|a, b| order(&a.0).cmp(&order(&b.0)).then(a.1.cmp(&b.1)));
+    rows
+}
+
 fn core_files(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
@@ -63,9 +149,43 @@ fn core_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+const HEADER: &str = "# Thesis equations and where they are computed
+
+Every equation number the core cites (`Eq. X.Y` in a comment of `core/src`, test code aside),
+with the file and the items that compute or use it. Generated from the code; the test
+`tests/tests/equations.rs` keeps it true both ways: every row names a file that cites the
+equation, and every equation a file cites has its row (`AAUBOT_BLESS=1 cargo test -p
+aaubot-tests --test equations` writes it anew).
+
+| Eq. | file | items |
+|---|---|---|
+";
+
 #[test]
 fn the_equation_table_matches_the_code_both_ways() {
     let root = root();
+    if std::env::var_os("AAUBOT_BLESS").is_some() {
+        let mut text = HEADER.to_string();
+        for (eq, file, items) in table_of_code(&root) {
+            let items: Vec<String> = items
+                .iter()
+                .map(|i| {
+                    if i.starts_with('(') {
+                        i.clone()
+                    } else {
+                        format!("`{i}`")
+                    }
+                })
+                .collect();
+            let items = if items.is_empty() {
+                "(comment)".to_string()
+            } else {
+                items.join(", ")
+            };
+            text.push_str(&format!("| {eq} | `{file}` | {items} |\n"));
+        }
+        std::fs::write(root.join("docs/equations.md"), text).unwrap();
+    }
     let table = std::fs::read_to_string(root.join("docs/equations.md")).unwrap();
     let mut rows = BTreeSet::new();
     for line in table
@@ -80,7 +200,7 @@ fn the_equation_table_matches_the_code_both_ways() {
         let code = code_of(&root.join(file));
         assert!(
             cited(&code).contains(eq),
-            "docs/equations.md: {file} does not cite Eq. {eq}"
+            "docs/equations.md: {file} does not cite Eq. {eq} (AAUBOT_BLESS=1 rewrites the table)"
         );
         for item in items.split(", ").map(|i| i.trim_matches('`')) {
             if item.starts_with('(') {
@@ -111,7 +231,7 @@ fn the_equation_table_matches_the_code_both_ways() {
     }
     assert!(
         missing.is_empty(),
-        "cited in the core but not in docs/equations.md: {missing:?}"
+        "cited in the core but not in docs/equations.md: {missing:?} (AAUBOT_BLESS=1 rewrites it)"
     );
     assert!(rows.len() > 80, "{} rows", rows.len());
 }

@@ -1,10 +1,13 @@
 //! aaubot-viewer: the wgpu scene renderer of AAU-BOT1. It draws a [`aaubot_core::scene::Scene`]
 //! into any texture view: a window surface, an egui paint callback or an offscreen texture
 //! ([`offscreen::Offscreen`], used by `aaubot render` and the frame tests, with no window and no
-//! display). No platform code lives here.
+//! display), and the egui app with its 3-D view ([`app::App`]; as an eframe app for the desktop
+//! window and the page with the `eframe` feature). No platform code lives here.
 
 pub mod app;
 pub mod camera;
+#[cfg(feature = "eframe")]
+pub mod eframe_app;
 pub mod offscreen;
 pub mod renderer;
 pub mod tuning;

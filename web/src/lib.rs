@@ -1,16 +1,16 @@
 //! aaubot-web: the shared egui app ([`aaubot_viewer::app::App`]) in the browser. eframe's web
 //! runner drives it on the page's canvas; wgpu uses WebGPU where the browser has it and WebGL2
-//! otherwise (eframe tries them in that order), and the page logs which. The 3-D view is the
-//! same [`aaubot_viewer::Viewport3d`] as on the desktop: the scene is rendered into a texture
-//! that egui shows, through the device and egui renderer eframe hands out.
+//! otherwise (eframe tries them in that order), and the page logs which. The app it starts is
+//! the desktop window's ([`aaubot_viewer::eframe_app::EframeApp`]), so the 3-D view is painted
+//! in one place for both; this crate adds the page's JS API and its frame statistics.
 //!
 //! Built by `cargo xtask web` (wasm32-unknown-unknown, wasm-bindgen `--target web`). On other
 //! targets the crate is empty.
 
 #[cfg(target_arch = "wasm32")]
 mod browser {
-    use aaubot_viewer::Viewport3d;
     use aaubot_viewer::app::App;
+    use aaubot_viewer::eframe_app::{EframeApp, FrameHook};
     use wasm_bindgen::prelude::*;
 
     use std::cell::RefCell;
@@ -209,59 +209,18 @@ mod browser {
         }
     }
 
-    /// The eframe app: the shared app plus its 3-D view.
-    struct WebApp {
-        app: Rc<RefCell<App>>,
-        viewport: Option<Viewport3d>,
-        last_s: Option<f64>,
-        logged_backend: bool,
-    }
-
-    impl WebApp {
-        /// Renders the 3-D view for the app's current scene and camera (before egui paints).
-        fn paint_view(&mut self, frame: &eframe::Frame) {
-            let Some(rs) = frame.wgpu_render_state() else {
-                self.app.borrow_mut().set_view_texture(None);
-                return;
-            };
-            if !self.logged_backend {
+    /// Once per frame, before the shared eframe app draws: the page's frame statistics for
+    /// its JS API, and the backend in the log once.
+    fn frame_hook() -> FrameHook {
+        let mut logged_backend = false;
+        Box::new(move |frame: &eframe::Frame, now: f64| {
+            if !logged_backend && let Some(rs) = frame.wgpu_render_state() {
                 let info = rs.adapter.get_info();
                 let text = format!("{:?} ({})", info.backend, info.name);
                 log(&format!("aaubot: wgpu backend {text}"));
                 BACKEND.with(|b| *b.borrow_mut() = text);
-                self.logged_backend = true;
+                logged_backend = true;
             }
-            let mut app = self.app.borrow_mut();
-            // Software rasterisers (SwiftShader, llvmpipe) spend most of a frame on 4x MSAA.
-            let software = {
-                let info = rs.adapter.get_info();
-                let name = info.name.to_lowercase();
-                info.device_type == wgpu::DeviceType::Cpu
-                    || ["swiftshader", "llvmpipe", "lavapipe", "software"]
-                        .iter()
-                        .any(|s| name.contains(s))
-            };
-            let viewport = self.viewport.get_or_insert_with(|| {
-                Viewport3d::with_samples(&rs.device, if software { 1 } else { 4 })
-            });
-            // ... and on the 3-D view's pixels: half the resolution there, a quarter the cost.
-            let scale = if software { 0.5 } else { 1.0 };
-            let size = app
-                .view_request()
-                .map(|s| ((s as f32 * scale) as u32).max(1));
-            if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
-                let mut renderer = rs.renderer.write();
-                let id = viewport.paint(&rs.device, &rs.queue, &mut renderer, scene, &camera, size);
-                app.set_view_texture(Some(id));
-            }
-        }
-    }
-
-    impl eframe::App for WebApp {
-        fn ui(&mut self, ui: &mut eframe::egui::Ui, frame: &mut eframe::Frame) {
-            let now = ui.input(|i| i.time);
-            let dt = self.last_s.map_or(0.0, |t| (now - t).clamp(0.0, 0.1));
-            self.last_s = Some(now);
             FRAMES.with(|f| {
                 let mut f = f.borrow_mut();
                 if f.0 == 0 {
@@ -276,9 +235,7 @@ mod browser {
                     f.1.pop_front();
                 }
             });
-            self.paint_view(frame);
-            self.app.borrow_mut().show(ui, dt);
-        }
+        })
     }
 
     #[wasm_bindgen]
@@ -336,12 +293,7 @@ mod browser {
                         apply_url_hash(&mut app);
                         let app = Rc::new(RefCell::new(app));
                         APP.with(|a| *a.borrow_mut() = Some(app.clone()));
-                        Ok(Box::new(WebApp {
-                            app,
-                            viewport: None,
-                            last_s: None,
-                            logged_backend: false,
-                        }))
+                        Ok(Box::new(EframeApp::new(app).with_hook(frame_hook())))
                     }),
                 )
                 .await;

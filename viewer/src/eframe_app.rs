@@ -1,0 +1,148 @@
+//! The one eframe app the desktop window (`aaubot view`, [`run_native`]) and the web page
+//! (`eframe::WebRunner`) both start: the shared [`App`] plus its 3-D view, which is rendered here
+//! by [`Viewport3d`] into a texture egui shows, before egui paints. So the view is painted in one
+//! place for both hosts; `aaubot render` paints it offscreen with the same viewport.
+
+use crate::app::App;
+use crate::viewport::Viewport3d;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+/// Called once per frame before drawing, with the input time [s] (the page counts its frames
+/// and notes the backend for its JS API).
+pub type FrameHook = Box<dyn FnMut(&eframe::Frame, f64)>;
+
+/// The shared app as an eframe app.
+pub struct EframeApp {
+    app: Rc<RefCell<App>>,
+    viewport: Option<Viewport3d>,
+    last_s: Option<f64>,
+    hook: Option<FrameHook>,
+    frames: Rc<RefCell<u64>>,
+    close_after: Option<u64>,
+}
+
+impl EframeApp {
+    /// The eframe app around `app` (shared with the host, which may call into it between
+    /// frames).
+    pub fn new(app: Rc<RefCell<App>>) -> Self {
+        Self {
+            app,
+            viewport: None,
+            last_s: None,
+            hook: None,
+            frames: Rc::new(RefCell::new(0)),
+            close_after: None,
+        }
+    }
+
+    /// With `hook` called at the start of every frame.
+    pub fn with_hook(mut self, hook: FrameHook) -> Self {
+        self.hook = Some(hook);
+        self
+    }
+
+    /// Closes the window after `frames` frames (smoke tests), counting into `counter`.
+    pub fn closing_after(mut self, frames: Option<u64>, counter: Rc<RefCell<u64>>) -> Self {
+        self.close_after = frames;
+        self.frames = counter;
+        self
+    }
+
+    /// Renders the 3-D view for the app's current scene and camera (before egui paints).
+    /// Software rasterisers (SwiftShader, llvmpipe, lavapipe) spend most of a frame on 4x MSAA
+    /// and on the view's pixels: there one sample at half the resolution, a quarter the cost; a
+    /// GPU keeps full quality.
+    fn paint_view(&mut self, frame: &eframe::Frame) {
+        let Some(rs) = frame.wgpu_render_state() else {
+            self.app.borrow_mut().set_view_texture(None);
+            return;
+        };
+        let software = is_software(&rs.adapter.get_info());
+        let viewport = self.viewport.get_or_insert_with(|| {
+            Viewport3d::with_samples(&rs.device, if software { 1 } else { 4 })
+        });
+        let scale = if software { 0.5 } else { 1.0 };
+        let mut app = self.app.borrow_mut();
+        let size = app
+            .view_request()
+            .map(|s| ((s as f32 * scale) as u32).max(1));
+        if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
+            let mut renderer = rs.renderer.write();
+            let id = viewport.paint(&rs.device, &rs.queue, &mut renderer, scene, &camera, size);
+            app.set_view_texture(Some(id));
+        }
+    }
+}
+
+/// Whether the adapter is a software rasteriser.
+pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
+    let name = info.name.to_lowercase();
+    info.device_type == wgpu::DeviceType::Cpu
+        || ["swiftshader", "llvmpipe", "lavapipe", "software"]
+            .iter()
+            .any(|s| name.contains(s))
+}
+
+impl eframe::App for EframeApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        // A window asked to close may still be asked for a frame: it draws nothing more.
+        if self.close_after.is_some_and(|n| *self.frames.borrow() >= n) {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+            return;
+        }
+        let now = ui.input(|i| i.time);
+        let dt = self.last_s.map_or(0.0, |t| (now - t).clamp(0.0, 0.1));
+        self.last_s = Some(now);
+        if let Some(hook) = self.hook.as_mut() {
+            hook(frame, now);
+        }
+        self.paint_view(frame);
+        self.app.borrow_mut().show(ui, dt);
+        let drawn = {
+            let mut n = self.frames.borrow_mut();
+            *n += 1;
+            *n
+        };
+        if self.close_after.is_some_and(|n| drawn >= n) {
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+    }
+}
+
+/// Opens the desktop window on `app` and runs until it is closed (or after `close_after`
+/// frames, for smoke tests). Returns the number of frames drawn.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn run_native(app: App, close_after: Option<u64>) -> Result<u64, String> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("AAU-BOT1")
+            .with_inner_size([1280.0, 760.0]),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    let counter = Rc::new(RefCell::new(0));
+    let app = Rc::new(RefCell::new(app));
+    let shared = counter.clone();
+    eframe::run_native(
+        "AAU-BOT1",
+        options,
+        Box::new(move |cc| {
+            // Playback advances with the wall clock: draw continuously, as a viewer does.
+            let ctx = cc.egui_ctx.clone();
+            let hook: FrameHook = Box::new(move |_, _| ctx.request_repaint());
+            Ok(Box::new(
+                EframeApp::new(app)
+                    .with_hook(hook)
+                    .closing_after(close_after, shared),
+            ))
+        }),
+    )
+    .map_err(|e| {
+        format!(
+            "cannot open a window ({e}); `aaubot view` needs a display: use `aaubot render` without one"
+        )
+    })?;
+    let drawn = *counter.borrow();
+    Ok(drawn)
+}
