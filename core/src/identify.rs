@@ -303,7 +303,7 @@ fn run_experiment(model: &RobotModel, exp: &Experiment) -> Result<Recording, Str
         command[JOINT] = exp.current(t) - exp.centring_a_per_rad * angle;
         let (applied, _) = bus.deliver(&host.current_commands(&command), &reading, &state.q);
         current.push(applied[JOINT]);
-        let mut currents = plant.hold_currents(&state, &reference, 2.0, 0.01);
+        let mut currents = plant.hold(&state, &reference);
         currents[JOINT] = applied[JOINT];
         for _ in 0..steps {
             out = plant.step(&mut state, &currents);

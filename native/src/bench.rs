@@ -383,7 +383,7 @@ impl PlantStep {
         let mut state = plant.standing(&[0.0; NUM_JOINTS]);
         let reference = state.q;
         for _ in 0..400 {
-            let i = plant.hold_currents(&state, &reference, 2.0, 0.01);
+            let i = plant.hold(&state, &reference);
             plant.step(&mut state, &i);
         }
         Self {
@@ -395,9 +395,7 @@ impl PlantStep {
 
     /// One step.
     pub fn run(&mut self) -> f64 {
-        let i = self
-            .plant
-            .hold_currents(&self.state, &self.reference, 2.0, 0.01);
+        let i = self.plant.hold(&self.state, &self.reference);
         self.plant.step(&mut self.state, black_box(&i)).com.z
     }
 }

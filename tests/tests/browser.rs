@@ -512,7 +512,8 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
     let wall_ms = timed[1].as_f64().unwrap_or(f64::NAN);
     assert_eq!(wasm_hash, native_hash("30"), "wasm and native state hashes");
     // A tuning made on the page replays natively: its preset, saved by the page, gives
-    // `aaubot run --preset FILE --hash` the page's hash (the test dragged the y gain above).
+    // `aaubot run --preset FILE --hash` the page's hash.
+    set_param(c, SLIDER, "2").await;
     let tuned = js(c, "return aaubot.presetJson();").await;
     let tuned = tuned.as_str().expect("preset text").to_string();
     let page_hash = js(

@@ -198,7 +198,7 @@ impl SceneSource {
                 let reference = [0.0; NUM_JOINTS];
                 // At least one step: the contact forces (and their CoP) come from a step.
                 while state.time_s == 0.0 || state.time_s < t - 0.5 * plant.settings().dt_s {
-                    let i = plant.hold_currents(state, &reference, 2.0, 0.01);
+                    let i = plant.hold(state, &reference);
                     **last = plant.step(state, &i);
                     if let Some(f) = plant.fall(state) {
                         return Err(format!("the robot fell at t = {:.2} s: {f}", state.time_s));

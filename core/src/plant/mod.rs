@@ -238,6 +238,23 @@ pub struct Plant {
     kin: KinematicsData,
 }
 
+/// Gains of the drives' position mode, motor side. The thesis names the mode (Section 4.4) but
+/// gives no gains: these are ours, a parameter, and they hold the standing robot on both feet
+/// (the plant's tests and `aaubot sim --hold`, docs/dynamics.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HoldGains {
+    /// Proportional gain on the motor angle [Nm/rad].
+    pub kp_nm_per_rad: f64,
+    /// Damping on the motor rate [Nm s/rad].
+    pub kd_nms_per_rad: f64,
+}
+
+/// The position mode's gains everywhere the robot holds a posture.
+pub const HOLD_GAINS: HoldGains = HoldGains {
+    kp_nm_per_rad: 2.0,
+    kd_nms_per_rad: 0.01,
+};
+
 /// The equations of motion of one step, M a = tau - bias, as the stages build them.
 struct StepEquations {
     /// Mass matrix (with the implicit gear and toe terms on its diagonal).
@@ -363,6 +380,17 @@ impl Plant {
             }
         }
         s
+    }
+
+    /// Motor currents of the EPOS position mode holding `reference` with the [`HOLD_GAINS`]
+    /// (the `stand` scenario, `aaubot sim --hold`, the friction experiment's other joints).
+    pub fn hold(&self, s: &PlantState, reference: &JointVector) -> JointVector {
+        self.hold_currents(
+            s,
+            reference,
+            HOLD_GAINS.kp_nm_per_rad,
+            HOLD_GAINS.kd_nms_per_rad,
+        )
     }
 
     /// Motor currents of the EPOS position mode holding `reference` joint angles: a PD on the

@@ -96,7 +96,7 @@ fn hold(plant: &mut Plant, s: &mut PlantState, seconds: f64) -> (f64, DVec3) {
     let steps = (seconds / plant.settings().dt_s) as usize;
     let mut out = PlantOutputs::default();
     for _ in 0..steps {
-        let i = plant.hold_currents(s, &reference, 2.0, 0.01);
+        let i = plant.hold(s, &reference);
         out = plant.step(s, &i);
         assert!(plant.fall(s).is_none(), "fell at {}", s.time_s);
     }
@@ -129,7 +129,7 @@ fn a_strong_push_makes_it_fall_and_the_fall_is_reported() {
     s.base_velocity.v.y = 1.5; // a shove to the left
     let mut fell = None;
     for _ in 0..(4.0 / plant.settings().dt_s) as usize {
-        let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
+        let i = plant.hold(&s, &reference);
         plant.step(&mut s, &i);
         if let Some(f) = plant.fall(&s) {
             fell = Some((f, s.time_s));
@@ -149,7 +149,7 @@ fn sensors_read_the_standing_robot() {
     let mut sensors = Sensors::new(&plant, SensorSettings::default());
     let mut last = None;
     for _ in 0..2000 {
-        let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
+        let i = plant.hold(&s, &reference);
         let out = plant.step(&mut s, &i);
         last = Some(sensors.read(&plant, &s, &out));
     }
@@ -293,7 +293,7 @@ fn stepping_is_deterministic() {
         let reference = s.q;
         s.base_velocity.v.x = 0.05;
         for _ in 0..1000 {
-            let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
+            let i = plant.hold(&s, &reference);
             plant.step(&mut s, &i);
         }
         s

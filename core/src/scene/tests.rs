@@ -132,7 +132,7 @@ fn plant_scene_carries_the_contact_forces_and_their_cop() {
     let mut s = plant.standing(&q);
     let mut out = PlantOutputs::default();
     for _ in 0..4000 {
-        let i = plant.hold_currents(&s, &q, 2.0, 0.01);
+        let i = plant.hold(&s, &q);
         out = plant.step(&mut s, &i);
     }
     let scene = Scene::from_plant(&plant, &s, &out).unwrap();

@@ -51,7 +51,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     let mut last = aaubot_core::plant::PlantOutputs::default();
     let mut fell = None;
     for k in 0..steps {
-        let i = plant.hold_currents(&s, &reference, 2.0, 0.01);
+        let i = plant.hold(&s, &reference);
         last = plant.step(&mut s, &i);
         if com0.is_none() {
             com0 = Some(last.com);

@@ -44,7 +44,7 @@ fn hold_and_estimate_with(
         // Slow motions: the waist pitch and the right arm.
         reference[15] += 0.05 * libm::sin(1.5 * t);
         reference[17] += 0.2 * libm::sin(0.8 * t);
-        let current = plant.hold_currents(&s, &reference, 2.0, 0.01);
+        let current = plant.hold(&s, &reference);
         let mut out = Default::default();
         for _ in 0..steps {
             out = plant.step(&mut s, &current);
