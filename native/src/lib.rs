@@ -11,6 +11,7 @@ pub mod codecs;
 pub mod export;
 pub mod figures;
 pub mod files;
+pub mod matrix;
 pub mod params;
 pub mod plot;
 pub mod render;

@@ -11,6 +11,7 @@ pub mod estimate_friction;
 pub mod export;
 pub mod fts_calibration;
 pub mod inspect;
+pub mod matrix;
 pub mod model;
 pub mod operator;
 pub mod preset;
@@ -128,6 +129,12 @@ pub const COMMANDS: &[Command] = &[
         summary: "the closed-loop scenarios of Chapter 9 (--list names them)",
         opts: run::OPTS,
         exec: run::exec,
+    },
+    Command {
+        name: "matrix",
+        summary: "the robustness matrix: scenarios x seeds x rates x cycles in parallel, table + JSON",
+        opts: matrix::OPTS,
+        exec: matrix::exec,
     },
     Command {
         name: "busload",

@@ -1,0 +1,214 @@
+//! `aaubot matrix`: the robustness matrix of the closed loop (issue Control): scenarios x sensor
+//! seeds x control rates x cycles, run in parallel on all cores. A point passes when the robot
+//! completes every cycle with the contact pattern as planned; the table and the JSON give each
+//! point's worst tracking error, worst current over nominal, time at the current limit, the
+//! UKF's RMS error and, for a fall, when and why.
+
+use aaubot_core::config::Config;
+use aaubot_core::sim::{ClosedLoop, Report, SCENARIOS, ScenarioSpec};
+use std::io::Write;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// What the matrix runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MatrixSpec {
+    /// Scenario names (closed-loop ones).
+    pub scenarios: Vec<String>,
+    /// Sensor noise seeds.
+    pub seeds: Vec<u64>,
+    /// Control rates [Hz].
+    pub rates_hz: Vec<f64>,
+    /// Gait cycles per run (30 s each on Table 7.3's gait).
+    pub cycles: u32,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+impl Default for MatrixSpec {
+    /// The issue's matrix: the 7 Chapter 9 scenarios and Appendix E, seeds 1-10, 250, 400 and
+    /// 500 Hz, 3 cycles (240 runs of 90 s).
+    fn default() -> Self {
+        Self {
+            scenarios: SCENARIOS.iter().map(|s| s.name.to_string()).collect(),
+            seeds: (1..=10).collect(),
+            rates_hz: vec![250.0, 400.0, 500.0],
+            cycles: 3,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        }
+    }
+}
+
+/// One point of the matrix.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MatrixPoint {
+    /// Scenario name.
+    pub scenario: String,
+    /// Sensor seed.
+    pub seed: u64,
+    /// Control rate [Hz].
+    pub rate_hz: f64,
+    /// Every cycle completed with the contact pattern as planned.
+    pub pass: bool,
+    /// Simulated time reached [s].
+    pub seconds: f64,
+    /// Largest |reference - actual| of any joint [deg].
+    pub max_tracking_error_deg: f64,
+    /// Largest |i| / i_N of any joint.
+    pub max_current_over_nominal: f64,
+    /// Longest time any joint's current spent at the limit [s].
+    pub max_seconds_at_limit: f64,
+    /// Most full-scale current reversals of any joint.
+    pub max_current_reversals: usize,
+    /// Largest RMS angle error of the UKF [rad].
+    pub ukf_rms_angle_error_rad: f64,
+    /// Why and when it fell, if it did.
+    pub fall: Option<String>,
+    /// Wall time of the run [s].
+    pub wall_s: f64,
+}
+
+impl MatrixPoint {
+    fn of(report: &Report, seed: u64) -> Self {
+        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        Self {
+            scenario: report.scenario.clone(),
+            seed,
+            rate_hz: report.control_rate_hz,
+            pass: report.completed,
+            seconds: report.seconds,
+            max_tracking_error_deg: report.max_tracking_error_deg_all,
+            max_current_over_nominal: max(&report.peak_current_over_nominal),
+            max_seconds_at_limit: max(&report.seconds_at_limit),
+            max_current_reversals: report.current_reversals.iter().copied().max().unwrap_or(0),
+            ukf_rms_angle_error_rad: report.ukf_rms_angle_error_rad_all,
+            fall: report.fall_reason.clone(),
+            wall_s: report.wall_seconds,
+        }
+    }
+}
+
+/// Runs one point: `config`'s scenario `spec` at `rate_hz` with sensor `seed` for `cycles`.
+pub fn run_point(
+    config: &Config,
+    spec: &ScenarioSpec,
+    seed: u64,
+    rate_hz: f64,
+    cycles: u32,
+) -> Result<MatrixPoint, String> {
+    let started = std::time::Instant::now();
+    let mut settings = config.loop_settings();
+    settings.control_rate_hz = rate_hz;
+    settings.sensors.seed = seed;
+    let mut run = ClosedLoop::new(&config.model, spec, &settings).map_err(|e| e.to_string())?;
+    let seconds = f64::from(cycles) * run.plan().cycle_s();
+    run.run(seconds, &mut |_| {});
+    Ok(MatrixPoint::of(
+        &run.report(started.elapsed().as_secs_f64()),
+        seed,
+    ))
+}
+
+/// Runs every point of `matrix` on `config` (its model, gait, control and plant; each
+/// scenario's own perturbation), `matrix.threads` at a time, writing a progress line per point
+/// to `progress`. Points come back in matrix order (scenario, rate, seed).
+pub fn run_matrix(
+    config: &Config,
+    matrix: &MatrixSpec,
+    progress: &mut dyn Write,
+) -> Result<Vec<MatrixPoint>, String> {
+    let mut jobs = Vec::new();
+    for name in &matrix.scenarios {
+        let spec = *aaubot_core::sim::scenario(name)
+            .ok_or_else(|| format!("unknown closed-loop scenario {name:?}"))?;
+        for &rate in &matrix.rates_hz {
+            for &seed in &matrix.seeds {
+                jobs.push((spec, rate, seed));
+            }
+        }
+    }
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<Result<MatrixPoint, String>>>> =
+        Mutex::new(vec![None; jobs.len()]);
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    std::thread::scope(|scope| {
+        for _ in 0..matrix.threads.clamp(1, jobs.len().max(1)) {
+            let tx = tx.clone();
+            let (jobs, next, results) = (&jobs, &next, &results);
+            scope.spawn(move || {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some((spec, rate, seed)) = jobs.get(k) else {
+                        break;
+                    };
+                    let point = run_point(config, spec, *seed, *rate, matrix.cycles);
+                    let what = match &point {
+                        Ok(p) if p.pass => "pass".to_string(),
+                        Ok(p) => {
+                            format!("FAIL {}", p.fall.as_deref().unwrap_or("contact off plan"))
+                        }
+                        Err(e) => format!("error {e}"),
+                    };
+                    let _ = tx.send(format!("{} seed {seed} {rate:.0} Hz: {what}", spec.name));
+                    if let Ok(mut r) = results.lock() {
+                        r[k] = Some(point);
+                    }
+                }
+            });
+        }
+        drop(tx);
+        // The progress lines, written here as the points finish.
+        for (n, line) in rx.iter().enumerate() {
+            let _ = writeln!(progress, "matrix {}/{}: {line}", n + 1, jobs.len());
+        }
+    });
+    results
+        .into_inner()
+        .map_err(|_| "a matrix worker panicked".to_string())?
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err("a point was not run".into())))
+        .collect()
+}
+
+/// The summary table: one row per scenario and rate (pass count over the seeds, worst error,
+/// worst current, longest time at the limit, first fall).
+pub fn table(points: &[MatrixPoint]) -> String {
+    let mut s = format!(
+        "{:<18} {:>6} {:>6} {:>10} {:>9} {:>9} {:>8}  first fall\n",
+        "scenario", "rate", "pass", "max err", "max i/iN", "at limit", "UKF rms"
+    );
+    let mut keys: Vec<(String, f64)> = Vec::new();
+    for p in points {
+        if !keys.iter().any(|k| k.0 == p.scenario && k.1 == p.rate_hz) {
+            keys.push((p.scenario.clone(), p.rate_hz));
+        }
+    }
+    for (name, rate) in keys {
+        let row: Vec<&MatrixPoint> = points
+            .iter()
+            .filter(|p| p.scenario == name && p.rate_hz == rate)
+            .collect();
+        let passed = row.iter().filter(|p| p.pass).count();
+        let max = |f: &dyn Fn(&MatrixPoint) -> f64| row.iter().map(|p| f(p)).fold(0.0, f64::max);
+        let fall = row
+            .iter()
+            .filter_map(|p| p.fall.as_ref().map(|f| (p.seconds, p.seed, f)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map_or(String::new(), |(_, seed, f)| format!("seed {seed}: {f}"));
+        s.push_str(&format!(
+            "{:<18} {:>4.0}Hz {:>3}/{:<2} {:>8.2}deg {:>9.2} {:>7.2}s {:>8.1e}  {}\n",
+            name,
+            rate,
+            passed,
+            row.len(),
+            max(&|p| p.max_tracking_error_deg),
+            max(&|p| p.max_current_over_nominal),
+            max(&|p| p.max_seconds_at_limit),
+            max(&|p| p.ukf_rms_angle_error_rad),
+            fall
+        ));
+    }
+    let passed = points.iter().filter(|p| p.pass).count();
+    s.push_str(&format!("{passed} of {} points pass\n", points.len()));
+    s
+}
