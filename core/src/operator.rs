@@ -263,7 +263,7 @@ impl Operator {
         settings.bus = Some(bus);
         let mut run = ClosedLoop::new(model, spec, &settings).map_err(|e| e.to_string())?;
         if let Some(io) = run.frame_io_mut() {
-            io.serial = crate::rig::serial::SerialDevices::idle();
+            io.serial_power_up_idle();
         }
         Ok(Self {
             run,
@@ -405,17 +405,13 @@ impl Operator {
                         },
                     ));
                 }
-                if on {
-                    io.serial.start_fts_streaming();
-                } else {
-                    io.serial.stop_fts_streaming();
-                }
+                io.set_fts_streaming(on);
                 Ok(Reply::Done)
             }
             FtsStatus => {
                 let io = self.run.frame_io().expect("the session has buses");
                 let stats: Vec<_> = (0..crate::rig::serial::FTS_LINES)
-                    .filter_map(|k| io.serial.fts_stats(k))
+                    .filter_map(|k| io.serial_host.fts_stats(k))
                     .collect();
                 Ok(Reply::FtsStatus {
                     streaming: io.serial.fts_streaming(),
@@ -434,12 +430,12 @@ impl Operator {
             ImuSetup | ImuStop => {
                 let on = c == ImuSetup;
                 let io = self.run.frame_io_mut().expect("the session has buses");
-                io.serial.set_imu_measuring(on);
+                io.set_imu_measuring(on);
                 Ok(Reply::Done)
             }
             ImuCounters => {
                 let io = self.run.frame_io().expect("the session has buses");
-                let s = io.serial.imu_stats();
+                let s = io.serial_host.imu_stats();
                 Ok(Reply::ImuCounters {
                     measuring: io.serial.imu_measuring(),
                     frames: s.frames,

@@ -503,6 +503,7 @@ pub struct BusCycle {
     bus: aaubot_core::rig::RobotBus,
     host: aaubot_core::host::Host,
     serial: aaubot_core::rig::serial::SerialDevices,
+    serial_host: aaubot_core::host::serial::SerialHost,
     reading: aaubot_core::plant::sensors::SensorReadings,
     q: [f64; aaubot_core::model::NUM_JOINTS],
     current: [f64; aaubot_core::model::NUM_JOINTS],
@@ -534,6 +535,7 @@ impl BusCycle {
             bus,
             host,
             serial: SerialDevices::new(),
+            serial_host: Default::default(),
             reading,
             q: state.q,
             current: core::array::from_fn(|j| 0.1 * j as f64 - 0.9),
@@ -546,7 +548,9 @@ impl BusCycle {
         self.t += 0.004;
         let frames = self.bus.sync(self.t, &self.reading);
         let got = self.host.read(&frames).encoder_qc[4];
-        let serial = self.serial.cycle(0.004, &self.reading);
+        let serial = self
+            .serial_host
+            .receive(&self.serial.transmit(0.004, &self.reading));
         let commands = self.host.current_commands(&self.current);
         let (applied, _) = self.bus.deliver(&commands, &self.reading, &self.q);
         applied[4] + f64::from(got) + serial.map_or(0.0, |s| s.fts_strain[0][0])

@@ -3,6 +3,7 @@
 //! carried by the simulated CAN frames and serial telegrams (Chapters 3-4) and decoded by the
 //! host as the robot's on-board computer does.
 
+use crate::host::serial::SerialHost;
 use crate::host::{Host, HostReadings};
 use crate::io::can::CanFrame;
 use crate::io::xsens::Orientation;
@@ -107,6 +108,8 @@ pub struct FrameIo {
     pub missing_txpdos: u64,
     /// The Lorenz amplifiers and the MTi.
     pub serial: SerialDevices,
+    /// The host's decoders of their lines.
+    pub serial_host: SerialHost,
     /// The readings the controller used, per cycle, when recording (`aaubot capture`).
     inputs: Option<Vec<SensorReadings>>,
 }
@@ -128,6 +131,7 @@ impl FrameIo {
             emcy: Vec::new(),
             missing_txpdos: 0,
             serial: SerialDevices::new(),
+            serial_host: SerialHost::streaming(),
             inputs: None,
         })
     }
@@ -142,7 +146,10 @@ impl FrameIo {
         let mut seen = reading.clone();
         seen.encoder_qc = got.encoder_qc;
         seen.motor_rpm = got.motor_rpm;
-        if let Some(h) = self.serial.cycle(period_s, reading) {
+        if let Some(h) = self
+            .serial_host
+            .receive(&self.serial.transmit(period_s, reading))
+        {
             seen.fts_strain = h.fts_strain;
             if let Some(imu) = h.imu {
                 if let Some(Orientation::Euler {
@@ -167,6 +174,32 @@ impl FrameIo {
             rows.push(row);
         }
         seen
+    }
+
+    /// The serial devices as they power up (idle: no stream, the MTi in config), with the
+    /// host's decoders waiting for telegrams: the start of an operator session.
+    pub fn serial_power_up_idle(&mut self) {
+        self.serial = SerialDevices::idle();
+        self.serial_host = SerialHost::idle();
+    }
+
+    /// The operator's "start FTS streaming" (`true`) or "stop FTS streaming": the host's
+    /// telegram on every line.
+    pub fn set_fts_streaming(&mut self, on: bool) {
+        let bytes = if on {
+            self.serial_host.start_fts_streaming()
+        } else {
+            self.serial_host.stop_fts_streaming()
+        };
+        for k in 0..crate::rig::serial::FTS_LINES {
+            self.serial.host_sends_fts(k, &bytes);
+        }
+    }
+
+    /// The operator's "IMU setup" (`true`: GoToMeasurement) or "IMU stop" (GoToConfig).
+    pub fn set_imu_measuring(&mut self, on: bool) {
+        let bytes = self.serial_host.imu_command(on);
+        self.serial.host_sends_imu(&bytes);
     }
 
     /// The SDO answers of the last cycle (they reach the host with the next SYNC).

@@ -1,7 +1,10 @@
-//! The on-board computer's side of the CAN buses (Section 4.4): it encodes the current
+//! The on-board computer's side of the buses (Section 4.4): on CAN it encodes the current
 //! commands into the RxPDOs of Table 4.5, powers the drives up, and decodes each cycle's
-//! TxPDOs, EMCYs and SDO answers. The drives it talks to are simulated in [`crate::rig`]; the
-//! frames are [`crate::io`]'s codecs.
+//! TxPDOs, EMCYs and SDO answers ([`Host`]); on the serial lines it decodes the FTS and IMU
+//! streams and commands their devices ([`serial::SerialHost`]). The devices it talks to are
+//! simulated in [`crate::rig`]; the frames are [`crate::io`]'s codecs.
+
+pub mod serial;
 
 use crate::io::can::CanFrame;
 use crate::io::canopen::{
