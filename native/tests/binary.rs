@@ -28,3 +28,38 @@ fn usage_errors_exit_two_with_a_message_on_stderr() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("usage"));
 }
+
+/// Commands that draw nothing need no GPU or window stack at run time: the binary links none
+/// (wgpu and winit load Vulkan, GL and the display libraries when a window or an adapter is
+/// made), and `aaubot model` runs with no display and no Vulkan loader to find.
+#[test]
+fn the_binary_links_no_gpu_or_window_library() {
+    let Ok(out) = Command::new("ldd")
+        .arg(env!("CARGO_BIN_EXE_aaubot"))
+        .output()
+    else {
+        eprintln!("skipped: no ldd");
+        return;
+    };
+    let linked = String::from_utf8_lossy(&out.stdout).to_lowercase();
+    for lib in [
+        "vulkan",
+        "libgl",
+        "libegl",
+        "libx11",
+        "wayland",
+        "xkbcommon",
+        "libxcb",
+    ] {
+        assert!(!linked.contains(lib), "the binary links {lib}:\n{linked}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_aaubot"))
+        .args(["model", "--json"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env("VK_ICD_FILENAMES", "/nonexistent")
+        .env("LD_LIBRARY_PATH", "/nonexistent")
+        .output()
+        .expect("run aaubot");
+    assert!(out.status.success());
+}
