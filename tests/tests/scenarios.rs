@@ -204,6 +204,44 @@ fn current_duty_counts_time_over_nominal_at_the_limit_and_full_scale_reversals()
 }
 
 #[test]
+fn the_thermal_check_weighs_rms_current_and_overload_duty_as_figure_6_13() {
+    use aaubot_core::dynamics::control_model::ACTUATED_COUNT as N;
+    use aaubot_core::sim::CurrentDuty;
+    let nominal = [1.0; N];
+    // Joint 0: 2 i_N one sample in four: RMS exactly i_N, overload 25 %, allowed 1/2^2 = 25 %.
+    // Joint 1: 3 i_N one sample in four: RMS 1.5 i_N, overload 25 % > 1/9: too hot.
+    // Joint 2: 0.9 i_N throughout: never over nominal.
+    let mut s = vec![[0.0; N]; 4];
+    s[0][0] = 2.0;
+    s[1][1] = -3.0;
+    for row in &mut s {
+        row[2] = 0.9;
+    }
+    let d = CurrentDuty::of(s.iter(), &nominal, 4.0, 0.01);
+    let peak = {
+        let mut p = [0.0; N];
+        (p[0], p[1], p[2]) = (2.0, 3.0, 0.9);
+        p
+    };
+    assert!((d.rms_over_nominal[0] - 1.0).abs() < 1e-12);
+    assert!((d.rms_over_nominal[1] - 1.5).abs() < 1e-12);
+    assert!((d.rms_over_nominal[2] - 0.9).abs() < 1e-12);
+    let (duty, allowed, ok) = (
+        d.overload_duty(),
+        d.allowed_overload_duty(&peak),
+        d.thermal_ok(&peak),
+    );
+    assert!((duty[0] - 0.25).abs() < 1e-12 && (allowed[0] - 0.25).abs() < 1e-12);
+    assert!((allowed[1] - 1.0 / 9.0).abs() < 1e-12);
+    assert_eq!((duty[2], allowed[2]), (0.0, 1.0));
+    assert_eq!((ok[0], ok[1], ok[2]), (true, false, true));
+    // At the 4 i_N of Eq. 6.16 the figure allows 6.25 % on-time.
+    let mut p4 = [0.0; N];
+    p4[0] = 4.0;
+    assert!((d.allowed_overload_duty(&p4)[0] - 0.0625).abs() < 1e-12);
+}
+
+#[test]
 fn the_report_gives_the_drive_duty_per_joint() {
     // The ideal cycle at 250 Hz: one number per joint, in the order of `joints`; the time at
     // the limit never exceeds the time over nominal.
@@ -212,6 +250,10 @@ fn the_report_gives_the_drive_duty_per_joint() {
     assert_eq!(r.seconds_over_nominal.len(), n);
     assert_eq!(r.seconds_at_limit.len(), n);
     assert_eq!(r.current_reversals.len(), n);
+    assert_eq!(r.rms_current_over_nominal.len(), n);
+    assert_eq!(r.overload_duty.len(), n);
+    assert_eq!(r.allowed_overload_duty.len(), n);
+    assert_eq!(r.thermal_ok.len(), n);
     for j in 0..n {
         assert!(
             r.seconds_at_limit[j] <= r.seconds_over_nominal[j] + 1e-9,
@@ -219,5 +261,9 @@ fn the_report_gives_the_drive_duty_per_joint() {
             r.joints[j]
         );
         assert!(r.seconds_over_nominal[j] <= r.seconds + 1e-9);
+        assert!((r.overload_duty[j] * r.seconds - r.seconds_over_nominal[j]).abs() < 1e-6);
+        let hot = r.rms_current_over_nominal[j] > 1.0
+            || r.overload_duty[j] > r.allowed_overload_duty[j] + 1e-12;
+        assert_eq!(r.thermal_ok[j], !hot, "{}", r.joints[j]);
     }
 }

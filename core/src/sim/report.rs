@@ -50,6 +50,21 @@ pub struct Report {
     /// Full-scale reversals of each joint's current: from at least 90 % of the limit one way to
     /// at least 90 % the other way between consecutive control samples (the 250 Hz limit cycle).
     pub current_reversals: Vec<usize>,
+    /// The thermal check of Section 6.6, per joint: the RMS current over i_N (the winding heats
+    /// with i^2, so continuous operation needs at most 1).
+    #[serde(default)]
+    pub rms_current_over_nominal: Vec<f64>,
+    /// The share of the run each joint's current spent above i_N.
+    #[serde(default)]
+    pub overload_duty: Vec<f64>,
+    /// The share Figure 6.13 allows at the joint's peak overload K = max|i| / i_N: maxon's
+    /// I_on = I_N sqrt(T / t_on), so t_on / T = 1 / K^2 (6.25 % at the 4 i_N of Eq. 6.16, where
+    /// the thesis reads about 8 % off the figure); 1 for K <= 1.
+    #[serde(default)]
+    pub allowed_overload_duty: Vec<f64>,
+    /// Per joint: the RMS current within i_N and the overload duty within the allowed share.
+    #[serde(default)]
+    pub thermal_ok: Vec<bool>,
     /// Time spent in each estimated phase [s].
     pub phase_seconds: PhaseSeconds,
     /// Largest balance corrections of theta_16 and theta_17 [deg].
@@ -137,6 +152,10 @@ impl Report {
             seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
             seconds_at_limit: duty.seconds_at_limit.to_vec(),
             current_reversals: duty.reversals.to_vec(),
+            rms_current_over_nominal: duty.rms_over_nominal.to_vec(),
+            overload_duty: duty.overload_duty().to_vec(),
+            allowed_overload_duty: duty.allowed_overload_duty(&peak).to_vec(),
+            thermal_ok: duty.thermal_ok(&peak).to_vec(),
             phase_seconds: phases,
             max_compensation_deg: comp,
             pelvis_advance_m: advance,
@@ -179,6 +198,10 @@ pub struct CurrentDuty {
     pub seconds_at_limit: [f64; N],
     /// Sign changes between consecutive samples with both magnitudes at least 90 % of the limit.
     pub reversals: [usize; N],
+    /// RMS current over i_N.
+    pub rms_over_nominal: [f64; N],
+    /// Time the samples cover [s].
+    pub seconds: f64,
 }
 
 impl CurrentDuty {
@@ -194,10 +217,16 @@ impl CurrentDuty {
             seconds_over_nominal: [0.0; N],
             seconds_at_limit: [0.0; N],
             reversals: [0; N],
+            rms_over_nominal: [0.0; N],
+            seconds: 0.0,
         };
         let mut previous: Option<&Actuated> = None;
+        let mut squares = [0.0; N];
+        let mut count = 0usize;
         for i in samples {
+            count += 1;
             for a in 0..N {
+                squares[a] += (i[a] / nominal[a]) * (i[a] / nominal[a]);
                 let (m, lim) = (libm::fabs(i[a]), limit_factor * nominal[a]);
                 if m > nominal[a] {
                     d.seconds_over_nominal[a] += dt;
@@ -214,7 +243,34 @@ impl CurrentDuty {
             }
             previous = Some(i);
         }
+        d.seconds = count as f64 * dt;
+        for a in 0..N {
+            d.rms_over_nominal[a] = libm::sqrt(squares[a] / count.max(1) as f64);
+        }
         d
+    }
+
+    /// The share of the time above i_N, per joint.
+    pub fn overload_duty(&self) -> [f64; N] {
+        core::array::from_fn(|a| self.seconds_over_nominal[a] / self.seconds.max(f64::MIN_POSITIVE))
+    }
+
+    /// The overload share Figure 6.13 allows at peak overloads `peak` (max |i| / i_N per
+    /// joint): 1 / K^2 (maxon's I_on = I_N sqrt(T / t_on)), 1 for K <= 1.
+    pub fn allowed_overload_duty(&self, peak: &[f64; N]) -> [f64; N] {
+        core::array::from_fn(|a| {
+            if peak[a] <= 1.0 {
+                1.0
+            } else {
+                1.0 / (peak[a] * peak[a])
+            }
+        })
+    }
+
+    /// Per joint: RMS current within i_N and overload duty within the allowed share.
+    pub fn thermal_ok(&self, peak: &[f64; N]) -> [bool; N] {
+        let (duty, allowed) = (self.overload_duty(), self.allowed_overload_duty(peak));
+        core::array::from_fn(|a| self.rms_over_nominal[a] <= 1.0 && duty[a] <= allowed[a] + 1e-12)
     }
 }
 
