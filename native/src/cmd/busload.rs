@@ -1,6 +1,6 @@
 //! `aaubot busload`: worst-case CAN load per bus beside Table B.1.
 
-use super::{integer, io, no_positionals, number, parse_opts};
+use super::{RATE, integer, io, no_positionals, number, parse_opts};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::busload;
@@ -8,12 +8,7 @@ use std::io::Write;
 
 /// The options of `aaubot busload`.
 pub const OPTS: &[OptSpec] = &[
-    OptSpec {
-        name: "rate",
-        short: None,
-        takes_value: true,
-        help: "control rate in Hz (default 250)",
-    },
+    RATE,
     OptSpec {
         name: "txpdos",
         short: None,

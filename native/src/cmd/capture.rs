@@ -1,8 +1,8 @@
 //! `aaubot capture`: a frame-routed run's bus traffic (candump, raw serial).
 
 use super::{
-    FRAME_OPTS, PRESET, SET, bus_settings, closed_loop_spec, config_arg, control_rate, io,
-    no_positionals, number, parse_opts,
+    FRAME_OPTS, PRESET, RATE, SCENARIO_IDEAL, SET, bus_settings, closed_loop_spec, config_arg,
+    control_rate, io, no_positionals, number, parse_opts,
 };
 use crate::CliError;
 use crate::args::{OptSpec, usage};
@@ -11,24 +11,14 @@ use std::io::Write;
 
 /// The options of `aaubot capture`.
 pub const OPTS: &[OptSpec] = &[
-    OptSpec {
-        name: "scenario",
-        short: None,
-        takes_value: true,
-        help: "scenario name (default ideal)",
-    },
+    SCENARIO_IDEAL,
     OptSpec {
         name: "seconds",
         short: None,
         takes_value: true,
         help: "simulated time (default 2)",
     },
-    OptSpec {
-        name: "rate",
-        short: None,
-        takes_value: true,
-        help: "control rate in Hz (default 250)",
-    },
+    RATE,
     OptSpec {
         name: "out",
         short: Some("o"),

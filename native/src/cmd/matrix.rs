@@ -1,7 +1,7 @@
 //! `aaubot matrix`: the robustness matrix: scenarios x sensor seeds x control rates x cycles,
 //! in parallel on all cores, with a table and a JSON summary.
 
-use super::{PARAMS, PRESET, SET, config_arg, integer, io, no_positionals, parse_opts};
+use super::{PARAMS, PRESET, SET, THREADS, config_arg, integer, io, no_positionals, parse_opts};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::{files, matrix};
@@ -33,12 +33,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "gait cycles per run (default 3)",
     },
-    OptSpec {
-        name: "threads",
-        short: None,
-        takes_value: true,
-        help: "worker threads (default: all cores)",
-    },
+    THREADS,
     OptSpec {
         name: "json",
         short: None,

@@ -355,6 +355,41 @@ fn camera_arg(a: &args::Args) -> Result<aaubot_viewer::CameraPreset, CliError> {
     })
 }
 
+/// `--gait FILE`.
+const GAIT: OptSpec = OptSpec {
+    name: "gait",
+    short: None,
+    takes_value: true,
+    help: "JSON gait parameters",
+};
+/// `--camera` of the drawing commands.
+const CAMERA: OptSpec = OptSpec {
+    name: "camera",
+    short: None,
+    takes_value: true,
+    help: "front, side, top or follow (default follow)",
+};
+/// `--threads N` of the parallel commands.
+const THREADS: OptSpec = OptSpec {
+    name: "threads",
+    short: None,
+    takes_value: true,
+    help: "worker threads (default: all cores)",
+};
+/// `--scenario NAME` of the commands whose default is `ideal`.
+const SCENARIO_IDEAL: OptSpec = OptSpec {
+    name: "scenario",
+    short: None,
+    takes_value: true,
+    help: "scenario name (default ideal)",
+};
+/// `--rate HZ` of the frame-routed commands.
+const RATE: OptSpec = OptSpec {
+    name: "rate",
+    short: None,
+    takes_value: true,
+    help: "control rate in Hz (default 250)",
+};
 /// `--preset FILE` and `--set KEY=VALUE` (repeatable): the options of every front that reads
 /// the configuration ([`aaubot_core::config::Config`]).
 const PRESET: OptSpec = OptSpec {

@@ -1,6 +1,8 @@
 //! `aaubot operator`: the operator program of Section 4.4.
 
-use super::{FRAME_OPTS, bus_settings, control_rate, parse_opts, scenario_arg};
+use super::{
+    FRAME_OPTS, RATE, SCENARIO_IDEAL, bus_settings, control_rate, parse_opts, scenario_arg,
+};
 use crate::CliError;
 use crate::args::{OptSpec, usage};
 use crate::buses;
@@ -8,18 +10,8 @@ use std::io::Write;
 
 /// The options of `aaubot operator`.
 pub const OPTS: &[OptSpec] = &[
-    OptSpec {
-        name: "scenario",
-        short: None,
-        takes_value: true,
-        help: "scenario name (default ideal)",
-    },
-    OptSpec {
-        name: "rate",
-        short: None,
-        takes_value: true,
-        help: "control rate in Hz (default 250)",
-    },
+    SCENARIO_IDEAL,
+    RATE,
     FRAME_OPTS[1],
     FRAME_OPTS[2],
     FRAME_OPTS[3],

@@ -2,7 +2,9 @@
 //! opening: `ideal` on Table 7.3's gait), or with `--preset FILE` and `--set KEY=VALUE` on top.
 //! What it prints, `aaubot run --preset` replays and the page's "load preset" reads.
 
-use super::{PARAMS, PRESET, SET, config_arg, io, no_positionals, parse_opts};
+use super::{
+    GAIT, PARAMS, PRESET, SCENARIO_IDEAL, SET, config_arg, io, no_positionals, parse_opts,
+};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::files;
@@ -10,18 +12,8 @@ use std::io::Write;
 
 /// The options of `aaubot preset`.
 pub const OPTS: &[OptSpec] = &[
-    OptSpec {
-        name: "scenario",
-        short: None,
-        takes_value: true,
-        help: "scenario name (default ideal)",
-    },
-    OptSpec {
-        name: "gait",
-        short: None,
-        takes_value: true,
-        help: "JSON gait parameters",
-    },
+    SCENARIO_IDEAL,
+    GAIT,
     PRESET,
     SET,
     PARAMS,

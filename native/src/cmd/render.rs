@@ -1,6 +1,8 @@
 //! `aaubot render`: PNG frames drawn offscreen (no window, no GPU needed) + contact sheet.
 
-use super::{JSON, PARAMS, SET, camera_arg, config_arg, no_positionals, number, parse_opts};
+use super::{
+    CAMERA, JSON, PARAMS, PRESET, SET, camera_arg, config_arg, no_positionals, number, parse_opts,
+};
 use crate::CliError;
 use crate::args::{OptSpec, usage};
 use crate::render;
@@ -32,12 +34,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "frame size WxH in pixels (default 1280x720)",
     },
-    OptSpec {
-        name: "camera",
-        short: None,
-        takes_value: true,
-        help: "front, side, top or follow (default follow)",
-    },
+    CAMERA,
     OptSpec {
         name: "out",
         short: None,
@@ -56,12 +53,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "draw the app's panels (playback, gait parameters, plots) into the frames",
     },
-    OptSpec {
-        name: "preset",
-        short: None,
-        takes_value: true,
-        help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
-    },
+    PRESET,
     JSON,
     SET,
     PARAMS,

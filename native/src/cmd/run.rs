@@ -1,8 +1,8 @@
 //! `aaubot run`: the closed-loop scenarios of Chapter 9 (--list names them).
 
 use super::{
-    FRAME_OPTS, PARAMS, PRESET, SET, bus_settings, closed_loop_spec, config_arg, control_rate,
-    integer, io, no_positionals, number, parse_opts,
+    FRAME_OPTS, GAIT, PARAMS, PRESET, SET, bus_settings, closed_loop_spec, config_arg,
+    control_rate, integer, io, no_positionals, number, parse_opts,
 };
 use crate::CliError;
 use crate::args::OptSpec;
@@ -65,12 +65,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "seed of the sensor noise (default 1)",
     },
-    OptSpec {
-        name: "gait",
-        short: None,
-        takes_value: true,
-        help: "JSON gait parameters",
-    },
+    GAIT,
     PRESET,
     SET,
     PARAMS,

@@ -1,6 +1,6 @@
 //! `aaubot search`: the gait searches of Section 7.4 (A, B) and ours (C).
 
-use super::{PARAMS, integer, io, load, load_gait, no_positionals, number, parse_opts};
+use super::{PARAMS, THREADS, integer, io, load, load_gait, no_positionals, number, parse_opts};
 use crate::CliError;
 use crate::args::{OptSpec, usage};
 use crate::{figures, files, search};
@@ -32,12 +32,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "sample every variant over the whole cycle (default: stop at the first failure, as the thesis's assertion blocks)",
     },
-    OptSpec {
-        name: "threads",
-        short: None,
-        takes_value: true,
-        help: "worker threads (default: all cores)",
-    },
+    THREADS,
     OptSpec {
         name: "rate",
         short: None,

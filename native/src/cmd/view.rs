@@ -1,6 +1,8 @@
 //! `aaubot view`: the app in a desktop window (needs a display).
 
-use super::{PARAMS, SET, camera_arg, config_arg, integer, no_positionals, parse_opts};
+use super::{
+    CAMERA, GAIT, PARAMS, PRESET, SET, camera_arg, config_arg, integer, no_positionals, parse_opts,
+};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::view;
@@ -14,30 +16,15 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "walk (default), stand, or a closed-loop scenario of `aaubot run --list`",
     },
-    OptSpec {
-        name: "camera",
-        short: None,
-        takes_value: true,
-        help: "front, side, top or follow (default follow)",
-    },
+    CAMERA,
     OptSpec {
         name: "frames",
         short: None,
         takes_value: true,
         help: "close after N frames (smoke tests)",
     },
-    OptSpec {
-        name: "gait",
-        short: None,
-        takes_value: true,
-        help: "JSON gait parameters",
-    },
-    OptSpec {
-        name: "preset",
-        short: None,
-        takes_value: true,
-        help: "JSON preset: {\"scenario\", \"gait\", \"model\"}, any subset (the app's format)",
-    },
+    GAIT,
+    PRESET,
     SET,
     PARAMS,
 ];
