@@ -218,27 +218,27 @@ fn the_thermal_check_weighs_rms_current_and_overload_duty_as_figure_6_13() {
         row[2] = 0.9;
     }
     let d = CurrentDuty::of(s.iter(), &nominal, 4.0, 0.01);
-    let peak = {
-        let mut p = [0.0; N];
-        (p[0], p[1], p[2]) = (2.0, 3.0, 0.9);
-        p
-    };
+    assert_eq!(
+        (
+            d.peak_over_nominal[0],
+            d.peak_over_nominal[1],
+            d.peak_over_nominal[2]
+        ),
+        (2.0, 3.0, 0.9)
+    );
     assert!((d.rms_over_nominal[0] - 1.0).abs() < 1e-12);
     assert!((d.rms_over_nominal[1] - 1.5).abs() < 1e-12);
     assert!((d.rms_over_nominal[2] - 0.9).abs() < 1e-12);
-    let (duty, allowed, ok) = (
-        d.overload_duty(),
-        d.allowed_overload_duty(&peak),
-        d.thermal_ok(&peak),
-    );
+    let (duty, allowed, ok) = (d.overload_duty(), d.allowed_overload_duty(), d.thermal_ok());
     assert!((duty[0] - 0.25).abs() < 1e-12 && (allowed[0] - 0.25).abs() < 1e-12);
     assert!((allowed[1] - 1.0 / 9.0).abs() < 1e-12);
     assert_eq!((duty[2], allowed[2]), (0.0, 1.0));
     assert_eq!((ok[0], ok[1], ok[2]), (true, false, true));
     // At the 4 i_N of Eq. 6.16 the figure allows 6.25 % on-time.
-    let mut p4 = [0.0; N];
-    p4[0] = 4.0;
-    assert!((d.allowed_overload_duty(&p4)[0] - 0.0625).abs() < 1e-12);
+    let mut at4 = vec![[0.0; N]; 16];
+    at4[0][0] = 4.0;
+    let d4 = CurrentDuty::of(at4.iter(), &nominal, 4.0, 0.01);
+    assert!((d4.allowed_overload_duty()[0] - 0.0625).abs() < 1e-12);
 }
 
 #[test]

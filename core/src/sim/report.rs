@@ -102,7 +102,6 @@ impl Report {
         let dt = 1.0 / run.settings.control_rate_hz;
         let mut max_err = [0.0f64; N];
         let mut ukf2 = [0.0f64; N];
-        let mut peak = [0.0f64; N];
         let mut phases = PhaseSeconds::default();
         let mut margin = f64::INFINITY;
         let mut comp = [0.0f64; 2];
@@ -114,7 +113,6 @@ impl Report {
             for a in 0..N {
                 max_err[a] = max_err[a].max(libm::fabs(s.q_ref[a] - s.q[a]));
                 ukf2[a] += (s.q_est[a] - s.q[a]) * (s.q_est[a] - s.q[a]);
-                peak[a] = peak[a].max(libm::fabs(s.current_a[a]) / cm.drives[a].nominal_current_a);
             }
             match s.phase {
                 SupportPhase::DoubleSupport => phases.double_support += dt,
@@ -148,14 +146,14 @@ impl Report {
             ukf_rms_angle_error_rad_all: ukf.iter().copied().fold(0.0, f64::max),
             ukf_rms_angle_error_rad: ukf,
             min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
-            peak_current_over_nominal: peak.to_vec(),
+            peak_current_over_nominal: duty.peak_over_nominal.to_vec(),
             seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
             seconds_at_limit: duty.seconds_at_limit.to_vec(),
             current_reversals: duty.reversals.to_vec(),
             rms_current_over_nominal: duty.rms_over_nominal.to_vec(),
             overload_duty: duty.overload_duty().to_vec(),
-            allowed_overload_duty: duty.allowed_overload_duty(&peak).to_vec(),
-            thermal_ok: duty.thermal_ok(&peak).to_vec(),
+            allowed_overload_duty: duty.allowed_overload_duty().to_vec(),
+            thermal_ok: duty.thermal_ok().to_vec(),
             phase_seconds: phases,
             max_compensation_deg: comp,
             pelvis_advance_m: advance,
@@ -200,6 +198,8 @@ pub struct CurrentDuty {
     pub reversals: [usize; N],
     /// RMS current over i_N.
     pub rms_over_nominal: [f64; N],
+    /// Peak |i| over i_N.
+    pub peak_over_nominal: [f64; N],
     /// Time the samples cover [s].
     pub seconds: f64,
 }
@@ -218,6 +218,7 @@ impl CurrentDuty {
             seconds_at_limit: [0.0; N],
             reversals: [0; N],
             rms_over_nominal: [0.0; N],
+            peak_over_nominal: [0.0; N],
             seconds: 0.0,
         };
         let mut previous: Option<&Actuated> = None;
@@ -226,7 +227,9 @@ impl CurrentDuty {
         for i in samples {
             count += 1;
             for a in 0..N {
-                squares[a] += (i[a] / nominal[a]) * (i[a] / nominal[a]);
+                let k = i[a] / nominal[a];
+                squares[a] += k * k;
+                d.peak_over_nominal[a] = d.peak_over_nominal[a].max(libm::fabs(k));
                 let (m, lim) = (libm::fabs(i[a]), limit_factor * nominal[a]);
                 if m > nominal[a] {
                     d.seconds_over_nominal[a] += dt;
@@ -255,21 +258,16 @@ impl CurrentDuty {
         core::array::from_fn(|a| self.seconds_over_nominal[a] / self.seconds.max(f64::MIN_POSITIVE))
     }
 
-    /// The overload share Figure 6.13 allows at peak overloads `peak` (max |i| / i_N per
-    /// joint): 1 / K^2 (maxon's I_on = I_N sqrt(T / t_on)), 1 for K <= 1.
-    pub fn allowed_overload_duty(&self, peak: &[f64; N]) -> [f64; N] {
-        core::array::from_fn(|a| {
-            if peak[a] <= 1.0 {
-                1.0
-            } else {
-                1.0 / (peak[a] * peak[a])
-            }
-        })
+    /// The overload share Figure 6.13 allows at each joint's peak overload K = max |i| / i_N:
+    /// 1 / K^2 (maxon's I_on = I_N sqrt(T / t_on)), 1 for K <= 1.
+    pub fn allowed_overload_duty(&self) -> [f64; N] {
+        self.peak_over_nominal
+            .map(|k| if k <= 1.0 { 1.0 } else { 1.0 / (k * k) })
     }
 
     /// Per joint: RMS current within i_N and overload duty within the allowed share.
-    pub fn thermal_ok(&self, peak: &[f64; N]) -> [bool; N] {
-        let (duty, allowed) = (self.overload_duty(), self.allowed_overload_duty(peak));
+    pub fn thermal_ok(&self) -> [bool; N] {
+        let (duty, allowed) = (self.overload_duty(), self.allowed_overload_duty());
         core::array::from_fn(|a| self.rms_over_nominal[a] <= 1.0 && duty[a] <= allowed[a] + 1e-12)
     }
 }
