@@ -127,11 +127,7 @@ impl Default for App {
 impl App {
     /// An app showing the `walk` scenario of `gait`.
     pub fn new(model: RobotModel, gait: GaitParams) -> Self {
-        Self::with_config(Config {
-            model,
-            gait,
-            ..Config::for_scenario("walk")
-        })
+        Self::with_config(Config::new("walk", model, gait))
     }
 
     /// An app showing `config` (its scenario from t = 0).

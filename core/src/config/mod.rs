@@ -114,10 +114,16 @@ impl Default for Config {
 impl Config {
     /// The default configuration with scenario `name` and its own plant (unchecked name).
     pub fn for_scenario(name: &str) -> Self {
+        Self::new(name, RobotModel::thesis(), GaitParams::default())
+    }
+
+    /// Scenario `name` (unchecked) with its own plant on `model` and `gait`, the control
+    /// parameters at their defaults.
+    pub fn new(name: &str, model: RobotModel, gait: GaitParams) -> Self {
         Self {
             scenario: name.to_string(),
-            model: RobotModel::thesis(),
-            gait: GaitParams::default(),
+            model,
+            gait,
             control: ControlParams::default(),
             plant: scenario_plant(name),
             frames: false,

@@ -70,12 +70,7 @@ impl SceneSource {
     /// Starts scenario `name` (see [`scenarios`]) with the default control parameters and the
     /// scenario's own plant.
     pub fn new(name: &str, model: &RobotModel, gait: &GaitParams) -> Result<Self, String> {
-        let config = Config {
-            model: model.clone(),
-            gait: gait.clone(),
-            ..Config::for_scenario(name)
-        };
-        Self::of_config(&config)
+        Self::of_config(&Config::new(name, model.clone(), gait.clone()))
     }
 
     /// The run of `config` (validated by its type: the control parameters are not checked

@@ -410,11 +410,7 @@ const SET: OptSpec = OptSpec {
 /// KEY=VALUE` in the order given. A bad preset file fails (exit 1, the file and the field
 /// named); a bad `--scenario` or `--set` is a usage error (exit 2, the key named).
 fn config_arg(a: &args::Args, default_scenario: &str) -> Result<Config, CliError> {
-    let mut config = Config {
-        model: load(a)?,
-        gait: load_gait(a.value("gait"))?,
-        ..Config::for_scenario(default_scenario)
-    };
+    let mut config = Config::new(default_scenario, load(a)?, load_gait(a.value("gait"))?);
     if let Some(path) = a.value("preset") {
         let text = files::read_config(path).map_err(CliError::Failed)?;
         config = config

@@ -333,9 +333,10 @@ impl App {
     /// (only the plant's depend on it).
     fn default_param_cached(&mut self, key: &str) -> Option<serde_json::Value> {
         if self.defaults.0 != self.config.scenario {
+            let defaults = Config::for_scenario(&self.config.scenario);
             let table = crate::tuning::TUNABLES
                 .iter()
-                .filter_map(|t| Some((t.key.to_string(), self.default_param(t.key).ok()?)))
+                .filter_map(|t| Some((t.key.to_string(), defaults.get(t.key).ok()?)))
                 .collect();
             self.defaults = (self.config.scenario.clone(), table);
         }
