@@ -721,17 +721,13 @@ fn a_bad_set_is_refused_with_its_key_and_exit_2() {
         ("nonsense=1", "nonsense"),
         ("no-equals-sign", "KEY=VALUE"),
     ] {
-        for cmd in ["run", "preset"] {
-            let (code, out, err) = aaubot(&[cmd, "--set", set, "--seconds", "1"]);
-            let (code, err) = if cmd == "preset" && code == 2 && err.contains("--seconds") {
-                // `preset` has no --seconds: ask again without it.
-                let (c, _, e) = aaubot(&[cmd, "--set", set]);
-                (c, e)
-            } else {
-                (code, err)
-            };
-            assert_eq!(code, 2, "{cmd} --set {set}: {out}{err}");
-            assert!(err.contains(named), "{cmd} --set {set}: {err}");
+        for args in [
+            vec!["run", "--set", set, "--seconds", "1"],
+            vec!["preset", "--set", set],
+        ] {
+            let (code, out, err) = aaubot(&args);
+            assert_eq!(code, 2, "{args:?}: {out}{err}");
+            assert!(err.contains(named), "{args:?}: {err}");
         }
     }
     // render and view read the same configuration (view refuses before opening a window).

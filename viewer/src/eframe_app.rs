@@ -5,7 +5,7 @@
 
 use crate::app::App;
 use crate::viewport::Viewport3d;
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::rc::Rc;
 
 /// Called once per frame before drawing, with the input time [s] (the page counts its frames
@@ -18,7 +18,7 @@ pub struct EframeApp {
     viewport: Option<Viewport3d>,
     last_s: Option<f64>,
     hook: Option<FrameHook>,
-    frames: Rc<RefCell<u64>>,
+    frames: Rc<Cell<u64>>,
     close_after: Option<u64>,
 }
 
@@ -31,7 +31,7 @@ impl EframeApp {
             viewport: None,
             last_s: None,
             hook: None,
-            frames: Rc::new(RefCell::new(0)),
+            frames: Rc::new(Cell::new(0)),
             close_after: None,
         }
     }
@@ -43,7 +43,7 @@ impl EframeApp {
     }
 
     /// Closes the window after `frames` frames (smoke tests), counting into `counter`.
-    pub fn closing_after(mut self, frames: Option<u64>, counter: Rc<RefCell<u64>>) -> Self {
+    pub fn closing_after(mut self, frames: Option<u64>, counter: Rc<Cell<u64>>) -> Self {
         self.close_after = frames;
         self.frames = counter;
         self
@@ -87,7 +87,7 @@ pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
 impl eframe::App for EframeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         // A window asked to close may still be asked for a frame: it draws nothing more.
-        if self.close_after.is_some_and(|n| *self.frames.borrow() >= n) {
+        if self.close_after.is_some_and(|n| self.frames.get() >= n) {
             ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
             return;
         }
@@ -99,11 +99,8 @@ impl eframe::App for EframeApp {
         }
         self.paint_view(frame);
         self.app.borrow_mut().show(ui, dt);
-        let drawn = {
-            let mut n = self.frames.borrow_mut();
-            *n += 1;
-            *n
-        };
+        let drawn = self.frames.get() + 1;
+        self.frames.set(drawn);
         if self.close_after.is_some_and(|n| drawn >= n) {
             ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
         }
@@ -121,7 +118,7 @@ pub fn run_native(app: App, close_after: Option<u64>) -> Result<u64, String> {
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
-    let counter = Rc::new(RefCell::new(0));
+    let counter = Rc::new(Cell::new(0));
     let app = Rc::new(RefCell::new(app));
     let shared = counter.clone();
     eframe::run_native(
@@ -143,6 +140,5 @@ pub fn run_native(app: App, close_after: Option<u64>) -> Result<u64, String> {
             "cannot open a window ({e}); `aaubot view` needs a display: use `aaubot render` without one"
         )
     })?;
-    let drawn = *counter.borrow();
-    Ok(drawn)
+    Ok(counter.get())
 }

@@ -116,7 +116,7 @@ pub struct FrameIo {
 
 impl FrameIo {
     /// The buses for the plant's `model` at `rate_hz`, powered up when `settings` say so.
-    pub fn new(model: &RobotModel, rate_hz: f64, settings: BusSettings) -> Result<Self, String> {
+    fn new(model: &RobotModel, rate_hz: f64, settings: BusSettings) -> Result<Self, String> {
         let mut bus = RobotBus::new(model, rate_hz, settings)?;
         let mut host = Host::new(model);
         // Power-up: the operator program's start-up before the first control cycle.
@@ -137,7 +137,7 @@ impl FrameIo {
     }
 
     /// SYNC and TxPDOs, SOSM and MTData: the readings as the host decodes them.
-    pub fn read(&mut self, t: f64, period_s: f64, reading: &SensorReadings) -> SensorReadings {
+    fn read(&mut self, t: f64, period_s: f64, reading: &SensorReadings) -> SensorReadings {
         let mut frames = self.bus.sync(t, reading);
         frames.append(&mut self.pending);
         let got = self.host.read(&frames);
@@ -258,7 +258,7 @@ impl FrameIo {
     }
 
     /// RxPDOs (and queued operator frames) out; the currents the drives deliver back.
-    pub fn deliver(
+    fn deliver(
         &mut self,
         current: &JointVector,
         reading: &SensorReadings,
