@@ -334,6 +334,16 @@ impl Config {
         let text = value.trim();
         *slot = match slot {
             Value::Bool(_) => switch(path, value)?,
+            // An integer field (e.g. /filter/substeps) takes a whole number only.
+            Value::Number(n) if n.is_u64() => {
+                let v: u64 = text.parse().map_err(|_| {
+                    format!(
+                        "{path}: {} is not a whole number",
+                        crate::limits::echo_quoted(value)
+                    )
+                })?;
+                Value::from(v)
+            }
             Value::Number(_) => {
                 let v: f64 = text.parse().map_err(|_| {
                     format!(

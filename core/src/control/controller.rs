@@ -10,7 +10,7 @@ use super::ControlParams;
 use super::balance::{BalanceController, torso_sensitivity};
 use super::independent::IndependentController;
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
-use super::posture::PostureController;
+use super::posture::{CurrentDemand, PostureController};
 use super::zmp::{PlannedFeet, ZmpEstimator};
 use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
@@ -32,6 +32,9 @@ use glam::DVec2;
 pub struct ControlStep {
     /// Commanded current per motor [A].
     pub current_a: Actuated,
+    /// The unsaturated demand and its parts (Appendix E's law has no model terms: only
+    /// `demand_a` is set there).
+    pub demand: CurrentDemand,
     /// Reference angles with the balance corrections [rad].
     pub q_ref: Actuated,
     /// Estimated joint angles [rad].
@@ -106,7 +109,8 @@ pub enum PostureLaw {
 }
 
 impl PostureLaw {
-    /// Currents for the references and the estimates, one sample of `dt`.
+    /// Currents for the references and the estimates, one sample of `dt`, and the demand behind
+    /// them.
     fn currents(
         &mut self,
         reference: [&Actuated; 3],
@@ -114,14 +118,21 @@ impl PostureLaw {
         qd_est: &Actuated,
         weight: f64,
         dt: f64,
-    ) -> Actuated {
+    ) -> (Actuated, CurrentDemand) {
         let [q_ref, qd_ref, qdd_ref] = reference;
         match self {
             PostureLaw::ComputedTorque(c) => {
-                c.step(q_ref, qd_ref, qdd_ref, q_est, qd_est, weight, dt)
-                    .current_a
+                let out = c.step(q_ref, qd_ref, qdd_ref, q_est, qd_est, weight, dt);
+                (out.current_a, out.demand)
             }
-            PostureLaw::Independent(c) => c.step(q_ref, qd_ref, q_est, qd_est, dt).0,
+            PostureLaw::Independent(c) => {
+                let (current, _, demand_a) = c.step(q_ref, qd_ref, q_est, qd_est, dt);
+                let demand = CurrentDemand {
+                    demand_a,
+                    ..CurrentDemand::default()
+                };
+                (current, demand)
+            }
         }
     }
 }
@@ -412,13 +423,14 @@ impl Controller for ThesisController {
         self.last.q_ref = q_ref;
         self.last.qd_ref = qd_ref;
         self.last.qdd_ref = qdd_ref;
-        let current =
+        let (current, demand) =
             self.posture
                 .currents([&q_ref, &qd_ref, &qdd_ref], &q_est, &qd_est, weight, dt);
         self.current = current;
         self.tick += 1;
         ControlStep {
             current_a: current,
+            demand,
             q_ref,
             q_est,
             qd_est,

@@ -173,7 +173,7 @@ impl IndependentController {
     }
 
     /// Currents per motor for references and estimates, one sample of `dt` (saturated, with
-    /// anti-windup).
+    /// anti-windup), which were limited, and the unsaturated demand.
     pub fn step(
         &mut self,
         q_ref: &Actuated,
@@ -181,9 +181,10 @@ impl IndependentController {
         q: &Actuated,
         qd: &Actuated,
         dt: f64,
-    ) -> (Actuated, [bool; N]) {
+    ) -> (Actuated, [bool; N], Actuated) {
         let mut current = [0.0; N];
         let mut saturated = [false; N];
+        let mut demand = [0.0; N];
         for a in 0..N {
             let d = &self.design[a];
             let e = q[a] - q_ref[a];
@@ -201,8 +202,9 @@ impl IndependentController {
                 self.integral[a] += e * dt;
             }
             current[a] = i;
+            demand[a] = raw;
         }
-        (current, saturated)
+        (current, saturated, demand)
     }
 }
 

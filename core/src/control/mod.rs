@@ -9,6 +9,7 @@ pub mod independent;
 pub mod lqr;
 pub mod phase;
 pub mod posture;
+pub mod sampled;
 pub mod zmp;
 
 pub use controller::{ControlStep, Controller, ControllerKind, LastSample, ThesisController};

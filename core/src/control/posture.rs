@@ -126,6 +126,22 @@ impl PostureSettings {
     }
 }
 
+/// The unsaturated current demand per motor and its parts [A] (each part converted through
+/// the same i = (tau / (eta G) + extra) / (n k_t) as the whole, so the parts sum to the demand).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CurrentDemand {
+    /// The whole demand before the limit of Eq. (6.17).
+    pub demand_a: Actuated,
+    /// M(theta) v: the LQR's and the feedforward's acceleration through the blended inertia.
+    pub inertial_a: Actuated,
+    /// V + G: Coriolis, centrifugal and gravity load of the blended model (6.10).
+    pub load_a: Actuated,
+    /// The friction compensation of Eq. (6.11).
+    pub friction_a: Actuated,
+    /// The rotor term G I_m v (our addition: the control model has no motors).
+    pub rotor_a: Actuated,
+}
+
 /// What the controller wants of each joint in one sample.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PostureOutput {
@@ -137,6 +153,8 @@ pub struct PostureOutput {
     pub current_a: Actuated,
     /// The current was limited.
     pub saturated: [bool; N],
+    /// The unsaturated demand and its parts.
+    pub demand: CurrentDemand,
 }
 
 /// The computed-torque posture controller.
@@ -211,10 +229,16 @@ impl PostureController {
         // Computed torque, Eq. (6.1) and (6.10).
         let mut load = [0.0; N];
         self.cm.blended(q, qd, w, &mut self.m, &mut load);
+        let eta = self.cm.gear_efficiency;
         for a in 0..N {
+            let d = &self.cm.drives[a];
             let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * out.acceleration[b]).sum();
             let friction = self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
             out.torque_nm[a] = inertial + load[a] + friction;
+            let parts = &mut out.demand;
+            parts.inertial_a[a] = torque_to_current(d, eta, inertial, 0.0);
+            parts.load_a[a] = torque_to_current(d, eta, load[a], 0.0);
+            parts.friction_a[a] = torque_to_current(d, eta, friction, 0.0);
         }
         for a in 0..N {
             let d = &self.cm.drives[a];
@@ -223,7 +247,9 @@ impl PostureController {
             } else {
                 0.0
             };
-            let raw = torque_to_current(d, self.cm.gear_efficiency, out.torque_nm[a], inertia);
+            let raw = torque_to_current(d, eta, out.torque_nm[a], inertia);
+            out.demand.rotor_a[a] = torque_to_current(d, eta, 0.0, inertia);
+            out.demand.demand_a[a] = raw;
             let limit = self.settings.current_limit_factor * d.nominal_current_a;
             let i = if raw.is_finite() {
                 raw.clamp(-limit, limit)

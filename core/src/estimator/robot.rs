@@ -54,6 +54,17 @@ pub struct FilterSettings {
     pub dead_zone_rad_s: f64,
     /// Sample time h [s] (250 Hz).
     pub dt_s: f64,
+    /// Implicit steps of the process model per sample (h / n each; M, the load and the
+    /// friction regimes stay those of the mean). One step of 4 ms damps the gear mode
+    /// (K_g / I_m: 41 Hz on the ankle roll) so differently from the plant that the sampled loop
+    /// oscillates at the Nyquist frequency (`control::sampled`, docs/control.md); two are
+    /// enough at 250-500 Hz. Not in the thesis.
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+}
+
+fn default_substeps() -> u32 {
+    2
 }
 
 impl Default for FilterSettings {
@@ -65,6 +76,7 @@ impl Default for FilterSettings {
             initial_covariance: 1e-10,
             dead_zone_rad_s: 1e-3,
             dt_s: 1.0 / 250.0,
+            substeps: default_substeps(),
         }
     }
 }
@@ -80,6 +92,12 @@ impl FilterSettings {
         }
         positive("initial_covariance", self.initial_covariance)?;
         non_negative("dead_zone_rad_s", self.dead_zone_rad_s)?;
+        if !(1..=64).contains(&self.substeps) {
+            return Err(format!(
+                "substeps = {}: must be 1 to 64 (implicit steps per sample)",
+                self.substeps
+            ));
+        }
         super::Weights::new(68, &self.ukf)
             .map_err(|_| "ukf: alpha and kappa must give alpha^2 (n + kappa) > 0".to_string())?;
         Ok(())
@@ -90,7 +108,9 @@ impl FilterSettings {
 #[derive(Clone, Debug)]
 struct Process {
     cm: ControlModel,
+    /// The length of one implicit step (the sample time over `substeps`).
     h: f64,
+    substeps: usize,
     dead_zone: f64,
     /// Double-support weight of the right model (Eq. 6.10), set per sample.
     weight: f64,
@@ -119,7 +139,8 @@ struct Process {
 
 impl Process {
     fn new(cm: ControlModel, settings: &FilterSettings) -> Self {
-        let h = settings.dt_s;
+        let substeps = settings.substeps.clamp(1, 64) as usize;
+        let h = settings.dt_s / substeps as f64;
         let c = core::array::from_fn(|_| cm.gear_damping + h * cm.gear_stiffness);
         let inertia = core::array::from_fn(|a| {
             cm.drives[a].motor_inertia / h + c[a] + cm.drives[a].motor_viscous
@@ -127,6 +148,7 @@ impl Process {
         Self {
             cm,
             h,
+            substeps,
             dead_zone: settings.dead_zone_rad_s,
             weight: 1.0,
             m_h: DofMatrix::zeros(N),
@@ -257,6 +279,15 @@ impl ProcessModel for Process {
     }
 
     fn propagate(&self, x: &mut [f64], u: &[f64]) {
+        for _ in 0..self.substeps {
+            self.implicit_step(x, u);
+        }
+    }
+}
+
+impl Process {
+    /// One linearly implicit step of length h (M, load and regimes from `prepare`).
+    fn implicit_step(&self, x: &mut [f64], u: &[f64]) {
         let h = self.h;
         let eta = self.cm.gear_efficiency;
         let k_g = self.cm.gear_stiffness;

@@ -194,6 +194,7 @@ impl ClosedLoop {
             qd: actuated_of(&self.state.qd),
             qd_est: c.qd_est,
             current_a: c.current_a,
+            demand: c.demand,
             compensation_rad: c.compensation_rad,
             gcom_ref: c.gcom_ref,
             gcom: [gcom.x, gcom.y],

@@ -356,15 +356,26 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let names: Vec<String> = ACTUATED.iter().map(|&j| model.joint_label(j)).collect();
     let mut s = String::from("t_s");
     for n in &names {
-        s.push_str(&format!(",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a"));
+        s.push_str(&format!(
+            ",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a,{n}_demand_a,{n}_inertial_a,{n}_load_a,{n}_friction_a,{n}_rotor_a"
+        ));
     }
     s.push_str(",comp16_rad,comp17_rad,gcom_ref_x_m,gcom_ref_y_m,gcom_x_m,gcom_y_m,zmp_est_x_m,zmp_est_y_m,phase,weight,force_right_n,force_left_n,margin_m\n");
     for t in telemetry {
         s.push_str(&format!("{:.4}", t.time_s));
         for a in 0..N {
+            let d = &t.demand;
             s.push_str(&format!(
-                ",{:.6e},{:.6e},{:.6e},{:.5}",
-                t.q_ref[a], t.q[a], t.q_est[a], t.current_a[a]
+                ",{:.6e},{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5}",
+                t.q_ref[a],
+                t.q[a],
+                t.q_est[a],
+                t.current_a[a],
+                d.demand_a[a],
+                d.inertial_a[a],
+                d.load_a[a],
+                d.friction_a[a],
+                d.rotor_a[a]
             ));
         }
         s.push_str(&format!(

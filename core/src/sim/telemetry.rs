@@ -2,6 +2,7 @@
 //! plant's true state at the end of the sample (for the report, the plots and the CSV).
 
 use crate::control::phase::ZmpSource;
+use crate::control::posture::CurrentDemand;
 use crate::dynamics::control_model::Actuated;
 use crate::trajectory::SupportPhase;
 
@@ -22,6 +23,8 @@ pub struct Telemetry {
     pub qd_est: Actuated,
     /// Commanded current per motor [A].
     pub current_a: Actuated,
+    /// The unsaturated demand and its parts [A].
+    pub demand: CurrentDemand,
     /// Balance corrections of theta_16, theta_17 [rad].
     pub compensation_rad: [f64; 2],
     /// Planned GCoM (x, y) [m].
