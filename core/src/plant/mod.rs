@@ -168,8 +168,8 @@ pub struct PlantState {
     pub gear_torsion: JointVector,
     /// Motor shaft rates [rad/s].
     pub motor_rate: JointVector,
-    /// Contact anchors of the sole points (right foot: toe L, R, heel L, R, ball L, R; then the
-    /// left foot), `None` in the air.
+    /// Contact anchors of the sole points (right foot: toe L, R, heel L, R, ball L, R, heel side
+    /// L, heel back, heel side R; then the left foot), `None` in the air.
     pub anchors: [Option<(f64, f64)>; CORNERS],
 }
 
@@ -214,10 +214,15 @@ impl core::fmt::Display for Fall {
 }
 
 /// Contact points per foot: the four corners of Section 5.3.3 (toe front left/right on the toe,
-/// heel left/right on the foot) and two under the toe joint on the foot. The toe joint lies on the
-/// ground line (Appendix D); without points there the sole would fold at its passive toe hinge,
-/// held only by the toe spring.
-pub const PER_FOOT: usize = 6;
+/// heel left/right on the foot, the heel's at 45 deg on its half circle), two under the toe
+/// joint on the foot, and three more on the heel's half circle (its left side, its back, its
+/// right side: 0, 90 and 180 deg). The toe joint lies on the ground line (Appendix D); without
+/// points there the sole would fold at its passive toe hinge, held only by the toe spring. The
+/// heel points are ours: with the two 45 deg corners alone the plant's support polygon ended
+/// 17 mm short of the heel outline the gait is planned on (`support::foot_polygon`), and the
+/// Table 7.3 gait, 30 mm ahead of that outline at lift-off, rolled back over the corner
+/// (docs/control.md); with them the polygon is the outline within 4.6 mm.
+pub const PER_FOOT: usize = 9;
 /// Contact points of both feet.
 pub const CORNERS: usize = 2 * PER_FOOT;
 
@@ -323,6 +328,10 @@ impl Plant {
             let tj = model.joint_zero_m[toe_joint];
             corners[PER_FOOT * fi + 4] = (heel, tj + DVec3::new(0.0, f.half_width_m, f.sole_z_m));
             corners[PER_FOOT * fi + 5] = (heel, tj + DVec3::new(0.0, -f.half_width_m, f.sole_z_m));
+            let hc = tj + DVec3::new(f.heel_centre_x_m, 0.0, f.sole_z_m);
+            corners[PER_FOOT * fi + 6] = (heel, hc + DVec3::new(0.0, f.half_width_m, 0.0));
+            corners[PER_FOOT * fi + 7] = (heel, hc - DVec3::new(f.half_width_m, 0.0, 0.0));
+            corners[PER_FOOT * fi + 8] = (heel, hc - DVec3::new(0.0, f.half_width_m, 0.0));
         }
         Self {
             model: model.clone(),
