@@ -117,7 +117,7 @@ pub fn estimate_friction(model: &RobotModel, exp: &Experiment) -> Result<Frictio
         drive.motor.torque_constant_nm_per_a * f64::from(drive.motors_per_joint),
     );
     let eta = model.params().gear.efficiency;
-    let stiction_joint = model.params().friction.stiction_nm;
+    let stiction_joint = model.drive_friction(JOINT).stiction_nm;
     let stiction_motor = stiction_joint / (eta * g);
     let h = 1.0 / exp.rate_hz;
     let simulate = |p: &[f64; 3]| -> Vec<f64> { simulate_c1(p, kt, stiction_motor, h, &current) };
@@ -188,7 +188,7 @@ pub fn estimate_friction(model: &RobotModel, exp: &Experiment) -> Result<Frictio
     };
     let err = rms(&mut model_rate.iter().zip(&measured).map(|(m, y)| m - y));
     let size = rms(&mut measured.iter().copied());
-    let fr = &model.params().friction;
+    let fr = model.drive_friction(JOINT);
     Ok(FrictionEstimate {
         time_s: time,
         current_a: current,

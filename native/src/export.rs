@@ -76,7 +76,6 @@ pub fn reflected_inertia(model: &RobotModel, j: usize) -> f64 {
 /// The URDF text: a floating pelvis root and 19 revolute joints.
 pub fn urdf(model: &RobotModel) -> String {
     let t = pelvis_tree(model);
-    let fr = &model.params().friction;
     let mut s = String::new();
     let _ = writeln!(s, "<?xml version=\"1.0\"?>");
     let _ = writeln!(
@@ -126,8 +125,8 @@ pub fn urdf(model: &RobotModel) -> String {
             let _ = writeln!(
                 s,
                 "    <dynamics damping=\"{}\" friction=\"{}\"/>",
-                f(fr.viscous_nms_per_rad),
-                f(fr.coulomb_nm)
+                f(model.drive_friction(j).viscous_nms_per_rad),
+                f(model.drive_friction(j).coulomb_nm)
             );
         }
         let _ = writeln!(s, "  </joint>");
@@ -212,7 +211,8 @@ fn write_body(
             let jp = &p.joints[j];
             let axis = model.joint_axis[j].unit() * sign;
             let (damping, friction, stiffness) = if model.drive(j).is_some() {
-                (p.friction.viscous_nms_per_rad, p.friction.coulomb_nm, 0.0)
+                let fr = model.drive_friction(j);
+                (fr.viscous_nms_per_rad, fr.coulomb_nm, 0.0)
             } else {
                 (0.0, 0.0, p.toe_spring_nm_per_rad)
             };

@@ -4,7 +4,9 @@
 use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::dynamics::control_model::ACTUATED_COUNT;
 use aaubot_core::model::RobotModel;
-use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry};
+use aaubot_core::sim::{
+    CONTROL_TESTS, ClosedLoop, LoopSettings, Report, SCENARIOS, ScenarioSpec, Telemetry,
+};
 use std::io::Write;
 use std::path::Path;
 
@@ -32,6 +34,10 @@ pub fn list_text() -> String {
     let mut s =
         String::from("scenarios (one gait cycle, 30 s, from double support on the right foot):\n");
     for sc in &SCENARIOS {
+        s.push_str(&format!("  {:<18} {}\n", sc.name, sc.what));
+    }
+    s.push_str("the controller's own tests (standing from the gait's first posture; pushes while walking):\n");
+    for sc in &CONTROL_TESTS {
         s.push_str(&format!("  {:<18} {}\n", sc.name, sc.what));
     }
     s

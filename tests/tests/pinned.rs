@@ -13,16 +13,17 @@ use aaubot_core::sim::{ClosedLoop, LoopSettings, SCENARIOS, state_hash};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};
 
 /// (scenario, hash after 30 s direct, hash after 30 s through frames). A run that falls stops
-/// at its fall: its hash is the state there.
+/// at its fall: its hash is the state there. Re-pinned by issue 16 (the UKF's two implicit steps
+/// per sample, three more heel contact points, friction per drive).
 const PINNED: [(&str, u64, u64); 8] = [
-    ("ideal", 0x713d7463ddc1175f, 0x50fb0057d2c810c8),
-    ("mass-to-torso", 0x220119889a6765c2, 0xe6bd84700704a91a),
-    ("mass-to-legs", 0x53c8d0f03242614a, 0x80d829127f682c3b),
-    ("gear-stiff-x10", 0x751ff44d15d6d1ec, 0xb5e250f566c2fdcd),
-    ("gear-stiff-div10", 0xdc71dea8d6ade6e8, 0x0206bfd7bc0530c1),
-    ("coulomb-plus10", 0x76410b9197131129, 0x8d501f4514e6e872),
-    ("coulomb-minus10", 0x67348245232486c8, 0xc751cf5077578bc2),
-    ("independent-joint", 0x7df13afff973fca2, 0x969c858a46232ef8),
+    ("ideal", 0xfe623eca67e573c0, 0xe8d0a8130f196225),
+    ("mass-to-torso", 0x50057f56d743d765, 0x6022db7f62fd8902),
+    ("mass-to-legs", 0x6c743e9243341057, 0xf8c2a44d8ae9c753),
+    ("gear-stiff-x10", 0x74b6765f8f5bc15e, 0x6e0b17d8024446ca),
+    ("gear-stiff-div10", 0x0329604e2869c709, 0x0d143729e547ebab),
+    ("coulomb-plus10", 0x5b1ff6a589852d3d, 0xccf7c379c597204b),
+    ("coulomb-minus10", 0x84da849f3660723d, 0x1b0771dcaf4f768d),
+    ("independent-joint", 0x04cc5b94b529819e, 0x718b2c848cb5e866),
 ];
 
 /// FNV-1a over the bits of the walk replay's link positions, 10 samples a second.

@@ -28,12 +28,13 @@ pub const SCENARIOS: &[(&str, &str)] = &[
 
 /// Every scenario `aaubot render`, `aaubot view` and the app know: [`SCENARIOS`], then the
 /// closed-loop system tests of Chapter 9 ([`crate::sim::SCENARIOS`]: the simulated robot
-/// walking under the UKF, computed torque and balance control).
+/// walking under the UKF, computed torque and balance control) and the controller's own tests
+/// ([`crate::sim::CONTROL_TESTS`]: standing, balance steps, pushes).
 pub fn scenarios() -> Vec<(&'static str, &'static str)> {
     SCENARIOS
         .iter()
         .copied()
-        .chain(crate::sim::SCENARIOS.iter().map(|s| (s.name, s.what)))
+        .chain(crate::sim::all_scenarios().map(|s| (s.name, s.what)))
         .collect()
 }
 

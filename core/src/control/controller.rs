@@ -187,6 +187,8 @@ pub struct ThesisController {
     current: Actuated,
     faults: usize,
     last: LastSample,
+    /// Standing instead of walking: the step on the balance reference (x, y) [m] and when.
+    standing: Option<([f64; 2], f64)>,
 }
 
 impl ThesisController {
@@ -249,6 +251,26 @@ impl ThesisController {
             current: [0.0; N],
             faults: 0,
             last: LastSample::default(),
+            standing: None,
+        })
+    }
+
+    /// Stands at the gait's first posture instead of walking (Section 6.4's standstill): the
+    /// references hold still, the feet stay where they start, and from `at_s` the balance
+    /// reference (planned GCoM and ZMP) is `step_m` (x, y) further on (Figures 6.9/6.10).
+    pub fn stand(mut self, step_m: [f64; 2], at_s: f64) -> Self {
+        self.standing = Some((step_m, at_s));
+        self
+    }
+
+    /// The balance reference's offset at tick `k` when standing (zero walking).
+    fn stand_offset(&self, k: usize) -> Option<DVec2> {
+        let (step, at) = self.standing?;
+        let t = k as f64 / self.rate_hz;
+        Some(if t >= at {
+            DVec2::new(step[0], step[1])
+        } else {
+            DVec2::ZERO
         })
     }
 
@@ -282,6 +304,13 @@ impl ThesisController {
 
     /// The reference sample of tick `k` (the gait repeats every cycle, a stride further on).
     fn reference(&self, k: usize) -> ReferenceSample {
+        if let Some(offset) = self.stand_offset(k) {
+            let mut r = self.refs[0].clone();
+            r.qd = [0.0; crate::model::NUM_JOINTS];
+            r.qdd = [0.0; crate::model::NUM_JOINTS];
+            r.sample.gcom += offset;
+            return r;
+        }
         let n = self.refs.len();
         let mut r = self.refs[k % n].clone();
         r.sample.gcom.x += (k / n) as f64 * self.plan.params().step_length_m;
@@ -290,6 +319,10 @@ impl ThesisController {
 
     /// The planned ZMP at tick `k` (the gait repeats every cycle, a stride further on).
     fn planned_zmp_at(&self, k: usize) -> DVec2 {
+        if let Some(offset) = self.stand_offset(k) {
+            // At rest the ZMP is the GCoM.
+            return self.refs[0].sample.gcom + offset;
+        }
         let n = self.planned_zmp.len();
         let mut p = self.planned_zmp[k % n];
         p.x += (k / n) as f64 * self.plan.params().step_length_m;
@@ -378,7 +411,7 @@ impl Controller for ThesisController {
             self.phase.update(fz[0], fz[1])
         };
         let reference = self.reference(self.tick);
-        let (right_toe, left_toe) = self.plan.feet(t);
+        let (right_toe, left_toe) = self.plan.feet(if self.standing.is_some() { 0.0 } else { t });
         let defective_dsp =
             self.params.phase.left_fts_defective && phase == SupportPhase::DoubleSupport;
         let left_outline = if defective_dsp {

@@ -11,7 +11,7 @@
 
 use super::lqr::{LqrError, lqr};
 use crate::dynamics::DofMatrix;
-use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
+use crate::dynamics::control_model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
 use alloc::format;
@@ -123,7 +123,7 @@ impl IndependentController {
             cm.blended(&qm, &zero, 1.0, &mut scratch, &mut lm);
             let inertia = m.a[a][a] + eta * d.gear_ratio * d.gear_ratio * d.motor_inertia;
             let gravity_stiffness = -(lp[a] - lm[a]) / (2.0 * h);
-            let viscous = model.params().friction.viscous_nms_per_rad;
+            let viscous = model.drive_friction(ACTUATED[a]).viscous_nms_per_rad;
             let torque_per_amp = eta * d.gear_ratio * d.motors * d.torque_constant;
             // x = [theta, theta_dot, integral of theta - theta_ref], Eq. (E.3) with Eq. (6.2).
             let am = DMatrix::from_row_slice(
@@ -211,7 +211,6 @@ impl IndependentController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::control_model::ACTUATED;
 
     #[test]
     fn the_stance_ankle_is_an_inverted_pendulum_and_the_loops_are_stable() {

@@ -19,7 +19,8 @@ use alloc::string::String;
 pub struct FrictionCompensation {
     /// On or off.
     pub enabled: bool,
-    /// Coulomb estimate tau_c of the whole drive, joint side [Nm] (App. C: 10.19).
+    /// Coulomb estimate tau_c of the whole drive, joint side [Nm] (App. C: 10.19, measured on
+    /// the hip yaw; each joint compensates this times its drive's `friction_scale`).
     pub coulomb_nm: f64,
     /// Viscous estimate mu [Nm s/rad] (App. C: 5.28).
     pub viscous_nms_per_rad: f64,
@@ -233,7 +234,9 @@ impl PostureController {
         for a in 0..N {
             let d = &self.cm.drives[a];
             let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * out.acceleration[b]).sum();
-            let friction = self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
+            // The estimate is the reference drive's (App. C); each drive has its share of it.
+            let friction =
+                self.cm.friction_scale[a] * self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
             out.torque_nm[a] = inertial + load[a] + friction;
             let parts = &mut out.demand;
             parts.inertial_a[a] = torque_to_current(d, eta, inertial, 0.0);

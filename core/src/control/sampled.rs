@@ -68,7 +68,7 @@ impl JointPlant {
             JointPlant {
                 link_inertia: m.a[a][a],
                 gravity_stiffness: -(lp[a] - lm[a]) / (2.0 * h),
-                joint_viscous: cm.joint_friction.viscous,
+                joint_viscous: cm.joint_friction[a].viscous,
                 drive: cm.drives[a],
                 gear_stiffness: cm.gear_stiffness,
                 gear_damping: cm.gear_damping,
@@ -451,6 +451,132 @@ pub fn continuous_law(plant: &JointPlant, kp: f64, kd: f64, ki: f64) -> JointLaw
         gain: [per_v * kp + gravity, per_v * kd, 0.0, 0.0],
         integral_gain: per_v * ki,
     }
+}
+
+/// A stance posture of the gait to linearise at: the middle of its first SSP-R (the right
+/// model, w = 1) or SSP-L (the left model, w = 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StancePosture {
+    /// The middle of the first right single support.
+    RightSupport,
+    /// The middle of the first left single support.
+    LeftSupport,
+}
+
+impl StancePosture {
+    /// Its name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            StancePosture::RightSupport => "ssp-r",
+            StancePosture::LeftSupport => "ssp-l",
+        }
+    }
+}
+
+/// One joint's sampled loop at one posture, rate and filter setting.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointLoopReport {
+    /// Actuated index (in [`crate::dynamics::control_model::ACTUATED`] order).
+    pub actuated: usize,
+    /// The posture.
+    pub posture: StancePosture,
+    /// Control rate [Hz].
+    pub rate_hz: f64,
+    /// The UKF's implicit steps per sample.
+    pub filter_substeps: u32,
+    /// The link inertia at the posture [kg m^2].
+    pub link_inertia: f64,
+    /// The largest eigenvalue magnitude (stable below 1).
+    pub spectral_radius: f64,
+    /// That eigenvalue.
+    pub dominant: Complex<f64>,
+}
+
+impl JointLoopReport {
+    /// The dominant eigenvalue's frequency [Hz] (the sample rate's half for z = -1).
+    pub fn dominant_hz(&self) -> f64 {
+        libm::fabs(libm::atan2(self.dominant.im, self.dominant.re)) * self.rate_hz
+            / core::f64::consts::TAU
+    }
+}
+
+/// The posture at the middle of the first interval of `phase` in the plan.
+fn stance_posture(plan: &crate::trajectory::GaitPlan, posture: StancePosture) -> Option<Actuated> {
+    use crate::trajectory::SupportPhase;
+    let wanted = match posture {
+        StancePosture::RightSupport => SupportPhase::RightSupport,
+        StancePosture::LeftSupport => SupportPhase::LeftSupport,
+    };
+    let rate = 50.0;
+    let refs = plan.reference(rate).ok()?;
+    let times: Vec<usize> = (0..refs.len())
+        .filter(|&k| plan.phase(k as f64 / rate) == wanted)
+        .collect();
+    let first = *times.first()?;
+    let end = times
+        .iter()
+        .zip(times.iter().skip(1))
+        .find(|(a, b)| **b != **a + 1)
+        .map_or(*times.last()?, |(a, _)| *a);
+    let q = &refs[(first + end) / 2].sample.q;
+    Some(crate::dynamics::control_model::actuated_of(q))
+}
+
+/// Every actuated joint's sampled posture loop (the continuous design of Section 6.3 with the
+/// gains `gains`, per joint) at the two stance postures of `plan`, at each rate, with the UKF
+/// taking each of `substeps` implicit steps per sample. Joints whose filter Riccati equation has
+/// no solution are left out.
+pub fn analyze_posture_loops(
+    model: &crate::model::RobotModel,
+    plan: &crate::trajectory::GaitPlan,
+    gains: &[crate::control::lqr::JointGains; N],
+    filter: &FilterSettings,
+    rates_hz: &[f64],
+    substeps: &[u32],
+) -> Vec<JointLoopReport> {
+    let mut cm = ControlModel::new(model);
+    let mut out = Vec::new();
+    for posture in [StancePosture::RightSupport, StancePosture::LeftSupport] {
+        let Some(q) = stance_posture(plan, posture) else {
+            continue;
+        };
+        let w = if posture == StancePosture::RightSupport {
+            1.0
+        } else {
+            0.0
+        };
+        let plants = JointPlant::at_posture(&mut cm, &q, w);
+        for &rate_hz in rates_hz {
+            for &n in substeps {
+                let f = FilterSettings {
+                    substeps: n,
+                    ..*filter
+                };
+                for (a, p) in plants.iter().enumerate() {
+                    let g = gains[a];
+                    let law = continuous_law(p, g.kp, g.kd, g.ki);
+                    let Some(e) = closed_loop_eigenvalues(p, &law, 1.0 / rate_hz, &f, 0) else {
+                        continue;
+                    };
+                    let dominant = e
+                        .iter()
+                        .copied()
+                        .max_by(|x, y| x.norm_sqr().total_cmp(&y.norm_sqr()))
+                        .unwrap_or_default();
+                    out.push(JointLoopReport {
+                        actuated: a,
+                        posture,
+                        rate_hz,
+                        filter_substeps: n,
+                        link_inertia: p.link_inertia,
+                        spectral_radius: spectral_radius(&e),
+                        dominant,
+                    });
+                }
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -61,8 +61,12 @@ pub struct ControlModel {
     coord: [[usize; ACTUATED_COUNT]; 2],
     /// Drive trains, in [`ACTUATED`] order.
     pub drives: [DriveConsts; ACTUATED_COUNT],
-    /// Joint-side friction of every drive (App. C's values less the motor-side share).
-    pub joint_friction: JointFriction,
+    /// Joint-side friction of each drive, in [`ACTUATED`] order (App. C's values times the
+    /// drive's friction scale, less the motor-side share).
+    pub joint_friction: [JointFriction; ACTUATED_COUNT],
+    /// Each drive's friction scale (App. C's values times it are the drive's; the friction
+    /// compensation of Eq. 6.11 scales its estimate the same way).
+    pub friction_scale: Actuated,
     /// K_g [Nm/rad] (motor side).
     pub gear_stiffness: f64,
     /// mu_g [Nm s/rad] (motor side).
@@ -87,9 +91,9 @@ impl ControlModel {
             })
         };
         let p = model.params();
-        let fr = &p.friction;
-        let share = fr.motor_side_share;
+        let share = p.friction.motor_side_share;
         let eta = p.gear.efficiency;
+        let fr_of = |a: usize| model.drive_friction(ACTUATED[a]);
         let drives = core::array::from_fn(|a| {
             let d = model
                 .drive(ACTUATED[a])
@@ -101,8 +105,8 @@ impl ControlModel {
                 torque_constant: d.motor.torque_constant_nm_per_a,
                 nominal_current_a: d.motor.nominal_current_a,
                 motor_inertia: d.motor_shaft_inertia_kgm2,
-                motor_viscous: share * fr.viscous_nms_per_rad / (eta * g * g),
-                motor_coulomb: share * fr.coulomb_nm / (eta * g),
+                motor_viscous: share * fr_of(a).viscous_nms_per_rad / (eta * g * g),
+                motor_coulomb: share * fr_of(a).coulomb_nm / (eta * g),
             }
         });
         Self {
@@ -111,11 +115,14 @@ impl ControlModel {
             left,
             model: model.clone(),
             drives,
-            joint_friction: JointFriction {
-                viscous: (1.0 - share) * fr.viscous_nms_per_rad,
-                coulomb: (1.0 - share) * fr.coulomb_nm,
-                stiction: (1.0 - share) * fr.stiction_nm,
-            },
+            joint_friction: core::array::from_fn(|a| JointFriction {
+                viscous: (1.0 - share) * fr_of(a).viscous_nms_per_rad,
+                coulomb: (1.0 - share) * fr_of(a).coulomb_nm,
+                stiction: (1.0 - share) * fr_of(a).stiction_nm,
+            }),
+            friction_scale: core::array::from_fn(|a| {
+                model.drive(ACTUATED[a]).map_or(1.0, |d| d.friction_scale)
+            }),
             gear_stiffness: p.gear.stiffness_nm_per_rad,
             gear_damping: p.gear.damping_nms_per_rad,
             gear_efficiency: eta,

@@ -225,19 +225,19 @@ impl ProcessModel for Process {
         let drive: Actuated = core::array::from_fn(|a| {
             eta * self.cm.drives[a].gear_ratio * self.gear_torque(a, mean)
         });
-        let coeffs = [self.cm.joint_friction; N];
+        let coeffs = self.cm.joint_friction;
         let mut tau_f = [0.0; N];
         let mut acc = [0.0; N];
         let solved = coupled_friction_with_mass(
             &m, &rates, &rates, &drive, &load, &coeffs, &mut tau_f, &mut acc,
         );
-        let JointFriction {
-            viscous,
-            coulomb,
-            stiction,
-        } = self.cm.joint_friction;
         self.free_count = 0;
         for a in 0..N {
+            let JointFriction {
+                viscous,
+                coulomb,
+                stiction,
+            } = self.cm.joint_friction[a];
             let moving = rates[a] != 0.0;
             self.held[a] = solved && !moving && libm::fabs(tau_f[a]) < coulomb + stiction;
             self.joint_viscous[a] = if moving { viscous } else { 0.0 };

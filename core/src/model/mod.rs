@@ -136,6 +136,29 @@ pub struct DriveParams {
     pub harmonic_drive_inertia_kgm2: f64,
     /// I_m, total motor-shaft inertia of the joint, all motors [kg m^2] (Table 5.5, Eq. 5.30).
     pub motor_shaft_inertia_kgm2: f64,
+    /// This drive's friction as a multiple of Appendix C's (measured on the hip yaw drive):
+    /// every Coulomb, viscous and stiction value of [`FrictionParams`] is scaled by it. Not in
+    /// the thesis: the built-in model uses n G / (n G)_hip_yaw (most of a drive's friction sits
+    /// on its fast side, motor, belt and wave generator, and reaches the joint multiplied by the
+    /// ratio and the number of motors; docs/model.md). A model file without it gets 1.
+    #[serde(default = "unit_scale")]
+    pub friction_scale: f64,
+}
+
+fn unit_scale() -> f64 {
+    1.0
+}
+
+/// The joint-side friction of one drive: [`FrictionParams`] scaled by its
+/// [`DriveParams::friction_scale`] (Coulomb, viscous, stiction; whole drive, joint side).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveFriction {
+    /// mu [Nm s/rad].
+    pub viscous_nms_per_rad: f64,
+    /// tau_c [Nm].
+    pub coulomb_nm: f64,
+    /// tau_s above Coulomb [Nm].
+    pub stiction_nm: f64,
 }
 
 impl DriveParams {
@@ -472,6 +495,18 @@ impl RobotModel {
         self.params.drives.iter().find(|d| &d.name == name)
     }
 
+    /// The friction of joint `j`'s drive (Appendix C's values times its friction scale); zero
+    /// for a joint without a drive.
+    pub fn drive_friction(&self, j: usize) -> DriveFriction {
+        let fr = &self.params.friction;
+        let k = self.drive(j).map_or(0.0, |d| d.friction_scale);
+        DriveFriction {
+            viscous_nms_per_rad: k * fr.viscous_nms_per_rad,
+            coulomb_nm: k * fr.coulomb_nm,
+            stiction_nm: k * fr.stiction_nm,
+        }
+    }
+
     /// Gravitational acceleration [m/s^2].
     pub fn gravity(&self) -> f64 {
         self.params.gravity_mps2
@@ -551,6 +586,7 @@ fn validate_scalars(p: &RobotParams) -> Result<(), ModelError> {
         check_positive(&f("motor.nominal_current_a"), d.motor.nominal_current_a)?;
         check_positive(&f("motor.nominal_speed_rpm"), d.motor.nominal_speed_rpm)?;
         check_positive(&f("motor_shaft_inertia_kgm2"), d.motor_shaft_inertia_kgm2)?;
+        check_non_negative(&f("friction_scale"), d.friction_scale)?;
         check_non_negative(&f("rotor_inertia_kgm2"), d.rotor_inertia_kgm2)?;
         check_non_negative(&f("belt_inertia_kgm2"), d.belt_inertia_kgm2)?;
         check_non_negative(

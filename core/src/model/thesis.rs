@@ -93,6 +93,34 @@ fn drive(
         belt_inertia_kgm2: inertia_e7[1] * 1e-7,
         harmonic_drive_inertia_kgm2: inertia_e7[2] * 1e-7,
         motor_shaft_inertia_kgm2: inertia_e7[3] * 1e-7,
+        // Set from the ratios once every drive is known (`scale_friction_by_ratio`).
+        friction_scale: 1.0,
+    }
+}
+
+/// The drive Appendix C measured the friction on.
+const FRICTION_REFERENCE_DRIVE: &str = "hip_yaw";
+
+/// CHOSEN: Appendix C measured one drive (the hip yaw, n G = 211) and the thesis applies its
+/// values to all. A drive's friction sits mostly on its fast side (motor brushes and bearings,
+/// belt, wave generator: Section 5.4 puts half of it on the motor shaft) and reaches the joint
+/// multiplied by the ratio and the number of motors, so a drive with less reach than the hip
+/// yaw gets n G / (n G)_hip_yaw of it: the arms 0.59 (6.0 Nm, below their 9.1 Nm rated torque,
+/// where 10.19 Nm exceeded it), the ankle roll 0.95. Drives with more reach keep the measured
+/// value: scaling a single measurement up (to 30 Nm on the ankle pitch) is an extrapolation
+/// nothing in the thesis supports, while the arms' 10.19 Nm is physically impossible for a
+/// drive rated 9.1 Nm. Full n G scaling is `drives/K/friction_scale` per drive (docs/model.md).
+fn scale_friction_by_ratio(drives: &mut [DriveParams]) {
+    let reach = |d: &DriveParams| f64::from(d.motors_per_joint) * d.total_gear_ratio;
+    let Some(reference) = drives
+        .iter()
+        .find(|d| d.name == FRICTION_REFERENCE_DRIVE)
+        .map(reach)
+    else {
+        return;
+    };
+    for d in drives {
+        d.friction_scale = (reach(d) / reference).min(1.0);
     }
 }
 
@@ -106,7 +134,7 @@ impl RobotParams {
         let re30 = motor("Maxon RE 30, 60 W", 60.0, 0.0259, 3.44, 7630.0);
         let re35 = motor("Maxon RE 35, 90 W", 90.0, 0.0302, 3.32, 6650.0);
         let re40 = motor("Maxon RE 40, 150 W", 150.0, 0.0302, 5.77, 6940.0);
-        RobotParams {
+        let mut params = RobotParams {
             gravity_mps2: 9.82,
             links: vec![
                 link(
@@ -678,6 +706,8 @@ impl RobotParams {
                 heel_circle_points: 30,
             },
             toe_spring_nm_per_rad: 50.0,
-        }
+        };
+        scale_friction_by_ratio(&mut params.drives);
+        params
     }
 }

@@ -236,11 +236,14 @@ pub struct Plant {
     dyn_model: DynModel,
     settings: PlantSettings,
     drives: [Option<Drive>; NUM_JOINTS],
-    joint_friction: JointFriction,
+    /// Joint-side friction per joint (zero where there is no drive).
+    joint_friction: [JointFriction; NUM_JOINTS],
     /// Corner offsets (zero-pose positions) and their links.
     corners: [(usize, DVec3); CORNERS],
     data: DynData,
     kin: KinematicsData,
+    /// A force on the pelvis (world frame, at its anchor) from outside: a push [N].
+    push_n: DVec3,
 }
 
 /// Gains of the drives' position mode, motor side. The thesis names the mode (Section 4.4) but
@@ -293,17 +296,21 @@ impl Plant {
                     torque_constant: d.motor.torque_constant_nm_per_a,
                     current_limit_a: 4.0 * d.motor.nominal_current_a,
                     motor_inertia: d.motor_shaft_inertia_kgm2,
-                    // The motor-side share of App. C's joint-side friction, through the gear.
-                    motor_viscous: share * fr.viscous_nms_per_rad / (eta * g * g),
-                    motor_coulomb: share * fr.coulomb_nm / (eta * g),
+                    // The motor-side share of the drive's friction, through the gear.
+                    motor_viscous: share * model.drive_friction(j).viscous_nms_per_rad
+                        / (eta * g * g),
+                    motor_coulomb: share * model.drive_friction(j).coulomb_nm / (eta * g),
                 });
             }
         }
-        let jf = JointFriction {
-            viscous: (1.0 - share) * fr.viscous_nms_per_rad,
-            coulomb: (1.0 - share) * fr.coulomb_nm,
-            stiction: (1.0 - share) * fr.stiction_nm,
-        };
+        let jf = core::array::from_fn(|j| {
+            let f = model.drive_friction(j);
+            JointFriction {
+                viscous: (1.0 - share) * f.viscous_nms_per_rad,
+                coulomb: (1.0 - share) * f.coulomb_nm,
+                stiction: (1.0 - share) * f.stiction_nm,
+            }
+        });
         // Corner positions at the zero pose and the links they sit on.
         let mut zero = KinematicsData::default();
         forward_kinematics(
@@ -342,6 +349,7 @@ impl Plant {
             corners,
             data: DynData::default(),
             kin: KinematicsData::default(),
+            push_n: DVec3::ZERO,
         }
     }
 
@@ -548,8 +556,21 @@ impl Plant {
                 };
             }
         }
+        if self.push_n != DVec3::ZERO {
+            let b = self.dyn_model.body_of_link(LINK_PELVIS);
+            f_ext[b] += Force {
+                n: DVec3::ZERO,
+                f: self.kin.link_rotation[LINK_PELVIS].transpose() * self.push_n,
+            };
+        }
         self.dyn_model
             .external_generalized(&self.data, &f_ext, &mut eq.tau[..n]);
+    }
+
+    /// Pushes the pelvis with force `f` (world frame, at the pelvis anchor) [N] from the next
+    /// step on, until it is set again (zero: no push).
+    pub fn set_push(&mut self, f: DVec3) {
+        self.push_n = if f.is_finite() { f } else { DVec3::ZERO };
     }
 
     /// Stage 4: drive torques at the joints and the motor shafts' own dynamics. The gear's
@@ -633,7 +654,7 @@ impl Plant {
             let mut prev = [0.0; MAX_DOF];
             for (k, j) in self.dyn_model.coordinate_joints().iter().enumerate() {
                 if self.drives[*j].is_some() {
-                    coeffs[6 + k] = self.joint_friction;
+                    coeffs[6 + k] = self.joint_friction[*j];
                 }
                 // Below this rate a joint counts as at rest: floating point never gives exactly 0.
                 let rest = |v: f64| if v.abs() < REST_RATE { 0.0 } else { v };

@@ -16,13 +16,13 @@ use crate::dynamics::control_model::{actuated_of, to_joints};
 use crate::model::RobotModel;
 use crate::plant::sensors::Sensors;
 use crate::plant::{Plant, PlantOutputs, PlantState};
-use crate::trajectory::GaitPlan;
+use crate::trajectory::{GaitPlan, SupportPhase};
 use alloc::boxed::Box;
 use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
 use core::sync::atomic::{AtomicUsize, Ordering};
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 
 /// Why a run stopped early.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,6 +127,10 @@ impl ClosedLoop {
             sensors.fts_zero(),
         )
         .map_err(setup)?;
+        let controller = match spec.task.standing() {
+            Some((step, at)) => controller.stand(step, at),
+            None => controller,
+        };
         let q0 = plan.initial_posture().map_err(|e| {
             setup(format!(
                 "gait reference at t = {:.2} s: {}",
@@ -170,6 +174,8 @@ impl ClosedLoop {
         let full = self
             .link
             .deliver(to_joints(&decided.current_a), &reading, &self.state.q);
+        let push = self.spec.task.push_force_n(t, &self.settings.gait);
+        self.plant.set_push(DVec3::new(push[0], push[1], 0.0));
         for _ in 0..self.substeps {
             self.out = self.plant.step(&mut self.state, &full);
         }
@@ -201,7 +207,11 @@ impl ClosedLoop {
             zmp_est: c.zmp_est,
             zmp_source: c.zmp_source,
             phase: c.phase,
-            phase_plan: self.plan.phase(t),
+            phase_plan: if self.spec.task.standing().is_some() {
+                SupportPhase::DoubleSupport
+            } else {
+                self.plan.phase(t)
+            },
             weight: c.weight,
             foot_force_n: self.out.foot_normal_n,
             margin_m: margin,

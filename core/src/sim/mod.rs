@@ -17,10 +17,12 @@ pub use crate::control::{ControlParams, ControllerKind, LastSample};
 pub use closed_loop::{ClosedLoop, LoopError, closed_loops_built};
 pub use link::{FrameIo, Link};
 pub use report::{
-    BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, state_hash, telemetry_csv,
+    BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, StepResponse, state_hash,
+    step_response, telemetry_csv,
 };
 pub use scenarios::{
-    MassPlacement, Perturbation, SCENARIOS, ScenarioSpec, perturbed_model, scenario,
+    CONTROL_TESTS, MassPlacement, Perturbation, PushPhase, SCENARIOS, ScenarioSpec, Task,
+    all_scenarios, perturbed_model, scenario,
 };
 pub use settings::LoopSettings;
 pub use telemetry::Telemetry;

@@ -293,18 +293,19 @@ fn contact_as_planned(run: &RunRecord<'_>) -> bool {
     let g = &run.settings.gait;
     let (step, dsp) = (g.step_s(), g.dsp_s());
     let threshold = 0.05 * run.model.total_mass_kg * run.model.gravity();
+    // The middle of each phase of the cycle.
     let checks = [
-        (0.5 * dsp, [true, true]),
-        (dsp + 0.5 * (step - dsp), [false, true]),
-        (step + 0.5 * dsp, [true, true]),
-        (step + dsp + 0.5 * (step - dsp), [true, false]),
+        0.5 * dsp,
+        dsp + 0.5 * (step - dsp),
+        step + 0.5 * dsp,
+        step + dsp + 0.5 * (step - dsp),
     ];
     let end = run.seconds;
     let rate = run.settings.control_rate_hz;
     let cycle = g.cycle_s();
     let mut k = 0;
     loop {
-        for (t, expect) in checks {
+        for t in checks {
             let t = t + k as f64 * cycle;
             if t >= end {
                 return true;
@@ -312,6 +313,12 @@ fn contact_as_planned(run: &RunRecord<'_>) -> bool {
             let i = ((t * rate) as usize).min(tel.len() - 1);
             let f = tel[i].foot_force_n;
             let loaded = [f[0] > threshold, f[1] > threshold];
+            // The planned phase at that instant says which feet carry (standing: both).
+            let expect = match tel[i].phase_plan {
+                SupportPhase::DoubleSupport => [true, true],
+                SupportPhase::RightSupport => [true, false],
+                SupportPhase::LeftSupport => [false, true],
+            };
             if loaded != expect {
                 return false;
             }
@@ -403,5 +410,66 @@ fn phase_name(p: SupportPhase) -> &'static str {
         SupportPhase::DoubleSupport => "DSP",
         SupportPhase::LeftSupport => "SSP-L",
         SupportPhase::RightSupport => "SSP-R",
+    }
+}
+
+/// A balance step test's response (Section 6.4, Figures 6.9/6.10): how the achieved ZMP (the
+/// plant's GCoM: at standstill they coincide) follows a step on the balance reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepResponse {
+    /// Seconds after the step until the GCoM, averaged over 1 s, covered 2/3 of it (the thesis:
+    /// about 3 s); `None` if it never did.
+    pub two_thirds_s: Option<f64>,
+    /// The same for 90 % (the thesis: all of it in about 10 s).
+    pub ninety_percent_s: Option<f64>,
+    /// The share of the step covered over the last 2 s of the run (negative: the wrong way).
+    pub final_fraction: f64,
+}
+
+/// The response along `axis` (0: x, 1: y) to a step of `step_m` given at `at_s`.
+pub fn step_response(telemetry: &[Telemetry], axis: usize, at_s: f64, step_m: f64) -> StepResponse {
+    let axis = axis.min(1);
+    let Some(k0) = telemetry.iter().position(|t| t.time_s >= at_s) else {
+        return StepResponse {
+            two_thirds_s: None,
+            ninety_percent_s: None,
+            final_fraction: 0.0,
+        };
+    };
+    let base = telemetry[k0].gcom[axis];
+    let share = |t: &Telemetry| {
+        if step_m == 0.0 {
+            0.0
+        } else {
+            (t.gcom[axis] - base) / step_m
+        }
+    };
+    let after = &telemetry[k0..];
+    let window = |k: usize, seconds: f64| -> f64 {
+        let t_end = after[k].time_s;
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for t in after[..=k].iter().rev() {
+            if t_end - t.time_s >= seconds {
+                break;
+            }
+            sum += share(t);
+            n += 1;
+        }
+        sum / n.max(1) as f64
+    };
+    let reach = |level: f64| {
+        (0..after.len())
+            .find(|&k| window(k, 1.0) >= level)
+            .map(|k| after[k].time_s - at_s)
+    };
+    StepResponse {
+        two_thirds_s: reach(2.0 / 3.0),
+        ninety_percent_s: reach(0.9),
+        final_fraction: if after.is_empty() {
+            0.0
+        } else {
+            window(after.len() - 1, 2.0)
+        },
     }
 }

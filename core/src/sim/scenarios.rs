@@ -41,6 +41,106 @@ impl Default for Perturbation {
     }
 }
 
+/// What the robot is asked to do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Task {
+    /// Walk the gait (Chapter 9).
+    Walk,
+    /// Stand in double support at the gait's first posture with the balance loop active
+    /// (Section 6.4's standstill); from `at_s` the balance reference is `step_m` (x, y) further
+    /// on (Figures 6.9/6.10; [0, 0] stands).
+    Stand {
+        /// The step on the balance reference (x, y) [m].
+        step_m: [f64; 2],
+        /// When it is given [s].
+        at_s: f64,
+    },
+    /// Walk and be pushed: a constant force on the pelvis of impulse `impulse_ns` (x, y)
+    /// [N s] for `duration_s`, starting in the middle of a phase of the first cycle.
+    Push {
+        /// The impulse (x, y) [N s].
+        impulse_ns: [f64; 2],
+        /// In which phase it starts.
+        phase: PushPhase,
+        /// How long it lasts [s].
+        duration_s: f64,
+    },
+}
+
+/// When a push starts: the middle of the first cycle's second double support (after a whole
+/// single support, the robot moving) or of its first single support (SSP-L).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PushPhase {
+    /// Double support.
+    Double,
+    /// Single support.
+    Single,
+}
+
+impl PushPhase {
+    /// The start time in the gait `g` [s].
+    pub fn start_s(self, g: &crate::trajectory::GaitParams) -> f64 {
+        let (step, dsp) = (g.step_s(), g.dsp_s());
+        match self {
+            PushPhase::Double => step + 0.5 * dsp,
+            PushPhase::Single => dsp + 0.5 * (step - dsp),
+        }
+    }
+}
+
+impl Task {
+    /// The balance reference's step and when it is given (standing), if any.
+    pub fn standing(&self) -> Option<([f64; 2], f64)> {
+        match *self {
+            Task::Stand { step_m, at_s } => Some((step_m, at_s)),
+            _ => None,
+        }
+    }
+
+    /// The force on the pelvis (x, y) at time `t` of gait `g` [N].
+    pub fn push_force_n(&self, t: f64, g: &crate::trajectory::GaitParams) -> [f64; 2] {
+        match *self {
+            Task::Push {
+                impulse_ns,
+                phase,
+                duration_s,
+            } if duration_s > 0.0 => {
+                let at = phase.start_s(g);
+                if t >= at && t < at + duration_s {
+                    [impulse_ns[0] / duration_s, impulse_ns[1] / duration_s]
+                } else {
+                    [0.0, 0.0]
+                }
+            }
+            _ => [0.0, 0.0],
+        }
+    }
+
+    /// The same push with another impulse (direction kept, `size` N s); other tasks unchanged.
+    pub fn with_push_impulse(&self, size_ns: f64) -> Task {
+        match *self {
+            Task::Push {
+                impulse_ns,
+                phase,
+                duration_s,
+            } => {
+                let n = libm::hypot(impulse_ns[0], impulse_ns[1]);
+                let unit = if n > 0.0 {
+                    [impulse_ns[0] / n, impulse_ns[1] / n]
+                } else {
+                    [0.0, 0.0]
+                };
+                Task::Push {
+                    impulse_ns: [unit[0] * size_ns, unit[1] * size_ns],
+                    phase,
+                    duration_s,
+                }
+            }
+            t => t,
+        }
+    }
+}
+
 /// A named system test.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ScenarioSpec {
@@ -52,6 +152,8 @@ pub struct ScenarioSpec {
     pub perturbation: Perturbation,
     /// The controller.
     pub controller: ControllerKind,
+    /// What the robot does.
+    pub task: Task,
 }
 
 const fn spec(
@@ -71,8 +173,131 @@ const fn spec(
             coulomb_factor: coulomb,
         },
         controller,
+        task: Task::Walk,
     }
 }
+
+/// The balance step tests of Section 6.4: the size of the step on the reference [m] (the
+/// thesis's figures are missing; the 0.1 rad limit of the torso correction moves the GCoM about
+/// 6 mm, so 5 mm is within reach) and when [s].
+pub const BALANCE_STEP_M: f64 = 0.005;
+/// When the step is given: after the balance loop's 1 s start and 1 s of standing.
+pub const BALANCE_STEP_AT_S: f64 = 2.0;
+
+/// The push tests' impulse [N s] (`aaubot push` bisects the largest one survived) and duration
+/// [s]: a 0.1 s shove.
+pub const PUSH_IMPULSE_NS: f64 = 10.0;
+/// A push lasts 0.1 s.
+pub const PUSH_DURATION_S: f64 = 0.1;
+
+const fn test(name: &'static str, what: &'static str, task: Task) -> ScenarioSpec {
+    ScenarioSpec {
+        name,
+        what,
+        perturbation: Perturbation {
+            mass: MassPlacement::Nominal,
+            gear_stiffness_factor: 1.0,
+            coulomb_factor: 1.0,
+        },
+        controller: ControllerKind::ComputedTorque,
+        task,
+    }
+}
+
+const fn push(
+    name: &'static str,
+    what: &'static str,
+    dir: [f64; 2],
+    phase: PushPhase,
+) -> ScenarioSpec {
+    test(
+        name,
+        what,
+        Task::Push {
+            impulse_ns: [dir[0] * PUSH_IMPULSE_NS, dir[1] * PUSH_IMPULSE_NS],
+            phase,
+            duration_s: PUSH_DURATION_S,
+        },
+    )
+}
+
+/// The controller's own tests on the nominal plant: Section 6.4's standstill and balance steps,
+/// and pushes on the pelvis while walking (ours).
+pub const CONTROL_TESTS: [ScenarioSpec; 11] = [
+    // "stand" is the held-joints standing of the page and `aaubot render` (config::source).
+    test(
+        "stand-balance",
+        "standing in closed loop at the gait's first posture, balance active (6.4)",
+        Task::Stand {
+            step_m: [0.0, 0.0],
+            at_s: 0.0,
+        },
+    ),
+    test(
+        "balance-step-x",
+        "standing; a 5 mm step on the balance reference in x at 2 s (Fig. 6.9)",
+        Task::Stand {
+            step_m: [BALANCE_STEP_M, 0.0],
+            at_s: BALANCE_STEP_AT_S,
+        },
+    ),
+    test(
+        "balance-step-y",
+        "standing; a 5 mm step on the balance reference in y at 2 s (Fig. 6.10)",
+        Task::Stand {
+            step_m: [0.0, BALANCE_STEP_M],
+            at_s: BALANCE_STEP_AT_S,
+        },
+    ),
+    push(
+        "push-x-dsp",
+        "walking; 10 N s forward on the pelvis, mid double support",
+        [1.0, 0.0],
+        PushPhase::Double,
+    ),
+    push(
+        "push-minus-x-dsp",
+        "walking; 10 N s backward on the pelvis, mid double support",
+        [-1.0, 0.0],
+        PushPhase::Double,
+    ),
+    push(
+        "push-y-dsp",
+        "walking; 10 N s to the left on the pelvis, mid double support",
+        [0.0, 1.0],
+        PushPhase::Double,
+    ),
+    push(
+        "push-minus-y-dsp",
+        "walking; 10 N s to the right on the pelvis, mid double support",
+        [0.0, -1.0],
+        PushPhase::Double,
+    ),
+    push(
+        "push-x-ssp",
+        "walking; 10 N s forward on the pelvis, mid single support",
+        [1.0, 0.0],
+        PushPhase::Single,
+    ),
+    push(
+        "push-minus-x-ssp",
+        "walking; 10 N s backward on the pelvis, mid single support",
+        [-1.0, 0.0],
+        PushPhase::Single,
+    ),
+    push(
+        "push-y-ssp",
+        "walking; 10 N s to the left on the pelvis, mid single support",
+        [0.0, 1.0],
+        PushPhase::Single,
+    ),
+    push(
+        "push-minus-y-ssp",
+        "walking; 10 N s to the right on the pelvis, mid single support",
+        [0.0, -1.0],
+        PushPhase::Single,
+    ),
+];
 
 /// The scenarios of Chapter 9 and the Appendix E controller.
 pub const SCENARIOS: [ScenarioSpec; 8] = [
@@ -142,9 +367,14 @@ pub const SCENARIOS: [ScenarioSpec; 8] = [
     ),
 ];
 
-/// The scenario called `name`.
+/// The scenario called `name` (Chapter 9's or the controller's own tests).
 pub fn scenario(name: &str) -> Option<&'static ScenarioSpec> {
-    SCENARIOS.iter().find(|s| s.name == name)
+    all_scenarios().find(|s| s.name == name)
+}
+
+/// Every closed-loop scenario: Chapter 9's, then the controller's own tests.
+pub fn all_scenarios() -> impl Iterator<Item = &'static ScenarioSpec> {
+    SCENARIOS.iter().chain(CONTROL_TESTS.iter())
 }
 
 /// The model of the plant for a perturbation of the nominal `model`.

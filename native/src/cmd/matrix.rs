@@ -78,6 +78,28 @@ fn seeds(text: &str) -> Result<Vec<u64>, CliError> {
     Ok(list)
 }
 
+/// `250,400,500`: control rates in Hz, each within the loop's limits.
+pub(super) fn rates(text: &str) -> Result<Vec<f64>, CliError> {
+    text.split(',')
+        .map(|r| {
+            r.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| {
+                    (aaubot_core::limits::MIN_CONTROL_RATE_HZ
+                        ..=aaubot_core::limits::MAX_CONTROL_RATE_HZ)
+                        .contains(v)
+                })
+                .ok_or_else(|| {
+                    CliError::Usage(format!(
+                        "--rates {}: control rates in Hz, each in 100..=2000",
+                        aaubot_core::limits::echo_quoted(text)
+                    ))
+                })
+        })
+        .collect()
+}
+
 /// Runs `aaubot matrix` with `argv`, the arguments after its name.
 pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let a = parse_opts("matrix", argv, OPTS)?;
@@ -100,25 +122,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         spec.seeds = seeds(text)?;
     }
     if let Some(text) = a.value("rates") {
-        spec.rates_hz = text
-            .split(',')
-            .map(|r| {
-                r.trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| {
-                        (aaubot_core::limits::MIN_CONTROL_RATE_HZ
-                            ..=aaubot_core::limits::MAX_CONTROL_RATE_HZ)
-                            .contains(v)
-                    })
-                    .ok_or_else(|| {
-                        CliError::Usage(format!(
-                            "--rates {}: control rates in Hz, each in 100..=2000",
-                            aaubot_core::limits::echo_quoted(text)
-                        ))
-                    })
-            })
-            .collect::<Result<_, _>>()?;
+        spec.rates_hz = rates(text)?;
     }
     spec.cycles = integer(&a, "cycles", 3, 1, 20)? as u32;
     spec.threads = integer(&a, "threads", spec.threads as u64, 1, 256)? as usize;

@@ -2,6 +2,7 @@
 //! option parsing with `--help`, numbers and ranges, the model, gait and configuration
 //! arguments. `aaubot help` and `aaubot COMMAND --help` are generated from the tables.
 
+pub mod analyze;
 pub mod bench;
 pub mod busload;
 pub mod capture;
@@ -15,6 +16,7 @@ pub mod matrix;
 pub mod model;
 pub mod operator;
 pub mod preset;
+pub mod push;
 pub mod render;
 pub mod run;
 pub mod scene;
@@ -63,6 +65,18 @@ pub const COMMANDS: &[Command] = &[
         summary: "the model for Pinocchio / ROS (URDF) or MuJoCo (MJCF)",
         opts: export::OPTS,
         exec: export::exec,
+    },
+    Command {
+        name: "analyze",
+        summary: "each joint's sampled posture loop (drive, UKF, LQR): eigenvalues at 250/400/500 Hz",
+        opts: analyze::OPTS,
+        exec: analyze::exec,
+    },
+    Command {
+        name: "push",
+        summary: "push recovery: the largest pelvis impulse survived per direction and phase (bisection)",
+        opts: push::OPTS,
+        exec: push::exec,
     },
     Command {
         name: "sim",

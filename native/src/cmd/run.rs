@@ -145,6 +145,23 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     }
     if a.value("json") != Some("-") {
         write!(out, "{}", run::summary(&report)).map_err(io)?;
+        if let Some((step, at)) = spec.task.standing() {
+            for (axis, name) in [(0, "x"), (1, "y")] {
+                if step[axis] != 0.0 {
+                    let r = aaubot_core::sim::step_response(&run.telemetry, axis, at, step[axis]);
+                    let when = |s: Option<f64>| s.map_or("never".to_string(), |s| format!("after {s:.1} s"));
+                    writeln!(
+                        out,
+                        "  balance step {name} ({:.1} mm at {at:.1} s): 2/3 {}, 90 % {}, {:.0} % over the last 2 s (thesis: 2/3 in about 3 s, all in about 10 s)",
+                        step[axis] * 1e3,
+                        when(r.two_thirds_s),
+                        when(r.ninety_percent_s),
+                        100.0 * r.final_fraction
+                    )
+                    .map_err(io)?;
+                }
+            }
+        }
         if let Some(b) = &report.bus {
             write!(out, "{}", buses::bus_summary(b)).map_err(io)?;
         }

@@ -1,0 +1,74 @@
+//! The Control issue (16) in tests that can fail: the UKF's two implicit steps per sample against
+//! the 250 Hz limit cycle, the balance step of Section 6.4 (Figure 6.9), and push recovery.
+//! The figures these bounds come from (seeds, rates, the full tables) are in docs/control.md.
+
+use aaubot_core::model::RobotModel;
+use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, scenario, step_response};
+
+fn run(name: &str, seconds: f64, settings: &LoopSettings) -> (ClosedLoop, Report) {
+    let model = RobotModel::thesis();
+    let spec = scenario(name).unwrap();
+    let mut run = ClosedLoop::new(&model, spec, settings).unwrap();
+    run.run(seconds, &mut |_| {});
+    let report = run.report(0.0);
+    (run, report)
+}
+
+/// The stance ankle rolls' full-scale reversals in the first 10 s of the ideal cycle at 250 Hz.
+fn ankle_reversals(substeps: u32) -> usize {
+    let mut settings = LoopSettings::default();
+    settings.control.filter.substeps = substeps;
+    let (_, r) = run("ideal", 10.0, &settings);
+    r.current_reversals.iter().copied().max().unwrap_or(0)
+}
+
+#[test]
+fn two_implicit_filter_steps_cut_the_250_hz_current_reversals() {
+    // One step: the sampled loop's eigenvalue at z = -1 (control::sampled) shows as the stance
+    // ankle's current flipping full scale from sample to sample. Measured over 10 s: 1 step
+    // about 150, 2 steps about 40 (seed 1).
+    let (one, two) = std::thread::scope(|s| {
+        let a = s.spawn(|| ankle_reversals(1));
+        let b = s.spawn(|| ankle_reversals(2));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert!(one > 60, "one step: {one} reversals (the limit cycle is gone without the fix?)");
+    assert!(2 * two < one, "two steps: {two} against {one} with one");
+}
+
+#[test]
+fn the_balance_step_in_x_reaches_two_thirds_within_seven_seconds() {
+    // Figure 6.9: 2/3 after about 3 s, all after about 10 s. Ours, 5 mm at 2 s, seed 1, 250 Hz:
+    // 2/3 after 4.7 s, 90 % after 8.6 s, 97 % at the end; bound: 7 s and 80 %.
+    let (run, report) = run("balance-step-x", 14.0, &LoopSettings::default());
+    assert!(report.completed, "{:?}", report.fall_reason);
+    let r = step_response(&run.telemetry, 0, 2.0, 0.005);
+    let t = r.two_thirds_s.expect("reaches 2/3");
+    assert!(t < 7.0, "2/3 after {t:.1} s");
+    assert!(r.final_fraction > 0.8, "{r:?}");
+}
+
+#[test]
+fn the_walking_robot_survives_pushes_below_its_measured_thresholds_and_not_far_above() {
+    // `aaubot push` (seed 1, 250 Hz): push-x-dsp survives 25.0 N s, push-y-ssp 11.2 N s. Bounds:
+    // 20 % below them survive, three times push-x-dsp's fells it.
+    let with = |name: &str, size: f64| {
+        let mut spec = *scenario(name).unwrap();
+        spec.task = spec.task.with_push_impulse(size);
+        let model = RobotModel::thesis();
+        let settings = LoopSettings::default();
+        let mut run = ClosedLoop::new(&model, &spec, &settings).unwrap();
+        let cycle = run.plan().cycle_s();
+        run.run(cycle, &mut |_| {});
+        run.report(0.0)
+    };
+    let (dsp, ssp, hard) = std::thread::scope(|s| {
+        let a = s.spawn(|| with("push-x-dsp", 20.0));
+        let b = s.spawn(|| with("push-y-ssp", 9.0));
+        let c = s.spawn(|| with("push-x-dsp", 75.0));
+        (a.join().unwrap(), b.join().unwrap(), c.join().unwrap())
+    });
+    assert!(dsp.completed, "20 N s in double support: {:?}", dsp.fall_reason);
+    assert!(ssp.completed, "9 N s sideways in single support: {:?}", ssp.fall_reason);
+    assert!(!hard.completed, "75 N s should fell it");
+}
