@@ -124,7 +124,10 @@ fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
             );
             // -1 m stands for a moment without any loaded contact point (the robot rocked onto a
             // sole edge): a count of such moments, not a distance to compare.
-            let rocked = |r: &Report| r.min_stability_margin_m <= -0.5;
+            // A margin below zero is a transient at a lift-off (the GCoM a few mm past the
+            // unloading foot's edge for some samples, issue 16's heel points): its depth is as
+            // chaotic as the outcome, so margins are compared where both stayed inside.
+            let rocked = |r: &Report| r.min_stability_margin_m < 0.0;
             if !rocked(direct) && !rocked(frames) {
                 let m = (direct.min_stability_margin_m - frames.min_stability_margin_m).abs();
                 assert!(m < MARGIN_TOLERANCE_M, "{name}: margin differs by {m} m");

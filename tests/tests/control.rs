@@ -32,7 +32,10 @@ fn two_implicit_filter_steps_cut_the_250_hz_current_reversals() {
         let b = s.spawn(|| ankle_reversals(2));
         (a.join().unwrap(), b.join().unwrap())
     });
-    assert!(one > 60, "one step: {one} reversals (the limit cycle is gone without the fix?)");
+    assert!(
+        one > 60,
+        "one step: {one} reversals (the limit cycle is gone without the fix?)"
+    );
     assert!(2 * two < one, "two steps: {two} against {one} with one");
 }
 
@@ -68,7 +71,15 @@ fn the_walking_robot_survives_pushes_below_its_measured_thresholds_and_not_far_a
         let c = s.spawn(|| with("push-x-dsp", 75.0));
         (a.join().unwrap(), b.join().unwrap(), c.join().unwrap())
     });
-    assert!(dsp.completed, "20 N s in double support: {:?}", dsp.fall_reason);
-    assert!(ssp.completed, "9 N s sideways in single support: {:?}", ssp.fall_reason);
+    assert!(
+        dsp.completed,
+        "20 N s in double support: {:?}",
+        dsp.fall_reason
+    );
+    assert!(
+        ssp.completed,
+        "9 N s sideways in single support: {:?}",
+        ssp.fall_reason
+    );
     assert!(!hard.completed, "75 N s should fell it");
 }

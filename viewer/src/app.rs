@@ -55,6 +55,9 @@ pub struct App {
     pub playing: bool,
     /// Playback speed factor.
     pub speed: f64,
+    /// The impulse of the "push" buttons [N s] (0.1 s on the pelvis; `aaubot push` measures
+    /// what the walking robot survives: about 20-28 N s, 11-14 N s sideways on one foot).
+    pub push_ns: f64,
     /// Scenario time not yet recorded [s].
     pending_s: f64,
     /// What stopped the run or was refused, shown until the next action.
@@ -139,6 +142,7 @@ impl App {
             cursor: 0,
             playing: false,
             speed: 1.0,
+            push_ns: 15.0,
             pending_s: 0.0,
             message: None,
             edits: Vec::new(),
@@ -241,6 +245,33 @@ impl App {
             Err(e) => {
                 self.run = None;
                 self.stop(e);
+            }
+        }
+    }
+
+    /// Whether the scene is a closed-loop scenario the "push" buttons can push (not the
+    /// operator's session, whose walk the operator commands).
+    pub fn can_push(&self) -> bool {
+        matches!(self.run, Some(SceneSource::Closed(_)))
+    }
+
+    /// Pushes the simulated robot's pelvis with `impulse_ns` (x, y) [N s] over 0.1 s from the
+    /// simulation's latest time on (the "push" buttons). False, with a message, when the scene
+    /// is not a closed loop or the impulse is refused.
+    pub fn push_pelvis(&mut self, impulse_ns: [f64; 2]) -> bool {
+        let Some(run) = self.run.as_mut().and_then(SceneSource::closed_loop_mut) else {
+            self.message = Some("push: only a closed-loop scenario can be pushed".into());
+            return false;
+        };
+        match run.push(impulse_ns, 0.1) {
+            Ok(()) => {
+                // Show the push as it happens: jump to the newest scene.
+                self.cursor = self.history.len().saturating_sub(1);
+                true
+            }
+            Err(e) => {
+                self.message = Some(format!("push: {e}"));
+                false
             }
         }
     }
@@ -646,6 +677,26 @@ impl App {
             if ui.button("Reset").clicked() {
                 self.message = None;
                 self.reset();
+            }
+            if self.can_push() {
+                ui.add(
+                    egui::DragValue::new(&mut self.push_ns)
+                        .range(0.0..=200.0)
+                        .speed(0.5)
+                        .suffix(" N s"),
+                )
+                .on_hover_text("impulse of a push on the pelvis (over 0.1 s)");
+                for (label, dir) in [
+                    ("push +x", [1.0, 0.0]),
+                    ("push -x", [-1.0, 0.0]),
+                    ("push +y", [0.0, 1.0]),
+                    ("push -y", [0.0, -1.0]),
+                ] {
+                    if ui.button(label).clicked() {
+                        let n = self.push_ns;
+                        self.push_pelvis([dir[0] * n, dir[1] * n]);
+                    }
+                }
             }
             let mut k = SPEEDS
                 .iter()

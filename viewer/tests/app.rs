@@ -452,3 +452,32 @@ fn the_closed_loop_shows_its_joint_current_and_balance_plots() {
             .is_none()
     );
 }
+
+#[test]
+fn the_push_buttons_push_the_simulated_pelvis_and_only_a_closed_loop() {
+    let pelvis_after = |push: Option<[f64; 2]>| {
+        let mut h = harness();
+        h.run_steps(1);
+        h.state_mut().set_scenario("ideal");
+        for _ in 0..4 {
+            h.state_mut().step_once();
+        }
+        if let Some(p) = push {
+            assert!(h.state_mut().push_pelvis(p), "{:?}", h.state().message);
+        }
+        for _ in 0..6 {
+            h.state_mut().step_once();
+        }
+        h.state().scene().unwrap().pelvis_m
+    };
+    let still = pelvis_after(None);
+    let pushed = pelvis_after(Some([30.0, 0.0]));
+    // 30 N s on 64 kg: about 0.47 m/s; 0.3 s later the pelvis is centimetres further forward.
+    assert!(pushed.x - still.x > 0.02, "{} vs {}", pushed.x, still.x);
+    let mut h = harness();
+    h.run_steps(1);
+    h.state_mut().set_scenario("walk");
+    assert!(!h.state_mut().push_pelvis([10.0, 0.0]));
+    let msg = h.state().message.clone().unwrap_or_default();
+    assert!(msg.contains("closed-loop"), "{msg}");
+}

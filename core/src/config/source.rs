@@ -141,6 +141,14 @@ impl SceneSource {
         }
     }
 
+    /// The closed loop behind the run, to act on (the page's push).
+    pub fn closed_loop_mut(&mut self) -> Option<&mut ClosedLoop> {
+        match self {
+            SceneSource::Closed(run) => Some(run),
+            _ => None,
+        }
+    }
+
     /// Natural length [s]: one gait cycle, or 2 s of standing.
     pub fn default_seconds(&self) -> f64 {
         match self {

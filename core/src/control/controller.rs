@@ -411,7 +411,9 @@ impl Controller for ThesisController {
             self.phase.update(fz[0], fz[1])
         };
         let reference = self.reference(self.tick);
-        let (right_toe, left_toe) = self.plan.feet(if self.standing.is_some() { 0.0 } else { t });
+        let (right_toe, left_toe) = self
+            .plan
+            .feet(if self.standing.is_some() { 0.0 } else { t });
         let defective_dsp =
             self.params.phase.left_fts_defective && phase == SupportPhase::DoubleSupport;
         let left_outline = if defective_dsp {

@@ -81,6 +81,8 @@ pub struct ClosedLoop {
     /// Telemetry, one entry per control sample.
     pub telemetry: Vec<Telemetry>,
     fell: Option<String>,
+    /// A push asked for while running (the page's button): force (x, y) [N] and until when [s].
+    manual_push: Option<([f64; 2], f64)>,
 }
 
 impl ClosedLoop {
@@ -155,6 +157,7 @@ impl ClosedLoop {
             tick: 0,
             telemetry: Vec::new(),
             fell: None,
+            manual_push: None,
         })
     }
 
@@ -174,7 +177,14 @@ impl ClosedLoop {
         let full = self
             .link
             .deliver(to_joints(&decided.current_a), &reading, &self.state.q);
-        let push = self.spec.task.push_force_n(t, &self.settings.gait);
+        let mut push = self.spec.task.push_force_n(t, &self.settings.gait);
+        if let Some((f, until)) = self.manual_push {
+            if t < until {
+                push = [push[0] + f[0], push[1] + f[1]];
+            } else {
+                self.manual_push = None;
+            }
+        }
         self.plant.set_push(DVec3::new(push[0], push[1], 0.0));
         for _ in 0..self.substeps {
             self.out = self.plant.step(&mut self.state, &full);
@@ -186,6 +196,21 @@ impl ClosedLoop {
             return false;
         }
         true
+    }
+
+    /// Pushes the pelvis from now on with impulse `impulse_ns` (x, y) [N s] spread over
+    /// `duration_s` (the page's "push" button; the `push-*` scenarios schedule theirs). A
+    /// non-finite or non-positive duration, or a non-finite impulse, is refused.
+    pub fn push(&mut self, impulse_ns: [f64; 2], duration_s: f64) -> Result<(), String> {
+        if !(duration_s > 0.0 && duration_s.is_finite()) {
+            return Err(format!("push duration {duration_s} s: must be > 0"));
+        }
+        if !impulse_ns.iter().all(|v| v.is_finite()) {
+            return Err("push impulse: must be finite".into());
+        }
+        let f = [impulse_ns[0] / duration_s, impulse_ns[1] / duration_s];
+        self.manual_push = Some((f, self.time_s() + duration_s));
+        Ok(())
     }
 
     /// Telemetry of the sample at `t` (with the plant state at its end).

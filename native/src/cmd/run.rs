@@ -149,7 +149,9 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
             for (axis, name) in [(0, "x"), (1, "y")] {
                 if step[axis] != 0.0 {
                     let r = aaubot_core::sim::step_response(&run.telemetry, axis, at, step[axis]);
-                    let when = |s: Option<f64>| s.map_or("never".to_string(), |s| format!("after {s:.1} s"));
+                    let when = |s: Option<f64>| {
+                        s.map_or("never".to_string(), |s| format!("after {s:.1} s"))
+                    };
                     writeln!(
                         out,
                         "  balance step {name} ({:.1} mm at {at:.1} s): 2/3 {}, 90 % {}, {:.0} % over the last 2 s (thesis: 2/3 in about 3 s, all in about 10 s)",
