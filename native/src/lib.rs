@@ -14,6 +14,7 @@ pub mod files;
 pub mod matrix;
 pub mod params;
 pub mod plot;
+pub mod pool;
 pub mod push;
 pub mod render;
 pub mod report;

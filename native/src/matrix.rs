@@ -7,8 +7,6 @@
 use aaubot_core::config::Config;
 use aaubot_core::sim::{ClosedLoop, Report, SCENARIOS, ScenarioSpec};
 use std::io::Write;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// What the matrix runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -127,47 +125,22 @@ pub fn run_matrix(
             }
         }
     }
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<MatrixPoint, String>>>> =
-        Mutex::new(vec![None; jobs.len()]);
-    let (tx, rx) = std::sync::mpsc::channel::<String>();
-    std::thread::scope(|scope| {
-        for _ in 0..matrix.threads.clamp(1, jobs.len().max(1)) {
-            let tx = tx.clone();
-            let (jobs, next, results) = (&jobs, &next, &results);
-            scope.spawn(move || {
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some((spec, rate, seed)) = jobs.get(k) else {
-                        break;
-                    };
-                    let point = run_point(config, spec, *seed, *rate, matrix.cycles);
-                    let what = match &point {
-                        Ok(p) if p.pass => "pass".to_string(),
-                        Ok(p) => {
-                            format!("FAIL {}", p.fall.as_deref().unwrap_or("contact off plan"))
-                        }
-                        Err(e) => format!("error {e}"),
-                    };
-                    let _ = tx.send(format!("{} seed {seed} {rate:.0} Hz: {what}", spec.name));
-                    if let Ok(mut r) = results.lock() {
-                        r[k] = Some(point);
-                    }
-                }
-            });
-        }
-        drop(tx);
-        // The progress lines, written here as the points finish.
-        for (n, line) in rx.iter().enumerate() {
-            let _ = writeln!(progress, "matrix {}/{}: {line}", n + 1, jobs.len());
-        }
-    });
-    results
-        .into_inner()
-        .map_err(|_| "a matrix worker panicked".to_string())?
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err("a point was not run".into())))
-        .collect()
+    let points = crate::pool::run_jobs(
+        &jobs,
+        matrix.threads,
+        "matrix",
+        |(spec, rate, seed)| run_point(config, spec, *seed, *rate, matrix.cycles),
+        |(spec, rate, seed), point| {
+            let what = match point {
+                Ok(p) if p.pass => "pass".to_string(),
+                Ok(p) => format!("FAIL {}", p.fall.as_deref().unwrap_or("contact off plan")),
+                Err(e) => format!("error {e}"),
+            };
+            format!("{} seed {seed} {rate:.0} Hz: {what}", spec.name)
+        },
+        progress,
+    )?;
+    points.into_iter().collect()
 }
 
 /// The summary table: one row per scenario and rate (pass count over the seeds, worst error,

@@ -5,8 +5,6 @@
 use aaubot_core::config::Config;
 use aaubot_core::sim::{CONTROL_TESTS, ClosedLoop, ScenarioSpec, Task};
 use std::io::Write;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// What `aaubot push` runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -98,42 +96,21 @@ pub fn run_push(
                 .ok_or_else(|| format!("{n:?} is not a push scenario"))
         })
         .collect::<Result<_, _>>()?;
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<PushThreshold, String>>>> =
-        Mutex::new(vec![None; jobs.len()]);
-    let (tx, rx) = std::sync::mpsc::channel::<String>();
-    std::thread::scope(|scope| {
-        for _ in 0..spec.threads.clamp(1, jobs.len().max(1)) {
-            let tx = tx.clone();
-            let (jobs, next, results) = (&jobs, &next, &results);
-            scope.spawn(move || {
-                loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(job) = jobs.get(k) else { break };
-                    let r = bisect(config, job, spec);
-                    let line = match &r {
-                        Ok(t) => format!(
-                            "push {}: survives {:.1} N s, falls at {:.1} N s",
-                            t.scenario, t.survived_ns, t.fell_ns
-                        ),
-                        Err(e) => format!("push {}: {e}", job.name),
-                    };
-                    results.lock().expect("no worker panics")[k] = Some(r);
-                    let _ = tx.send(line);
-                }
-            });
-        }
-        drop(tx);
-        for line in rx {
-            let _ = writeln!(progress, "{line}");
-        }
-    });
-    results
-        .into_inner()
-        .expect("no worker panics")
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err("not run".into())))
-        .collect()
+    let thresholds = crate::pool::run_jobs(
+        &jobs,
+        spec.threads,
+        "push",
+        |job| bisect(config, job, spec),
+        |job, r| match r {
+            Ok(t) => format!(
+                "{}: survives {:.1} N s, falls at {:.1} N s",
+                t.scenario, t.survived_ns, t.fell_ns
+            ),
+            Err(e) => format!("{}: {e}", job.name),
+        },
+        progress,
+    )?;
+    thresholds.into_iter().collect()
 }
 
 fn bisect(config: &Config, job: &ScenarioSpec, spec: &PushSpec) -> Result<PushThreshold, String> {

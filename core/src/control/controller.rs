@@ -217,8 +217,7 @@ impl ThesisController {
             )),
             ControllerKind::IndependentJoint => {
                 // Designed in the single-support posture of the middle of the SSP-R.
-                let g = plan.params();
-                let t = 0.5 * (g.step_s() + g.dsp_s()) + g.step_s();
+                let t = plan.params().phase_middles_s()[3].1;
                 let k = ((t * rate_hz) as usize).min(refs.len() - 1);
                 PostureLaw::Independent(Box::new(
                     IndependentController::new(

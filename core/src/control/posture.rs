@@ -235,8 +235,7 @@ impl PostureController {
             let d = &self.cm.drives[a];
             let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * out.acceleration[b]).sum();
             // The estimate is the reference drive's (App. C); each drive has its share of it.
-            let friction =
-                self.cm.friction_scale[a] * self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
+            let friction = d.friction_scale * self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
             out.torque_nm[a] = inertial + load[a] + friction;
             let parts = &mut out.demand;
             parts.inertial_a[a] = torque_to_current(d, eta, inertial, 0.0);

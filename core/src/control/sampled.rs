@@ -20,6 +20,7 @@
 //! and the rotor J_m omega_m_dot = n k_t i - (K_g theta_delta + mu_g theta_delta_dot) - b_m omega_m
 //! (Eq. 5.31-5.39 without friction's dead zone).
 
+use super::lqr::JointWeights;
 use super::posture::torque_to_current;
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel, DriveConsts};
@@ -375,10 +376,6 @@ pub fn spectral_radius(eigenvalues: &[Complex<f64>]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The LQR weights of the sampled design, on the angle, rate and integral of the error, and on
-/// v (the same meaning as the continuous design's [`super::lqr::JointWeights`]).
-pub use super::lqr::JointWeights;
-
 /// The sampled design of one joint at one link inertia: gains on [e, e_dot, omega_m - G
 /// theta_dot_ref, theta_delta - theta_delta_ref, integral] giving the acceleration v.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -500,26 +497,16 @@ impl JointLoopReport {
     }
 }
 
-/// The posture at the middle of the first interval of `phase` in the plan.
+/// The posture at the middle of the first interval of `posture`'s phase in the plan.
 fn stance_posture(plan: &crate::trajectory::GaitPlan, posture: StancePosture) -> Option<Actuated> {
-    use crate::trajectory::SupportPhase;
-    let wanted = match posture {
-        StancePosture::RightSupport => SupportPhase::RightSupport,
-        StancePosture::LeftSupport => SupportPhase::LeftSupport,
+    let middles = plan.params().phase_middles_s();
+    let t = match posture {
+        StancePosture::RightSupport => middles[3].1,
+        StancePosture::LeftSupport => middles[1].1,
     };
-    let rate = 50.0;
-    let refs = plan.reference(rate).ok()?;
-    let times: Vec<usize> = (0..refs.len())
-        .filter(|&k| plan.phase(k as f64 / rate) == wanted)
-        .collect();
-    let first = *times.first()?;
-    let end = times
-        .iter()
-        .zip(times.iter().skip(1))
-        .find(|(a, b)| **b != **a + 1)
-        .map_or(*times.last()?, |(a, _)| *a);
-    let q = &refs[(first + end) / 2].sample.q;
-    Some(crate::dynamics::control_model::actuated_of(q))
+    let mut kin = crate::kinematics::KinematicsData::default();
+    let (sample, _) = plan.sample_checked(t, 0.0, &mut kin).ok()?;
+    Some(crate::dynamics::control_model::actuated_of(&sample.q))
 }
 
 /// Every actuated joint's sampled posture loop (the continuous design of Section 6.3 with the
@@ -612,6 +599,29 @@ mod tests {
             (&exact - &x).norm() < 1e-6 * (1.0 + x.norm()),
             "{exact} vs {x}"
         );
+    }
+
+    #[test]
+    fn the_sampled_design_keeps_the_continuous_gains_and_does_not_cure_the_one_step_filter() {
+        // docs/control.md: at 400 Hz kp 137.6, kd 21.15, ki 217.6 against 141 / 21.9 / 224, and
+        // with the one-step UKF its loop is as unstable as the continuous design's.
+        let p = ankle_roll_in_stance();
+        let w = crate::control::posture::PostureSettings::default().legs;
+        let g = joint_gains(&w).unwrap();
+        let gains = design_joint(&p, p.link_inertia, &w, 1.0 / 400.0).unwrap();
+        let near = |a: f64, b: f64| (a - b).abs() < 0.05 * b;
+        assert!(
+            near(gains.k[0], g.kp) && near(gains.k[1], g.kd) && near(gains.k[4], g.ki),
+            "{gains:?} vs {g:?}"
+        );
+        let one = FilterSettings {
+            substeps: 1,
+            ..FilterSettings::default()
+        };
+        let h = 1.0 / 250.0;
+        let at_250 = design_joint(&p, p.link_inertia, &w, h).unwrap();
+        let e = closed_loop_eigenvalues(&p, &sampled_law(&p, &at_250), h, &one, 0).unwrap();
+        assert!(spectral_radius(&e) > 1.0, "{}", spectral_radius(&e));
     }
 
     #[test]

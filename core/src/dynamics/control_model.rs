@@ -49,6 +49,9 @@ pub struct DriveConsts {
     pub motor_viscous: f64,
     /// Motor-side Coulomb friction [Nm].
     pub motor_coulomb: f64,
+    /// The drive's friction as a multiple of Appendix C's (`DriveParams::friction_scale`; the
+    /// friction compensation of Eq. 6.11 scales its estimate the same way).
+    pub friction_scale: f64,
 }
 
 /// The nominal control model.
@@ -64,9 +67,6 @@ pub struct ControlModel {
     /// Joint-side friction of each drive, in [`ACTUATED`] order (App. C's values times the
     /// drive's friction scale, less the motor-side share).
     pub joint_friction: [JointFriction; ACTUATED_COUNT],
-    /// Each drive's friction scale (App. C's values times it are the drive's; the friction
-    /// compensation of Eq. 6.11 scales its estimate the same way).
-    pub friction_scale: Actuated,
     /// K_g [Nm/rad] (motor side).
     pub gear_stiffness: f64,
     /// mu_g [Nm s/rad] (motor side).
@@ -107,6 +107,7 @@ impl ControlModel {
                 motor_inertia: d.motor_shaft_inertia_kgm2,
                 motor_viscous: share * fr_of(a).viscous_nms_per_rad / (eta * g * g),
                 motor_coulomb: share * fr_of(a).coulomb_nm / (eta * g),
+                friction_scale: d.friction_scale,
             }
         });
         Self {
@@ -119,9 +120,6 @@ impl ControlModel {
                 viscous: (1.0 - share) * fr_of(a).viscous_nms_per_rad,
                 coulomb: (1.0 - share) * fr_of(a).coulomb_nm,
                 stiction: (1.0 - share) * fr_of(a).stiction_nm,
-            }),
-            friction_scale: core::array::from_fn(|a| {
-                model.drive(ACTUATED[a]).map_or(1.0, |d| d.friction_scale)
             }),
             gear_stiffness: p.gear.stiffness_nm_per_rad,
             gear_damping: p.gear.damping_nms_per_rad,

@@ -8,7 +8,7 @@
 
 use super::link::{FrameIo, Link};
 use super::report::{BusReport, Report, RunRecord};
-use super::scenarios::{ScenarioSpec, perturbed_model};
+use super::scenarios::{PelvisPush, ScenarioSpec, perturbed_model};
 use super::settings::LoopSettings;
 use super::telemetry::Telemetry;
 use crate::control::{ControlStep, Controller, ThesisController};
@@ -81,8 +81,9 @@ pub struct ClosedLoop {
     /// Telemetry, one entry per control sample.
     pub telemetry: Vec<Telemetry>,
     fell: Option<String>,
-    /// A push asked for while running (the page's button): force (x, y) [N] and until when [s].
-    manual_push: Option<([f64; 2], f64)>,
+    /// The push on the pelvis: the task's scheduled one, or the last asked for while running
+    /// (the page's button).
+    push: Option<PelvisPush>,
 }
 
 impl ClosedLoop {
@@ -157,7 +158,7 @@ impl ClosedLoop {
             tick: 0,
             telemetry: Vec::new(),
             fell: None,
-            manual_push: None,
+            push: spec.task.scheduled_push(&settings.gait),
         })
     }
 
@@ -177,14 +178,7 @@ impl ClosedLoop {
         let full = self
             .link
             .deliver(to_joints(&decided.current_a), &reading, &self.state.q);
-        let mut push = self.spec.task.push_force_n(t, &self.settings.gait);
-        if let Some((f, until)) = self.manual_push {
-            if t < until {
-                push = [push[0] + f[0], push[1] + f[1]];
-            } else {
-                self.manual_push = None;
-            }
-        }
+        let push = self.push.map_or([0.0, 0.0], |p| p.force_at(t));
         self.plant.set_push(DVec3::new(push[0], push[1], 0.0));
         for _ in 0..self.substeps {
             self.out = self.plant.step(&mut self.state, &full);
@@ -199,17 +193,13 @@ impl ClosedLoop {
     }
 
     /// Pushes the pelvis from now on with impulse `impulse_ns` (x, y) [N s] spread over
-    /// `duration_s` (the page's "push" button; the `push-*` scenarios schedule theirs). A
-    /// non-finite or non-positive duration, or a non-finite impulse, is refused.
+    /// `duration_s` (the page's "push" button; the `push-*` scenarios schedule theirs), in place
+    /// of any push before. A non-finite impulse or a duration not > 0 is refused.
     pub fn push(&mut self, impulse_ns: [f64; 2], duration_s: f64) -> Result<(), String> {
-        if !(duration_s > 0.0 && duration_s.is_finite()) {
-            return Err(format!("push duration {duration_s} s: must be > 0"));
-        }
-        if !impulse_ns.iter().all(|v| v.is_finite()) {
-            return Err("push impulse: must be finite".into());
-        }
-        let f = [impulse_ns[0] / duration_s, impulse_ns[1] / duration_s];
-        self.manual_push = Some((f, self.time_s() + duration_s));
+        let push = PelvisPush::new(impulse_ns, self.time_s(), duration_s).ok_or_else(|| {
+            format!("push of {impulse_ns:?} N s over {duration_s} s: the impulse must be finite and the duration > 0")
+        })?;
+        self.push = Some(push);
         Ok(())
     }
 

@@ -291,15 +291,8 @@ fn contact_as_planned(run: &RunRecord<'_>) -> bool {
         return false;
     }
     let g = &run.settings.gait;
-    let (step, dsp) = (g.step_s(), g.dsp_s());
     let threshold = 0.05 * run.model.total_mass_kg * run.model.gravity();
-    // The middle of each phase of the cycle.
-    let checks = [
-        0.5 * dsp,
-        dsp + 0.5 * (step - dsp),
-        step + 0.5 * dsp,
-        step + dsp + 0.5 * (step - dsp),
-    ];
+    let checks = g.phase_middles_s().map(|(_, t)| t);
     let end = run.seconds;
     let rate = run.settings.control_rate_hz;
     let cycle = g.cycle_s();

@@ -67,6 +67,39 @@ pub enum Task {
     },
 }
 
+/// A constant force on the pelvis over an interval: what a push does to the plant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PelvisPush {
+    /// The force (x, y) [N].
+    pub force_n: [f64; 2],
+    /// From when [s].
+    pub from_s: f64,
+    /// Until when [s].
+    pub until_s: f64,
+}
+
+impl PelvisPush {
+    /// Impulse `impulse_ns` (x, y) [N s] spread over `duration_s` from `from_s`; `None` for a
+    /// non-finite impulse or start, or a duration that is not positive and finite.
+    pub fn new(impulse_ns: [f64; 2], from_s: f64, duration_s: f64) -> Option<Self> {
+        let finite = impulse_ns.iter().all(|v| v.is_finite()) && from_s.is_finite();
+        (finite && duration_s > 0.0 && duration_s.is_finite()).then(|| Self {
+            force_n: [impulse_ns[0] / duration_s, impulse_ns[1] / duration_s],
+            from_s,
+            until_s: from_s + duration_s,
+        })
+    }
+
+    /// The force at time `t` [N].
+    pub fn force_at(&self, t: f64) -> [f64; 2] {
+        if t >= self.from_s && t < self.until_s {
+            self.force_n
+        } else {
+            [0.0, 0.0]
+        }
+    }
+}
+
 /// When a push starts: the middle of the first cycle's second double support (after a whole
 /// single support, the robot moving) or of its first single support (SSP-L).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,10 +113,10 @@ pub enum PushPhase {
 impl PushPhase {
     /// The start time in the gait `g` [s].
     pub fn start_s(self, g: &crate::trajectory::GaitParams) -> f64 {
-        let (step, dsp) = (g.step_s(), g.dsp_s());
+        let middles = g.phase_middles_s();
         match self {
-            PushPhase::Double => step + 0.5 * dsp,
-            PushPhase::Single => dsp + 0.5 * (step - dsp),
+            PushPhase::Double => middles[2].1,
+            PushPhase::Single => middles[1].1,
         }
     }
 }
@@ -97,22 +130,15 @@ impl Task {
         }
     }
 
-    /// The force on the pelvis (x, y) at time `t` of gait `g` [N].
-    pub fn push_force_n(&self, t: f64, g: &crate::trajectory::GaitParams) -> [f64; 2] {
+    /// The push this task schedules in gait `g`, if any.
+    pub fn scheduled_push(&self, g: &crate::trajectory::GaitParams) -> Option<PelvisPush> {
         match *self {
             Task::Push {
                 impulse_ns,
                 phase,
                 duration_s,
-            } if duration_s > 0.0 => {
-                let at = phase.start_s(g);
-                if t >= at && t < at + duration_s {
-                    [impulse_ns[0] / duration_s, impulse_ns[1] / duration_s]
-                } else {
-                    [0.0, 0.0]
-                }
-            }
-            _ => [0.0, 0.0],
+            } => PelvisPush::new(impulse_ns, phase.start_s(g), duration_s),
+            _ => None,
         }
     }
 

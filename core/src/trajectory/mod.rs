@@ -118,6 +118,18 @@ impl GaitParams {
         (1.0 - self.ssp_fraction) * self.step_s()
     }
 
+    /// The middle of each phase of a cycle, in order: the first double support, SSP-L, the
+    /// second double support, SSP-R [s] (the right foot swings first).
+    pub fn phase_middles_s(&self) -> [(SupportPhase, f64); 4] {
+        let (step, dsp) = (self.step_s(), self.dsp_s());
+        [
+            (SupportPhase::DoubleSupport, 0.5 * dsp),
+            (SupportPhase::LeftSupport, dsp + 0.5 * (step - dsp)),
+            (SupportPhase::DoubleSupport, step + 0.5 * dsp),
+            (SupportPhase::RightSupport, step + dsp + 0.5 * (step - dsp)),
+        ]
+    }
+
     /// The five varied parameters, in Table 7.1's order.
     pub fn varied(&self) -> [f64; 5] {
         [

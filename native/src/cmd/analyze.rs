@@ -5,7 +5,9 @@
 //! is stable) with the UKF taking one implicit step per sample (the design before issue 16) and
 //! the configured number (after), at each control rate.
 
-use super::{GAIT, PARAMS, PRESET, SET, config_arg, io, no_positionals, parse_opts};
+use super::{
+    GAIT, PARAMS, PRESET, RATES, SET, config_arg, emit_json, io, no_positionals, parse_opts,
+};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::files;
@@ -18,12 +20,7 @@ use std::io::Write;
 
 /// The options of `aaubot analyze`.
 pub const OPTS: &[OptSpec] = &[
-    OptSpec {
-        name: "rates",
-        short: None,
-        takes_value: true,
-        help: "control rates in Hz, comma-separated (default 250,400,500)",
-    },
+    RATES,
     OptSpec {
         name: "json",
         short: None,
@@ -66,13 +63,8 @@ pub fn exec(argv: &[String], out: &mut dyn Write, _err: &mut dyn Write) -> Resul
         &rates,
         &substeps,
     );
-    let json = serde_json::to_string_pretty(&to_json(&config.model, &reports))
-        .map_err(|e| CliError::Failed(e.to_string()))?;
-    match a.value("json") {
-        Some("-") => return writeln!(out, "{json}").map_err(io),
-        Some(path) => files::write_atomic(std::path::Path::new(path), json + "\n")
-            .map_err(CliError::Failed)?,
-        None => {}
+    if emit_json(&a, &to_json(&config.model, &reports), out)? {
+        return Ok(());
     }
     write!(out, "{}", table(&config.model, &reports, &rates, &substeps)).map_err(io)
 }

@@ -1,7 +1,10 @@
 //! `aaubot matrix`: the robustness matrix: scenarios x sensor seeds x control rates x cycles,
 //! in parallel on all cores, with a table and a JSON summary.
 
-use super::{PARAMS, PRESET, SET, THREADS, config_arg, integer, io, no_positionals, parse_opts};
+use super::{
+    PARAMS, PRESET, RATES, SET, THREADS, config_arg, emit_json, integer, io, no_positionals,
+    parse_opts,
+};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::{files, matrix};
@@ -21,12 +24,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "sensor seeds: a range A-B or a list (default 1-10)",
     },
-    OptSpec {
-        name: "rates",
-        short: None,
-        takes_value: true,
-        help: "control rates in Hz, comma-separated (default 250,400,500)",
-    },
+    RATES,
     OptSpec {
         name: "cycles",
         short: None,
@@ -130,15 +128,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         files::check_output(p).map_err(|e| CliError::Usage(format!("--json: {e}")))?;
     }
     let points = matrix::run_matrix(&config, &spec, err).map_err(CliError::Failed)?;
-    let json =
-        serde_json::to_string_pretty(&points).map_err(|e| CliError::Failed(e.to_string()))?;
-    match a.value("json") {
-        Some("-") => writeln!(out, "{json}").map_err(io)?,
-        Some(path) => files::write_atomic(std::path::Path::new(path), json + "\n")
-            .map_err(CliError::Failed)?,
-        None => {}
-    }
-    if a.value("json") != Some("-") {
+    if !emit_json(&a, &points, out)? {
         write!(out, "{}", matrix::table(&points)).map_err(io)?;
     }
     Ok(())

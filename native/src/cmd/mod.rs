@@ -369,6 +369,26 @@ fn camera_arg(a: &args::Args) -> Result<aaubot_viewer::CameraPreset, CliError> {
     })
 }
 
+/// Writes `value` as JSON where `--json` says: standard output for `-` (then the text report is
+/// left out: true), a file written whole for a path, nowhere without the option. Checking the
+/// path before the work is [`files::check_output`]'s.
+fn emit_json(
+    a: &args::Args,
+    value: &impl serde::Serialize,
+    out: &mut dyn Write,
+) -> Result<bool, CliError> {
+    let Some(target) = a.value("json") else {
+        return Ok(false);
+    };
+    let json = serde_json::to_string_pretty(value).map_err(|e| CliError::Failed(e.to_string()))?;
+    if target == "-" {
+        writeln!(out, "{json}").map_err(io)?;
+        return Ok(true);
+    }
+    files::write_atomic(std::path::Path::new(target), json + "\n").map_err(CliError::Failed)?;
+    Ok(false)
+}
+
 /// `--gait FILE`.
 const GAIT: OptSpec = OptSpec {
     name: "gait",
@@ -403,6 +423,20 @@ const RATE: OptSpec = OptSpec {
     short: None,
     takes_value: true,
     help: "control rate in Hz (default 250)",
+};
+/// `--rates 250,400,500` of the commands that sweep control rates.
+const RATES: OptSpec = OptSpec {
+    name: "rates",
+    short: None,
+    takes_value: true,
+    help: "control rates in Hz, comma-separated (default 250,400,500)",
+};
+/// `--seed N` of the closed-loop commands.
+const SEED: OptSpec = OptSpec {
+    name: "seed",
+    short: None,
+    takes_value: true,
+    help: "seed of the sensor noise (default 1)",
 };
 /// `--preset FILE` and `--set KEY=VALUE` (repeatable): the options of every front that reads
 /// the configuration ([`aaubot_core::config::Config`]).

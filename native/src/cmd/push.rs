@@ -1,7 +1,10 @@
 //! `aaubot push`: the largest impulse on the pelvis the walking robot survives, per direction
 //! and phase, by bisection (`crate::push`).
 
-use super::{PARAMS, PRESET, SET, THREADS, config_arg, integer, io, no_positionals, parse_opts};
+use super::{
+    PARAMS, PRESET, RATE, SEED, SET, THREADS, config_arg, emit_json, integer, io, no_positionals,
+    parse_opts,
+};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::{files, push};
@@ -15,18 +18,8 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: true,
         help: "comma-separated push scenarios (default: all eight push-*)",
     },
-    OptSpec {
-        name: "seed",
-        short: None,
-        takes_value: true,
-        help: "seed of the sensor noise (default 1)",
-    },
-    OptSpec {
-        name: "rate",
-        short: None,
-        takes_value: true,
-        help: "control rate in Hz (default 250)",
-    },
+    SEED,
+    RATE,
     OptSpec {
         name: "max",
         short: None,
@@ -84,13 +77,8 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         files::check_output(p).map_err(|e| CliError::Usage(format!("--json: {e}")))?;
     }
     let points = push::run_push(&config, &spec, err).map_err(CliError::Failed)?;
-    let json =
-        serde_json::to_string_pretty(&points).map_err(|e| CliError::Failed(e.to_string()))?;
-    match a.value("json") {
-        Some("-") => return writeln!(out, "{json}").map_err(io),
-        Some(path) => files::write_atomic(std::path::Path::new(path), json + "\n")
-            .map_err(CliError::Failed)?,
-        None => {}
+    if emit_json(&a, &points, out)? {
+        return Ok(());
     }
     write!(out, "{}", push::table(&points, &spec)).map_err(io)
 }

@@ -1,7 +1,7 @@
 //! `aaubot run`: the closed-loop scenarios of Chapter 9 (--list names them).
 
 use super::{
-    FRAME_OPTS, GAIT, PARAMS, PRESET, SET, bus_settings, closed_loop_spec, config_arg,
+    FRAME_OPTS, GAIT, PARAMS, PRESET, SEED, SET, bus_settings, closed_loop_spec, config_arg,
     control_rate, integer, io, no_positionals, number, parse_opts,
 };
 use crate::CliError;
@@ -59,12 +59,7 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "print the plant state hash at the end (compares native and wasm runs)",
     },
-    OptSpec {
-        name: "seed",
-        short: None,
-        takes_value: true,
-        help: "seed of the sensor noise (default 1)",
-    },
+    SEED,
     GAIT,
     PRESET,
     SET,
