@@ -17,8 +17,8 @@ pub use crate::control::{ControlParams, ControllerKind, LastSample};
 pub use closed_loop::{ClosedLoop, LoopError, closed_loops_built};
 pub use link::{FrameIo, Link};
 pub use report::{
-    BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, StepResponse, state_hash,
-    step_response, telemetry_csv,
+    BusReport, CurrentDuty, PhaseSeconds, Report, RunRecord, StepResponse, phase_code, state_hash,
+    step_response, telemetry_column_names, telemetry_columns, telemetry_csv,
 };
 pub use scenarios::{
     CONTROL_TESTS, MassPlacement, PelvisPush, Perturbation, PushPhase, SCENARIOS, ScenarioSpec,

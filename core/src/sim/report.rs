@@ -11,6 +11,7 @@ use crate::rig::BusStats;
 use crate::trajectory::SupportPhase;
 use alloc::format;
 use alloc::string::{String, ToString};
+use alloc::vec;
 use alloc::vec::Vec;
 
 /// The figures of a run (the JSON report of `aaubot run`).
@@ -350,17 +351,108 @@ pub fn state_hash(s: &PlantState) -> u64 {
     h
 }
 
+/// The per-joint telemetry quantities, in column order: `{joint}_{suffix}`.
+const JOINT_COLUMNS: [&str; 9] = [
+    "ref_rad",
+    "rad",
+    "est_rad",
+    "current_a",
+    "demand_a",
+    "inertial_a",
+    "load_a",
+    "friction_a",
+    "rotor_a",
+];
+
+/// The columns after the joints'.
+const LOOP_COLUMNS: [&str; 13] = [
+    "comp16_rad",
+    "comp17_rad",
+    "gcom_ref_x_m",
+    "gcom_ref_y_m",
+    "gcom_x_m",
+    "gcom_y_m",
+    "zmp_est_x_m",
+    "zmp_est_y_m",
+    "phase",
+    "weight",
+    "force_right_n",
+    "force_left_n",
+    "margin_m",
+];
+
+/// The telemetry's column names, as the CSV's header and [`telemetry_columns`] give them:
+/// `t_s`, then per actuated joint (`model` names them) the [`JOINT_COLUMNS`], then the loop's.
+pub fn telemetry_column_names(model: &RobotModel) -> Vec<String> {
+    let mut names = vec![String::from("t_s")];
+    for &j in ACTUATED.iter() {
+        let joint = model.joint_label(j);
+        names.extend(JOINT_COLUMNS.iter().map(|c| format!("{joint}_{c}")));
+    }
+    names.extend(LOOP_COLUMNS.iter().map(|c| String::from(*c)));
+    names
+}
+
+/// The code of a phase in [`telemetry_columns`]' `phase` column: 0 double support, 1 on the
+/// left foot, 2 on the right foot.
+pub fn phase_code(p: SupportPhase) -> f64 {
+    match p {
+        SupportPhase::DoubleSupport => 0.0,
+        SupportPhase::LeftSupport => 1.0,
+        SupportPhase::RightSupport => 2.0,
+    }
+}
+
+/// The telemetry as columns at full precision, named as [`telemetry_column_names`] (the phase
+/// as [`phase_code`]): what the Python package hands out as arrays.
+pub fn telemetry_columns(telemetry: &[Telemetry]) -> Vec<Vec<f64>> {
+    let rows: Vec<Vec<f64>> = telemetry.iter().map(telemetry_row).collect();
+    let width = 1 + N * JOINT_COLUMNS.len() + LOOP_COLUMNS.len();
+    (0..width)
+        .map(|c| rows.iter().map(|r| r[c]).collect())
+        .collect()
+}
+
+/// One sample in column order.
+fn telemetry_row(t: &Telemetry) -> Vec<f64> {
+    let d = &t.demand;
+    let mut row = vec![t.time_s];
+    for a in 0..N {
+        row.extend([
+            t.q_ref[a],
+            t.q[a],
+            t.q_est[a],
+            t.current_a[a],
+            d.demand_a[a],
+            d.inertial_a[a],
+            d.load_a[a],
+            d.friction_a[a],
+            d.rotor_a[a],
+        ]);
+    }
+    row.extend([
+        t.compensation_rad[0],
+        t.compensation_rad[1],
+        t.gcom_ref[0],
+        t.gcom_ref[1],
+        t.gcom[0],
+        t.gcom[1],
+        t.zmp_est[0],
+        t.zmp_est[1],
+        phase_code(t.phase),
+        t.weight,
+        t.foot_force_n[0],
+        t.foot_force_n[1],
+        t.margin_m,
+    ]);
+    row
+}
+
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
 /// then balance, GCoM, ZMP estimate, phase, weight and foot forces. `model` names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
-    let names: Vec<String> = ACTUATED.iter().map(|&j| model.joint_label(j)).collect();
-    let mut s = String::from("t_s");
-    for n in &names {
-        s.push_str(&format!(
-            ",{n}_ref_rad,{n}_rad,{n}_est_rad,{n}_current_a,{n}_demand_a,{n}_inertial_a,{n}_load_a,{n}_friction_a,{n}_rotor_a"
-        ));
-    }
-    s.push_str(",comp16_rad,comp17_rad,gcom_ref_x_m,gcom_ref_y_m,gcom_x_m,gcom_y_m,zmp_est_x_m,zmp_est_y_m,phase,weight,force_right_n,force_left_n,margin_m\n");
+    let mut s = telemetry_column_names(model).join(",");
+    s.push('\n');
     for t in telemetry {
         s.push_str(&format!("{:.4}", t.time_s));
         for a in 0..N {
