@@ -171,7 +171,9 @@ def tune(
         for x in xs:
             try:
                 configs.append(space.config(base, x))
-            except _aaubot.ConfigError:
+            except _aaubot.ConfigError as e:
+                # A combination the configuration refuses (its own cross-checks): ranked last.
+                log(f"tune: candidate refused: {e}")
                 configs.append(None)
         valid = [c for c in configs if c is not None]
         js, _ = evaluate(valid, scenarios, seeds, seconds, rate_hz, limit_weight, **engine)

@@ -104,16 +104,22 @@ impl Config {
     }
 }
 
-/// The text a key's value is parsed from: Python's bool as `true` / `false`, numbers by their
-/// shortest round-trip `repr`, strings as they are.
+/// The text a key's value is parsed from: Python's bool as `true` / `false`, strings as they
+/// are, integers in decimal, and anything else that converts to a float (numpy scalars too) by
+/// its shortest round-trip decimal.
 fn value_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
-    if let Ok(b) = value.extract::<bool>() {
-        if value.is_instance_of::<pyo3::types::PyBool>() {
-            return Ok(b.to_string());
-        }
+    if value.is_instance_of::<pyo3::types::PyBool>() {
+        return Ok(value.extract::<bool>()?.to_string());
     }
     if value.is_instance_of::<pyo3::types::PyString>() {
         return value.extract::<String>();
     }
-    Ok(value.repr()?.to_string())
+    if let Ok(n) = value.extract::<i64>() {
+        // Python and numpy integers (anything with __index__); floats are not taken here.
+        return Ok(n.to_string());
+    }
+    match value.extract::<f64>() {
+        Ok(x) => Ok(format!("{x:?}")),
+        Err(_) => Ok(value.str()?.to_string()),
+    }
 }

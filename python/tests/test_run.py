@@ -154,3 +154,17 @@ def test_search_b_as_the_cli(cli, tmp_path):
     assert [v["valid"] for v in s["variants"]] == [v["valid"] for v in ref["variants"]]
     one = aaubot.search("b", threads=1)
     assert [v["min_margin_m"] for v in one["variants"]] == [v["min_margin_m"] for v in s["variants"]]
+
+
+def test_set_takes_python_and_numpy_values():
+    c = aaubot.Config()
+    c.set("control/balance/limit_rad", np.float64(0.123456789012345))
+    assert c.get("control/balance/limit_rad") == 0.123456789012345
+    c.set("control/filter/substeps", np.int64(3))
+    assert c.get("control/filter/substeps") == 3
+    c.set("control/filter/initial_covariance", 1e-11)
+    assert c.get("control/filter/initial_covariance") == 1e-11
+    c.set("frames", True)
+    assert c.get("frames") is True
+    with pytest.raises(aaubot.ConfigError):
+        c.set("control/filter/substeps", 2.5)
