@@ -19,6 +19,9 @@ use pyo3::types::PyDict;
 /// Joint angles: all 19 joints of Table 5.1, in thesis order [rad].
 type Q = [f64; NUM_JOINTS];
 
+/// Lower and upper bounds as two arrays.
+type Bounds<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// The robot model: `Model()` is the thesis's, `Model(config)` a configuration's (its
 /// `model/...` keys). Joint vectors have the 19 entries of Table 5.1 in thesis order.
 #[pyclass(module = "aaubot._aaubot")]
@@ -158,10 +161,7 @@ impl Model {
 
     /// Lower and upper joint limits [rad] (Table 7.2), two arrays of 19.
     #[getter]
-    fn joint_limits<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn joint_limits<'py>(&self, py: Python<'py>) -> PyResult<Bounds<'py>> {
         let p = self.model.params();
         let lo: Vec<f64> = p.joints.iter().map(|j| j.lower_rad).collect();
         let hi: Vec<f64> = p.joints.iter().map(|j| j.upper_rad).collect();

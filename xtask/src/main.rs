@@ -5,14 +5,17 @@
 //!   the rustup target and components when missing.
 //!   Installs Mesa's CPU Vulkan driver (lavapipe) when no Vulkan driver is present, so the frame
 //!   tests render the same way on every machine without a GPU.
-//!   Then the web page in headless Chromium: builds the site (`web`), installs Debian's
+//!   Then the Python package (`python.rs`), and the web page in headless Chromium: builds the site (`web`), installs Debian's
 //!   `chromium` and `chromium-driver` when missing, serves the site and runs the browser test.
 //! - `bless`: regenerates the reference frames in `tests/golden/` on purpose.
 //! - `bench`: the criterion benches and `aaubot bench --json` (release).
 //! - `browser`: only the browser stage of `test`.
+//! - `python`: only the Python stage of `test`: a venv (maturin, pytest, numpy, ray, cma,
+//!   pyarrow), `pip install ./python`, and pytest on `python/tests` (`python.rs`).
 //! - `web [--build-only] [--port N]`: builds the browser page and serves it on 127.0.0.1
 //!   (`web.rs`).
 
+mod python;
 mod web;
 
 use std::process::{Command, ExitCode};
@@ -28,7 +31,8 @@ fn main() -> ExitCode {
         Some("bless") => bless(),
         Some("web") => web::web(&args[1..]),
         Some("browser") => browser_test(),
-        _ => Err("usage: cargo xtask test | bless | bench | web | browser".to_string()),
+        Some("python") => python::test(&python::debug_cli()),
+        _ => Err("usage: cargo xtask test | bless | bench | web | browser | python".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -240,6 +244,7 @@ fn test() -> Result<(), String> {
         ],
     )?;
     run("cargo", &["test", "--workspace"])?;
+    python::test(&python::debug_cli())?;
     browser_test()?;
     run(
         "cargo",
