@@ -2,16 +2,19 @@
 judged by closed-loop runs over a set of scenarios and seeds, in parallel through
 :mod:`aaubot.sweep`'s engines.
 
-The objective (smaller is better), over every run of a candidate:
+The objective (smaller is better), over every run of a candidate, with e the largest
+tracking error of any run [deg] and L the mean over runs of the seconds the joints spent at
+the current limit (summed over joints):
 
-    J = max over runs of the max tracking error [deg]
-        + limit_weight * mean over runs of (sum over joints of seconds at the current limit) [s]
+    J = e + limit_weight * L + excess_weight * max(0, e - target_deg)
 
 and a run that does not complete (falls, or its contact pattern leaves the plan) makes the
 candidate infeasible: ``J = INFEASIBLE + (the fraction of the runs' time not walked) * 100``,
-so that among infeasible candidates the ones that walk longer still rank better. The default
-weight 1 deg per second at the limit trades the thesis's tracking target (2 deg) against the
-drives' current limit (Eq. 6.17); both numbers are in every run report.
+so that among infeasible candidates the ones that walk longer still rank better. The defaults:
+1 deg per second at the drives' current limit (Eq. 6.17) trades tracking against saturation,
+and 10 per degree beyond the thesis's 2 deg target (Chapter 9) keeps a candidate from buying
+less saturation with tracking worse than the thesis asks for. Both figures are in every run
+report.
 
 The parameters are searched in ``[0, 1]`` per key (linear between the bounds given, or
 logarithmic for keys given as ``("log", lo, hi)``), starting from the base configuration's
@@ -94,7 +97,11 @@ class Result:
         sweep._atomic_write(path, lambda f: f.write(self.best.to_json() + "\n"))
 
 
-def objective(results, limit_weight=1.0) -> float:
+#: The thesis's tracking target [deg] (Chapter 9: the ideal scenario within 2 deg).
+TARGET_DEG = 2.0
+
+
+def objective(results, limit_weight=1.0, excess_weight=10.0, target_deg=TARGET_DEG) -> float:
     """The objective of one candidate from its runs' results (see the module's text)."""
     if not results:
         raise ValueError("objective of no runs")
@@ -104,10 +111,11 @@ def objective(results, limit_weight=1.0) -> float:
         return INFEASIBLE + 100.0 * missing / len(results)
     worst = max(r["max_tracking_error_deg_all"] for r in results)
     at_limit = sum(sum(r["seconds_at_limit"]) for r in results) / len(results)
-    return worst + limit_weight * at_limit
+    return worst + limit_weight * at_limit + excess_weight * max(0.0, worst - target_deg)
 
 
-def evaluate(configs, scenarios, seeds, seconds=None, rate_hz=250.0, limit_weight=1.0, **engine):
+def evaluate(configs, scenarios, seeds, seconds=None, rate_hz=250.0, limit_weight=1.0,
+             excess_weight=10.0, **engine):
     """The objective of each configuration over ``scenarios`` x ``seeds``, all runs of all
     candidates in one sweep (so every worker stays busy)."""
     jobs, owners = [], []
@@ -123,7 +131,7 @@ def evaluate(configs, scenarios, seeds, seconds=None, rate_hz=250.0, limit_weigh
     for r, job in zip(results, jobs):
         r["planned_seconds"] = job.seconds
     per = [[r for r, o in zip(results, owners) if o == k] for k in range(len(configs))]
-    return [objective(rs, limit_weight) for rs in per], per
+    return [objective(rs, limit_weight, excess_weight) for rs in per], per
 
 
 def tune(
@@ -138,6 +146,7 @@ def tune(
     sigma0=0.2,
     seed=1,
     limit_weight=1.0,
+    excess_weight=10.0,
     log=print,
     **engine,
 ) -> Result:
@@ -156,7 +165,8 @@ def tune(
         space.bounds(k)
         base.get(k)  # an unknown key raises ConfigError naming it
     engine.setdefault("progress", False)
-    (baseline,), _ = evaluate([base], scenarios, seeds, seconds, rate_hz, limit_weight, **engine)
+    weights = {"limit_weight": limit_weight, "excess_weight": excess_weight}
+    (baseline,), _ = evaluate([base], scenarios, seeds, seconds, rate_hz, **weights, **engine)
     log(f"tune: defaults J = {baseline:.4f}")
     best, best_j = base, baseline
     history = [{"params": {k: base.get(k) for k in space.keys}, "objective": baseline}]
@@ -176,7 +186,7 @@ def tune(
                 log(f"tune: candidate refused: {e}")
                 configs.append(None)
         valid = [c for c in configs if c is not None]
-        js, _ = evaluate(valid, scenarios, seeds, seconds, rate_hz, limit_weight, **engine)
+        js, _ = evaluate(valid, scenarios, seeds, seconds, rate_hz, **weights, **engine)
         it = iter(js)
         values = [next(it) if c is not None else 2 * INFEASIBLE for c in configs]
         es.tell(xs, values)

@@ -16,9 +16,13 @@ def fake(completed=True, seconds=30.0, err=1.5, at_limit=(0.0, 0.2)):
 
 def test_objective_by_hand():
     runs = [fake(err=1.5, at_limit=(0.1, 0.2)), fake(err=2.5, at_limit=(0.0, 0.1))]
-    # worst error 2.5 deg + 1 deg/s x mean of (0.3, 0.1) s.
-    assert tune.objective(runs) == pytest.approx(2.5 + 0.2)
-    assert tune.objective(runs, limit_weight=10.0) == pytest.approx(2.5 + 2.0)
+    # worst error 2.5 deg + 1 deg/s x mean of (0.3, 0.1) s, no excess weight.
+    assert tune.objective(runs, excess_weight=0.0) == pytest.approx(2.5 + 0.2)
+    # ... + 10 per degree over the 2 deg target.
+    assert tune.objective(runs, excess_weight=10.0) == pytest.approx(2.7 + 10 * 0.5)
+    assert tune.objective(runs, limit_weight=10.0, excess_weight=0.0) == pytest.approx(2.5 + 2.0)
+    within = [fake(err=1.9, at_limit=(0.0, 0.0))]
+    assert tune.objective(within) == pytest.approx(1.9)
     fell = [fake(), dict(fake(completed=False, seconds=7.5), planned_seconds=30.0)]
     # Infeasible: one run walked a quarter of its 30 s.
     assert tune.objective(fell) == pytest.approx(tune.INFEASIBLE + 100.0 * 0.75 / 2)
@@ -50,7 +54,8 @@ def test_evaluate_matches_a_direct_run():
     (j,), (runs,) = tune.evaluate([c], ["ideal"], [1], seconds=2.0, progress=False)
     r = aaubot.run(c, seconds=2.0, telemetry=False)
     assert runs[0]["state_hash"] == r["state_hash"]
-    assert j == pytest.approx(r["max_tracking_error_deg_all"] + sum(r["seconds_at_limit"]))
+    e = r["max_tracking_error_deg_all"]
+    assert j == pytest.approx(e + sum(r["seconds_at_limit"]) + 10 * max(0.0, e - 2.0))
 
 
 def test_a_small_tuning_writes_a_preset_that_replays(cli, tmp_path):
