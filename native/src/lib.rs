@@ -13,6 +13,7 @@ pub mod figures;
 pub mod files;
 pub mod matrix;
 pub mod params;
+pub mod patterns;
 pub mod plot;
 pub mod pool;
 pub mod push;

@@ -137,7 +137,11 @@ impl Config {
             "scenario" => Some(Value::from(self.scenario.as_str())),
             "frames" => Some(Value::from(self.frames)),
             _ => {
-                if let Some(field) = key.strip_prefix("gait.") {
+                if key == "gait.pattern" {
+                    Some(Value::from(crate::trajectory::pattern::to_text(
+                        &self.gait.pattern,
+                    )))
+                } else if let Some(field) = key.strip_prefix("gait.") {
                     to_json(&self.gait).get(field).cloned()
                 } else if let Some(pointer) = key.strip_prefix("model") {
                     to_json(self.model.params()).pointer(pointer).cloned()
@@ -277,14 +281,20 @@ impl Config {
         SceneSource::of_config(self).map_err(|m| error("scenario", m))
     }
 
-    /// The scenario as the key `scenario` sets it: a known name, its own plant.
+    /// The scenario as the key `scenario` sets it: a known name, its own plant. A pattern
+    /// scenario (`pattern:<name>:<side>:<severity>`) also sets the gait: the pattern on the
+    /// gait's parameters, or on the most stable variant of search A where they do not hold
+    /// under it ([`crate::trajectory::search::gait_for_pattern`]).
     fn set_scenario(&mut self, name: &str) -> Result<(), ConfigError> {
+        if let Some(text) = name.strip_prefix(crate::sim::scenarios::PATTERN_PREFIX) {
+            return self.set_pattern_scenario(name, text);
+        }
         if !source::scenarios().iter().any(|(n, _)| *n == name) {
             let names: alloc::vec::Vec<&str> = source::scenarios().iter().map(|s| s.0).collect();
             return Err(error(
                 "scenario",
                 format!(
-                    "unknown scenario {}; known: {}",
+                    "unknown scenario {}; known: {}, and pattern:<name>:<side>:<severity>",
                     crate::limits::echo_quoted(name),
                     names.join(", ")
                 ),
@@ -297,7 +307,26 @@ impl Config {
         Ok(())
     }
 
+    fn set_pattern_scenario(&mut self, name: &str, text: &str) -> Result<(), ConfigError> {
+        let refused = |m: String| error("scenario", format!("scenario {name}: {m}"));
+        let patterned = self.gait_with_pattern(text).map_err(refused)?;
+        let gait = crate::trajectory::search::gait_for_pattern(&self.model, &patterned)
+            .map_err(|e| {
+                refused(format!(
+                    "no variant of search A walks it within the joint limits and the stability margin (first failure of the gait: {} at {:.2} s)",
+                    e.reason, e.time_s
+                ))
+            })?;
+        self.scenario = name.to_string();
+        self.plant = scenario_plant(name);
+        self.gait = gait;
+        Ok(())
+    }
+
     fn gait_with(&self, name: &str, value: &str) -> Result<GaitParams, String> {
+        if name == "pattern" {
+            return self.gait_with_pattern(value);
+        }
         let v = finite_number(name, value)?;
         let mut json = to_json(&self.gait);
         let slot = json
@@ -306,6 +335,23 @@ impl Config {
         *slot = Value::from(v);
         let gait: GaitParams = serde_json::from_value(json).map_err(|e| format!("{name}: {e}"))?;
         gait.validate().map_err(|e| format!("{name} = {v}: {e}"))?;
+        Ok(gait)
+    }
+
+    /// The gait with the dysfunctional pattern `text` (`stiff-knee:right:0.5+...`; empty or
+    /// `healthy` for none), the other gait parameters as they are.
+    fn gait_with_pattern(&self, text: &str) -> Result<GaitParams, String> {
+        let text = text.trim();
+        let pattern = if text.is_empty() || text == "healthy" {
+            alloc::vec::Vec::new()
+        } else {
+            crate::trajectory::pattern::parse(text).map_err(|e| e.to_string())?
+        };
+        let gait = GaitParams {
+            pattern,
+            ..self.gait.clone()
+        };
+        gait.validate().map_err(|e| e.to_string())?;
         Ok(gait)
     }
 

@@ -19,6 +19,8 @@ use alloc::vec::Vec;
 pub struct Report {
     /// Scenario name.
     pub scenario: String,
+    /// The gait's dysfunctional pattern (`stiff-knee:right:0.5`; empty for the healthy gait).
+    pub gait_pattern: String,
     /// Simulated time [s].
     pub seconds: f64,
     /// No fall and the contact pattern as planned.
@@ -136,6 +138,7 @@ impl Report {
         };
         Self {
             scenario: run.name.to_string(),
+            gait_pattern: crate::trajectory::pattern::to_text(&run.settings.gait.pattern),
             seconds: run.seconds,
             completed: !fell && contact,
             fell,

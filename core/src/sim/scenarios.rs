@@ -393,8 +393,26 @@ pub const SCENARIOS: [ScenarioSpec; 8] = [
     ),
 ];
 
-/// The scenario called `name` (Chapter 9's or the controller's own tests).
+/// The dysfunctional-gait scenarios `pattern:<name>:<side>:<severity>` (`trajectory::pattern`):
+/// the nominal plant and the thesis's controller walking the gait's pattern. The pattern itself
+/// lives in the gait (`gait.pattern`), which choosing the scenario sets (`config::Config`).
+pub const PATTERN_SCENARIO: ScenarioSpec = spec(
+    "pattern",
+    "a dysfunctional gait pattern: pattern:<name>:<side>:<severity> (docs/gait-analysis.md)",
+    MassPlacement::Nominal,
+    1.0,
+    1.0,
+    ControllerKind::ComputedTorque,
+);
+
+/// The prefix of the pattern scenarios' names.
+pub const PATTERN_PREFIX: &str = "pattern:";
+
+/// The scenario called `name` (Chapter 9's, the controller's own tests, or a pattern's).
 pub fn scenario(name: &str) -> Option<&'static ScenarioSpec> {
+    if name.starts_with(PATTERN_PREFIX) {
+        return Some(&PATTERN_SCENARIO);
+    }
     all_scenarios().find(|s| s.name == name)
 }
 

@@ -23,6 +23,7 @@
 //! orientation (Table 7.2's note). The default gait is Table 7.3. `docs/trajectory.md` has the
 //! readings, the arithmetic behind them and the pictures.
 
+pub mod pattern;
 pub mod search;
 pub mod spline;
 
@@ -73,6 +74,10 @@ pub struct GaitParams {
     pub pelvis_y_factor: f64,
     /// Max. torso roll theta_17,max [rad].
     pub torso_roll_max_rad: f64,
+    /// A dysfunctional gait pattern ([`pattern`]; not in the thesis): empty for the healthy
+    /// gait, which then plans exactly as without it.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub pattern: Vec<pattern::Impairment>,
 }
 
 /// The default gait is the thesis's: Table 7.1's fixed values with the best variant of Table 7.3.
@@ -100,6 +105,7 @@ impl GaitParams {
             pelvis_x_movement_m: 0.147,
             pelvis_y_factor: 1.12,
             torso_roll_max_rad: core::f64::consts::PI / 14.0 * 1.8,
+            pattern: Vec::new(),
         }
     }
 
@@ -119,9 +125,24 @@ impl GaitParams {
     }
 
     /// The middle of each phase of a cycle, in order: the first double support, SSP-L, the
-    /// second double support, SSP-R [s] (the right foot swings first).
+    /// second double support, SSP-R [s] (the right foot swings first), in real time: an
+    /// antalgic pattern's single stances last [`pattern::stance_factors`] of the healthy ones.
     pub fn phase_middles_s(&self) -> [(SupportPhase, f64); 4] {
         let (step, dsp) = (self.step_s(), self.dsp_s());
+        let [f_right, f_left] = pattern::stance_factors(&self.pattern);
+        if [f_right, f_left] != [1.0, 1.0] {
+            let ssp = step - dsp;
+            let ssp_l_end = dsp + f_left * ssp;
+            return [
+                (SupportPhase::DoubleSupport, 0.5 * dsp),
+                (SupportPhase::LeftSupport, dsp + 0.5 * f_left * ssp),
+                (SupportPhase::DoubleSupport, ssp_l_end + 0.5 * dsp),
+                (
+                    SupportPhase::RightSupport,
+                    ssp_l_end + dsp + 0.5 * f_right * ssp,
+                ),
+            ];
+        }
         [
             (SupportPhase::DoubleSupport, 0.5 * dsp),
             (SupportPhase::LeftSupport, dsp + 0.5 * (step - dsp)),
@@ -212,7 +233,7 @@ impl GaitParams {
                 });
             }
         }
-        Ok(())
+        pattern::validate(&self.pattern).map_err(GaitError::Pattern)
     }
 }
 
@@ -239,6 +260,8 @@ pub enum GaitError {
     Geometry(UnsupportedGeometry),
     /// A keyframe spline could not be built.
     Spline(SplineError),
+    /// A dysfunctional pattern refused (severity, a repeated impairment).
+    Pattern(pattern::PatternError),
 }
 
 impl fmt::Display for GaitError {
@@ -254,6 +277,7 @@ impl fmt::Display for GaitError {
             } => write!(f, "gait parameter {field} = {value}: {limit}"),
             GaitError::Geometry(g) => write!(f, "{g}"),
             GaitError::Spline(s) => write!(f, "keyframes: {s}"),
+            GaitError::Pattern(p) => write!(f, "gait {p}"),
         }
     }
 }
@@ -464,6 +488,9 @@ pub struct GaitPlan {
     ankle_x: f64,
     /// Hull of both feet in each DSP (feet are still then): [0-6 s, 15-21 s].
     dsp_hulls: [ConvexPolygon; 2],
+    /// Real duration of each foot's single stance (right, left) as a factor of the plan's: the
+    /// antalgic time warp ([`pattern::stance_factors`]); [1, 1] otherwise.
+    stance_factors: [f64; 2],
 }
 
 impl GaitPlan {
@@ -531,9 +558,10 @@ impl GaitPlan {
             foot_hull,
             ankle_x,
             dsp_hulls: Default::default(),
+            stance_factors: pattern::stance_factors(&params.pattern),
         };
         for (k, t) in [0.5 * t_dsp, t_step + 0.5 * t_dsp].into_iter().enumerate() {
-            let (r, l) = plan.feet(t);
+            let (r, l) = plan.feet_at(t);
             plan.dsp_hulls[k] = plan.both_feet_hull(r.truncate(), l.truncate());
         }
         Ok(plan)
@@ -561,9 +589,14 @@ impl GaitPlan {
 
     /// Planned support phase at `t` (any t; the schedule repeats every cycle).
     pub fn phase(&self, t: f64) -> SupportPhase {
+        self.phase_at(self.plan_time(t))
+    }
+
+    /// The phase at plan time `tp`.
+    fn phase_at(&self, tp: f64) -> SupportPhase {
         let (t_step, t_dsp) = (self.params.step_s(), self.params.dsp_s());
         let period = 2.0 * t_step;
-        let tc = t - libm::floor(t / period) * period;
+        let tc = tp - libm::floor(tp / period) * period;
         if tc < t_dsp || (tc >= t_step && tc < t_step + t_dsp) {
             SupportPhase::DoubleSupport
         } else if tc < t_step {
@@ -573,8 +606,65 @@ impl GaitPlan {
         }
     }
 
+    /// Plan time at real time `t`: the identity, but for the antalgic pattern, which spends
+    /// less real time in the painful side's single stance and more in the other's
+    /// ([`pattern::progress_of_real`]); double supports and the cycle time are kept.
+    pub fn plan_time(&self, t: f64) -> f64 {
+        if self.stance_factors == [1.0, 1.0] {
+            return t;
+        }
+        let (t_step, t_dsp) = (self.params.step_s(), self.params.dsp_s());
+        let t_ssp = t_step - t_dsp;
+        let [f_right, f_left] = self.stance_factors;
+        let cycle = self.cycle_s();
+        let c = libm::floor(t / cycle);
+        let tr = t - c * cycle;
+        // Real time line: DSP, SSP-L (the left foot stands), DSP, SSP-R.
+        let ssp_l_end = t_dsp + f_left * t_ssp;
+        let tp = if tr < t_dsp {
+            tr
+        } else if tr < ssp_l_end {
+            t_dsp + t_ssp * pattern::progress_of_real(tr - t_dsp, f_left, t_ssp)
+        } else if tr < ssp_l_end + t_dsp {
+            t_step + (tr - ssp_l_end)
+        } else {
+            let u = pattern::progress_of_real(tr - ssp_l_end - t_dsp, f_right, t_ssp);
+            t_step + t_dsp + t_ssp * u
+        };
+        c * cycle + tp
+    }
+
+    /// Where each foot is in its swing and stance at plan time `tp` (the pattern's envelope).
+    fn cycle_point(&self, tp: f64) -> pattern::CyclePoint {
+        let (t_step, t_dsp) = (self.params.step_s(), self.params.dsp_s());
+        let (tc, _) = self.cycle_time(tp);
+        let bump = |tl: f64| {
+            if tl > t_dsp && tl < t_step {
+                let s = libm::sin(core::f64::consts::PI * (tl - t_dsp) / (t_step - t_dsp));
+                s * s
+            } else {
+                0.0
+            }
+        };
+        let swing = [bump(tc), bump(tc - t_step)];
+        pattern::CyclePoint {
+            swing,
+            stance: [swing[1], swing[0]],
+        }
+    }
+
+    /// The pattern's offsets at plan time `tp` (none for the healthy gait).
+    fn offsets(&self, tp: f64) -> pattern::Offsets {
+        pattern::offsets(&self.params.pattern, &self.cycle_point(tp))
+    }
+
     /// Toe-joint positions of the right and left foot at `t` (gait world frame).
     pub fn feet(&self, t: f64) -> (DVec3, DVec3) {
+        self.feet_at(self.plan_time(t))
+    }
+
+    /// The feet at plan time `t`.
+    fn feet_at(&self, t: f64) -> (DVec3, DVec3) {
         let p = &self.params;
         let (tc, shift) = self.cycle_time(t);
         let sole = self.model.params().foot.sole_z_m;
@@ -582,11 +672,26 @@ impl GaitPlan {
         // foot stands at its start before its swing and a stride ahead after it.
         let (fr, zr) = self.swing(tc);
         let (fl, zl) = self.swing(tc - p.step_s());
-        let right = DVec3::new(shift + p.step_length_m * fr, 0.0, sole + zr);
+        if p.pattern.is_empty() {
+            let right = DVec3::new(shift + p.step_length_m * fr, 0.0, sole + zr);
+            let left = DVec3::new(
+                shift + p.step_length_m * (0.5 + fl),
+                p.feet_distance_m,
+                sole + zl,
+            );
+            return (right, left);
+        }
+        let o = self.offsets(t);
+        let lift = |k: usize, z: f64| z * o.lift_factor[k] + o.lift_m[k];
+        let right = DVec3::new(
+            shift + p.step_length_m * fr,
+            -o.outward_m[0],
+            sole + lift(0, zr),
+        );
         let left = DVec3::new(
             shift + p.step_length_m * (0.5 + fl),
-            p.feet_distance_m,
-            sole + zl,
+            p.feet_distance_m + o.outward_m[1],
+            sole + lift(1, zl),
         );
         (right, left)
     }
@@ -616,7 +721,12 @@ impl GaitPlan {
 
     /// What IK is asked for at `t`: feet, pelvis, torso and arms (gait world frame).
     pub fn target(&self, t: f64) -> PostureTarget {
-        let (r, l) = self.feet(t);
+        self.target_at(self.plan_time(t))
+    }
+
+    /// The target at plan time `t`: the healthy keyframes, and the pattern's offsets on them.
+    fn target_at(&self, t: f64) -> PostureTarget {
+        let (r, l) = self.feet_at(t);
         let (tc, shift) = self.cycle_time(t);
         let pelvis = DVec3::new(
             self.pelvis_x.value(tc) + shift,
@@ -624,11 +734,28 @@ impl GaitPlan {
             self.pelvis_z.value(tc),
         );
         let arm = self.params.arm_pitch_amplitude_rad * self.arm_phase.value(tc);
+        let torso_roll = self.torso_roll.value(tc);
+        if self.params.pattern.is_empty() {
+            return PostureTarget {
+                right_foot: Pose::new(DMat3::IDENTITY, r),
+                left_foot: Pose::new(DMat3::IDENTITY, l),
+                pelvis: Pose::new(DMat3::IDENTITY, pelvis),
+                torso_rotation: rotation(Axis::X, torso_roll),
+                arm_pitch_rad: [arm, -arm],
+            };
+        }
+        let o = self.offsets(t);
+        let pelvis_rotation =
+            rotation(Axis::X, o.pelvis_roll_rad) * rotation(Axis::Y, o.pelvis_pitch_rad);
         PostureTarget {
-            right_foot: Pose::new(DMat3::IDENTITY, r),
-            left_foot: Pose::new(DMat3::IDENTITY, l),
-            pelvis: Pose::new(DMat3::IDENTITY, pelvis),
-            torso_rotation: rotation(Axis::X, self.torso_roll.value(tc)),
+            right_foot: Pose::new(foot_rotation(o.foot_roll_rad[0], o.foot_pitch_rad[0]), r),
+            left_foot: Pose::new(foot_rotation(o.foot_roll_rad[1], o.foot_pitch_rad[1]), l),
+            pelvis: Pose::new(
+                pelvis_rotation,
+                pelvis + DVec3::new(o.pelvis_x_m, o.pelvis_y_m, o.pelvis_z_m),
+            ),
+            torso_rotation: rotation(Axis::X, torso_roll + o.torso_roll_rad)
+                * rotation(Axis::Y, o.torso_pitch_rad),
             arm_pitch_rad: [arm, -arm],
         }
     }
@@ -651,19 +778,21 @@ impl GaitPlan {
     /// The planned support area at `t`: one foot's sole in single support, the hull of both in
     /// double support (x, y in the gait world frame).
     pub fn support_area(&self, t: f64) -> Vec<DVec2> {
-        let (hull, offset) = self.support_hull(t);
+        let (hull, offset) = self.support_hull(self.plan_time(t));
         hull.vertices().iter().map(|p| *p + offset).collect()
     }
 
-    /// The support hull at `t` as a stored polygon and the offset that places it. Feet are flat
-    /// and face forward, so the area only translates: no hull is computed while sampling.
+    /// The support hull at plan time `t` as a stored polygon and the offset that places it.
+    /// Feet stand flat and face forward, so the area only translates: no hull is computed
+    /// while sampling.
     fn support_hull(&self, t: f64) -> (&ConvexPolygon, DVec2) {
-        let (r, l) = self.feet(t);
+        let (r, l) = self.feet_at(t);
         self.support_hull_with(t, r, l)
     }
 
+    /// [`GaitPlan::support_hull`] with the feet given.
     fn support_hull_with(&self, t: f64, right: DVec3, left: DVec3) -> (&ConvexPolygon, DVec2) {
-        match self.phase(t) {
+        match self.phase_at(t) {
             SupportPhase::DoubleSupport => {
                 let (tc, shift) = self.cycle_time(t);
                 let k = usize::from(tc >= self.params.step_s());
@@ -676,7 +805,7 @@ impl GaitPlan {
 
     /// Stability margin of a GCoM at `t` (signed distance to the planned support area) [m].
     pub fn margin(&self, t: f64, gcom: DVec2) -> f64 {
-        let (hull, offset) = self.support_hull(t);
+        let (hull, offset) = self.support_hull(self.plan_time(t));
         hull.signed_distance(gcom - offset)
     }
 
@@ -703,7 +832,8 @@ impl GaitPlan {
         limit_margin_rad: f64,
         data: &mut KinematicsData,
     ) -> Result<(GaitSample, Option<InvalidReason>), Invalid> {
-        let target = self.target(t);
+        let tp = self.plan_time(t);
+        let target = self.target_at(tp);
         let (q, cs) = self.ik.solve_cs(&target).map_err(|e| Invalid {
             time_s: t,
             reason: InvalidReason::Reach(e),
@@ -719,7 +849,7 @@ impl GaitPlan {
         );
         let gcom = center_of_mass(&self.model, data).truncate();
         let (hull, offset) = self.support_hull_with(
-            t,
+            tp,
             target.right_foot.translation,
             target.left_foot.translation,
         );
@@ -732,7 +862,7 @@ impl GaitPlan {
         let sample = GaitSample {
             time_s: t,
             q,
-            phase: self.phase(t),
+            phase: self.phase_at(tp),
             gcom,
             margin_m,
         };
@@ -842,6 +972,11 @@ impl GaitPlan {
         }
         Ok(out)
     }
+}
+
+/// A foot's orientation rolled about x, then pitched about y (toe down for positive pitch).
+fn foot_rotation(roll: f64, pitch: f64) -> DMat3 {
+    rotation(Axis::X, roll) * rotation(Axis::Y, pitch)
 }
 
 /// A reference sample with rates and accelerations.

@@ -177,6 +177,28 @@ pub fn best(results: &[VariantResult]) -> Option<&VariantResult> {
         })
 }
 
+/// The gait a dysfunctional pattern walks: `base` itself when it is valid under its pattern
+/// (Figure 7.2's conditions at 100 Hz with the 2 deg limit margin), else the most stable valid
+/// variant of search A around it (Table 7.1's grid, the pattern kept): "the gait search finds
+/// the most stable variant under the pattern". `Err` with `base`'s first failure when no
+/// variant is valid.
+pub fn gait_for_pattern(model: &RobotModel, base: &GaitParams) -> Result<GaitParams, Invalid> {
+    let margin = 2f64.to_radians();
+    let plan = GaitPlan::new(model, base).map_err(|_| Invalid {
+        time_s: 0.0,
+        reason: super::InvalidReason::NoSamples,
+    })?;
+    let ev = plan.evaluate(100.0, margin, true);
+    let Some(first) = ev.first_invalid else {
+        return Ok(base.clone());
+    };
+    let grid = SearchGrid::a();
+    let results: Vec<VariantResult> = (0..grid.len())
+        .map(|i| evaluate_variant(model, &grid, base, i, 100.0, margin, true))
+        .collect();
+    best(&results).map(|b| b.params.clone()).ok_or(first)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -44,7 +44,7 @@ pub const OPTS: &[OptSpec] = &[
 ];
 
 /// `1-10` or `1,4,7` [in `lo..=hi`].
-fn seeds(text: &str) -> Result<Vec<u64>, CliError> {
+pub(super) fn seeds(text: &str) -> Result<Vec<u64>, CliError> {
     let bad = || {
         CliError::Usage(format!(
             "--seeds {}: give a range A-B or a list of seeds (1..=1000000)",

@@ -15,6 +15,7 @@ pub mod inspect;
 pub mod matrix;
 pub mod model;
 pub mod operator;
+pub mod patterns;
 pub mod preset;
 pub mod push;
 pub mod render;
@@ -71,6 +72,12 @@ pub const COMMANDS: &[Command] = &[
         summary: "each joint's sampled posture loop (drive, UKF, LQR): eigenvalues at 250/400/500 Hz",
         opts: analyze::OPTS,
         exec: analyze::exec,
+    },
+    Command {
+        name: "patterns",
+        summary: "dysfunctional gait patterns (stiff knee, drop foot, ...) in the closed loop: which walk, where each stops",
+        opts: patterns::OPTS,
+        exec: patterns::exec,
     },
     Command {
         name: "push",
