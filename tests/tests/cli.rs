@@ -133,7 +133,7 @@ fn bad_arguments_are_usage_errors() {
     assert!(err.contains("ssp-r"), "{err}");
     let (code, _, err) = aaubot(&["export", "sdf"]);
     assert_eq!(code, 2);
-    assert!(err.contains("urdf or mjcf"), "{err}");
+    assert!(err.contains("urdf, mjcf or c3d"), "{err}");
     let (code, _, err) = aaubot(&["model", "--verbose"]);
     assert_eq!(code, 2);
     assert!(

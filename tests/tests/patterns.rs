@@ -419,3 +419,80 @@ fn stiff_knee_and_trendelenburg_walk_in_the_closed_loop_over_seeds() {
         }
     }
 }
+
+/// The planned phase changes of one cycle: (time, foot, is a strike) from the plan's phases.
+fn planned_changes(plan: &GaitPlan, rate: f64) -> Vec<(f64, usize, bool)> {
+    let n = (plan.cycle_s() * rate).round() as usize;
+    let mut out = Vec::new();
+    for i in 1..=n {
+        let (a, b) = (
+            plan.phase((i - 1) as f64 / rate),
+            plan.phase(i as f64 / rate),
+        );
+        let t = i as f64 / rate;
+        match (a, b) {
+            (SupportPhase::DoubleSupport, SupportPhase::LeftSupport) => out.push((t, 0, false)),
+            (SupportPhase::LeftSupport, SupportPhase::DoubleSupport) => out.push((t, 0, true)),
+            (SupportPhase::DoubleSupport, SupportPhase::RightSupport) => out.push((t, 1, false)),
+            (SupportPhase::RightSupport, SupportPhase::DoubleSupport) => out.push((t, 1, true)),
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn gait_events_from_the_foot_forces_match_the_planned_phase_changes() {
+    use aaubot_core::sim::gait_events::{EventKind, EventSettings, detect};
+    for scenario in [
+        "ideal",
+        "pattern:stiff-knee:right:0.5",
+        "pattern:antalgic:left:0.5",
+    ] {
+        let base = Config::default().set("scenario", scenario).unwrap();
+        for seed in [1, 3] {
+            let mut settings = base.loop_settings();
+            settings.sensors.seed = seed;
+            let spec = aaubot_core::sim::scenario(scenario).unwrap();
+            let mut run = aaubot_core::sim::ClosedLoop::new(&base.model, spec, &settings).unwrap();
+            let cycle = run.plan().cycle_s();
+            // Two seconds past the cycle, so the last strike (planned at its end) is seen held.
+            run.run(cycle + 2.0, &mut |_| {});
+            let forces: Vec<(f64, [f64; 2])> = run
+                .telemetry
+                .iter()
+                .map(|s| (s.time_s, s.foot_force_n))
+                .collect();
+            let weight = base.model.total_mass_kg * base.model.params().gravity_mps2;
+            let events = detect(&forces, weight, &EventSettings::default());
+            let planned = planned_changes(run.plan(), 250.0);
+            // One off and one strike per foot, in the planned order: R off, R strike, L off,
+            // L strike; each nearer its own planned change than any other (half a double
+            // support, 3 s, is where the next change could start to compete).
+            assert_eq!(
+                events.len(),
+                planned.len(),
+                "{scenario} seed {seed}: {events:?}"
+            );
+            let half_dsp = 0.5 * base.gait.dsp_s();
+            for (e, (t, foot, strike)) in events.iter().zip(&planned) {
+                assert_eq!(e.foot, *foot, "{scenario} seed {seed}: {events:?}");
+                assert_eq!(
+                    e.kind == EventKind::FootStrike,
+                    *strike,
+                    "{scenario}: {e:?}"
+                );
+                let offset = e.time_s - t;
+                println!(
+                    "{scenario} seed {seed}: {} {:?} {offset:+.3} s from the plan",
+                    e.context(),
+                    e.kind
+                );
+                assert!(
+                    offset.abs() < half_dsp,
+                    "{scenario} seed {seed}: {e:?} vs {t}"
+                );
+            }
+        }
+    }
+}

@@ -6,7 +6,8 @@ use crate::{output, run, run_env};
 use std::path::{Path, PathBuf};
 
 /// What the package's tests import besides the package (PyPI names). Ray is the distributed
-/// sweep engine, cma the tuner, pyarrow the Parquet writer, matplotlib the examples' plots.
+/// sweep engine, cma the tuner, pyarrow the Parquet writer, matplotlib the examples' plots,
+/// ezc3d the independent reader of the C3D files `aaubot export c3d` writes.
 const TEST_PACKAGES: &[&str] = &[
     "maturin>=1.7,<2",
     "pytest>=7",
@@ -15,6 +16,7 @@ const TEST_PACKAGES: &[&str] = &[
     "cma>=3.3",
     "pyarrow>=12",
     "matplotlib>=3.6",
+    "ezc3d>=1.5",
 ];
 
 /// The venv's folder: beside the build outputs, so a fresh clone makes its own.
@@ -43,7 +45,7 @@ fn ensure_venv() -> Result<PathBuf, String> {
         }
     }
     let py = python.to_string_lossy().into_owned();
-    let probe = "import maturin, pytest, numpy, ray, cma, pyarrow, matplotlib";
+    let probe = "import maturin, pytest, numpy, ray, cma, pyarrow, matplotlib, ezc3d";
     if output(&py, &["-c", probe]).is_none() {
         let mut args = vec!["-m", "pip", "install", "-q"];
         args.extend_from_slice(TEST_PACKAGES);

@@ -1,0 +1,348 @@
+//! The simulated robot as a gait lab records a person: virtual markers of the Plug-in Gait
+//! lower-body set on the robot's links, the two feet's contact forces as two force platforms,
+//! and the gait events, written as C3D (`aaubot export c3d`).
+//!
+//! Lab frame: the gait's world frame (x forward, y left, z up), millimetres. Each foot walks on
+//! its own long platform (the right foot on platform 1, the left on 2): the plates' axes
+//! follow the C3D convention of a plate's z pointing down into it (x forward, y to the right),
+//! and the channels carry the force the foot exerts on the plate and its moment about the
+//! plate's surface centre, so a reader's CoP = (-My/Fz, Mx/Fz) lands under the foot.
+
+use crate::c3d::{C3d, Event, ForcePlatform};
+use aaubot_core::config::Config;
+use aaubot_core::kinematics::KinematicsData;
+use aaubot_core::plant::CORNERS;
+use aaubot_core::sim::ClosedLoop;
+use aaubot_core::sim::gait_events::{EventSettings, GaitEvent, detect};
+use glam::{DMat3, DVec3};
+
+/// A marker: its Plug-in Gait name, description, and where it sits.
+struct Marker {
+    name: &'static str,
+    description: &'static str,
+    place: fn(&Placed) -> DVec3,
+}
+
+/// What one sample of the plant gives the markers.
+struct Placed<'a> {
+    kin: &'a KinematicsData,
+    pelvis: (DMat3, DVec3),
+    corners: &'a [DVec3; CORNERS],
+}
+
+// Joint indices (0-based) and links (Table 5.3, 5.4).
+const J_ANKLE: [usize; 2] = [2, 11];
+const J_KNEE: [usize; 2] = [3, 10];
+const J_HIP: [usize; 2] = [4, 9];
+const L_SHIN: [usize; 2] = [3, 11];
+const L_THIGH: [usize; 2] = [4, 10];
+const L_FOOT: [usize; 2] = [1, 13];
+/// Contact points per foot, and the heel-back and ball points among them
+/// (`PlantState::anchors`' order).
+const PER_FOOT: usize = CORNERS / 2;
+const HEEL_BACK: usize = 7;
+const BALL: [usize; 2] = [4, 5];
+
+/// Lateral offset of the skin markers from the joint axis [m] (outward: -y right, +y left).
+const LATERAL_M: f64 = 0.06;
+
+fn out(side: usize) -> f64 {
+    if side == 0 { -1.0 } else { 1.0 }
+}
+
+fn lateral(kin: &KinematicsData, link: usize, at: DVec3, side: usize, m: f64) -> DVec3 {
+    at + kin.link_rotation[link] * DVec3::new(0.0, out(side) * m, 0.0)
+}
+
+fn knee(p: &Placed, s: usize) -> DVec3 {
+    lateral(
+        p.kin,
+        L_SHIN[s],
+        p.kin.joint_origin[J_KNEE[s]],
+        s,
+        LATERAL_M,
+    )
+}
+fn ankle(p: &Placed, s: usize) -> DVec3 {
+    lateral(
+        p.kin,
+        L_SHIN[s],
+        p.kin.joint_origin[J_ANKLE[s]],
+        s,
+        LATERAL_M,
+    )
+}
+fn thigh(p: &Placed, s: usize) -> DVec3 {
+    let mid = 0.5 * (p.kin.joint_origin[J_HIP[s]] + p.kin.joint_origin[J_KNEE[s]]);
+    lateral(p.kin, L_THIGH[s], mid, s, LATERAL_M + 0.01)
+}
+fn tibia(p: &Placed, s: usize) -> DVec3 {
+    let mid = 0.5 * (p.kin.joint_origin[J_KNEE[s]] + p.kin.joint_origin[J_ANKLE[s]]);
+    lateral(p.kin, L_SHIN[s], mid, s, LATERAL_M)
+}
+/// The heel marker: 3 cm above the heel's back contact point.
+fn heel(p: &Placed, s: usize) -> DVec3 {
+    p.corners[s * PER_FOOT + HEEL_BACK]
+        + p.kin.link_rotation[L_FOOT[s]] * DVec3::new(0.0, 0.0, 0.03)
+}
+/// The toe marker: over the second metatarsal head, 2 cm above the ball contact points.
+fn toe(p: &Placed, s: usize) -> DVec3 {
+    let ball = 0.5 * (p.corners[s * PER_FOOT + BALL[0]] + p.corners[s * PER_FOOT + BALL[1]]);
+    ball + p.kin.link_rotation[L_FOOT[s]] * DVec3::new(0.0, 0.0, 0.02)
+}
+/// Anterior / posterior superior iliac spines on the pelvis (from its centre: 8 cm forward,
+/// 12 cm to the side for the ASIS; 8 cm back, 5 cm to the side for the PSIS; 4 cm up).
+fn iliac(p: &Placed, s: usize, front: bool) -> DVec3 {
+    let (x, y) = if front { (0.08, 0.12) } else { (-0.08, 0.05) };
+    p.pelvis.1 + p.pelvis.0 * DVec3::new(x, out(s) * y, 0.04)
+}
+
+const MARKERS: [Marker; 16] = [
+    Marker {
+        name: "LASI",
+        description: "left anterior superior iliac spine",
+        place: |p| iliac(p, 1, true),
+    },
+    Marker {
+        name: "RASI",
+        description: "right anterior superior iliac spine",
+        place: |p| iliac(p, 0, true),
+    },
+    Marker {
+        name: "LPSI",
+        description: "left posterior superior iliac spine",
+        place: |p| iliac(p, 1, false),
+    },
+    Marker {
+        name: "RPSI",
+        description: "right posterior superior iliac spine",
+        place: |p| iliac(p, 0, false),
+    },
+    Marker {
+        name: "LTHI",
+        description: "left thigh, lateral",
+        place: |p| thigh(p, 1),
+    },
+    Marker {
+        name: "LKNE",
+        description: "left knee, lateral epicondyle (knee axis)",
+        place: |p| knee(p, 1),
+    },
+    Marker {
+        name: "LTIB",
+        description: "left shank, lateral",
+        place: |p| tibia(p, 1),
+    },
+    Marker {
+        name: "LANK",
+        description: "left lateral malleolus (ankle axis)",
+        place: |p| ankle(p, 1),
+    },
+    Marker {
+        name: "LHEE",
+        description: "left heel",
+        place: |p| heel(p, 1),
+    },
+    Marker {
+        name: "LTOE",
+        description: "left second metatarsal head",
+        place: |p| toe(p, 1),
+    },
+    Marker {
+        name: "RTHI",
+        description: "right thigh, lateral",
+        place: |p| thigh(p, 0),
+    },
+    Marker {
+        name: "RKNE",
+        description: "right knee, lateral epicondyle (knee axis)",
+        place: |p| knee(p, 0),
+    },
+    Marker {
+        name: "RTIB",
+        description: "right shank, lateral",
+        place: |p| tibia(p, 0),
+    },
+    Marker {
+        name: "RANK",
+        description: "right lateral malleolus (ankle axis)",
+        place: |p| ankle(p, 0),
+    },
+    Marker {
+        name: "RHEE",
+        description: "right heel",
+        place: |p| heel(p, 0),
+    },
+    Marker {
+        name: "RTOE",
+        description: "right second metatarsal head",
+        place: |p| toe(p, 0),
+    },
+];
+
+/// The platforms: one per foot, 0.24 m wide and as long as the walk, centred on the foot's
+/// line (y = 0 right, y = the feet distance left) [m].
+fn platform_geometry(feet_distance_m: f64, length_m: f64) -> [(DVec3, [f64; 2]); 2] {
+    let half = [0.5 * length_m, 0.12];
+    let centre_x = 0.5 * length_m - 0.3;
+    [
+        (DVec3::new(centre_x, 0.0, 0.0), half),
+        (DVec3::new(centre_x, feet_distance_m, 0.0), half),
+    ]
+}
+
+/// Plate axes in the lab: x forward, y to the right, z down (columns).
+fn plate_axes() -> DMat3 {
+    DMat3::from_cols(DVec3::X, -DVec3::Y, -DVec3::Z)
+}
+
+/// A recording: the C3D contents and the events found.
+pub struct Recording {
+    /// The file's contents.
+    pub c3d: C3d,
+    /// Gait events from the feet's forces.
+    pub events: Vec<GaitEvent>,
+    /// The robot's weight [N].
+    pub weight_n: f64,
+    /// Why the run stopped early, if it fell.
+    pub fell: Option<String>,
+}
+
+/// Records `cycles` gait cycles of `config`'s scenario at its control rate, a frame every
+/// `every` control samples.
+pub fn record(
+    config: &Config,
+    cycles: u32,
+    every: usize,
+    progress: &mut dyn std::io::Write,
+) -> Result<Recording, String> {
+    let mut run: ClosedLoop = config.closed_loop().map_err(|e| e.to_string())?;
+    let rate = run.settings().control_rate_hz;
+    let steps = (f64::from(cycles) * run.plan().cycle_s() * rate).round() as usize;
+    let frames = steps / every.max(1);
+    if frames > crate::c3d::MAX_FRAMES {
+        return Err(format!(
+            "{frames} frames at {} Hz: a C3D file holds at most {}; fewer cycles or a lower frame rate (--every)",
+            rate / every as f64,
+            crate::c3d::MAX_FRAMES
+        ));
+    }
+    let model = run.plant().model().clone();
+    let weight_n = model.total_mass_kg * model.params().gravity_mps2;
+    let feet_distance = config.gait.feet_distance_m;
+    let length = f64::from(cycles) * 2.0 * config.gait.step_length_m + 0.8;
+    let geometry = platform_geometry(feet_distance, length);
+    let axes = plate_axes();
+    let mut c3d = C3d {
+        point_rate_hz: (rate / every as f64) as f32,
+        point_units: "mm".into(),
+        point_labels: MARKERS
+            .iter()
+            .map(|m| (m.name.to_string(), m.description.to_string()))
+            .collect(),
+        body_mass_kg: model.total_mass_kg as f32,
+        software: format!(
+            "aaubot {} (scenario {})",
+            env!("CARGO_PKG_VERSION"),
+            config.scenario
+        ),
+        ..C3d::default()
+    };
+    for (p, name) in ["1", "2"].iter().enumerate() {
+        for (c, unit) in [
+            ("Fx", "N"),
+            ("Fy", "N"),
+            ("Fz", "N"),
+            ("Mx", "Nmm"),
+            ("My", "Nmm"),
+            ("Mz", "Nmm"),
+        ] {
+            let foot = if p == 0 { "right" } else { "left" };
+            c3d.analog_labels.push((
+                format!("{c}{name}"),
+                format!("{foot} foot on plate {name}"),
+                unit.to_string(),
+            ));
+        }
+        let (centre, half) = geometry[p];
+        let corner = |sx: f64, sy: f64| {
+            let lab = centre + axes * DVec3::new(sx * half[0], sy * half[1], 0.0);
+            (lab * 1000.0).as_vec3().to_array()
+        };
+        c3d.platforms.push(ForcePlatform {
+            corners: [
+                corner(1.0, 1.0),
+                corner(-1.0, 1.0),
+                corner(-1.0, -1.0),
+                corner(1.0, -1.0),
+            ],
+            origin: [0.0; 3],
+            channels: core::array::from_fn(|i| (6 * p + i + 1) as u16),
+        });
+    }
+    let mut forces = Vec::with_capacity(steps);
+    let mut fell = None;
+    let tenth = (steps / 10).max(1);
+    for k in 0..steps {
+        if !run.step() {
+            fell = run.fell().map(str::to_string);
+            break;
+        }
+        let (state, outputs) = (run.state(), run.outputs());
+        forces.push((run.time_s(), outputs.foot_normal_n));
+        if k % tenth == 0 {
+            let _ = writeln!(
+                progress,
+                "export c3d: {:.0} of {:.0} s",
+                run.time_s(),
+                steps as f64 / rate
+            );
+        }
+        if (k + 1) % every.max(1) != 0 {
+            continue;
+        }
+        let kin = run.plant().kinematics(state);
+        let corners = run.plant().contact_points(&kin);
+        let placed = Placed {
+            kin: &kin,
+            pelvis: (state.base.rotation, state.base.translation),
+            corners: &corners,
+        };
+        c3d.points.push(
+            MARKERS
+                .iter()
+                .map(|m| ((m.place)(&placed) * 1000.0).as_vec3().to_array())
+                .collect(),
+        );
+        let mut analog = Vec::with_capacity(12);
+        for (p, (centre, _)) in geometry.iter().enumerate() {
+            // The force on the plate is minus the ground's force on the foot.
+            let (mut f, mut m) = (DVec3::ZERO, DVec3::ZERO);
+            for c in p * PER_FOOT..(p + 1) * PER_FOOT {
+                let on_plate = -outputs.corner_force_n[c];
+                f += on_plate;
+                m += ((corners[c] - *centre) * 1000.0).cross(on_plate);
+            }
+            let (f, m) = (axes.transpose() * f, axes.transpose() * m);
+            analog.extend([f.x, f.y, f.z, m.x, m.y, m.z].map(|v| v as f32));
+        }
+        c3d.analog.push(analog);
+    }
+    let events = detect(&forces, weight_n, &EventSettings::default());
+    // Event times from the first frame (which is at the first recorded sample).
+    let t0 = forces.first().map_or(0.0, |f| f.0) + (every.max(1) - 1) as f64 / rate;
+    c3d.events = events
+        .iter()
+        .map(|e| Event {
+            context: e.context().to_string(),
+            label: e.kind.c3d_label().to_string(),
+            time_s: e.time_s - t0,
+        })
+        .collect();
+    Ok(Recording {
+        c3d,
+        events,
+        weight_n,
+        fell,
+    })
+}
