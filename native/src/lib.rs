@@ -13,6 +13,7 @@ pub mod export;
 pub mod figures;
 pub mod files;
 pub mod gait_lab;
+pub mod gait_report;
 pub mod matrix;
 pub mod params;
 pub mod patterns;

@@ -11,6 +11,7 @@ pub mod encode;
 pub mod estimate_friction;
 pub mod export;
 pub mod fts_calibration;
+pub mod gait_report;
 pub mod inspect;
 pub mod matrix;
 pub mod model;
@@ -63,7 +64,7 @@ pub const COMMANDS: &[Command] = &[
     },
     Command {
         name: "export",
-        summary: "the model for Pinocchio / ROS (URDF) or MuJoCo (MJCF)",
+        summary: "the model for Pinocchio / ROS (URDF) or MuJoCo (MJCF); a walk as C3D for gait-lab tools",
         opts: export::OPTS,
         exec: export::exec,
     },
@@ -78,6 +79,12 @@ pub const COMMANDS: &[Command] = &[
         summary: "dysfunctional gait patterns (stiff knee, drop foot, ...) in the closed loop: which walk, where each stops",
         opts: patterns::OPTS,
         exec: patterns::exec,
+    },
+    Command {
+        name: "gait-report",
+        summary: "a clinical gait report of a walk against the healthy band: events, temporal-spatial parameters, kinematics, GRF, CoP, gait profile score (JSON, PNG, HTML)",
+        opts: gait_report::OPTS,
+        exec: gait_report::exec,
     },
     Command {
         name: "push",

@@ -1,0 +1,619 @@
+//! `aaubot gait-report`: a clinical gait report of a walk in the closed loop, against the
+//! healthy gait as a band: gait events, temporal-spatial parameters with symmetry indices,
+//! kinematics over 0-100 % of the gait cycle, vertical ground reaction forces per foot by body
+//! weight, CoP paths, and a gait-profile score. JSON + PNG + one self-contained HTML page.
+//!
+//! Conventions of clinical gait analysis (Baker, "Measuring Walking", 2013): a gait cycle runs
+//! from one foot strike to the next of the same foot; angles are segment angles from the
+//! simulated robot's link orientations, zero in the upright posture with the feet flat:
+//! pelvic tilt (anterior +), obliquity (the side's own iliac crest up +), hip flexion (+) and
+//! abduction (+, away from the midline), knee flexion (+), ankle dorsiflexion (+).
+
+use crate::plot::{Axes, Canvas, Rgb, colors};
+use aaubot_core::config::Config;
+use aaubot_core::plant::CORNERS;
+use aaubot_core::sim::gait_events::{EventKind, EventSettings, GaitEvent, detect};
+use glam::{DMat3, DVec3};
+use serde::Serialize;
+
+/// Points per gait cycle (0, 1, ..., 100 %).
+pub const CYCLE_POINTS: usize = 101;
+
+/// The kinematic curves, in the report's order: (key, title).
+pub const CURVES: [(&str, &str); 6] = [
+    ("pelvic_tilt", "pelvic tilt (ant +) [deg]"),
+    ("pelvic_obliquity", "pelvic obliquity (up +) [deg]"),
+    ("hip_flexion", "hip flexion [deg]"),
+    ("hip_abduction", "hip abduction [deg]"),
+    ("knee_flexion", "knee flexion [deg]"),
+    ("ankle_dorsiflexion", "ankle dorsiflexion [deg]"),
+];
+
+// Links (Table 5.4, 0-based).
+const PELVIS: usize = 7;
+const THIGH: [usize; 2] = [4, 10];
+const SHIN: [usize; 2] = [3, 11];
+const FOOT: [usize; 2] = [1, 13];
+const PER_FOOT: usize = CORNERS / 2;
+
+/// One sample of a recorded walk.
+#[derive(Clone, Debug)]
+struct Sample {
+    t: f64,
+    /// Per curve, per side (right, left) [deg].
+    angles: [[f64; 2]; 6],
+    /// Vertical force per foot [N].
+    force: [f64; 2],
+    /// CoP per foot (x, y) [m], when loaded.
+    cop: [Option<[f64; 2]>; 2],
+    /// Heel (back contact point) per foot [m].
+    heel: [DVec3; 2],
+}
+
+/// Side sign: -1 right, +1 left (outward is -y on the right).
+fn out(side: usize) -> f64 {
+    if side == 0 { -1.0 } else { 1.0 }
+}
+
+/// The segment angles of one posture.
+fn angles(rot: &[DMat3], side: usize) -> [f64; 6] {
+    let pelvis = rot[PELVIS];
+    let px = pelvis * DVec3::X;
+    let py = pelvis * DVec3::Y;
+    let tilt = (-px.z).atan2(px.x.hypot(px.y));
+    // The left crest up is +y's z; the right's is its opposite.
+    let obliquity = out(side) * py.z.asin();
+    let thigh = pelvis.transpose() * (rot[THIGH[side]] * -DVec3::Z);
+    let hip_flexion = thigh.x.atan2(-thigh.z);
+    let hip_abduction = (out(side) * thigh.y).atan2(-thigh.z);
+    let shank = rot[THIGH[side]].transpose() * (rot[SHIN[side]] * -DVec3::Z);
+    let knee = (-shank.x).atan2(-shank.z);
+    let foot = rot[SHIN[side]].transpose() * (rot[FOOT[side]] * DVec3::X);
+    let ankle = foot.z.atan2(foot.x);
+    [tilt, obliquity, hip_flexion, hip_abduction, knee, ankle].map(f64::to_degrees)
+}
+
+/// A walk recorded from a configuration's scenario.
+pub struct Walk {
+    samples: Vec<Sample>,
+    events: Vec<GaitEvent>,
+    weight_n: f64,
+    fell: Option<String>,
+}
+
+fn record(config: &Config, seed: u64) -> Result<Walk, String> {
+    let spec = aaubot_core::sim::scenario(&config.scenario)
+        .ok_or_else(|| format!("{} is not a closed-loop scenario", config.scenario))?;
+    let spec = aaubot_core::sim::ScenarioSpec {
+        perturbation: config.plant,
+        ..*spec
+    };
+    let mut settings = config.loop_settings();
+    settings.sensors.seed = seed;
+    let mut run = aaubot_core::sim::ClosedLoop::new(&config.model, &spec, &settings)
+        .map_err(|e| e.to_string())?;
+    // Two cycles and a second: each foot's first full cycle (strike to strike) lies inside.
+    let seconds = 2.0 * run.plan().cycle_s() + 1.0;
+    let model = run.plant().model().clone();
+    let weight_n = model.total_mass_kg * model.params().gravity_mps2;
+    let steps = (seconds * run.settings().control_rate_hz).round() as usize;
+    let mut samples = Vec::with_capacity(steps);
+    let mut fell = None;
+    for _ in 0..steps {
+        if !run.step() {
+            fell = run.fell().map(str::to_string);
+            break;
+        }
+        let kin = run.plant().kinematics(run.state());
+        let corners = run.plant().contact_points(&kin);
+        let out = run.outputs();
+        let mut a = [[0.0; 2]; 6];
+        for side in 0..2 {
+            for (k, v) in angles(&kin.link_rotation, side).into_iter().enumerate() {
+                a[k][side] = v;
+            }
+        }
+        let cop = core::array::from_fn(|f| {
+            let (mut fz, mut m) = (0.0, [0.0, 0.0]);
+            for c in f * PER_FOOT..(f + 1) * PER_FOOT {
+                let z = out.corner_force_n[c].z;
+                fz += z;
+                m[0] += z * corners[c].x;
+                m[1] += z * corners[c].y;
+            }
+            (fz > 0.05 * weight_n).then(|| [m[0] / fz, m[1] / fz])
+        });
+        samples.push(Sample {
+            t: run.time_s(),
+            angles: a,
+            force: out.foot_normal_n,
+            cop,
+            heel: [corners[7], corners[PER_FOOT + 7]],
+        });
+    }
+    let forces: Vec<(f64, [f64; 2])> = samples.iter().map(|s| (s.t, s.force)).collect();
+    let events = detect(&forces, weight_n, &EventSettings::default());
+    Ok(Walk {
+        samples,
+        events,
+        weight_n,
+        fell,
+    })
+}
+
+/// Strike times of one foot.
+fn strikes(events: &[GaitEvent], side: usize) -> Vec<f64> {
+    events
+        .iter()
+        .filter(|e| e.foot == side && e.kind == EventKind::FootStrike)
+        .map(|e| e.time_s)
+        .collect()
+}
+
+/// The first event of `kind` for `side` within (a, b).
+fn event_in(events: &[GaitEvent], side: usize, kind: EventKind, a: f64, b: f64) -> Option<f64> {
+    events
+        .iter()
+        .find(|e| e.foot == side && e.kind == kind && e.time_s > a && e.time_s < b)
+        .map(|e| e.time_s)
+}
+
+/// Index of the sample nearest time `t`.
+fn at(samples: &[Sample], t: f64) -> usize {
+    samples.partition_point(|s| s.t < t).min(samples.len() - 1)
+}
+
+/// `f` over one cycle [a, b] resampled to [`CYCLE_POINTS`] (nearest sample).
+fn over_cycle(samples: &[Sample], a: f64, b: f64, f: impl Fn(&Sample) -> f64) -> Vec<f64> {
+    (0..CYCLE_POINTS)
+        .map(|i| f(&samples[at(samples, a + (b - a) * i as f64 / 100.0)]))
+        .collect()
+}
+
+/// Temporal-spatial parameters of one side, from its first complete gait cycle.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SideParameters {
+    /// Gait cycle (stride) time [s].
+    pub stride_time_s: f64,
+    /// Step time: the other foot's strike to this foot's [s].
+    pub step_time_s: f64,
+    /// Stride length: this heel's travel strike to strike [m].
+    pub stride_length_m: f64,
+    /// Step length: this heel ahead of the other at this foot's strike [m].
+    pub step_length_m: f64,
+    /// Stance [% of the cycle].
+    pub stance_percent: f64,
+    /// Swing [%].
+    pub swing_percent: f64,
+    /// Double support (both feet loaded) [%].
+    pub double_support_percent: f64,
+    /// Cycle start and end [s].
+    pub cycle_s: [f64; 2],
+}
+
+/// Everything the report says, as written to `report.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct GaitReport {
+    /// The scenario walked.
+    pub scenario: String,
+    /// The pattern (`healthy` if none).
+    pub pattern: String,
+    /// Sensor seeds of the walk (the healthy band uses the same).
+    pub seeds: Vec<u64>,
+    /// Gait events of the first seed's walk.
+    pub events: Vec<GaitEvent>,
+    /// Per side (right, left).
+    pub parameters: [SideParameters; 2],
+    /// Cadence [steps/min].
+    pub cadence_steps_per_min: f64,
+    /// Walking speed [m/s].
+    pub speed_mps: f64,
+    /// Symmetry index 2 |R - L| / (R + L) [%] of stance %, step time, step length.
+    pub symmetry_index_percent: SymmetryIndices,
+    /// Gait variable scores: RMS difference from the healthy mean [deg], per curve and side.
+    pub gait_variable_scores_deg: Vec<(String, [f64; 2])>,
+    /// Gait profile score: RMS of the variable scores [deg].
+    pub gait_profile_score_deg: f64,
+    /// Mean curves over the seeds, per curve, per side, 0..100 % [deg].
+    pub curves: Vec<(String, [Vec<f64>; 2])>,
+    /// The healthy band: min and max over its seeds, per curve, per side.
+    pub healthy_band: Vec<(String, [[Vec<f64>; 2]; 2])>,
+    /// Vertical GRF per foot over its own cycle by body weight.
+    pub grf_by_weight: [Vec<f64>; 2],
+    /// Why a walk stopped early, if one did.
+    pub fell: Option<String>,
+}
+
+/// Symmetry indices.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct SymmetryIndices {
+    /// Of stance %.
+    pub stance: f64,
+    /// Of step time.
+    pub step_time: f64,
+    /// Of step length.
+    pub step_length: f64,
+}
+
+fn symmetry(r: f64, l: f64) -> f64 {
+    if r + l == 0.0 {
+        0.0
+    } else {
+        200.0 * (r - l).abs() / (r + l)
+    }
+}
+
+/// The first complete cycle of `side`, and its parameters.
+fn side_parameters(w: &Walk, side: usize) -> Result<SideParameters, String> {
+    let s = strikes(&w.events, side);
+    let [a, b] = match s[..] {
+        [a, b, ..] => [a, b],
+        _ => {
+            return Err(format!(
+                "the {} foot struck {} times: a gait cycle needs two strikes (walk more cycles)",
+                if side == 0 { "right" } else { "left" },
+                s.len()
+            ));
+        }
+    };
+    let other = 1 - side;
+    let off = event_in(&w.events, side, EventKind::FootOff, a, b).unwrap_or(b);
+    let other_strike = strikes(&w.events, other)
+        .into_iter()
+        .rfind(|&t| t < b)
+        .unwrap_or(a);
+    let both = w
+        .samples
+        .iter()
+        .filter(|x| x.t >= a && x.t < b)
+        .filter(|x| x.force.iter().all(|&f| f > 0.02 * w.weight_n))
+        .count() as f64;
+    let n = w
+        .samples
+        .iter()
+        .filter(|x| x.t >= a && x.t < b)
+        .count()
+        .max(1) as f64;
+    let heel = |t: f64, foot: usize| w.samples[at(&w.samples, t)].heel[foot];
+    let stride = b - a;
+    Ok(SideParameters {
+        stride_time_s: stride,
+        step_time_s: b - other_strike,
+        stride_length_m: heel(b, side).x - heel(a, side).x,
+        step_length_m: heel(b, side).x - heel(b, other).x,
+        stance_percent: 100.0 * (off - a) / stride,
+        swing_percent: 100.0 * (b - off) / stride,
+        double_support_percent: 100.0 * both / n,
+        cycle_s: [a, b],
+    })
+}
+
+/// Curves of one walk over each side's first cycle: per curve, per side.
+fn walk_curves(w: &Walk, p: &[SideParameters; 2]) -> Vec<[Vec<f64>; 2]> {
+    (0..CURVES.len())
+        .map(|k| {
+            core::array::from_fn(|side| {
+                let [a, b] = p[side].cycle_s;
+                over_cycle(&w.samples, a, b, |s| s.angles[k][side])
+            })
+        })
+        .collect()
+}
+
+fn mean(curves: &[&Vec<f64>]) -> Vec<f64> {
+    (0..CYCLE_POINTS)
+        .map(|i| curves.iter().map(|c| c[i]).sum::<f64>() / curves.len() as f64)
+        .collect()
+}
+
+fn rms_difference(a: &[f64], b: &[f64]) -> f64 {
+    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+}
+
+/// Walks `config` and `healthy` (the reference band) at `seeds` for two cycles each and
+/// builds the report; the walks of `config` come back for the figures.
+pub fn build(
+    config: &Config,
+    healthy: &Config,
+    seeds: &[u64],
+    progress: &mut dyn std::io::Write,
+) -> Result<(GaitReport, Vec<Walk>), String> {
+    let pattern = aaubot_core::trajectory::pattern::to_text(&config.gait.pattern);
+    let mut walks = Vec::new();
+    let mut reference = Vec::new();
+    for &seed in seeds {
+        for (c, list) in [(config, &mut walks), (healthy, &mut reference)] {
+            let _ = writeln!(progress, "gait-report: {} seed {seed}", c.scenario);
+            list.push(record(c, seed)?);
+        }
+    }
+    let params_of = |w: &Walk| -> Result<[SideParameters; 2], String> {
+        Ok([side_parameters(w, 0)?, side_parameters(w, 1)?])
+    };
+    let parameters = params_of(&walks[0])?;
+    let curves_of = |ws: &[Walk]| -> Result<Vec<Vec<[Vec<f64>; 2]>>, String> {
+        ws.iter()
+            .map(|w| Ok(walk_curves(w, &params_of(w)?)))
+            .collect()
+    };
+    let (mine, theirs) = (curves_of(&walks)?, curves_of(&reference)?);
+    let mut curves = Vec::new();
+    let mut healthy_band = Vec::new();
+    let mut scores = Vec::new();
+    let mut squares = Vec::new();
+    for (k, (key, _)) in CURVES.iter().enumerate() {
+        let m: [Vec<f64>; 2] = core::array::from_fn(|side| {
+            mean(&mine.iter().map(|c| &c[k][side]).collect::<Vec<_>>())
+        });
+        let h: [Vec<f64>; 2] = core::array::from_fn(|side| {
+            mean(&theirs.iter().map(|c| &c[k][side]).collect::<Vec<_>>())
+        });
+        let b: [[Vec<f64>; 2]; 2] = core::array::from_fn(|side| {
+            let pick = |f: fn(f64, f64) -> f64, init: f64| {
+                (0..CYCLE_POINTS)
+                    .map(|i| theirs.iter().map(|c| c[k][side][i]).fold(init, f))
+                    .collect::<Vec<f64>>()
+            };
+            [
+                pick(f64::min, f64::INFINITY),
+                pick(f64::max, f64::NEG_INFINITY),
+            ]
+        });
+        let gvs = [rms_difference(&m[0], &h[0]), rms_difference(&m[1], &h[1])];
+        // Pelvic tilt is one curve for both sides (counted once, as in the GPS).
+        let sides = if *key == "pelvic_tilt" { 1 } else { 2 };
+        squares.extend(gvs[..sides].iter().map(|g| g * g));
+        scores.push((key.to_string(), gvs));
+        curves.push((key.to_string(), m));
+        healthy_band.push((key.to_string(), b));
+    }
+    let w = &walks[0];
+    let grf_by_weight = core::array::from_fn(|side| {
+        let [a, b] = parameters[side].cycle_s;
+        over_cycle(&w.samples, a, b, |s| s.force[side] / w.weight_n)
+    });
+    let [r, l] = &parameters;
+    let stride = 0.5 * (r.stride_time_s + l.stride_time_s);
+    let report = GaitReport {
+        scenario: config.scenario.clone(),
+        pattern: if pattern.is_empty() {
+            "healthy".into()
+        } else {
+            pattern
+        },
+        seeds: seeds.to_vec(),
+        events: w.events.clone(),
+        cadence_steps_per_min: 2.0 * 60.0 / stride,
+        speed_mps: 0.5 * (r.stride_length_m + l.stride_length_m) / stride,
+        symmetry_index_percent: SymmetryIndices {
+            stance: symmetry(r.stance_percent, l.stance_percent),
+            step_time: symmetry(r.step_time_s, l.step_time_s),
+            step_length: symmetry(r.step_length_m, l.step_length_m),
+        },
+        gait_variable_scores_deg: scores,
+        gait_profile_score_deg: (squares.iter().sum::<f64>() / squares.len() as f64).sqrt(),
+        curves,
+        healthy_band,
+        grf_by_weight,
+        fell: walks.iter().chain(&reference).find_map(|w| w.fell.clone()),
+        parameters,
+    };
+    Ok((report, walks))
+}
+
+/// Draws a band between `lo` and `hi` over 0..100 %.
+fn band(axes: &Axes, c: &mut Canvas, lo: &[f64], hi: &[f64], color: Rgb) {
+    for i in 0..CYCLE_POINTS - 1 {
+        let (x0, y0) = axes.px(i as f64, hi[i].max(hi[i + 1]).min(axes.y.1));
+        let (x1, y1) = axes.px((i + 1) as f64, lo[i].min(lo[i + 1]).max(axes.y.0));
+        c.fill_rect(x0, y0, x1, y1, color);
+    }
+}
+
+/// The healthy band's colour.
+const BAND: Rgb = [215, 215, 228];
+
+fn range_of(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let pad = 0.08 * (hi - lo).max(1.0);
+    (lo - pad, hi + pad)
+}
+
+/// The kinematics figure: six panels over the gait cycle, right (green) and left (blue) means
+/// over the healthy band (both sides' range over the seeds).
+pub fn kinematics_png(r: &GaitReport) -> Vec<u8> {
+    let (pw, ph) = (430.0, 200.0);
+    let mut c = Canvas::new(960, 720);
+    let xs: Vec<f64> = (0..CYCLE_POINTS).map(|i| i as f64).collect();
+    c.text(
+        20.0,
+        10.0,
+        &format!(
+            "kinematics: {} (band: healthy, green right, blue left)",
+            r.pattern
+        ),
+        colors::BLACK,
+        1,
+    );
+    for (k, (key, title)) in CURVES.iter().enumerate() {
+        let (col, row) = (k % 2, k / 2);
+        let rect = (
+            60.0 + col as f64 * (pw + 30.0),
+            40.0 + row as f64 * (ph + 30.0),
+            pw - 30.0,
+            ph - 20.0,
+        );
+        let (m, b) = (&r.curves[k].1, &r.healthy_band[k].1);
+        let y = range_of(m.iter().chain(b.iter().flatten()).flatten().copied());
+        let axes = Axes::new(rect, (0.0, 100.0), y);
+        for side in b {
+            band(&axes, &mut c, &side[0], &side[1], BAND);
+        }
+        axes.draw_frame(&mut c, title, "% gait cycle", "");
+        axes.series(&mut c, &xs, &m[0], colors::GREEN, 2.0);
+        axes.series(&mut c, &xs, &m[1], colors::BLUE, 2.0);
+        let _ = key;
+    }
+    c.to_png()
+}
+
+/// The kinetics figure: vertical GRF by body weight over each foot's cycle, and the CoP paths.
+pub fn kinetics_png(r: &GaitReport, w: &Walk) -> Vec<u8> {
+    let mut c = Canvas::new(960, 300);
+    let xs: Vec<f64> = (0..CYCLE_POINTS).map(|i| i as f64).collect();
+    let y = range_of(r.grf_by_weight.iter().flatten().copied().chain([0.0, 1.0]));
+    let axes = Axes::new((60.0, 40.0, 380.0, 220.0), (0.0, 100.0), y);
+    axes.draw_frame(&mut c, "vertical GRF / body weight", "% gait cycle", "");
+    axes.hline(&mut c, 1.0, colors::GREY, 4.0);
+    axes.series(&mut c, &xs, &r.grf_by_weight[0], colors::GREEN, 2.0);
+    axes.series(&mut c, &xs, &r.grf_by_weight[1], colors::BLUE, 2.0);
+    let cops: [Vec<[f64; 2]>; 2] =
+        core::array::from_fn(|f| w.samples.iter().filter_map(|s| s.cop[f]).collect());
+    let xr = range_of(cops.iter().flatten().map(|p| p[0]));
+    let yr = range_of(cops.iter().flatten().map(|p| p[1]));
+    let axes = Axes::new((500.0, 40.0, 380.0, 220.0), xr, yr);
+    axes.draw_frame(&mut c, "CoP paths (lab x-y, m)", "x [m]", "y [m]");
+    for (f, color) in [(0, colors::GREEN), (1, colors::BLUE)] {
+        let px: Vec<f64> = cops[f].iter().map(|p| p[0]).collect();
+        let py: Vec<f64> = cops[f].iter().map(|p| p[1]).collect();
+        for (x, y) in px.iter().zip(&py).step_by(5) {
+            let (a, b) = axes.px(*x, *y);
+            c.dot(a, b, 1.2, color);
+        }
+    }
+    c.to_png()
+}
+
+fn base64(bytes: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for i in 0..4 {
+            if i <= chunk.len() {
+                s.push(A[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                s.push('=');
+            }
+        }
+    }
+    s
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// The self-contained HTML page: the tables and both figures inline.
+pub fn html(r: &GaitReport, kinematics: &[u8], kinetics: &[u8]) -> String {
+    let [rp, lp] = &r.parameters;
+    let row = |name: &str, a: f64, b: f64, unit: &str| {
+        format!("<tr><td>{name}</td><td>{a:.3}</td><td>{b:.3}</td><td>{unit}</td></tr>\n")
+    };
+    let mut t = String::new();
+    t += &row("stride time", rp.stride_time_s, lp.stride_time_s, "s");
+    t += &row("step time", rp.step_time_s, lp.step_time_s, "s");
+    t += &row("stride length", rp.stride_length_m, lp.stride_length_m, "m");
+    t += &row("step length", rp.step_length_m, lp.step_length_m, "m");
+    t += &row("stance", rp.stance_percent, lp.stance_percent, "% cycle");
+    t += &row("swing", rp.swing_percent, lp.swing_percent, "% cycle");
+    t += &row(
+        "double support",
+        rp.double_support_percent,
+        lp.double_support_percent,
+        "% cycle",
+    );
+    let mut g = String::new();
+    for (key, [a, b]) in &r.gait_variable_scores_deg {
+        g += &format!("<tr><td>{key}</td><td>{a:.2}</td><td>{b:.2}</td><td>deg</td></tr>\n");
+    }
+    let mut e = String::new();
+    for ev in &r.events {
+        e += &format!(
+            "<tr><td>{:.3}</td><td>{}</td><td>{}</td></tr>\n",
+            ev.time_s,
+            ev.context(),
+            ev.kind.c3d_label()
+        );
+    }
+    let si = &r.symmetry_index_percent;
+    format!(
+        "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>AAU-BOT1 gait report: {pattern}</title>\n\
+<style>body{{font-family:sans-serif;max-width:960px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}}td:first-child{{text-align:left}}</style></head><body>\n\
+<h1>Gait report: {pattern}</h1>\n<p>Scenario <code>{scenario}</code>, sensor seeds {seeds:?}, the healthy gait (scenario <code>ideal</code>) at the same seeds as the reference band. Angles are segment angles (clinical conventions, docs/gait-analysis.md).</p>\n\
+<h2>Temporal-spatial parameters</h2>\n<p>Cadence {cadence:.3} steps/min, speed {speed:.4} m/s. Symmetry indices 2|R-L|/(R+L): stance {si_s:.1} %, step time {si_t:.1} %, step length {si_l:.1} %.</p>\n\
+<table><tr><th></th><th>right</th><th>left</th><th></th></tr>\n{t}</table>\n\
+<h2>Gait profile</h2>\n<p>Gait profile score {gps:.2} deg (RMS of the variable scores: each the RMS difference from the healthy mean over the cycle).</p>\n\
+<table><tr><th>variable</th><th>right</th><th>left</th><th></th></tr>\n{g}</table>\n\
+<h2>Kinematics</h2>\n<img alt=\"kinematics\" src=\"data:image/png;base64,{k}\">\n\
+<h2>Kinetics</h2>\n<img alt=\"kinetics\" src=\"data:image/png;base64,{f}\">\n\
+<h2>Events</h2>\n<table><tr><th>t [s]</th><th>foot</th><th>event</th></tr>\n{e}</table>\n{fell}</body></html>\n",
+        pattern = escape(&r.pattern),
+        scenario = escape(&r.scenario),
+        seeds = r.seeds,
+        cadence = r.cadence_steps_per_min,
+        speed = r.speed_mps,
+        si_s = si.stance,
+        si_t = si.step_time,
+        si_l = si.step_length,
+        gps = r.gait_profile_score_deg,
+        k = base64(kinematics),
+        f = base64(kinetics),
+        fell = r.fell.as_ref().map_or(String::new(), |f| format!(
+            "<p><b>A walk fell:</b> {}</p>",
+            escape(f)
+        )),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_matches_the_rfc_examples() {
+        assert_eq!(base64(b"f"), "Zg==");
+        assert_eq!(base64(b"fo"), "Zm8=");
+        assert_eq!(base64(b"foo"), "Zm9v");
+        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+    }
+
+    #[test]
+    fn upright_with_flat_feet_is_zero_everywhere() {
+        let rot = [DMat3::IDENTITY; 20];
+        for side in 0..2 {
+            assert!(angles(&rot, side).iter().all(|a| a.abs() < 1e-12));
+        }
+        // The right leg swung forward 20 deg as a whole (distal ends ahead), the foot kept
+        // flat: hip flexion 20, knee 0, the foot plantarflexed 20 relative to the shank.
+        let mut rot = [DMat3::IDENTITY; 20];
+        rot[THIGH[0]] = DMat3::from_rotation_y(-20f64.to_radians());
+        rot[SHIN[0]] = rot[THIGH[0]];
+        let a = angles(&rot, 0);
+        assert!((a[2] - 20.0).abs() < 1e-9, "hip flexion {}", a[2]);
+        assert!(a[4].abs() < 1e-9, "knee {}", a[4]);
+        assert!((a[5] + 20.0).abs() < 1e-9, "ankle {}", a[5]);
+        // The shank alone swung back 20 deg (the ankle behind the knee): knee flexion 20; the
+        // toes lifted 20 deg under a vertical shank: dorsiflexion 20.
+        let mut rot = [DMat3::IDENTITY; 20];
+        rot[SHIN[1]] = DMat3::from_rotation_y(20f64.to_radians());
+        rot[FOOT[1]] = rot[SHIN[1]] * DMat3::from_rotation_y(-20f64.to_radians());
+        let a = angles(&rot, 1);
+        assert!((a[4] - 20.0).abs() < 1e-9, "knee {}", a[4]);
+        assert!((a[5] - 20.0).abs() < 1e-9, "ankle {}", a[5]);
+        // Hip abduction: the left thigh's foot end out to +y.
+        let mut rot = [DMat3::IDENTITY; 20];
+        rot[THIGH[1]] = DMat3::from_rotation_x(10f64.to_radians());
+        let a = angles(&rot, 1);
+        assert!((a[3] - 10.0).abs() < 1e-9, "abduction {}", a[3]);
+    }
+}

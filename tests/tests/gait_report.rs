@@ -1,0 +1,105 @@
+//! `aaubot gait-report` (issue 19): the healthy gait against itself scores zero and is
+//! symmetric; a stiff knee scores above it, most on its own side's knee; the antalgic gait
+//! shows its short stance in the symmetry index; the files are whole (JSON parses, PNGs
+//! decode, the HTML page needs nothing outside itself).
+
+use aaubot_tests::{aaubot, scratch_dir};
+use serde_json::Value;
+
+fn report(pattern: Option<&str>, name: &str) -> (Value, std::path::PathBuf) {
+    let dir = scratch_dir(name);
+    let out = dir.to_string_lossy().into_owned();
+    let mut args = vec!["gait-report", "--seeds", "1", "--out", &out];
+    if let Some(p) = pattern {
+        args.extend(["--pattern", p]);
+    }
+    let (code, _, err) = aaubot(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("gait profile score"), "{err}");
+    let json: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    (json, dir)
+}
+
+fn gvs(r: &Value, key: &str) -> [f64; 2] {
+    let row = r["gait_variable_scores_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v[0] == key)
+        .unwrap();
+    [row[1][0].as_f64().unwrap(), row[1][1].as_f64().unwrap()]
+}
+
+#[test]
+fn healthy_against_itself_and_a_stiff_knee_against_healthy() {
+    let (h, dir) = report(None, "gait-report-healthy");
+    assert_eq!(h["pattern"], "healthy");
+    // The same walk as its reference: every score is zero.
+    assert_eq!(h["gait_profile_score_deg"].as_f64().unwrap(), 0.0);
+    // Table 7.3: 0.01 m/s, two steps in 30 s (4 steps/min), within the events' jitter.
+    let speed = h["speed_mps"].as_f64().unwrap();
+    assert!((speed - 0.01).abs() < 0.001, "{speed}");
+    let cadence = h["cadence_steps_per_min"].as_f64().unwrap();
+    assert!((cadence - 4.0).abs() < 0.2, "{cadence}");
+    for side in 0..2 {
+        let p = &h["parameters"][side];
+        let stance = p["stance_percent"].as_f64().unwrap();
+        let swing = p["swing_percent"].as_f64().unwrap();
+        assert!((stance + swing - 100.0).abs() < 1e-9);
+        // Static walking: a long stance (the thesis's 9 s single support of a 30 s cycle is
+        // 30 % swing).
+        assert!((60.0..80.0).contains(&stance), "{stance}");
+        let stride = p["stride_length_m"].as_f64().unwrap();
+        assert!((stride - 0.3).abs() < 0.02, "stride {stride}");
+    }
+    let si = h["symmetry_index_percent"]["stance"].as_f64().unwrap();
+    assert!(si < 5.0, "healthy stance symmetry {si}");
+    // The files: PNGs decode to their size, the page embeds them and loads nothing else.
+    for (name, w) in [("kinematics.png", 960), ("kinetics.png", 960)] {
+        let file = std::fs::File::open(dir.join(name)).unwrap();
+        let reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .unwrap();
+        assert_eq!(reader.info().width, w);
+    }
+    let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert_eq!(html.matches("data:image/png;base64,").count(), 2);
+    assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("src=\"/"));
+
+    let (s, _) = report(Some("stiff-knee:right:0.5"), "gait-report-stiff-knee");
+    assert_eq!(s["pattern"], "stiff-knee:right:0.5");
+    let gps = s["gait_profile_score_deg"].as_f64().unwrap();
+    assert!(gps > 1.0, "{gps}");
+    let knee = gvs(&s, "knee_flexion");
+    assert!(
+        knee[0] > 2.0 * knee[1],
+        "the right knee differs most: {knee:?}"
+    );
+    let obliquity = gvs(&s, "pelvic_obliquity");
+    assert!(obliquity[0] > 0.3, "the hike: {obliquity:?}");
+}
+
+#[test]
+fn the_antalgic_gait_is_asymmetric_in_stance_and_bad_arguments_are_refused() {
+    let (a, _) = report(Some("antalgic:left:0.5"), "gait-report-antalgic");
+    let [r, l] = [0, 1].map(|s| a["parameters"][s]["stance_percent"].as_f64().unwrap());
+    // The painful left side stands less.
+    assert!(l < r - 3.0, "stance R {r} L {l}");
+    assert!(a["symmetry_index_percent"]["stance"].as_f64().unwrap() > 4.0);
+    let (code, _, err) = aaubot(&[
+        "gait-report",
+        "--pattern",
+        "limp:left:0.5",
+        "--out",
+        "/tmp/x",
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--pattern") && err.contains("unknown"),
+        "{err}"
+    );
+    let (code, _, err) = aaubot(&["gait-report"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--out"), "{err}");
+}
