@@ -84,6 +84,9 @@ pub struct App {
     operator_reply: String,
     /// Screen rectangle of each parameter's widget in the last frame (for tests).
     rects: std::collections::BTreeMap<String, egui::Rect>,
+    /// The gait-pattern selector: dysfunction (0 healthy, then `Dysfunction::ALL`), side
+    /// (0 right, 1 left) and severity, applied with its button.
+    pattern_draft: (usize, usize, f64),
     /// The table's defaults for the hover texts, and the scenario they are for.
     defaults: (
         String,
@@ -156,6 +159,7 @@ impl App {
             draft_verdict: None,
             rects: Default::default(),
             operator_reply: String::new(),
+            pattern_draft: (0, 0, 0.5),
             defaults: Default::default(),
             view: View3d {
                 preset: CameraPreset::Follow,
@@ -452,6 +456,71 @@ impl App {
         result
     }
 
+    /// Walks a dysfunctional gait pattern (`NAME:SIDE:SEVERITY`, docs/gait-analysis.md) in the
+    /// closed loop: the scenario `pattern:...`, its gait planned under the pattern; `healthy`
+    /// goes back to the `ideal` scenario with the healthy gait. Refused with the reason (no
+    /// gait within the joint limits, a bad name), the running state untouched.
+    pub fn set_pattern(&mut self, text: &str) -> Result<(), String> {
+        let text = text.trim();
+        if text.is_empty() || text == "healthy" {
+            let change = self
+                .config
+                .set("gait.pattern", "healthy")
+                .and_then(|c| c.set("scenario", "ideal"));
+            let result = self.adopt(change, "pattern healthy: ");
+            self.message = result.as_ref().err().cloned();
+            self.refresh_edits();
+            return result;
+        }
+        let result = self.set_config("scenario", &format!("pattern:{text}"));
+        self.refresh_edits();
+        result
+    }
+
+    fn pattern_panel(&mut self, ui: &mut egui::Ui) {
+        use aaubot_core::trajectory::pattern::Dysfunction;
+        let names: Vec<&str> = core::iter::once("healthy")
+            .chain(Dysfunction::ALL.iter().map(|d| d.name()))
+            .collect();
+        ui.collapsing("Gait pattern (limping; docs/gait-analysis.md)", |ui| {
+            let (mut kind, mut side, mut severity) = self.pattern_draft;
+            ui.horizontal(|ui| {
+                egui::ComboBox::from_label("Pattern")
+                    .selected_text(names[kind.min(names.len() - 1)])
+                    .show_ui(ui, |ui| {
+                        for (i, n) in names.iter().enumerate() {
+                            ui.selectable_value(&mut kind, i, *n);
+                        }
+                    });
+                ui.radio_value(&mut side, 0, "right");
+                ui.radio_value(&mut side, 1, "left");
+            });
+            ui.add(
+                egui::Slider::new(&mut severity, 0.0..=1.0)
+                    .step_by(0.05)
+                    .text("Severity"),
+            );
+            self.pattern_draft = (kind, side, severity);
+            if ui
+                .button("Walk this pattern")
+                .on_hover_text("plans the gait under the pattern (Table 7.3, else the most stable variant of search A) and restarts the closed loop")
+                .clicked()
+            {
+                let text = if kind == 0 {
+                    "healthy".to_string()
+                } else {
+                    format!("{}:{}:{severity}", names[kind], ["right", "left"][side])
+                };
+                let _ = self.set_pattern(&text);
+            }
+            let now = aaubot_core::trajectory::pattern::to_text(&self.config.gait.pattern);
+            ui.label(format!(
+                "walking: {}",
+                if now.is_empty() { "healthy" } else { now.as_str() }
+            ));
+        });
+    }
+
     fn model_panel(&mut self, ui: &mut egui::Ui) {
         let json = serde_json::to_value(self.config.model.params()).unwrap_or_default();
         let mut apply = None;
@@ -637,6 +706,7 @@ impl App {
         ui.collapsing("Gait parameters by name (Table 7.1)", |ui| {
             self.parameter_panel(ui)
         });
+        self.pattern_panel(ui);
         self.operator_panel(ui);
         self.model_panel(ui);
         self.control_panel(ui);

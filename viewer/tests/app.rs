@@ -481,3 +481,45 @@ fn the_push_buttons_push_the_simulated_pelvis_and_only_a_closed_loop() {
     let msg = h.state().message.clone().unwrap_or_default();
     assert!(msg.contains("closed-loop"), "{msg}");
 }
+
+#[test]
+fn the_pattern_panel_walks_a_limp_and_refuses_what_cannot_be_planned() {
+    let mut h = harness();
+    h.run_steps(2);
+    h.get_by_label("Gait pattern (limping; docs/gait-analysis.md)")
+        .click();
+    h.run_steps(2);
+    // Choose stiff knee, left, through the widgets; the severity slider stays at 0.5.
+    h.get_by_label("Pattern").click();
+    h.run_steps(2);
+    h.get_by_label("stiff-knee").click();
+    h.run_steps(2);
+    h.get_by_label("left").click();
+    h.run_steps(2);
+    h.get_by_label("Walk this pattern").click();
+    h.run_steps(2);
+    assert_eq!(h.state().scenario(), "pattern:stiff-knee:left:0.5");
+    assert_eq!(
+        aaubot_core::trajectory::pattern::to_text(&h.state().gait().pattern),
+        "stiff-knee:left:0.5"
+    );
+    assert!(h.state().message.is_none(), "{:?}", h.state().message);
+    // Crouch at 1 has no gait within Table 7.2's limits: refused, the limp keeps walking.
+    let err = h.state_mut().set_pattern("crouch:right:1").unwrap_err();
+    assert!(err.contains("search A"), "{err}");
+    assert_eq!(h.state().scenario(), "pattern:stiff-knee:left:0.5");
+    assert!(
+        h.state_mut()
+            .set_pattern("limp:right:0.5")
+            .unwrap_err()
+            .contains("unknown")
+    );
+    // Back to healthy: the ideal scenario with the default gait.
+    h.state_mut().set_pattern("healthy").unwrap();
+    assert_eq!(h.state().scenario(), "ideal");
+    assert!(h.state().gait().pattern.is_empty());
+    assert_eq!(
+        *h.state().gait(),
+        aaubot_core::trajectory::GaitParams::default()
+    );
+}
