@@ -178,6 +178,87 @@ def robustness_matrix(
     return results
 
 
+#: The dysfunctional gait patterns (docs/gait-analysis.md), in the CLI's order.
+PATTERNS = ("stiff-knee", "drop-foot", "trendelenburg", "antalgic", "leg-length", "crouch")
+
+
+def pattern_severity(
+    config=None,
+    patterns=PATTERNS,
+    sides=("right", "left"),
+    severities=(0.25, 0.5, 0.75, 1.0),
+    seeds=range(1, 4),
+    rates=(250.0,),
+    cycles=1,
+    **engine,
+) -> list[dict]:
+    """The pattern-severity sweep of ``aaubot patterns``: every pattern x side x severity
+    planned on ``config`` (scenario ``pattern:NAME:SIDE:SEVERITY``: Table 7.3's gait where it
+    holds under the pattern, else search A's most stable variant), then walked ``cycles`` gait
+    cycles at every seed and rate. A pattern no gait holds under gives one row with
+    ``planned`` False and ``plan_failure`` (the reason, naming the joint and time) instead of
+    runs. Results in (pattern, side, severity, rate, seed) order, each with ``pattern``,
+    ``side``, ``severity``, ``planned`` and ``pass``; ``engine``: :func:`run_jobs`' keywords."""
+    base = config if config is not None else _aaubot.Config()
+    slots = []
+    jobs = []
+    for name in patterns:
+        for side in sides:
+            for severity in severities:
+                labels = {"pattern": name, "side": side, "severity": float(severity)}
+                c = base.copy()
+                try:
+                    # `g`: the scenario names the CLI gives (0.5, 1), not Python's 1.0.
+                    c.set("scenario", f"pattern:{name}:{side}:{severity:g}")
+                except _aaubot.ConfigError as e:
+                    slots.append({**labels, "planned": False, "plan_failure": str(e), "pass": False})
+                    continue
+                for rate in rates:
+                    for seed in seeds:
+                        job_labels = {**labels, "rate_hz": float(rate)}
+                        jobs.append(Job(c.to_json(), int(seed), cycles * c.cycle_s, float(rate), job_labels))
+                        slots.append(None)
+    results = iter(run_jobs(jobs, **engine))
+    out = []
+    for slot in slots:
+        if slot is None:
+            r = next(results)
+            r["planned"] = True
+            r["plan_failure"] = None
+            r["pass"] = bool(r["completed"])
+            out.append(r)
+        else:
+            out.append(slot)
+    return out
+
+
+def pattern_table(results) -> str:
+    """A text table of :func:`pattern_severity` results, as ``aaubot patterns`` prints: a row
+    per pattern and side, a column per severity; ``ok E`` (every run completed, E the worst
+    tracking error [deg]), ``fell K/N`` or ``plan`` (no gait within the limits and margin)."""
+    severities = sorted({r["severity"] for r in results})
+    cells = {}
+    for r in results:
+        cells.setdefault((r["pattern"], r["side"], r["severity"]), []).append(r)
+    rows = list(dict.fromkeys((r["pattern"], r["side"]) for r in results))
+    lines = [f"{'pattern':<16}{'side':<7}" + "".join(f"{s:>11g}" for s in severities)]
+    for pattern, side in rows:
+        line = f"{pattern:<16}{side:<7}"
+        for sev in severities:
+            rs = cells.get((pattern, side, sev), [])
+            if not rs:
+                cell = "-"
+            elif not rs[0]["planned"]:
+                cell = "plan"
+            elif all(r["pass"] for r in rs):
+                cell = f"ok {max(r['max_tracking_error_deg_all'] for r in rs):.1f}"
+            else:
+                cell = f"fell {sum(not r['pass'] for r in rs)}/{len(rs)}"
+            line += f"{cell:>11}"
+        lines.append(line)
+    return "\n".join(lines) + "\n"
+
+
 def matrix_table(results) -> str:
     """A text table of :func:`robustness_matrix` results: per scenario and rate the points
     that pass, the worst tracking error [deg] and peak current [i_N]."""

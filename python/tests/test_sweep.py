@@ -234,3 +234,36 @@ def test_a_ray_cluster_by_address_gives_the_same_results(serial, ray_cluster):
     r2 = sweep.run(configs()[:1], seeds=[1, 2], seconds=SECONDS, engine="ray",
                    address=f"127.0.0.1:{ray_cluster}", progress=False)
     assert same(r2, serial[:2])
+
+
+def test_the_pattern_severity_sweep_agrees_with_the_cli_on_any_engine(cli):
+    """The ready pattern-severity sweep: a pattern that walks (stiff knee right 0.5) and one no
+    gait holds under (crouch right 0.5), seeds 1-2; the same on 2 processes as serially, and
+    the same verdicts, errors and tracking errors as ``aaubot patterns``."""
+    kw = dict(patterns=("stiff-knee", "crouch"), sides=("right",), severities=(0.5,), seeds=(1, 2))
+    serial = sweep.pattern_severity(**kw)
+    assert [without_wall(r) for r in sweep.pattern_severity(engine="process", workers=2, **kw)] == [
+        without_wall(r) for r in serial
+    ]
+    cells = {(r["pattern"], r["severity"]): r for r in serial}
+    sk = [r for r in serial if r["pattern"] == "stiff-knee" and r["severity"] == 0.5]
+    assert len(sk) == 2 and all(r["planned"] and r["pass"] for r in sk)
+    assert [r["seed"] for r in sk] == [1, 2]
+    crouch = cells[("crouch", 0.5)]
+    assert not crouch["planned"] and "search A" in crouch["plan_failure"]
+    out = cli(
+        "patterns", "--patterns", "stiff-knee,crouch", "--sides", "right", "--severities", "0.5",
+        "--seeds", "1,2", "--json", "-",
+    )
+    assert out.returncode == 0, out.stderr
+    points = {(p["pattern"], p["severity"]): p for p in json.loads(out.stdout)}
+    for (pattern, severity), p in points.items():
+        rs = [r for r in serial if r["pattern"] == pattern and r["severity"] == severity]
+        if p["runs"]:
+            assert [r["completed"] for r in rs] == [q["pass"] for q in p["runs"]]
+            for r, q in zip(rs, p["runs"]):
+                assert abs(r["max_tracking_error_deg_all"] - q["max_tracking_error_deg"]) < 1e-9
+        else:
+            assert not rs[0]["planned"] and p["plan_failure"] in rs[0]["plan_failure"]
+    table = sweep.pattern_table(serial)
+    assert "stiff-knee" in table and "ok" in table and "plan" in table
