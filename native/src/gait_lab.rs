@@ -206,6 +206,10 @@ pub struct Recording {
     pub weight_n: f64,
     /// Why the run stopped early, if it fell.
     pub fell: Option<String>,
+    /// Per frame, per foot (right, left): the ground's force on the foot [N] and its CoP [m]
+    /// (zero when the foot carries under 1 % of the weight), lab frame: what OpenSim's
+    /// external loads take.
+    pub grf: Vec<[(DVec3, DVec3); 2]>,
 }
 
 /// Records `cycles` gait cycles of `config`'s scenario at its control rate, a frame every
@@ -281,6 +285,7 @@ pub fn record(
         });
     }
     let mut forces = Vec::with_capacity(steps);
+    let mut grf = Vec::with_capacity(frames);
     let mut fell = None;
     let tenth = (steps / 10).max(1);
     for k in 0..steps {
@@ -327,6 +332,18 @@ pub fn record(
             analog.extend([f.x, f.y, f.z, m.x, m.y, m.z].map(|v| v as f32));
         }
         c3d.analog.push(analog);
+        grf.push(core::array::from_fn(|p| {
+            let range = p * PER_FOOT..(p + 1) * PER_FOOT;
+            let f: DVec3 = range.clone().map(|c| outputs.corner_force_n[c]).sum();
+            if f.z < 0.01 * weight_n {
+                return (f, DVec3::ZERO);
+            }
+            let cop: DVec3 = range
+                .map(|c| corners[c] * outputs.corner_force_n[c].z)
+                .sum::<DVec3>()
+                / f.z;
+            (f, DVec3::new(cop.x, cop.y, 0.0))
+        }));
     }
     let events = detect(&forces, weight_n, &EventSettings::default());
     // Event times from the first frame (which is at the first recorded sample).
@@ -344,5 +361,80 @@ pub fn record(
         events,
         weight_n,
         fell,
+        grf,
     })
+}
+
+/// Lab (x forward, y left, z up) to OpenSim's ground frame (X forward, Y up, Z right).
+fn opensim(v: DVec3) -> DVec3 {
+    DVec3::new(v.x, v.z, -v.y)
+}
+
+/// The markers as an OpenSim `.trc` (tab-separated, mm, OpenSim's axes: Y up, Z to the right).
+pub fn trc(rec: &Recording, file_name: &str) -> String {
+    let c = &rec.c3d;
+    let n = c.points.len();
+    let mut s = format!(
+        "PathFileType\t4\t(X/Y/Z)\t{file_name}\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n{r}\t{r}\t{n}\t{m}\tmm\t{r}\t1\t{n}\nFrame#\tTime",
+        r = c.point_rate_hz,
+        m = c.point_labels.len()
+    );
+    for (name, _) in &c.point_labels {
+        s.push_str(&format!("\t{name}\t\t"));
+    }
+    s.push_str("\n\t");
+    for i in 1..=c.point_labels.len() {
+        s.push_str(&format!("\tX{i}\tY{i}\tZ{i}"));
+    }
+    s.push_str("\n\n");
+    for (f, frame) in c.points.iter().enumerate() {
+        s.push_str(&format!(
+            "{}\t{:.6}",
+            f + 1,
+            f as f64 / f64::from(c.point_rate_hz)
+        ));
+        for p in frame {
+            let v = opensim(DVec3::new(p[0].into(), p[1].into(), p[2].into()));
+            s.push_str(&format!("\t{:.4}\t{:.4}\t{:.4}", v.x, v.y, v.z));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The ground reaction forces as an OpenSim `.mot` for ExternalLoads: per foot (`r`, `l`) the
+/// force on the foot [N], its point of application (the CoP) [m] and a zero torque, OpenSim's
+/// axes.
+pub fn mot(rec: &Recording, file_name: &str) -> String {
+    let rate = f64::from(rec.c3d.point_rate_hz);
+    let mut columns = vec!["time".to_string()];
+    for side in ["r", "l"] {
+        for q in ["v", "p"] {
+            for a in ["x", "y", "z"] {
+                columns.push(format!("ground_force_{side}_{q}{a}"));
+            }
+        }
+    }
+    for side in ["r", "l"] {
+        for a in ["x", "y", "z"] {
+            columns.push(format!("ground_torque_{side}_{a}"));
+        }
+    }
+    let mut s = format!(
+        "{file_name}\nversion=1\nnRows={}\nnColumns={}\ninDegrees=yes\nendheader\n{}\n",
+        rec.grf.len(),
+        columns.len(),
+        columns.join("\t")
+    );
+    for (f, feet) in rec.grf.iter().enumerate() {
+        s.push_str(&format!("{:.6}", f as f64 / rate));
+        for (force, cop) in feet {
+            for v in [opensim(*force), opensim(*cop)] {
+                s.push_str(&format!("\t{:.6}\t{:.6}\t{:.6}", v.x, v.y, v.z));
+            }
+        }
+        s.push_str(&"\t0".repeat(6));
+        s.push('\n');
+    }
+    s
 }

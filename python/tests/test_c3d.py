@@ -100,3 +100,47 @@ def test_export_refuses_bad_arguments(cli, tmp_path):
     assert not (tmp_path / "x.c3d").exists()
     out = cli("export", "c3d", "--cycles", "9", "-o", str(tmp_path / "x.c3d"))
     assert out.returncode != 0 and "cycles" in out.stderr
+
+
+def test_opensim_trc_and_mot_agree_with_the_c3d(cli, tmp_path):
+    """The `.trc` markers are the C3D's in OpenSim's axes (X forward, Y up, Z right); the
+    `.mot` forces carry the weight in double support and put the CoP under the feet."""
+    paths = {k: tmp_path / f"walk.{k}" for k in ("c3d", "trc", "mot")}
+    for k, p in paths.items():
+        out = cli("export", k, "--scenario", "ideal", "-o", str(p))
+        assert out.returncode == 0, out.stderr
+    c = ezc3d.c3d(str(paths["c3d"]))
+    pts = c["data"]["points"][:3]  # (xyz, marker, frame), mm
+    lines = paths["trc"].read_text().splitlines()
+    assert lines[0].startswith("PathFileType\t4\t(X/Y/Z)")
+    rate, _, frames, markers, units = lines[2].split("\t")[:5]
+    assert (float(rate), int(frames), int(markers), units) == (250.0, 7500, 16, "mm")
+    assert [n for n in lines[3].split("\t")[2:] if n] == PLUG_IN_GAIT_LOWER
+    trc = np.loadtxt(paths["trc"], skiprows=5)
+    assert trc.shape == (7500, 2 + 3 * 16)
+    assert np.allclose(trc[:, 1], np.arange(7500) / 250.0)
+    xyz = trc[:, 2:].reshape(7500, 16, 3)
+    assert np.allclose(xyz[:, :, 0], pts[0].T, atol=1e-3)
+    assert np.allclose(xyz[:, :, 1], pts[2].T, atol=1e-3)
+    assert np.allclose(xyz[:, :, 2], -pts[1].T, atol=1e-3)
+
+    text = paths["mot"].read_text().splitlines()
+    end = text.index("endheader")
+    names = text[end + 1].split("\t")
+    mot = np.loadtxt(paths["mot"], skiprows=end + 2)
+    assert mot.shape == (7500, 19) and names[0] == "time"
+    col = {n: mot[:, i] for i, n in enumerate(names)}
+    t = col["time"]
+    weight = 64.2 * 9.82
+    for lo, hi in [(1.5, 4.5), (16.5, 19.5)]:
+        w = (t > lo) & (t < hi)
+        vertical = col["ground_force_r_vy"][w] + col["ground_force_l_vy"][w]
+        assert abs(vertical.mean() - weight) < 0.01 * weight
+    # Mid right swing (8-13 s: the left foot stands): the left CoP lies between the left heel
+    # and toe, on the ground; the swinging right foot carries nothing.
+    w = (t > 8) & (t < 13)
+    heel, toe = PLUG_IN_GAIT_LOWER.index("LHEE"), PLUG_IN_GAIT_LOWER.index("LTOE")
+    cop_x = col["ground_force_l_px"][w] * 1000
+    assert (cop_x > xyz[w, heel, 0] - 40).all() and (cop_x < xyz[w, toe, 0] + 60).all()
+    assert np.allclose(col["ground_force_l_py"][w], 0.0)
+    assert np.allclose(col["ground_force_r_vy"][w], 0.0)

@@ -133,7 +133,7 @@ fn bad_arguments_are_usage_errors() {
     assert!(err.contains("ssp-r"), "{err}");
     let (code, _, err) = aaubot(&["export", "sdf"]);
     assert_eq!(code, 2);
-    assert!(err.contains("urdf, mjcf or c3d"), "{err}");
+    assert!(err.contains("urdf, mjcf, c3d, trc or mot"), "{err}");
     let (code, _, err) = aaubot(&["model", "--verbose"]);
     assert_eq!(code, 2);
     assert!(
