@@ -48,6 +48,68 @@ struct Sample {
     cop: [Option<[f64; 2]>; 2],
     /// Heel (back contact point) per foot [m].
     heel: [DVec3; 2],
+    /// Net joint torques by inverse dynamics, per sagittal joint (hip, knee, ankle pitch), per
+    /// side, thesis sign [N m].
+    torque: [[f64; 2]; 3],
+    /// Their joint rates [rad/s].
+    rate: [[f64; 2]; 3],
+    /// The thesis joint angles of those joints [rad] (for the clinical sign).
+    q: [[f64; 2]; 3],
+    /// The base's residual force of inverse dynamics with the measured contact forces [N]: zero
+    /// for a consistent motion (the check of the torques).
+    residual_n: f64,
+}
+
+/// The sagittal joints whose moments the report gives: hip pitch, knee, ankle pitch (thesis
+/// joint indices, right, left).
+const SAGITTAL: [[usize; 2]; 3] = [[4, 9], [3, 10], [2, 11]];
+
+/// Inverse dynamics of one plant sample (RNEA on the floating model): the joint torques that
+/// produce the motion with the measured contact forces, `tau = RNEA(q, nu, nu_dot) - J^T F`,
+/// and the base's residual (RNEA's base wrench minus the contacts': zero when the contact
+/// forces account for the motion).
+fn inverse_dynamics(
+    run: &aaubot_core::sim::ClosedLoop,
+    dm: &aaubot_core::dynamics::DynModel,
+    data: &mut aaubot_core::dynamics::DynData,
+    nu: &[f64],
+    nu_dot: &[f64],
+    kin: &aaubot_core::kinematics::KinematicsData,
+    corners: &[DVec3; CORNERS],
+) -> ([f64; aaubot_core::model::NUM_JOINTS], f64) {
+    use aaubot_core::dynamics::spatial::Force;
+    use aaubot_core::model::{NUM_JOINTS, NUM_LINKS};
+    let n = dm.dof();
+    let state = run.state();
+    let mut tau = vec![0.0; n];
+    dm.rnea(
+        &state.base.rotation,
+        &state.q,
+        &nu[..n],
+        &nu_dot[..n],
+        data,
+        &mut tau,
+    );
+    let mut f_ext = [Force::default(); NUM_LINKS];
+    let links = run.plant().contact_links();
+    for c in 0..CORNERS {
+        let link = links[c];
+        let r = kin.link_rotation[link];
+        let local = r.transpose() * (corners[c] - kin.link_anchor[link]);
+        let fb = r.transpose() * run.outputs().corner_force_n[c];
+        f_ext[dm.body_of_link(link)] += Force {
+            n: local.cross(fb),
+            f: fb,
+        };
+    }
+    let mut ext = vec![0.0; n];
+    dm.external_generalized(data, &f_ext, &mut ext);
+    let mut joint = [0.0; NUM_JOINTS];
+    for (k, &j) in dm.coordinate_joints().iter().enumerate() {
+        joint[j] = tau[6 + k] - ext[6 + k];
+    }
+    let residual = DVec3::new(tau[0] - ext[0], tau[1] - ext[1], tau[2] - ext[2]).length();
+    (joint, residual)
 }
 
 /// Side sign: -1 right, +1 left (outward is -y on the right).
@@ -99,6 +161,10 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
     let steps = (seconds * run.settings().control_rate_hz).round() as usize;
     let mut samples = Vec::with_capacity(steps);
     let mut fell = None;
+    let dm = aaubot_core::dynamics::DynModel::new(&model, aaubot_core::dynamics::DynKind::Floating);
+    let mut data = aaubot_core::dynamics::DynData::default();
+    let rate_hz = run.settings().control_rate_hz;
+    let mut previous_nu = run.plant().generalized_velocity(run.state());
     for _ in 0..steps {
         if !run.step() {
             fell = run.fell().map(str::to_string);
@@ -106,6 +172,19 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
         }
         let kin = run.plant().kinematics(run.state());
         let corners = run.plant().contact_points(&kin);
+        let nu = run.plant().generalized_velocity(run.state());
+        let nu_dot: Vec<f64> = nu
+            .iter()
+            .zip(&previous_nu)
+            .map(|(a, b)| (a - b) * rate_hz)
+            .collect();
+        previous_nu = nu;
+        let (joint_torque, residual_n) =
+            inverse_dynamics(&run, &dm, &mut data, &nu, &nu_dot, &kin, &corners);
+        let state = run.state();
+        let pick = |v: &dyn Fn(usize) -> f64| -> [[f64; 2]; 3] {
+            core::array::from_fn(|i| core::array::from_fn(|side| v(SAGITTAL[i][side])))
+        };
         let out = run.outputs();
         let mut a = [[0.0; 2]; 6];
         for side in 0..2 {
@@ -129,6 +208,10 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
             force: out.foot_normal_n,
             cop,
             heel: [corners[7], corners[PER_FOOT + 7]],
+            torque: pick(&|j| joint_torque[j]),
+            rate: pick(&|j| state.qd[j]),
+            q: pick(&|j| state.q[j]),
+            residual_n,
         });
     }
     let forces: Vec<(f64, [f64; 2])> = samples.iter().map(|s| (s.t, s.force)).collect();
@@ -220,8 +303,61 @@ pub struct GaitReport {
     pub healthy_band: Vec<(String, [[Vec<f64>; 2]; 2])>,
     /// Vertical GRF per foot over its own cycle by body weight.
     pub grf_by_weight: [Vec<f64>; 2],
+    /// Internal joint moments by inverse dynamics (RNEA with the measured contact forces) by
+    /// body mass, positive towards flexion / dorsiflexion (the kinematic curves' positive
+    /// direction), over each side's cycle: hip, knee, ankle [N m / kg].
+    pub joint_moments_nm_per_kg: Vec<(String, [Vec<f64>; 2])>,
+    /// Joint powers, moment x angular rate (positive: generated) [W / kg].
+    pub joint_powers_w_per_kg: Vec<(String, [Vec<f64>; 2])>,
+    /// The base residual of the inverse dynamics over the walks, by body weight (how far the
+    /// measured contact forces fail to account for the motion: the torques' check): median,
+    /// 95th percentile and largest (the spikes are contact changes within a control sample,
+    /// which a backward difference of the velocity smears).
+    pub inverse_dynamics_residual_of_weight: [f64; 3],
     /// Why a walk stopped early, if one did.
     pub fell: Option<String>,
+}
+
+/// The moment and power curves of the first walk: the clinical sign of each sagittal joint
+/// from how its thesis angle moves with the clinical angle over the walk.
+fn moments_and_powers(
+    w: &Walk,
+    p: &[SideParameters; 2],
+    mass: f64,
+) -> [Vec<(String, [Vec<f64>; 2])>; 2] {
+    let clinical = [2, 4, 5];
+    let names = ["hip", "knee", "ankle"];
+    let mut moments = Vec::new();
+    let mut powers = Vec::new();
+    for (i, name) in names.iter().enumerate() {
+        let sign: [f64; 2] = core::array::from_fn(|side| {
+            let n = w.samples.len() as f64;
+            let (mq, mc) = w.samples.iter().fold((0.0, 0.0), |(a, b), s| {
+                (a + s.q[i][side] / n, b + s.angles[clinical[i]][side] / n)
+            });
+            let cov: f64 = w
+                .samples
+                .iter()
+                .map(|s| (s.q[i][side] - mq) * (s.angles[clinical[i]][side] - mc))
+                .sum();
+            if cov < 0.0 { -1.0 } else { 1.0 }
+        });
+        let curve = |f: &dyn Fn(&Sample, usize) -> f64| -> [Vec<f64>; 2] {
+            core::array::from_fn(|side| {
+                let [a, b] = p[side].cycle_s;
+                over_cycle(&w.samples, a, b, |s| f(s, side))
+            })
+        };
+        moments.push((
+            name.to_string(),
+            curve(&|s, side| sign[side] * s.torque[i][side] / mass),
+        ));
+        powers.push((
+            name.to_string(),
+            curve(&|s, side| s.torque[i][side] * s.rate[i][side] / mass),
+        ));
+    }
+    [moments, powers]
 }
 
 /// Symmetry indices.
@@ -372,6 +508,16 @@ pub fn build(
         let [a, b] = parameters[side].cycle_s;
         over_cycle(&w.samples, a, b, |s| s.force[side] / w.weight_n)
     });
+    // The walking robot's mass (the plant's: a perturbed scenario moves mass, not adds it).
+    let mass = w.weight_n / config.model.params().gravity_mps2;
+    let [joint_moments_nm_per_kg, joint_powers_w_per_kg] = moments_and_powers(w, &parameters, mass);
+    let mut residuals: Vec<f64> = walks
+        .iter()
+        .flat_map(|w| w.samples.iter().map(|s| s.residual_n / w.weight_n))
+        .collect();
+    residuals.sort_by(f64::total_cmp);
+    let quantile = |q: f64| residuals[((residuals.len() - 1) as f64 * q) as usize];
+    let residual = [quantile(0.5), quantile(0.95), quantile(1.0)];
     let [r, l] = &parameters;
     let stride = 0.5 * (r.stride_time_s + l.stride_time_s);
     let report = GaitReport {
@@ -396,6 +542,9 @@ pub fn build(
         healthy_band,
         grf_by_weight,
         fell: walks.iter().chain(&reference).find_map(|w| w.fell.clone()),
+        joint_moments_nm_per_kg,
+        joint_powers_w_per_kg,
+        inverse_dynamics_residual_of_weight: residual,
         parameters,
     };
     Ok((report, walks))
@@ -486,6 +635,46 @@ pub fn kinetics_png(r: &GaitReport, w: &Walk) -> Vec<u8> {
     c.to_png()
 }
 
+/// The joint moments and powers figure: hip, knee, ankle moments (top) and powers (bottom)
+/// over the gait cycle, right green, left blue.
+pub fn moments_png(r: &GaitReport) -> Vec<u8> {
+    let mut c = Canvas::new(960, 480);
+    let xs: Vec<f64> = (0..CYCLE_POINTS).map(|i| i as f64).collect();
+    c.text(
+        20.0,
+        10.0,
+        &format!(
+            "joint moments and powers by inverse dynamics: {}",
+            r.pattern
+        ),
+        colors::BLACK,
+        1,
+    );
+    for (row, (list, unit)) in [
+        (&r.joint_moments_nm_per_kg, "moment [N m/kg]"),
+        (&r.joint_powers_w_per_kg, "power [W/kg]"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for (col, (name, curves)) in list.iter().enumerate() {
+            let rect = (
+                60.0 + col as f64 * 305.0,
+                40.0 + row as f64 * 220.0,
+                250.0,
+                160.0,
+            );
+            let y = range_of(curves.iter().flatten().copied().chain([0.0]));
+            let axes = Axes::new(rect, (0.0, 100.0), y);
+            axes.draw_frame(&mut c, &format!("{name} {unit}"), "% gait cycle", "");
+            axes.hline(&mut c, 0.0, colors::GREY, 3.0);
+            axes.series(&mut c, &xs, &curves[0], colors::GREEN, 2.0);
+            axes.series(&mut c, &xs, &curves[1], colors::BLUE, 2.0);
+        }
+    }
+    c.to_png()
+}
+
 fn base64(bytes: &[u8]) -> String {
     const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
@@ -514,7 +703,7 @@ fn escape(s: &str) -> String {
 }
 
 /// The self-contained HTML page: the tables and both figures inline.
-pub fn html(r: &GaitReport, kinematics: &[u8], kinetics: &[u8]) -> String {
+pub fn html(r: &GaitReport, kinematics: &[u8], kinetics: &[u8], moments: &[u8]) -> String {
     let [rp, lp] = &r.parameters;
     let row = |name: &str, a: f64, b: f64, unit: &str| {
         format!("<tr><td>{name}</td><td>{a:.3}</td><td>{b:.3}</td><td>{unit}</td></tr>\n")
@@ -556,6 +745,7 @@ pub fn html(r: &GaitReport, kinematics: &[u8], kinetics: &[u8]) -> String {
 <table><tr><th>variable</th><th>right</th><th>left</th><th></th></tr>\n{g}</table>\n\
 <h2>Kinematics</h2>\n<img alt=\"kinematics\" src=\"data:image/png;base64,{k}\">\n\
 <h2>Kinetics</h2>\n<img alt=\"kinetics\" src=\"data:image/png;base64,{f}\">\n\
+<p>Joint moments (internal, positive towards flexion / dorsiflexion) and powers by inverse dynamics: RNEA on the floating model with the measured contact forces; its base residual is {res_med:.1} % of body weight (median; 95th percentile {res_95:.1} %).</p>\n<img alt=\"moments\" src=\"data:image/png;base64,{m}\">\n\
 <h2>Events</h2>\n<table><tr><th>t [s]</th><th>foot</th><th>event</th></tr>\n{e}</table>\n{fell}</body></html>\n",
         pattern = escape(&r.pattern),
         scenario = escape(&r.scenario),
@@ -568,6 +758,9 @@ pub fn html(r: &GaitReport, kinematics: &[u8], kinetics: &[u8]) -> String {
         gps = r.gait_profile_score_deg,
         k = base64(kinematics),
         f = base64(kinetics),
+        m = base64(moments),
+        res_med = 100.0 * r.inverse_dynamics_residual_of_weight[0],
+        res_95 = 100.0 * r.inverse_dynamics_residual_of_weight[1],
         fell = r.fell.as_ref().map_or(String::new(), |f| format!(
             "<p><b>A walk fell:</b> {}</p>",
             escape(f)

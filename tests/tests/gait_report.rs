@@ -56,7 +56,11 @@ fn healthy_against_itself_and_a_stiff_knee_against_healthy() {
     let si = h["symmetry_index_percent"]["stance"].as_f64().unwrap();
     assert!(si < 5.0, "healthy stance symmetry {si}");
     // The files: PNGs decode to their size, the page embeds them and loads nothing else.
-    for (name, w) in [("kinematics.png", 960), ("kinetics.png", 960)] {
+    for (name, w) in [
+        ("kinematics.png", 960),
+        ("kinetics.png", 960),
+        ("moments.png", 960),
+    ] {
         let file = std::fs::File::open(dir.join(name)).unwrap();
         let reader = png::Decoder::new(std::io::BufReader::new(file))
             .read_info()
@@ -64,7 +68,26 @@ fn healthy_against_itself_and_a_stiff_knee_against_healthy() {
         assert_eq!(reader.info().width, w);
     }
     let html = std::fs::read_to_string(dir.join("report.html")).unwrap();
-    assert_eq!(html.matches("data:image/png;base64,").count(), 2);
+    assert_eq!(html.matches("data:image/png;base64,").count(), 3);
+    // Inverse dynamics: the measured contact forces account for the motion (the base's
+    // residual, median under 2 % of body weight, the accuracy of a force plate; the spikes at
+    // contact changes within a control sample stay under 10 % in 95 % of the samples), and the
+    // stance knee carries a moment of the order of body weight x a few centimetres.
+    let res: Vec<f64> = h["inverse_dynamics_residual_of_weight"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(res[0] < 0.02 && res[1] < 0.10, "{res:?}");
+    let knee = &h["joint_moments_nm_per_kg"][1][1][0];
+    let peak = knee
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap().abs())
+        .fold(0.0, f64::max);
+    assert!((0.1..3.0).contains(&peak), "knee moment peak {peak} N m/kg");
     assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("src=\"/"));
 
     let (s, _) = report(Some("stiff-knee:right:0.5"), "gait-report-stiff-knee");

@@ -438,6 +438,12 @@ impl Plant {
         self.place(s)
     }
 
+    /// The link each contact point sits on (a foot or its toe), in [`Plant::contact_points`]'
+    /// order: where inverse dynamics applies the measured corner forces.
+    pub fn contact_links(&self) -> [usize; CORNERS] {
+        core::array::from_fn(|c| self.corners[c].0)
+    }
+
     /// World positions of the contact points ([`PER_FOOT`] per foot, right foot first) for the
     /// placed links `kin` (from [`Plant::kinematics`]).
     pub fn contact_points(&self, kin: &KinematicsData) -> [DVec3; CORNERS] {

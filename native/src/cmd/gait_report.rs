@@ -24,7 +24,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "out",
         short: None,
         takes_value: true,
-        help: "folder for report.json, kinematics.png, kinetics.png, report.html (required)",
+        help: "folder for report.json, kinematics.png, kinetics.png, moments.png, report.html (required)",
     },
     PRESET,
     SET,
@@ -57,7 +57,8 @@ pub fn exec(argv: &[String], _out: &mut dyn Write, err: &mut dyn Write) -> Resul
         gait_report::build(&config, &healthy, &seeds, err).map_err(CliError::Failed)?;
     let kinematics = gait_report::kinematics_png(&report);
     let kinetics = gait_report::kinetics_png(&report, &walks[0]);
-    let html = gait_report::html(&report, &kinematics, &kinetics);
+    let moments = gait_report::moments_png(&report);
+    let html = gait_report::html(&report, &kinematics, &kinetics, &moments);
     let json =
         serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
     std::fs::create_dir_all(dir).map_err(|e| CliError::Failed(format!("{dir}: {e}")))?;
@@ -66,13 +67,14 @@ pub fn exec(argv: &[String], _out: &mut dyn Write, err: &mut dyn Write) -> Resul
         ("report.json", json.as_bytes()),
         ("kinematics.png", &kinematics[..]),
         ("kinetics.png", &kinetics[..]),
+        ("moments.png", &moments[..]),
         ("report.html", html.as_bytes()),
     ] {
         files::write_atomic(path(name), bytes).map_err(CliError::Failed)?;
     }
     let _ = writeln!(
         err,
-        "wrote {dir}/report.json, kinematics.png, kinetics.png, report.html in {:.1} s: {} , gait profile score {:.2} deg",
+        "wrote {dir}/report.json, kinematics.png, kinetics.png, moments.png, report.html in {:.1} s: {} , gait profile score {:.2} deg",
         started.elapsed().as_secs_f64(),
         report.pattern,
         report.gait_profile_score_deg
