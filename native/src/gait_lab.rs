@@ -31,22 +31,23 @@ struct Placed<'a> {
 }
 
 // Joint indices (0-based) and links (Table 5.3, 5.4).
-const J_ANKLE: [usize; 2] = [2, 11];
-const J_KNEE: [usize; 2] = [3, 10];
-const J_HIP: [usize; 2] = [4, 9];
-const L_SHIN: [usize; 2] = [3, 11];
-const L_THIGH: [usize; 2] = [4, 10];
-const L_FOOT: [usize; 2] = [1, 13];
+pub(crate) const J_ANKLE: [usize; 2] = [2, 11];
+pub(crate) const J_KNEE: [usize; 2] = [3, 10];
+pub(crate) const J_HIP: [usize; 2] = [4, 9];
+pub(crate) const L_SHIN: [usize; 2] = [3, 11];
+pub(crate) const L_THIGH: [usize; 2] = [4, 10];
+pub(crate) const L_FOOT: [usize; 2] = [1, 13];
 /// Contact points per foot, and the heel-back and ball points among them
 /// (`PlantState::anchors`' order).
-const PER_FOOT: usize = CORNERS / 2;
-const HEEL_BACK: usize = 7;
+pub(crate) const PER_FOOT: usize = CORNERS / 2;
+pub(crate) const HEEL_BACK: usize = 7;
 const BALL: [usize; 2] = [4, 5];
 
 /// Lateral offset of the skin markers from the joint axis [m] (outward: -y right, +y left).
 const LATERAL_M: f64 = 0.06;
 
-fn out(side: usize) -> f64 {
+/// Outward along y for a side: -1 right, +1 left.
+pub(crate) fn out(side: usize) -> f64 {
     if side == 0 { -1.0 } else { 1.0 }
 }
 

@@ -29,12 +29,11 @@ pub const CURVES: [(&str, &str); 6] = [
     ("ankle_dorsiflexion", "ankle dorsiflexion [deg]"),
 ];
 
-// Links (Table 5.4, 0-based).
-const PELVIS: usize = 7;
-const THIGH: [usize; 2] = [4, 10];
-const SHIN: [usize; 2] = [3, 11];
-const FOOT: [usize; 2] = [1, 13];
-const PER_FOOT: usize = CORNERS / 2;
+use crate::gait_lab::{
+    HEEL_BACK, J_ANKLE, J_HIP, J_KNEE, L_FOOT as FOOT, L_SHIN as SHIN, L_THIGH as THIGH, PER_FOOT,
+    out,
+};
+use aaubot_core::model::LINK_PELVIS as PELVIS;
 
 /// One sample of a recorded walk.
 #[derive(Clone, Debug)]
@@ -62,7 +61,7 @@ struct Sample {
 
 /// The sagittal joints whose moments the report gives: hip pitch, knee, ankle pitch (thesis
 /// joint indices, right, left).
-const SAGITTAL: [[usize; 2]; 3] = [[4, 9], [3, 10], [2, 11]];
+const SAGITTAL: [[usize; 2]; 3] = [J_HIP, J_KNEE, J_ANKLE];
 
 /// Inverse dynamics of one plant sample (RNEA on the floating model): the joint torques that
 /// produce the motion with the measured contact forces, `tau = RNEA(q, nu, nu_dot) - J^T F`,
@@ -110,11 +109,6 @@ fn inverse_dynamics(
     }
     let residual = DVec3::new(tau[0] - ext[0], tau[1] - ext[1], tau[2] - ext[2]).length();
     (joint, residual)
-}
-
-/// Side sign: -1 right, +1 left (outward is -y on the right).
-fn out(side: usize) -> f64 {
-    if side == 0 { -1.0 } else { 1.0 }
 }
 
 /// The segment angles of one posture.
@@ -207,7 +201,7 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
             angles: a,
             force: out.foot_normal_n,
             cop,
-            heel: [corners[7], corners[PER_FOOT + 7]],
+            heel: [corners[HEEL_BACK], corners[PER_FOOT + HEEL_BACK]],
             torque: pick(&|j| joint_torque[j]),
             rate: pick(&|j| state.qd[j]),
             q: pick(&|j| state.q[j]),

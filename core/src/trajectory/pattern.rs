@@ -84,6 +84,13 @@ impl Side {
         }
     }
 
+    /// The side of a name (`right`, `left`).
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Side::Right, Side::Left]
+            .into_iter()
+            .find(|s| s.name() == name)
+    }
+
     /// +1 for the right side, -1 for the left: the sign that mirrors an offset.
     fn sign(self) -> f64 {
         match self {
@@ -206,16 +213,12 @@ pub fn parse(text: &str) -> Result<Vec<Impairment>, PatternError> {
                 names.join(", ")
             ))
         })?;
-        let side = match side {
-            "right" => Side::Right,
-            "left" => Side::Left,
-            other => {
-                return Err(PatternError(format!(
-                    "pattern side {}: right or left",
-                    crate::limits::echo_quoted(other)
-                )));
-            }
-        };
+        let side = Side::from_name(side).ok_or_else(|| {
+            PatternError(format!(
+                "pattern side {}: right or left",
+                crate::limits::echo_quoted(side)
+            ))
+        })?;
         let severity: f64 = severity.trim().parse().map_err(|_| {
             PatternError(format!(
                 "pattern severity {}: a number within 0..1",

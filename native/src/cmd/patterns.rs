@@ -87,11 +87,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     if let Some(v) = list(&a, "patterns", Dysfunction::from_name)? {
         spec.patterns = v;
     }
-    if let Some(v) = list(&a, "sides", |s| match s {
-        "right" => Some(Side::Right),
-        "left" => Some(Side::Left),
-        _ => None,
-    })? {
+    if let Some(v) = list(&a, "sides", Side::from_name)? {
         spec.sides = v;
     }
     if let Some(v) = list(&a, "severities", |s| {
