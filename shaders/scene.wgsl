@@ -1,6 +1,6 @@
-// Lit, instanced link boxes (core::scene::LinkBox) and marker cubes.
+// Lit, instanced shapes: the visual geometry (core::scene::visual), link boxes and markers.
 //
-// One unit cube mesh (corners at +-1, with face normals) is drawn once per instance; each
+// A unit mesh (cube, sphere or cylinder, extents +-1, with normals) is drawn once per instance; each
 // instance carries its model matrix (rotation x half extents, then the centre) and a colour.
 // Everything is plain vertex attributes and one uniform buffer, so the shader runs within the
 // WebGL2 downlevel limits (no storage buffers).

@@ -1,6 +1,8 @@
 //! Render-ready description of a state (plain data, no GPU): what the viewer, the headless
 //! renderer and the web page draw, in world coordinates and SI units.
 //!
+//! - Visual geometry ([`visual`]): capsules along the bones, the soles, a torso and head of human
+//!   proportion: what the robot looks like.
 //! - Links: one box per link, the box of uniform density with the link's mass and principal
 //!   inertias (Table 5.4), centred at its CoM and turned with the link (MuJoCo's "inertia box").
 //!   Sizes therefore come from the same table the dynamics uses, never from a second source.
@@ -20,6 +22,9 @@ use crate::support::{Foot, sole_outline, support_polygon};
 use alloc::collections::VecDeque;
 use alloc::vec::Vec;
 use glam::{DMat3, DVec3};
+
+pub mod visual;
+pub use visual::{Shape, ShapeKind, VisualDims, visual_shapes};
 
 /// Smallest half extent of a link box [m]: links with a nearly flat inertia ellipsoid (the toes)
 /// would otherwise vanish edge-on.
@@ -81,6 +86,15 @@ pub struct LinkBox {
     pub half_extent_m: DVec3,
     /// Side, for the colour.
     pub part: Part,
+}
+
+/// A link's frame: its anchor and orientation (drawn as axes on request).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkFrame {
+    /// The link's anchor, its inboard joint [m].
+    pub origin_m: DVec3,
+    /// The link frame's axes in the world.
+    pub rotation: DMat3,
 }
 
 /// A line segment (a link vector).
@@ -211,8 +225,12 @@ pub struct Scene {
     pub time_s: f64,
     /// Height of the ground plane [m].
     pub ground_z_m: f64,
-    /// One box per link.
+    /// One box per link (the inertia boxes).
     pub links: Vec<LinkBox>,
+    /// What the robot looks like ([`visual`]).
+    pub visuals: Vec<Shape>,
+    /// Every link's frame.
+    pub frames: Vec<LinkFrame>,
     /// Link vectors.
     pub bones: Vec<Segment>,
     /// Both soles.
@@ -283,10 +301,18 @@ impl Scene {
             .map(|p| p.extend(ground_z_m))
             .collect();
         let com = center_of_mass(model, kin);
+        let frames = (0..NUM_LINKS)
+            .map(|k| LinkFrame {
+                origin_m: kin.link_anchor[k],
+                rotation: kin.link_rotation[k],
+            })
+            .collect();
         Ok(Scene {
             time_s,
             ground_z_m,
             links,
+            visuals: visual_shapes(model, kin, &VisualDims::default()),
+            frames,
             bones: bones(model, kin),
             footprints,
             support_polygon_m,
@@ -354,10 +380,16 @@ impl Scene {
             .map(|m| m.position_m)
     }
 
-    /// Axis-aligned bounds of every link box [m] (min, max): what a camera frames.
+    /// Axis-aligned bounds of every link box and visual shape [m] (min, max): what a camera
+    /// frames.
     pub fn bounds(&self) -> (DVec3, DVec3) {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for s in &self.visuals {
+            let (a, b) = s.kind.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
         for b in &self.links {
             // Half extents of the turned box along the world axes: |R| h.
             let r = b.rotation;

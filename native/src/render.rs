@@ -77,6 +77,8 @@ pub struct RenderJob<'a> {
     pub out_dir: &'a Path,
     /// Draw the app's panels over the 3-D view.
     pub overlay: bool,
+    /// What the 3-D view draws (visual robot, inertia boxes, frames, shadow).
+    pub layers: aaubot_viewer::Layers,
 }
 
 /// What a render produced.
@@ -140,10 +142,12 @@ pub fn render_frames(
     clear_old_frames(job.out_dir)?;
     let mut off =
         aaubot_viewer::Offscreen::new(job.width, job.height).map_err(|e| e.to_string())?;
+    off.set_layers(job.layers);
     // With --overlay the app drives the scenario, so the panels and the picture agree.
     let mut app = job.overlay.then(|| {
         let mut app = aaubot_viewer::app::App::with_config(config.clone());
         app.set_camera(job.camera);
+        app.set_layers(job.layers);
         app
     });
     let ctx = egui::Context::default();

@@ -13,7 +13,7 @@ use aaubot_core::model::RobotModel;
 use aaubot_core::scene::Scene;
 use aaubot_core::trajectory::{GaitParams, GaitPlan, SupportPhase};
 use aaubot_native::render::{SceneSource, rgba_png};
-use aaubot_viewer::{CameraPreset, CameraView, Offscreen, OrbitCamera};
+use aaubot_viewer::{CameraPreset, CameraView, Layers, Offscreen, OrbitCamera};
 use std::path::PathBuf;
 
 const W: u32 = 320;
@@ -237,4 +237,47 @@ fn a_second_later_only_the_swing_leg_has_moved() {
         stance_change < 0.05,
         "stance foot region changed: {stance_change}"
     );
+}
+
+/// Pixels of the arm `link` in a side view (the frame with the arm against the frame without
+/// it, shadow off) under `layers`: its drawn length (the bounding box's longer side) over its
+/// mean width (area / length), the length and the width [px].
+fn arm_aspect(off: &mut Offscreen, layers: Layers, link: usize) -> (f64, f64, f64) {
+    let scene = scene_of("stand", 0.5);
+    let camera = OrbitCamera::preset(CameraPreset::Side, &scene).view();
+    off.set_layers(Layers {
+        shadow: false,
+        ..layers
+    });
+    let with_arm = off.render(&scene, &camera).unwrap();
+    let mut without = scene.clone();
+    without.visuals.retain(|s| s.link != link);
+    without.links.retain(|b| b.link != link);
+    let rest = off.render(&without, &camera).unwrap();
+    let mask = differing(&with_arm, &rest);
+    let (x0, y0, x1, y1) = bbox(&mask).expect("the arm is visible");
+    let length = (x1 - x0 + 1.0).max(y1 - y0 + 1.0);
+    let area = mask.iter().filter(|m| **m).count() as f64;
+    (length / (area / length), length, area / length)
+}
+
+#[test]
+fn the_arms_are_drawn_as_limbs_not_plates() {
+    // Issue 18: the inertia box of an arm (Table 5.4) is a 46 x 4.5 x 42 cm plate, seen flat
+    // from the side; the visual arm is a 0.53 m limb 8.4 cm thick, about 6 : 1 (less the
+    // hand and the elbow's bend). The side camera sees the right arm in front of the torso.
+    const RIGHT_ARM: usize = 18;
+    let mut off = Offscreen::new(W, H).unwrap();
+    let (limb, l_len, l_wid) = arm_aspect(&mut off, Layers::default(), RIGHT_ARM);
+    let plate_layers = Layers {
+        robot: false,
+        inertia_boxes: true,
+        ..Layers::default()
+    };
+    let (plate, p_len, p_wid) = arm_aspect(&mut off, plate_layers, RIGHT_ARM);
+    eprintln!(
+        "arm: {l_len:.0} px long, {l_wid:.1} px wide ({limb:.1}); inertia box: {p_len:.0} x {p_wid:.1} px ({plate:.1})"
+    );
+    assert!(limb > 3.5, "the arm is {limb:.1} times as long as wide");
+    assert!(plate < 2.0, "the inertia plate: {plate:.1}");
 }

@@ -30,12 +30,15 @@ fn module_of(path: &PathBuf) -> (naga::Module, naga::valid::ModuleInfo) {
 }
 
 #[test]
-fn the_renderer_has_its_three_shaders() {
+fn the_renderer_has_its_four_shaders() {
     let names: Vec<String> = shader_files()
         .iter()
         .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names, ["grid.wgsl", "lines.wgsl", "scene.wgsl"]);
+    assert_eq!(
+        names,
+        ["grid.wgsl", "lines.wgsl", "scene.wgsl", "shadow.wgsl"]
+    );
 }
 
 #[test]

@@ -8,6 +8,7 @@
 //! Keyboard: Space play/pause, Right arrow one step, R reset (see [`SHORTCUTS`]).
 
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
+use crate::renderer::Layers;
 use aaubot_core::config::Config;
 use aaubot_core::config::source::{SceneSource, scenarios};
 use aaubot_core::model::RobotModel;
@@ -111,6 +112,8 @@ struct View3d {
     texture: Option<egui::TextureId>,
     /// Pixel size the view occupied in the last frame.
     wanted_px: [u32; 2],
+    /// What the view draws (the "show" toggles).
+    layers: Layers,
 }
 
 /// Camera presets offered above the 3-D view.
@@ -168,6 +171,7 @@ impl App {
                 zoom: 1.0,
                 texture: None,
                 wanted_px: [960, 720],
+                layers: Layers::default(),
             },
         };
         app.refresh_edits();
@@ -588,6 +592,16 @@ impl App {
         self.view.zoom = 1.0;
     }
 
+    /// What the 3-D view draws: the visual robot, its inertia boxes, link frames, shadow.
+    pub fn layers(&self) -> Layers {
+        self.view.layers
+    }
+
+    /// Sets what the 3-D view draws.
+    pub fn set_layers(&mut self, layers: Layers) {
+        self.view.layers = layers;
+    }
+
     /// The camera of the 3-D view for the scene shown (none before the first scene).
     pub fn camera_view(&self) -> Option<CameraView> {
         let scene = self.scene()?;
@@ -634,6 +648,20 @@ impl App {
         egui::CentralPanel::no_frame().show(root, |ui| self.view_3d(ui));
     }
 
+    /// "Show" toggles of the 3-D view: inertia boxes, link frames, shadow.
+    fn layer_toggles(&mut self, ui: &mut egui::Ui) {
+        let white = |t: &str| egui::RichText::new(t).color(egui::Color32::WHITE);
+        ui.horizontal(|ui| {
+            ui.label(white("Show"));
+            let r = ui.checkbox(&mut self.view.layers.inertia_boxes, white("inertia boxes"));
+            self.rects.insert("show/inertia_boxes".to_string(), r.rect);
+            let r = ui.checkbox(&mut self.view.layers.frames, white("frames"));
+            self.rects.insert("show/frames".to_string(), r.rect);
+            let r = ui.checkbox(&mut self.view.layers.shadow, white("shadow"));
+            self.rects.insert("show/shadow".to_string(), r.rect);
+        });
+    }
+
     fn view_3d(&mut self, ui: &mut egui::Ui) {
         let size = ui.available_size();
         let ppp = ui.ctx().pixels_per_point();
@@ -662,9 +690,9 @@ impl App {
                 self.orbit(egui::Vec2::ZERO, scroll);
             }
         }
-        // Camera presets over the view's top-left corner.
+        // Camera presets and the "show" toggles over the view's top-left corner.
         let bar =
-            egui::Rect::from_min_size(rect.min + egui::vec2(8.0, 8.0), egui::vec2(360.0, 24.0));
+            egui::Rect::from_min_size(rect.min + egui::vec2(8.0, 8.0), egui::vec2(360.0, 52.0));
         ui.scope_builder(egui::UiBuilder::new().max_rect(bar), |ui| {
             // A dark backing keeps the labels readable over the light sky.
             egui::Frame::NONE
@@ -685,6 +713,7 @@ impl App {
                             }
                         }
                     });
+                    self.layer_toggles(ui);
                 });
         });
     }

@@ -69,7 +69,16 @@ impl EframeApp {
             .map(|s| ((s as f32 * scale) as u32).max(1));
         if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
             let mut renderer = rs.renderer.write();
-            let id = viewport.paint(&rs.device, &rs.queue, &mut renderer, scene, &camera, size);
+            let layers = app.layers();
+            let id = viewport.paint(
+                &rs.device,
+                &rs.queue,
+                &mut renderer,
+                scene,
+                &camera,
+                size,
+                layers,
+            );
             app.set_view_texture(Some(id));
         }
     }

@@ -15,5 +15,5 @@ pub mod viewport;
 
 pub use camera::{CameraPreset, CameraView, OrbitCamera};
 pub use offscreen::{Offscreen, RenderError};
-pub use renderer::SceneRenderer;
+pub use renderer::{Layers, SceneRenderer};
 pub use viewport::Viewport3d;

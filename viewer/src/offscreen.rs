@@ -163,6 +163,11 @@ impl Offscreen {
         (self.width, self.height)
     }
 
+    /// What [`Offscreen::render`] draws of a scene (the visual robot and its shadow unless set).
+    pub fn set_layers(&mut self, layers: crate::renderer::Layers) {
+        self.renderer.set_layers(layers);
+    }
+
     /// Renders `scene` from `camera`; returns tightly packed sRGB RGBA rows, top row first.
     pub fn render(&mut self, scene: &Scene, camera: &CameraView) -> Result<Vec<u8>, RenderError> {
         self.render_frame(scene, camera)
@@ -235,6 +240,7 @@ impl Offscreen {
                     scene,
                     &camera,
                     app.view_request(),
+                    app.layers(),
                 );
                 app.set_view_texture(Some(id));
             }

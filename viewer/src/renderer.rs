@@ -4,7 +4,7 @@
 
 use crate::camera::CameraView;
 use aaubot_core::DVec3;
-use aaubot_core::scene::{MarkerKind, SUPPORT_RGB, Scene};
+use aaubot_core::scene::{MarkerKind, SUPPORT_RGB, Scene, ShapeKind};
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
@@ -15,8 +15,36 @@ pub const FRAME_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrg
 /// Multisampling of those frames (lavapipe and llvmpipe both support 4).
 pub const SAMPLES: u32 = 4;
 
-/// Depth buffer format of every pass.
-pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Depth buffer format of every pass; the stencil lets each pixel of the planar shadow be
+/// darkened once.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
+
+/// What the renderer draws of a scene: the "show ..." toggles of the app.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layers {
+    /// The visual geometry (what the robot looks like).
+    pub robot: bool,
+    /// The inertia boxes of Table 5.4 (with the link vectors).
+    pub inertia_boxes: bool,
+    /// Every link's frame as red, green and blue axes.
+    pub frames: bool,
+    /// The robot's shadow on the ground.
+    pub shadow: bool,
+}
+
+impl Default for Layers {
+    fn default() -> Self {
+        Self {
+            robot: true,
+            inertia_boxes: false,
+            frames: false,
+            shadow: true,
+        }
+    }
+}
+
+/// Length of a drawn link-frame axis [m] (longer than the limbs are thick, so it shows).
+const FRAME_AXIS_M: f64 = 0.15;
 
 /// Background colour (a light sky), linear RGB.
 pub const SKY: wgpu::Color = wgpu::Color {
@@ -105,21 +133,132 @@ fn cube() -> (Vec<CubeVertex>, Vec<u16>) {
     (v, idx)
 }
 
+/// Segments around the sphere's and the cylinder's axis.
+const ROUND_SEGMENTS: u16 = 20;
+/// Rings of the sphere from pole to pole.
+const SPHERE_RINGS: u16 = 10;
+
+/// The unit sphere (radius 1), normals = positions; triangles counter-clockwise from outside.
+fn sphere() -> (Vec<CubeVertex>, Vec<u16>) {
+    let (n, m) = (ROUND_SEGMENTS, SPHERE_RINGS);
+    let mut v = Vec::new();
+    for i in 0..=m {
+        let polar = std::f32::consts::PI * f32::from(i) / f32::from(m);
+        for j in 0..=n {
+            let az = std::f32::consts::TAU * f32::from(j) / f32::from(n);
+            let p = [polar.sin() * az.cos(), polar.sin() * az.sin(), -polar.cos()];
+            v.push(CubeVertex {
+                position: p,
+                normal: p,
+            });
+        }
+    }
+    let mut idx = Vec::new();
+    for i in 0..m {
+        for j in 0..n {
+            let (a, b) = (i * (n + 1) + j, (i + 1) * (n + 1) + j);
+            idx.extend_from_slice(&[a, a + 1, b + 1, a, b + 1, b]);
+        }
+    }
+    let idx = outward(&v, idx);
+    (v, idx)
+}
+
+/// The unit cylinder's side (radius 1, z from -1 to 1), radial normals; the capsule's end
+/// spheres close it.
+fn cylinder() -> (Vec<CubeVertex>, Vec<u16>) {
+    let n = ROUND_SEGMENTS;
+    let mut v = Vec::new();
+    for j in 0..=n {
+        let az = std::f32::consts::TAU * f32::from(j) / f32::from(n);
+        let (c, s) = (az.cos(), az.sin());
+        for z in [-1.0, 1.0] {
+            v.push(CubeVertex {
+                position: [c, s, z],
+                normal: [c, s, 0.0],
+            });
+        }
+    }
+    let mut idx = Vec::new();
+    for j in 0..n {
+        let (a, b) = (2 * j, 2 * j + 2);
+        idx.extend_from_slice(&[a, b, b + 1, a, b + 1, a + 1]);
+    }
+    let idx = outward(&v, idx);
+    (v, idx)
+}
+
+/// `idx` with every triangle turned counter-clockwise seen from outside (its face normal along
+/// its vertices' normals), so back-face culling keeps the outside.
+fn outward(v: &[CubeVertex], mut idx: Vec<u16>) -> Vec<u16> {
+    let at = |i: u16| Vec3::from(v[usize::from(i)].position);
+    let normal = |i: u16| Vec3::from(v[usize::from(i)].normal);
+    for t in idx.chunks_mut(3) {
+        let face = (at(t[1]) - at(t[0])).cross(at(t[2]) - at(t[0]));
+        if face.dot(normal(t[0]) + normal(t[1]) + normal(t[2])) < 0.0 {
+            t.swap(1, 2);
+        }
+    }
+    idx
+}
+
+/// Where one mesh lies in the shared vertex and index buffers.
+#[derive(Clone, Copy, Debug)]
+struct MeshRange {
+    first_index: u32,
+    index_count: u32,
+    base_vertex: i32,
+}
+
+/// Instance ranges (start, end) of each mesh, in [`MESHES`] order.
+type PerMesh = [(u32, u32); 3];
+
+/// The meshes every instance draws with, in [`Batches`] order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mesh {
+    Cube,
+    Sphere,
+    Cylinder,
+}
+
+const MESHES: [Mesh; 3] = [Mesh::Cube, Mesh::Sphere, Mesh::Cylinder];
+
+/// The three meshes in one vertex and one index list.
+fn meshes() -> (Vec<CubeVertex>, Vec<u16>, [MeshRange; 3]) {
+    let (mut vertices, mut indices) = (Vec::new(), Vec::new());
+    let ranges = [cube(), sphere(), cylinder()].map(|(v, i)| {
+        let range = MeshRange {
+            first_index: indices.len() as u32,
+            index_count: i.len() as u32,
+            base_vertex: vertices.len() as i32,
+        };
+        vertices.extend(v);
+        indices.extend(i);
+        range
+    });
+    (vertices, indices, ranges)
+}
+
 /// GPU resources for drawing scenes; create once per device and colour format.
 pub struct SceneRenderer {
     boxes: wgpu::RenderPipeline,
+    shadow: wgpu::RenderPipeline,
     grid: wgpu::RenderPipeline,
     lines: wgpu::RenderPipeline,
-    cube_vertices: wgpu::Buffer,
-    cube_indices: wgpu::Buffer,
-    cube_index_count: u32,
+    mesh_vertices: wgpu::Buffer,
+    mesh_indices: wgpu::Buffer,
+    mesh_ranges: [MeshRange; 3],
+    /// Instances of each mesh in the instance buffer.
+    instance_ranges: PerMesh,
+    /// Instances that cast a shadow: the robot's shapes, not the markers.
+    shadow_ranges: PerMesh,
+    layers: Layers,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     ground_buffer: wgpu::Buffer,
     ground_group: wgpu::BindGroup,
     instances: wgpu::Buffer,
     instance_capacity: usize,
-    instance_count: u32,
     line_vertices: wgpu::Buffer,
     line_capacity: usize,
     line_count: u32,
@@ -141,12 +280,38 @@ fn uniform_layout(device: &wgpu::Device, label: &str) -> wgpu::BindGroupLayout {
     })
 }
 
-fn depth_state(bias_lines: bool) -> wgpu::DepthStencilState {
+/// How a pipeline uses the depth-stencil target.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum DepthUse {
+    /// Tests and writes depth (the ground and the shapes).
+    Solid,
+    /// Tests depth only (lines drawn over what they lie on).
+    Overlay,
+    /// Tests depth, writes none, and darkens a pixel only once (stencil 0 -> 1).
+    Shadow,
+}
+
+fn depth_state(use_: DepthUse) -> wgpu::DepthStencilState {
+    let once = wgpu::StencilFaceState {
+        compare: wgpu::CompareFunction::Equal,
+        fail_op: wgpu::StencilOperation::Keep,
+        depth_fail_op: wgpu::StencilOperation::Keep,
+        pass_op: wgpu::StencilOperation::IncrementClamp,
+    };
     wgpu::DepthStencilState {
         format: DEPTH_FORMAT,
-        depth_write_enabled: Some(!bias_lines),
+        depth_write_enabled: Some(use_ == DepthUse::Solid),
         depth_compare: Some(wgpu::CompareFunction::LessEqual),
-        stencil: Default::default(),
+        stencil: if use_ == DepthUse::Shadow {
+            wgpu::StencilState {
+                front: once,
+                back: once,
+                read_mask: 0xff,
+                write_mask: 0xff,
+            }
+        } else {
+            Default::default()
+        },
         bias: Default::default(),
     }
 }
@@ -170,6 +335,7 @@ impl SceneRenderer {
         let scene_wgsl = module("scene.wgsl", include_str!("../../shaders/scene.wgsl"));
         let grid_wgsl = module("grid.wgsl", include_str!("../../shaders/grid.wgsl"));
         let lines_wgsl = module("lines.wgsl", include_str!("../../shaders/lines.wgsl"));
+        let shadow_wgsl = module("shadow.wgsl", include_str!("../../shaders/shadow.wgsl"));
         let layout = |groups: &[Option<&wgpu::BindGroupLayout>]| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: None,
@@ -199,7 +365,7 @@ impl SceneRenderer {
                         buffers: &[Option<wgpu::VertexBufferLayout>],
                         topology: wgpu::PrimitiveTopology,
                         cull: Option<wgpu::Face>,
-                        lines: bool| {
+                        depth: DepthUse| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
@@ -214,7 +380,7 @@ impl SceneRenderer {
                     cull_mode: cull,
                     ..Default::default()
                 },
-                depth_stencil: Some(depth_state(lines)),
+                depth_stencil: Some(depth_state(depth)),
                 multisample,
                 fragment: Some(wgpu::FragmentState {
                     module,
@@ -226,25 +392,35 @@ impl SceneRenderer {
                 cache: None,
             })
         };
+        let mesh_buffers = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<CubeVertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &cube_attrs,
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<Instance>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &instance_attrs,
+            }),
+        ];
         let boxes = pipeline(
             "boxes",
             &camera_only,
             &scene_wgsl,
-            &[
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<CubeVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &cube_attrs,
-                }),
-                Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Instance>() as u64,
-                    step_mode: wgpu::VertexStepMode::Instance,
-                    attributes: &instance_attrs,
-                }),
-            ],
+            &mesh_buffers,
             wgpu::PrimitiveTopology::TriangleList,
             Some(wgpu::Face::Back),
-            false,
+            DepthUse::Solid,
+        );
+        let shadow = pipeline(
+            "shadow",
+            &camera_ground,
+            &shadow_wgsl,
+            &mesh_buffers,
+            wgpu::PrimitiveTopology::TriangleList,
+            None,
+            DepthUse::Shadow,
         );
         let grid = pipeline(
             "grid",
@@ -253,7 +429,7 @@ impl SceneRenderer {
             &[],
             wgpu::PrimitiveTopology::TriangleList,
             None,
-            false,
+            DepthUse::Solid,
         );
         let lines = pipeline(
             "lines",
@@ -266,17 +442,17 @@ impl SceneRenderer {
             })],
             wgpu::PrimitiveTopology::LineList,
             None,
-            true,
+            DepthUse::Overlay,
         );
-        let (cv, ci) = cube();
-        let cube_vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cube vertices"),
-            contents: bytemuck::cast_slice(&cv),
+        let (mv, mi, mesh_ranges) = meshes();
+        let mesh_vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh vertices"),
+            contents: bytemuck::cast_slice(&mv),
             usage: wgpu::BufferUsages::VERTEX,
         });
-        let cube_indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("cube indices"),
-            contents: bytemuck::cast_slice(&ci),
+        let mesh_indices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh indices"),
+            contents: bytemuck::cast_slice(&mi),
             usage: wgpu::BufferUsages::INDEX,
         });
         let uniform = |label: &str, size: usize| {
@@ -305,11 +481,15 @@ impl SceneRenderer {
         let line_capacity = 1024;
         Self {
             boxes,
+            shadow,
             grid,
             lines,
-            cube_vertices,
-            cube_indices,
-            cube_index_count: ci.len() as u32,
+            mesh_vertices,
+            mesh_indices,
+            mesh_ranges,
+            instance_ranges: [(0, 0); 3],
+            shadow_ranges: [(0, 0); 3],
+            layers: Layers::default(),
             camera_buffer,
             camera_group,
             ground_buffer,
@@ -320,7 +500,6 @@ impl SceneRenderer {
                 instance_capacity * std::mem::size_of::<Instance>(),
             ),
             instance_capacity,
-            instance_count: 0,
             line_vertices: vertex_buffer(
                 device,
                 "lines",
@@ -329,6 +508,16 @@ impl SceneRenderer {
             line_capacity,
             line_count: 0,
         }
+    }
+
+    /// What the next [`SceneRenderer::prepare`] draws.
+    pub fn set_layers(&mut self, layers: Layers) {
+        self.layers = layers;
+    }
+
+    /// The layers drawn.
+    pub fn layers(&self) -> Layers {
+        self.layers
     }
 
     /// Uploads `scene` as seen by `camera` into a target of `aspect` = width / height.
@@ -359,7 +548,10 @@ impl SceneRenderer {
         };
         queue.write_buffer(&self.ground_buffer, 0, bytemuck::bytes_of(&ground));
 
-        let instances = instances_of(scene);
+        let batches = Batches::of(scene, self.layers);
+        let (instances, ranges, shadow_ranges) = batches.flatten();
+        self.instance_ranges = ranges;
+        self.shadow_ranges = shadow_ranges;
         if instances.len() > self.instance_capacity {
             self.instance_capacity = instances.len().next_power_of_two();
             self.instances = vertex_buffer(
@@ -369,9 +561,8 @@ impl SceneRenderer {
             );
         }
         queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(&instances));
-        self.instance_count = instances.len() as u32;
 
-        let lines = lines_of(scene);
+        let lines = lines_of(scene, self.layers);
         if lines.len() > self.line_capacity {
             self.line_capacity = lines.len().next_power_of_two();
             self.line_vertices = vertex_buffer(
@@ -387,19 +578,39 @@ impl SceneRenderer {
     /// Records the draw calls of the last [`SceneRenderer::prepare`] into `pass`.
     pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>) {
         pass.set_bind_group(0, &self.camera_group, &[]);
-        // Ground first, then the boxes, then the lines (which do not write depth).
+        // Ground first, then the shadows on it, then the shapes, then the lines (which do not
+        // write depth).
         pass.set_pipeline(&self.grid);
         pass.set_bind_group(1, &self.ground_group, &[]);
         pass.draw(0..6, 0..1);
-        pass.set_pipeline(&self.boxes);
-        pass.set_vertex_buffer(0, self.cube_vertices.slice(..));
+        pass.set_vertex_buffer(0, self.mesh_vertices.slice(..));
         pass.set_vertex_buffer(1, self.instances.slice(..));
-        pass.set_index_buffer(self.cube_indices.slice(..), wgpu::IndexFormat::Uint16);
-        pass.draw_indexed(0..self.cube_index_count, 0, 0..self.instance_count);
+        pass.set_index_buffer(self.mesh_indices.slice(..), wgpu::IndexFormat::Uint16);
+        if self.layers.shadow {
+            pass.set_pipeline(&self.shadow);
+            pass.set_stencil_reference(0);
+            self.draw_meshes(pass, &self.shadow_ranges);
+        }
+        pass.set_pipeline(&self.boxes);
+        self.draw_meshes(pass, &self.instance_ranges);
         if self.line_count > 0 {
             pass.set_pipeline(&self.lines);
             pass.set_vertex_buffer(0, self.line_vertices.slice(..));
             pass.draw(0..self.line_count, 0..1);
+        }
+    }
+
+    /// One instanced draw per mesh over its instances in `ranges`.
+    fn draw_meshes(&self, pass: &mut wgpu::RenderPass<'_>, ranges: &PerMesh) {
+        for (mesh, &(start, end)) in self.mesh_ranges.iter().zip(ranges) {
+            if end > start {
+                let first = mesh.first_index;
+                pass.draw_indexed(
+                    first..first + mesh.index_count,
+                    mesh.base_vertex,
+                    start..end,
+                );
+            }
         }
     }
 
@@ -428,7 +639,10 @@ impl SceneRenderer {
                     load: wgpu::LoadOp::Clear(1.0),
                     store: wgpu::StoreOp::Discard,
                 }),
-                stencil_ops: None,
+                stencil_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(0),
+                    store: wgpu::StoreOp::Discard,
+                }),
             }),
             timestamp_writes: None,
             occlusion_query_set: None,
@@ -447,41 +661,129 @@ fn vertex_buffer(device: &wgpu::Device, label: &str, size: usize) -> wgpu::Buffe
     })
 }
 
-/// Link boxes and marker cubes as instances (model matrix = rotation x half extents, centre).
-fn instances_of(scene: &Scene) -> Vec<Instance> {
-    let mut out = Vec::with_capacity(scene.links.len() + scene.markers.len());
-    for b in &scene.links {
-        let r = b.rotation;
-        let h = b.half_extent_m;
-        let col = |c: DVec3, s: f64| {
-            let v = c * s;
-            [v.x as f32, v.y as f32, v.z as f32, 0.0]
-        };
-        let c = v3(b.center_m);
-        out.push(Instance {
-            model: [
-                col(r.x_axis, h.x),
-                col(r.y_axis, h.y),
-                col(r.z_axis, h.z),
-                [c[0], c[1], c[2], 1.0],
-            ],
-            color: rgba(b.part.rgb()),
-        });
-    }
-    for m in &scene.markers {
-        let c = v3(m.position_m);
-        let model =
-            Mat4::from_translation(Vec3::from(c)) * Mat4::from_scale(Vec3::splat(MARKER_HALF_M));
-        out.push(Instance {
-            model: model.to_cols_array_2d(),
-            color: rgba(m.kind.rgb()),
-        });
-    }
-    out
+/// A model matrix from three scaled axes and a centre.
+fn placed(axes: [DVec3; 3], center: DVec3) -> [[f32; 4]; 4] {
+    let col = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+    let c = v3(center);
+    [
+        col(axes[0]),
+        col(axes[1]),
+        col(axes[2]),
+        [c[0], c[1], c[2], 1.0],
+    ]
 }
 
-/// Bones, soles, support polygon, force arrows and trails as a line list.
-fn lines_of(scene: &Scene) -> Vec<LineVertex> {
+/// The instances of a scene sorted by mesh; `casting` of them cast shadows (they come first
+/// in each mesh's list).
+#[derive(Default)]
+struct Batches {
+    lists: [Vec<Instance>; 3],
+    casting: [usize; 3],
+}
+
+impl Batches {
+    fn push(&mut self, mesh: Mesh, model: [[f32; 4]; 4], rgb: [f32; 3]) {
+        let i = MESHES.iter().position(|m| *m == mesh).unwrap_or(0);
+        self.lists[i].push(Instance {
+            model,
+            color: rgba(rgb),
+        });
+    }
+
+    /// From here on, what is pushed casts no shadow.
+    fn end_casting(&mut self) {
+        self.casting = [0, 1, 2].map(|i| self.lists[i].len());
+    }
+
+    fn sphere(&mut self, center: DVec3, radii: DVec3, rotation: aaubot_core::DMat3, rgb: [f32; 3]) {
+        let axes = [
+            rotation.x_axis * radii.x,
+            rotation.y_axis * radii.y,
+            rotation.z_axis * radii.z,
+        ];
+        self.push(Mesh::Sphere, placed(axes, center), rgb);
+    }
+
+    /// A capsule: the cylinder between the ends and a sphere on each.
+    fn capsule(&mut self, a: DVec3, b: DVec3, r: f64, rgb: [f32; 3]) {
+        let round = aaubot_core::DMat3::IDENTITY;
+        self.sphere(a, DVec3::splat(r), round, rgb);
+        self.sphere(b, DVec3::splat(r), round, rgb);
+        let axis = b - a;
+        let half = 0.5 * axis.length();
+        if half > 1e-9 {
+            let z = axis / (2.0 * half);
+            let (x, y) = z.any_orthonormal_pair();
+            self.push(
+                Mesh::Cylinder,
+                placed([x * r, y * r, z * half], 0.5 * (a + b)),
+                rgb,
+            );
+        }
+    }
+
+    /// The visual shapes and inertia boxes of `layers` (casting shadows), then the markers.
+    fn of(scene: &Scene, layers: Layers) -> Batches {
+        let mut b = Batches::default();
+        if layers.robot {
+            for s in &scene.visuals {
+                let rgb = s.part.rgb();
+                match s.kind {
+                    ShapeKind::Capsule { a_m, b_m, radius_m } => b.capsule(a_m, b_m, radius_m, rgb),
+                    ShapeKind::Ellipsoid {
+                        center_m,
+                        rotation,
+                        radii_m,
+                    } => b.sphere(center_m, radii_m, rotation, rgb),
+                    ShapeKind::Slab {
+                        center_m,
+                        rotation,
+                        half_extent_m: h,
+                    } => {
+                        let axes = [
+                            rotation.x_axis * h.x,
+                            rotation.y_axis * h.y,
+                            rotation.z_axis * h.z,
+                        ];
+                        b.push(Mesh::Cube, placed(axes, center_m), rgb);
+                    }
+                }
+            }
+        }
+        if layers.inertia_boxes {
+            for l in &scene.links {
+                let (r, h) = (l.rotation, l.half_extent_m);
+                let axes = [r.x_axis * h.x, r.y_axis * h.y, r.z_axis * h.z];
+                b.push(Mesh::Cube, placed(axes, l.center_m), l.part.rgb());
+            }
+        }
+        b.end_casting();
+        for m in &scene.markers {
+            let model = Mat4::from_translation(Vec3::from(v3(m.position_m)))
+                * Mat4::from_scale(Vec3::splat(MARKER_HALF_M));
+            b.push(Mesh::Cube, model.to_cols_array_2d(), m.kind.rgb());
+        }
+        b
+    }
+
+    /// One instance list, each mesh's range in it, and the shadow casters' ranges.
+    fn flatten(self) -> (Vec<Instance>, PerMesh, PerMesh) {
+        let mut all = Vec::new();
+        let mut ranges = [(0, 0); 3];
+        let mut casting = [(0, 0); 3];
+        for (i, list) in self.lists.into_iter().enumerate() {
+            let start = all.len() as u32;
+            all.extend(list);
+            ranges[i] = (start, all.len() as u32);
+            casting[i] = (start, start + self.casting[i] as u32);
+        }
+        (all, ranges, casting)
+    }
+}
+
+/// Bones (with the inertia boxes or without the robot), link frames (when asked), soles,
+/// support polygon, force arrows and trails as a line list.
+fn lines_of(scene: &Scene, layers: Layers) -> Vec<LineVertex> {
     let mut out = Vec::new();
     let mut seg = |a: DVec3, b: DVec3, color: [f32; 4]| {
         out.push(LineVertex {
@@ -494,8 +796,23 @@ fn lines_of(scene: &Scene) -> Vec<LineVertex> {
         });
     };
     let black = [0.08, 0.08, 0.08, 1.0];
-    for s in &scene.bones {
-        seg(s.from_m, s.to_m, black);
+    if layers.inertia_boxes || !layers.robot {
+        for s in &scene.bones {
+            seg(s.from_m, s.to_m, black);
+        }
+    }
+    if layers.frames {
+        let axis_rgb = [
+            [0.9, 0.1, 0.1, 1.0],
+            [0.1, 0.75, 0.1, 1.0],
+            [0.1, 0.2, 0.95, 1.0],
+        ];
+        for f in &scene.frames {
+            let r = f.rotation;
+            for (axis, rgb) in [r.x_axis, r.y_axis, r.z_axis].into_iter().zip(axis_rgb) {
+                seg(f.origin_m, f.origin_m + axis * FRAME_AXIS_M, rgb);
+            }
+        }
     }
     let loop_of = |pts: &[DVec3], color: [f32; 4], seg: &mut dyn FnMut(DVec3, DVec3, [f32; 4])| {
         for i in 0..pts.len() {

@@ -5,7 +5,7 @@
 //! `egui_wgpu::Renderer`) and in any other egui-wgpu host.
 
 use crate::camera::CameraView;
-use crate::renderer::{DEPTH_FORMAT, FRAME_FORMAT, SAMPLES, SceneRenderer, target_texture};
+use crate::renderer::{DEPTH_FORMAT, FRAME_FORMAT, Layers, SAMPLES, SceneRenderer, target_texture};
 use aaubot_core::scene::Scene;
 
 /// Colour, multisample and depth targets of one size.
@@ -64,8 +64,8 @@ impl Viewport3d {
         }
     }
 
-    /// Renders `scene` seen by `camera` into a texture of `size_px` (clamped to 1..=`max_side`
-    /// per side) and returns egui's id of it. Resizing keeps the id: egui's renderer is told
+    /// Renders the `layers` of `scene` seen by `camera` into a texture of `size_px` (clamped to
+    /// 1..=`max_side` per side) and returns egui's id of it. Resizing keeps the id: egui's renderer is told
     /// to sample the new texture.
     pub fn paint(
         &mut self,
@@ -75,6 +75,7 @@ impl Viewport3d {
         scene: &Scene,
         camera: &CameraView,
         size_px: [u32; 2],
+        layers: Layers,
     ) -> egui::TextureId {
         let max_side = device.limits().max_texture_dimension_2d;
         let size = size_px.map(|s| s.clamp(1, max_side));
@@ -84,6 +85,7 @@ impl Viewport3d {
         }
         let targets = self.targets.as_ref().expect("targets were just made");
         let aspect = size[0] as f32 / size[1] as f32;
+        self.renderer.set_layers(layers);
         self.renderer.prepare(device, queue, scene, camera, aspect);
         let mut encoder = device.create_command_encoder(&Default::default());
         match &targets.msaa {

@@ -523,3 +523,21 @@ fn the_pattern_panel_walks_a_limp_and_refuses_what_cannot_be_planned() {
         aaubot_core::trajectory::GaitParams::default()
     );
 }
+
+#[test]
+fn the_show_toggles_choose_what_the_view_draws() {
+    let mut h = window_harness();
+    h.run_steps(2);
+    let start = h.state().layers();
+    assert_eq!(start, aaubot_viewer::Layers::default());
+    assert!(start.robot && start.shadow && !start.inertia_boxes && !start.frames);
+    h.get_by_label("inertia boxes").click();
+    h.get_by_label("frames").click();
+    h.get_by_label("shadow").click();
+    h.run_steps(2);
+    let now = h.state().layers();
+    assert!(
+        now.inertia_boxes && now.frames && !now.shadow && now.robot,
+        "{now:?}"
+    );
+}

@@ -168,3 +168,123 @@ fn trails_keep_the_newest_points() {
     trails.fill(&mut scene);
     assert!(scene.trails.is_empty());
 }
+
+/// The capsule carried by `link` (the first, when it carries several).
+fn capsule_of(scene: &Scene, link: usize) -> (DVec3, DVec3, f64) {
+    scene
+        .visuals
+        .iter()
+        .find_map(|s| match s.kind {
+            ShapeKind::Capsule { a_m, b_m, radius_m } if s.link == link => {
+                Some((a_m, b_m, radius_m))
+            }
+            _ => None,
+        })
+        .unwrap_or_else(|| panic!("no capsule on link {link}"))
+}
+
+#[test]
+fn the_visual_robot_has_human_proportions_and_its_soles_on_the_ground() {
+    let model = RobotModel::thesis();
+    let kin = standing_kinematics(&model, &[0.0; crate::model::NUM_JOINTS]);
+    let scene = Scene::from_kinematics(&model, &kin, 0.0, 0.0).unwrap();
+    // Every shape is finite and has a positive size.
+    for s in &scene.visuals {
+        let (lo, hi) = s.kind.bounds();
+        assert!(
+            lo.is_finite() && hi.is_finite() && (hi - lo).min_element() > 0.0,
+            "{s:?}"
+        );
+    }
+    // Standing tall (the 1.8 m of the robot's requirement, thesis line ~254): the head's top.
+    let top = scene
+        .visuals
+        .iter()
+        .map(|s| s.kind.bounds().1.z)
+        .fold(f64::MIN, f64::max);
+    assert!((1.70..=1.85).contains(&top), "top of the head at {top} m");
+    // The lowest visual point is the sole plane: the soles stand on the ground, not in it.
+    let bottom = scene
+        .visuals
+        .iter()
+        .map(|s| s.kind.bounds().0.z)
+        .fold(f64::MAX, f64::min);
+    assert!(bottom.abs() < 1e-9, "lowest point {bottom} m");
+    // The arms are limbs, not Table 5.4's 46 x 42 cm plates: long and thin, hanging down.
+    for arm in [18, 19] {
+        let (mut length, mut width) = (0.0, 0.0);
+        for s in scene.visuals.iter().filter(|s| s.link == arm) {
+            if let ShapeKind::Capsule { a_m, b_m, radius_m } = s.kind {
+                length += (a_m - b_m).length();
+                width = f64::max(width, 2.0 * radius_m);
+            }
+        }
+        assert!(
+            length / width > 5.0,
+            "arm {arm}: {length} m long, {width} m wide"
+        );
+        let (a, b, _) = capsule_of(&scene, arm);
+        assert!(a.z > b.z, "arm {arm} hangs down");
+    }
+    // The sides keep their colours: right shapes at smaller y than the pelvis, left at larger.
+    let py = scene.pelvis_m.y;
+    for s in &scene.visuals {
+        let (lo, hi) = s.kind.bounds();
+        match s.part {
+            Part::Right => assert!(0.5 * (lo.y + hi.y) < py, "{s:?}"),
+            Part::Left => assert!(0.5 * (lo.y + hi.y) > py, "{s:?}"),
+            Part::Trunk => {}
+        }
+    }
+    // The soles cover the contact outline the plant uses (Section 5.3.3).
+    for fp in &scene.footprints {
+        for p in &fp.outline_m {
+            let inside = scene.visuals.iter().any(|s| {
+                let (lo, hi) = s.kind.bounds();
+                matches!(s.kind, ShapeKind::Slab { .. })
+                    && p.x >= lo.x - 1e-9
+                    && p.x <= hi.x + 1e-9
+                    && p.y >= lo.y - 1e-9
+                    && p.y <= hi.y + 1e-9
+            });
+            assert!(inside, "sole point {p} not under a sole slab");
+        }
+    }
+}
+
+#[test]
+fn the_limbs_run_along_the_bones_in_any_pose() {
+    // Thigh from the hip pitch joint to the knee, shin from the knee to the ankle, for bent
+    // knees and hips: the shapes move with their links and stay on the joints.
+    let model = RobotModel::thesis();
+    let mut q = [0.0; crate::model::NUM_JOINTS];
+    q[2] = 0.2;
+    q[3] = -0.6;
+    q[4] = 0.3;
+    q[10] = 0.5;
+    q[9] = -0.4;
+    q[17] = 0.7;
+    let kin = standing_kinematics(&model, &q);
+    let scene = Scene::from_kinematics(&model, &kin, 0.0, 0.0).unwrap();
+    let zero_kin = standing_kinematics(&model, &[0.0; crate::model::NUM_JOINTS]);
+    let zero_scene = Scene::from_kinematics(&model, &zero_kin, 0.0, 0.0).unwrap();
+    let close = |a: DVec3, b: DVec3| (a - b).length() < 1e-12;
+    for (thigh, shin, ankle, knee, hip) in [(4, 3, 2, 3, 4), (10, 11, 11, 10, 9)] {
+        let (a, b, _) = capsule_of(&scene, thigh);
+        assert!(close(a, kin.joint_origin[knee]) && close(b, kin.joint_origin[hip]));
+        let (a, b, _) = capsule_of(&scene, shin);
+        assert!(close(a, kin.joint_origin[ankle]) && close(b, kin.joint_origin[knee]));
+    }
+    // The right arm swung by 0.7 rad: seen from the torso, it is turned 0.7 rad from its zero
+    // pose direction, and still starts at the shoulder.
+    let (shoulder, wrist, _) = capsule_of(&scene, 18);
+    assert!(close(shoulder, kin.joint_origin[17]));
+    let torso = kin.link_rotation[crate::model::LINK_TORSO];
+    let now = torso.transpose() * (wrist - shoulder).normalize();
+    let (zero_shoulder, zero_elbow, _) = capsule_of(&zero_scene, 18);
+    let zero = (zero_elbow - zero_shoulder).normalize();
+    assert!(
+        (now.angle_between(zero) - 0.7).abs() < 1e-9,
+        "{now} vs {zero}"
+    );
+}

@@ -53,11 +53,44 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "draw the app's panels (playback, gait parameters, plots) into the frames",
     },
+    OptSpec {
+        name: "show",
+        short: None,
+        takes_value: true,
+        help: "what the view draws, comma-separated: robot, inertia (Table 5.4's boxes with the link vectors), frames (link axes), shadow (default robot,shadow)",
+    },
     PRESET,
     JSON,
     SET,
     PARAMS,
 ];
+
+/// The `--show` list as layers; an unknown word is a usage error naming it.
+fn layers_arg(a: &crate::args::Args) -> Result<aaubot_viewer::Layers, CliError> {
+    let Some(list) = a.value("show") else {
+        return Ok(aaubot_viewer::Layers::default());
+    };
+    let mut l = aaubot_viewer::Layers {
+        robot: false,
+        inertia_boxes: false,
+        frames: false,
+        shadow: false,
+    };
+    for word in list.split(',').map(str::trim).filter(|w| !w.is_empty()) {
+        match word {
+            "robot" => l.robot = true,
+            "inertia" => l.inertia_boxes = true,
+            "frames" => l.frames = true,
+            "shadow" => l.shadow = true,
+            other => {
+                return Err(CliError::Usage(format!(
+                    "--show: {other:?} is not one of robot, inertia, frames, shadow"
+                )));
+            }
+        }
+    }
+    Ok(l)
+}
 
 /// Runs `aaubot render` with `argv`, the arguments after its name.
 pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
@@ -98,6 +131,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         camera,
         out_dir: std::path::Path::new(out_dir),
         overlay: a.has("overlay"),
+        layers: layers_arg(&a)?,
     };
     let report = render::render_frames(&config, &job, err).map_err(CliError::Failed)?;
     let fps_rendered = report.frames as f64 / report.render_s.max(1e-9);
