@@ -5,7 +5,9 @@
 //! (with [`crate::viewport::Viewport3d`]) at the size the app asks for ([`App::view_request`]),
 //! from the camera the app chooses ([`App::camera_view`]); dragging orbits, scrolling zooms.
 //!
-//! Keyboard: Space play/pause, Right arrow one step, R reset (see [`SHORTCUTS`]).
+//! Keyboard: Space play/pause, Right arrow one step, R reset, and more (see [`SHORTCUTS`]; "?"
+//! shows them over the view). On a narrow window (a phone held upright) the controls fold into
+//! a drawer below the view; one finger orbits, two fingers pinch to zoom.
 
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
 use crate::renderer::Layers;
@@ -21,7 +23,19 @@ pub const SHORTCUTS: &[(&str, &str)] = &[
     ("Space", "play / pause"),
     ("Right arrow", "one step (paused)"),
     ("R", "reset to t = 0"),
+    ("1 2 3 4", "camera: follow, front, side, top"),
+    ("B", "show the inertia boxes"),
+    ("F", "show the link frames"),
+    ("G", "show the shadow"),
+    ("?", "this help"),
+    ("Esc", "close the help"),
 ];
+
+/// What the pointer and fingers do in the 3-D view (gesture, action), shown with the keys.
+pub const GESTURES: &[(&str, &str)] = &[("drag / one finger", "orbit"), ("scroll / pinch", "zoom")];
+
+/// Below this width [points] the controls fold into a drawer under the 3-D view.
+pub const NARROW_WIDTH_PT: f32 = 600.0;
 
 /// Scenario time between recorded scenes [s].
 pub const RECORD_DT_S: f64 = 0.05;
@@ -88,6 +102,10 @@ pub struct App {
     /// The gait-pattern selector: dysfunction (0 healthy, then `Dysfunction::ALL`), side
     /// (0 right, 1 left) and severity, applied with its button.
     pattern_draft: (usize, usize, f64),
+    /// The keyboard help over the view is shown.
+    help_open: bool,
+    /// On a narrow window: the controls drawer is open.
+    drawer_open: bool,
     /// The table's defaults for the hover texts, and the scenario they are for.
     defaults: (
         String,
@@ -163,6 +181,8 @@ impl App {
             rects: Default::default(),
             operator_reply: String::new(),
             pattern_draft: (0, 0, 0.5),
+            help_open: false,
+            drawer_open: false,
             defaults: Default::default(),
             view: View3d {
                 preset: CameraPreset::Follow,
@@ -560,25 +580,54 @@ impl App {
     }
 
     fn shortcuts(&mut self, ui: &egui::Ui) {
-        let (space, right, r) = ui.input(|i| {
-            (
-                i.key_pressed(egui::Key::Space),
-                i.key_pressed(egui::Key::ArrowRight),
-                i.key_pressed(egui::Key::R),
-            )
-        });
+        use egui::Key;
+        let pressed = |k: Key| ui.input(|i| i.key_pressed(k));
+        if pressed(Key::Escape) {
+            self.help_open = false;
+        }
         // Typing into a parameter field must not toggle playback.
         if ui.memory(|m| m.focused().is_some()) {
             return;
         }
-        if space {
+        if pressed(Key::Space) {
             self.playing = !self.playing;
         }
-        if right && !self.playing {
+        if pressed(Key::ArrowRight) && !self.playing {
             self.step_once();
         }
-        if r {
+        if pressed(Key::R) {
             self.reset();
+        }
+        for (key, (preset, _)) in [Key::Num1, Key::Num2, Key::Num3, Key::Num4]
+            .into_iter()
+            .zip(CAMERAS)
+        {
+            if pressed(key) {
+                self.set_camera(preset);
+            }
+        }
+        let layers = &mut self.view.layers;
+        for (key, on) in [
+            (Key::B, &mut layers.inertia_boxes),
+            (Key::F, &mut layers.frames),
+            (Key::G, &mut layers.shadow),
+        ] {
+            if pressed(key) {
+                *on = !*on;
+            }
+        }
+        if pressed(Key::Questionmark) {
+            self.help_open = !self.help_open;
+        }
+    }
+
+    /// Keys, gestures and playback: what runs every frame whether the controls are shown or
+    /// folded away.
+    fn tick(&mut self, ui: &egui::Ui, wall_dt_s: f64) {
+        self.shortcuts(ui);
+        self.advance(wall_dt_s);
+        if self.playing {
+            ui.ctx().request_repaint();
         }
     }
 
@@ -623,6 +672,13 @@ impl App {
         self.view.zoom = (self.view.zoom * (-scroll_px * 0.002).exp()).clamp(0.2, 5.0);
     }
 
+    /// Zooms the 3-D view by `factor` (above 1: closer), within the orbit's distance range.
+    pub fn zoom_by(&mut self, factor: f32) {
+        if factor.is_finite() && factor > 0.0 {
+            self.view.zoom = (self.view.zoom / factor).clamp(0.2, 5.0);
+        }
+    }
+
     /// Pixel size the 3-D view wants its texture to have (what it occupied last frame).
     pub fn view_request(&self) -> [u32; 2] {
         self.view.wanted_px
@@ -637,15 +693,83 @@ impl App {
     /// The whole window (`root`, from `Context::run_ui`): controls on the right, the 3-D view
     /// filling the rest.
     pub fn show(&mut self, root: &mut egui::Ui, wall_dt_s: f64) {
-        // The controls take at most 560 points and never more than 45 % of a small window.
-        let controls = (0.45 * root.available_width()).min(560.0);
-        egui::Panel::right("controls")
-            .resizable(true)
-            .default_size(controls)
-            .show(root, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.ui(ui, wall_dt_s));
-            });
+        if root.available_width() < NARROW_WIDTH_PT {
+            self.show_narrow(root, wall_dt_s);
+        } else {
+            // The controls take at most 560 points and never more than 45 % of the window.
+            let controls = (0.45 * root.available_width()).min(560.0);
+            egui::Panel::right("controls")
+                .resizable(true)
+                .default_size(controls)
+                .show(root, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| self.ui(ui, wall_dt_s));
+                });
+        }
         egui::CentralPanel::no_frame().show(root, |ui| self.view_3d(ui));
+        self.help_window(root.ctx());
+    }
+
+    /// A narrow window (a phone held upright): the playback bar at the top, the controls in a
+    /// drawer under the 3-D view (open: 55 % of the height; closed: just its handle).
+    fn show_narrow(&mut self, root: &mut egui::Ui, wall_dt_s: f64) {
+        self.tick(root, wall_dt_s);
+        egui::Panel::top("playback").show(root, |ui| self.playback_bar(ui));
+        let height = root.available_height();
+        let label = if self.drawer_open {
+            "Hide controls"
+        } else {
+            "Controls"
+        };
+        egui::Panel::bottom("drawer")
+            .resizable(false)
+            .exact_size(if self.drawer_open {
+                0.55 * height
+            } else {
+                36.0
+            })
+            .show(root, |ui| {
+                let r = ui.add_sized(
+                    [ui.available_width(), 28.0],
+                    egui::Button::new(label).selected(self.drawer_open),
+                );
+                self.rects.insert("drawer".to_string(), r.rect);
+                if r.clicked() {
+                    self.drawer_open = !self.drawer_open;
+                }
+                if self.drawer_open {
+                    egui::ScrollArea::vertical().show(ui, |ui| self.panels(ui));
+                }
+            });
+    }
+
+    /// Whether the controls drawer of a narrow window is open.
+    pub fn drawer_open(&self) -> bool {
+        self.drawer_open
+    }
+
+    /// The keys and gestures over the view, while asked for ("?" or the view's "?" button).
+    fn help_window(&mut self, ctx: &egui::Context) {
+        let mut open = self.help_open;
+        egui::Window::new("Keyboard and touch")
+            .open(&mut open)
+            .collapsible(false)
+            .resizable(false)
+            .anchor(egui::Align2::CENTER_CENTER, egui::Vec2::ZERO)
+            .show(ctx, |ui| {
+                egui::Grid::new("help").striped(true).show(ui, |ui| {
+                    for (k, what) in SHORTCUTS.iter().chain(GESTURES) {
+                        ui.strong(*k);
+                        ui.label(*what);
+                        ui.end_row();
+                    }
+                });
+            });
+        self.help_open = open && self.help_open;
+    }
+
+    /// Whether the keyboard help is shown.
+    pub fn help_open(&self) -> bool {
+        self.help_open
     }
 
     /// "Show" toggles of the 3-D view: inertia boxes, link frames, shadow.
@@ -689,6 +813,11 @@ impl App {
             if scroll != 0.0 {
                 self.orbit(egui::Vec2::ZERO, scroll);
             }
+            // Two fingers pinching (or ctrl + scroll): closer as they spread.
+            let pinch = ui.input(|i| i.zoom_delta());
+            if pinch != 1.0 {
+                self.zoom_by(pinch);
+            }
         }
         // Camera presets and the "show" toggles over the view's top-left corner.
         let bar =
@@ -712,6 +841,12 @@ impl App {
                                 self.set_camera(preset);
                             }
                         }
+                        let help = egui::RichText::new("?").color(egui::Color32::WHITE);
+                        let r = ui.selectable_label(self.help_open, help);
+                        self.rects.insert("help".to_string(), r.rect);
+                        if r.on_hover_text("keys and gestures").clicked() {
+                            self.help_open = !self.help_open;
+                        }
                     });
                     self.layer_toggles(ui);
                 });
@@ -720,8 +855,12 @@ impl App {
 
     /// The panels (playback, parameters, plots, presets, shortcuts) into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui, wall_dt_s: f64) {
-        self.shortcuts(ui);
-        self.advance(wall_dt_s);
+        self.tick(ui, wall_dt_s);
+        self.panels(ui);
+    }
+
+    /// The panels without the per-frame work of [`App::tick`].
+    fn panels(&mut self, ui: &mut egui::Ui) {
         self.playback_bar(ui);
         if let Some(m) = &self.message {
             ui.colored_label(egui::Color32::from_rgb(190, 30, 30), m);
@@ -742,13 +881,10 @@ impl App {
         self.preset_panel(ui);
         ui.separator();
         ui.collapsing("Keyboard shortcuts", |ui| {
-            for (k, what) in SHORTCUTS {
+            for (k, what) in SHORTCUTS.iter().chain(GESTURES) {
                 ui.label(format!("{k}: {what}"));
             }
         });
-        if self.playing {
-            ui.ctx().request_repaint();
-        }
     }
 
     fn playback_bar(&mut self, ui: &mut egui::Ui) {

@@ -541,3 +541,104 @@ fn the_show_toggles_choose_what_the_view_draws() {
         "{now:?}"
     );
 }
+
+fn phone_harness() -> Harness<'static, App> {
+    Harness::builder()
+        .with_size(egui::vec2(390.0, 844.0))
+        .build_ui_state(|ui, app: &mut App| app.show(ui, 1.0 / 60.0), App::default())
+}
+
+#[test]
+fn on_a_phone_the_controls_fold_into_a_drawer_under_the_view() {
+    let mut h = phone_harness();
+    h.run_steps(3);
+    // Closed: the view has the screen but for the playback bar and the drawer's handle.
+    assert!(!h.state().drawer_open());
+    let [w, hgt] = h.state().view_request();
+    assert!(
+        w >= 370 && hgt > 650,
+        "the view fills the phone's width and most of its height: {w}x{hgt}"
+    );
+    h.get_by_label("Play");
+    h.get_by_label("Controls").click();
+    h.run_steps(3);
+    assert!(h.state().drawer_open());
+    let [w2, h2] = h.state().view_request();
+    assert!(
+        w2 >= 370 && h2 > 250 && h2 < 450,
+        "the open drawer takes the lower part; the view stays usable: {w2}x{h2}"
+    );
+    // The panels are in the drawer.
+    h.get_by_label("Plots");
+    h.get_by_label("Hide controls").click();
+    h.run_steps(2);
+    assert!(!h.state().drawer_open());
+}
+
+#[test]
+fn the_help_overlay_lists_the_keys_and_the_keys_do_what_it_says() {
+    let mut h = window_harness();
+    h.run_steps(2);
+    assert!(!h.state().help_open());
+    h.key_press(egui::Key::Questionmark);
+    h.run_steps(2);
+    assert!(h.state().help_open());
+    h.get_by_label("Keyboard and touch");
+    for (key, _) in aaubot_viewer::app::SHORTCUTS {
+        // "?" is also the view's button.
+        assert!(h.get_all_by_label(key).count() >= 1, "{key} is listed");
+    }
+    h.get_by_label("scroll / pinch");
+    h.key_press(egui::Key::Escape);
+    h.run_steps(2);
+    assert!(!h.state().help_open());
+    // The "?" button over the view opens it too.
+    h.get_by_label("?").click();
+    h.run_steps(2);
+    assert!(h.state().help_open());
+    h.key_press(egui::Key::Escape);
+    let before = h.state().layers();
+    h.key_press(egui::Key::B);
+    h.key_press(egui::Key::F);
+    h.key_press(egui::Key::G);
+    h.run_steps(2);
+    let after = h.state().layers();
+    assert_eq!(
+        (after.inertia_boxes, after.frames, after.shadow),
+        (!before.inertia_boxes, !before.frames, !before.shadow)
+    );
+    let follow = h.state().camera_view().unwrap();
+    h.key_press(egui::Key::Num3);
+    h.run_steps(2);
+    let side = h.state().camera_view().unwrap();
+    assert!(
+        side.eye.y < side.target.y - 1.0,
+        "3 is the side camera: {side:?}"
+    );
+    assert!((side.eye - follow.eye).length() > 0.5);
+}
+
+#[test]
+fn a_pinch_zooms_the_view() {
+    let mut h = window_harness();
+    h.run_steps(2);
+    let before = h.state().camera_view().unwrap();
+    let d0 = (before.eye - before.target).length();
+    h.state_mut().zoom_by(2.0);
+    let closer = h.state().camera_view().unwrap();
+    assert!(((closer.eye - closer.target).length() - 0.5 * d0).abs() < 1e-3 * d0);
+    h.state_mut().zoom_by(f32::NAN);
+    h.state_mut().zoom_by(0.0);
+    assert_eq!(
+        h.state().camera_view().unwrap(),
+        closer,
+        "bad factors are ignored"
+    );
+    // Through egui's input: a zoom event over the view.
+    let centre = egui::pos2(300.0, 360.0);
+    h.hover_at(centre);
+    h.event(egui::Event::Zoom(0.5));
+    h.run_steps(2);
+    let farther = h.state().camera_view().unwrap();
+    assert!((farther.eye - farther.target).length() > 1.5 * (closer.eye - closer.target).length());
+}
