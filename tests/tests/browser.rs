@@ -185,6 +185,90 @@ fn robot_pixels(png_bytes: &[u8]) -> (usize, u32, u32) {
     (n, info.width, info.height)
 }
 
+/// Robot-coloured pixels (legs green and blue, trunk grey) in the rectangle `x0..x1` x
+/// `y0..y1` (fractions of the screenshot's size).
+fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> usize {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut r = decoder.read_info().expect("a PNG");
+    let mut buf = vec![0; r.output_buffer_size().expect("size")];
+    let info = r.next_frame(&mut buf).expect("a frame");
+    let (w, h) = (info.width as f64, info.height as f64);
+    let channels = info.color_type.samples();
+    let (xs, ys) = (
+        (x.0 * w) as usize..(x.1 * w) as usize,
+        (y.0 * h) as usize..(y.1 * h) as usize,
+    );
+    ys.flat_map(|row| xs.clone().map(move |col| channels * (row * w as usize + col)))
+        .filter(|&i| {
+            let (r, g, b) = (
+                i32::from(buf[i]),
+                i32::from(buf[i + 1]),
+                i32::from(buf[i + 2]),
+            );
+            (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
+        })
+        .count()
+}
+
+/// A phone held upright (390x844): the controls fold into a drawer whose handle is at the
+/// bottom, the 3-D view above it shows the robot, and opening the drawer keeps the view.
+async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
+    let (w0, h0) = c.get_window_size().await.expect("window size");
+    c.set_window_size(390, 844).await.expect("portrait window");
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    let viewport = js(c, "return [innerWidth, innerHeight];").await;
+    let closed = state(c).await;
+    assert_eq!(closed["drawer_open"], json!(false), "{closed}");
+    let shot = c.screenshot().await.expect("screenshot");
+    std::fs::write(out_dir.join("portrait.png"), &shot).expect("screenshot written");
+    let in_view = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.9));
+    assert!(in_view > 300, "the 3-D view shows the robot in portrait: {in_view} px");
+    let rect: Value = serde_json::from_str(
+        js(c, "return aaubot.widgetRect('drawer');")
+            .await
+            .as_str()
+            .expect("the drawer handle is drawn"),
+    )
+    .expect("rect JSON");
+    let inner_h = viewport[1].as_f64().unwrap_or(844.0);
+    let handle_y = rect["y"].as_f64().unwrap_or(0.0);
+    assert!(handle_y > 0.85 * inner_h, "the drawer's handle is at the bottom: {rect}");
+    // Open it with a real click: the panels come up, the view keeps the upper part.
+    let (x, y) = (
+        rect["x"].as_f64().unwrap_or(0.0) + 0.5 * rect["width"].as_f64().unwrap_or(0.0),
+        handle_y + 0.5 * rect["height"].as_f64().unwrap_or(0.0),
+    );
+    let actions = MouseActions::new("mouse".to_string())
+        .then(PointerAction::MoveTo {
+            duration: None,
+            x: x.round(),
+            y: y.round(),
+        })
+        .then(PointerAction::Down {
+            button: MOUSE_BUTTON_LEFT,
+        })
+        .then(PointerAction::Up {
+            button: MOUSE_BUTTON_LEFT,
+        });
+    c.perform_actions(actions).await.expect("click the handle");
+    let open = wait_for(c, Duration::from_secs(20), "the drawer to open", |s| {
+        s["drawer_open"] == json!(true)
+    })
+    .await;
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let shot = c.screenshot().await.expect("screenshot");
+    std::fs::write(out_dir.join("portrait-drawer.png"), &shot).expect("screenshot written");
+    let above = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.45));
+    assert!(above > 100, "the view above the open drawer shows the robot: {above} px");
+    c.set_window_size(w0 as u32, h0 as u32).await.expect("window back");
+    json!({
+        "viewport": viewport,
+        "robot_px_closed": in_view,
+        "robot_px_drawer_open": above,
+        "drawer_open_after_click": open["drawer_open"],
+    })
+}
+
 fn native_hash(seconds: &str) -> String {
     native_hash_of(&["run", "--scenario", "ideal", "--seconds", seconds, "--hash"])
 }
@@ -542,10 +626,12 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         native_hash("3"),
         "the page's tuning changes the run"
     );
+    let portrait = portrait_check(c, out_dir).await;
     let errors = js(c, "return window.aaubotErrors;").await;
     assert_eq!(errors, json!([]), "console errors during the test");
 
     json!({
+        "portrait": portrait,
         "backend": backend,
         "first_frame_ms": first["first_frame_ms"],
         "frame_rate_hz_playing_8x": frame_rate_8x,

@@ -144,7 +144,8 @@ impl App {
     /// `playing`, `fallen`, `message`, `recorded_scenes`, and for the closed-loop scenarios
     /// `phase` (the estimated support phase), `max_tracking_error_deg` (largest |reference -
     /// actual| of any joint so far), `compensation_rad` (the balance controller's theta_16 and
-    /// theta_17 corrections at the instant shown) and `gait_valid`.
+    /// theta_17 corrections at the instant shown) and `gait_valid`; `drawer_open` and
+    /// `help_open` (the narrow layout's controls drawer and the keyboard help).
     pub fn status(&self) -> serde_json::Value {
         let message = self.message.clone();
         let mut v = serde_json::json!({
@@ -155,6 +156,8 @@ impl App {
             "message": message,
             "recorded_scenes": self.history_len(),
             "gait_valid": self.verdict.valid,
+            "drawer_open": self.drawer_open(),
+            "help_open": self.help_open(),
         });
         if let Some(run) = self.run.as_ref().and_then(|r| r.closed_loop()) {
             let max_err = run
