@@ -140,10 +140,11 @@ async fn wait_for(c: &Client, limit: Duration, what: &str, done: impl Fn(&Value)
         if done(&s) {
             return s;
         }
-        assert!(
-            t.elapsed() < limit,
-            "timed out waiting for {what}; state {s}"
-        );
+        if t.elapsed() >= limit {
+            // What the page said is the likeliest explanation.
+            let errors = js(c, "return window.aaubotErrors;").await;
+            panic!("timed out waiting for {what}; state {s}; page errors {errors}");
+        }
         tokio::time::sleep(Duration::from_millis(200)).await;
     }
 }
@@ -198,16 +199,19 @@ fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> usize {
         (x.0 * w) as usize..(x.1 * w) as usize,
         (y.0 * h) as usize..(y.1 * h) as usize,
     );
-    ys.flat_map(|row| xs.clone().map(move |col| channels * (row * w as usize + col)))
-        .filter(|&i| {
-            let (r, g, b) = (
-                i32::from(buf[i]),
-                i32::from(buf[i + 1]),
-                i32::from(buf[i + 2]),
-            );
-            (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
-        })
-        .count()
+    ys.flat_map(|row| {
+        xs.clone()
+            .map(move |col| channels * (row * w as usize + col))
+    })
+    .filter(|&i| {
+        let (r, g, b) = (
+            i32::from(buf[i]),
+            i32::from(buf[i + 1]),
+            i32::from(buf[i + 2]),
+        );
+        (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
+    })
+    .count()
 }
 
 /// A phone held upright (390x844): the controls fold into a drawer whose handle is at the
@@ -222,7 +226,10 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     let shot = c.screenshot().await.expect("screenshot");
     std::fs::write(out_dir.join("portrait.png"), &shot).expect("screenshot written");
     let in_view = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.9));
-    assert!(in_view > 300, "the 3-D view shows the robot in portrait: {in_view} px");
+    assert!(
+        in_view > 300,
+        "the 3-D view shows the robot in portrait: {in_view} px"
+    );
     let rect: Value = serde_json::from_str(
         js(c, "return aaubot.widgetRect('drawer');")
             .await
@@ -232,7 +239,10 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     .expect("rect JSON");
     let inner_h = viewport[1].as_f64().unwrap_or(844.0);
     let handle_y = rect["y"].as_f64().unwrap_or(0.0);
-    assert!(handle_y > 0.85 * inner_h, "the drawer's handle is at the bottom: {rect}");
+    assert!(
+        handle_y > 0.85 * inner_h,
+        "the drawer's handle is at the bottom: {rect}"
+    );
     // Open it with a real click: the panels come up, the view keeps the upper part.
     let (x, y) = (
         rect["x"].as_f64().unwrap_or(0.0) + 0.5 * rect["width"].as_f64().unwrap_or(0.0),
@@ -259,8 +269,13 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     let shot = c.screenshot().await.expect("screenshot");
     std::fs::write(out_dir.join("portrait-drawer.png"), &shot).expect("screenshot written");
     let above = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.45));
-    assert!(above > 100, "the view above the open drawer shows the robot: {above} px");
-    c.set_window_size(w0 as u32, h0 as u32).await.expect("window back");
+    assert!(
+        above > 100,
+        "the view above the open drawer shows the robot: {above} px"
+    );
+    c.set_window_size(w0 as u32, h0 as u32)
+        .await
+        .expect("window back");
     json!({
         "viewport": viewport,
         "robot_px_closed": in_view,

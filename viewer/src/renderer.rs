@@ -202,12 +202,12 @@ fn outward(v: &[CubeVertex], mut idx: Vec<u16>) -> Vec<u16> {
     idx
 }
 
-/// Where one mesh lies in the shared vertex and index buffers.
+/// Where one mesh lies in the shared index buffer (its indices are absolute: WebGL2 has no
+/// base vertex).
 #[derive(Clone, Copy, Debug)]
 struct MeshRange {
     first_index: u32,
     index_count: u32,
-    base_vertex: i32,
 }
 
 /// Instance ranges (start, end) of each mesh, in [`MESHES`] order.
@@ -230,10 +230,10 @@ fn meshes() -> (Vec<CubeVertex>, Vec<u16>, [MeshRange; 3]) {
         let range = MeshRange {
             first_index: indices.len() as u32,
             index_count: i.len() as u32,
-            base_vertex: vertices.len() as i32,
         };
+        let base = vertices.len() as u16;
         vertices.extend(v);
-        indices.extend(i);
+        indices.extend(i.into_iter().map(|k| k + base));
         range
     });
     (vertices, indices, ranges)
@@ -584,7 +584,6 @@ impl SceneRenderer {
         pass.set_bind_group(1, &self.ground_group, &[]);
         pass.draw(0..6, 0..1);
         pass.set_vertex_buffer(0, self.mesh_vertices.slice(..));
-        pass.set_vertex_buffer(1, self.instances.slice(..));
         pass.set_index_buffer(self.mesh_indices.slice(..), wgpu::IndexFormat::Uint16);
         if self.layers.shadow {
             pass.set_pipeline(&self.shadow);
@@ -600,16 +599,16 @@ impl SceneRenderer {
         }
     }
 
-    /// One instanced draw per mesh over its instances in `ranges`.
+    /// One instanced draw per mesh over its instances in `ranges`. The instances are bound
+    /// from their first one and drawn from instance 0 (WebGL2 has no first-instance offset).
     fn draw_meshes(&self, pass: &mut wgpu::RenderPass<'_>, ranges: &PerMesh) {
+        let stride = std::mem::size_of::<Instance>() as u64;
         for (mesh, &(start, end)) in self.mesh_ranges.iter().zip(ranges) {
             if end > start {
+                let bytes = u64::from(start) * stride..u64::from(end) * stride;
+                pass.set_vertex_buffer(1, self.instances.slice(bytes));
                 let first = mesh.first_index;
-                pass.draw_indexed(
-                    first..first + mesh.index_count,
-                    mesh.base_vertex,
-                    start..end,
-                );
+                pass.draw_indexed(first..first + mesh.index_count, 0, 0..end - start);
             }
         }
     }

@@ -171,6 +171,10 @@ fn browser_test() -> Result<(), String> {
     };
     let out = target.join("browser");
     let out = out.to_string_lossy().into_owned();
+    // The test runs in tests/: the site's path must not be relative to here.
+    let site = std::env::current_dir()
+        .map_err(|e| e.to_string())?
+        .join(&site);
     run_env(
         "cargo",
         &[
