@@ -218,7 +218,15 @@ fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> usize {
 /// bottom, the 3-D view above it shows the robot, and opening the drawer keeps the view.
 async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     let (w0, h0) = c.get_window_size().await.expect("window size");
+    // The window's size includes what the browser draws around the page: grow it until the
+    // page itself is 390x844.
     c.set_window_size(390, 844).await.expect("portrait window");
+    let inner = js(c, "return [innerWidth, innerHeight];").await;
+    let extra = |i: usize, want: f64| (want - inner[i].as_f64().unwrap_or(want)).max(0.0);
+    let (w, h) = (390.0 + extra(0, 390.0), 844.0 + extra(1, 844.0));
+    c.set_window_size(w as u32, h as u32)
+        .await
+        .expect("portrait window");
     tokio::time::sleep(Duration::from_secs(3)).await;
     let viewport = js(c, "return [innerWidth, innerHeight];").await;
     let closed = state(c).await;
@@ -243,6 +251,17 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
         handle_y > 0.85 * inner_h,
         "the drawer's handle is at the bottom: {rect}"
     );
+    // Nothing of the page covers the handle (the share buttons move above the canvas).
+    let (cx, cy) = (
+        rect["x"].as_f64().unwrap_or(0.0) + 0.5 * rect["width"].as_f64().unwrap_or(0.0),
+        handle_y + 0.5 * rect["height"].as_f64().unwrap_or(0.0),
+    );
+    let on_top = js(
+        c,
+        &format!("return document.elementFromPoint({cx}, {cy}).id;"),
+    )
+    .await;
+    assert_eq!(on_top, json!("aaubot"), "the drawer handle is not covered");
     // Open it with a real click: the panels come up, the view keeps the upper part.
     let (x, y) = (
         rect["x"].as_f64().unwrap_or(0.0) + 0.5 * rect["width"].as_f64().unwrap_or(0.0),
