@@ -493,6 +493,15 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
     set_param(c, "speed", "1").await;
     tokio::time::sleep(Duration::from_secs(3)).await;
     let frame_rate_1x = state(c).await["frame_rate_hz"].as_f64().unwrap_or(0.0);
+    // What each layer of the 3-D view costs: the frame rate at 1x with each set alone.
+    let mut per_layers = serde_json::Map::new();
+    for show in ["inertia", "robot", "robot,shadow"] {
+        assert_eq!(set_param(c, "show", show).await, "ok");
+        tokio::time::sleep(Duration::from_secs(3)).await;
+        let rate = state(c).await["frame_rate_hz"].as_f64().unwrap_or(0.0);
+        per_layers.insert(show.to_string(), json!(rate));
+    }
+    assert_eq!(get_param(c, "show").await, json!("robot,shadow"));
 
     // The canvas shows the robot.
     let shot = c.screenshot().await.expect("screenshot");
@@ -670,6 +679,7 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "first_frame_ms": first["first_frame_ms"],
         "frame_rate_hz_playing_8x": frame_rate_8x,
         "frame_rate_hz_playing_1x": frame_rate_1x,
+        "frame_rate_hz_1x_by_layers": per_layers,
         "playing_wall_s": play_wall_s,
         "ideal_30s_wall_ms": wall_ms,
         "real_time_factor": 30.0e3 / wall_ms,

@@ -856,12 +856,12 @@ impl App {
     /// The panels (playback, parameters, plots, presets, shortcuts) into `ui`.
     pub fn ui(&mut self, ui: &mut egui::Ui, wall_dt_s: f64) {
         self.tick(ui, wall_dt_s);
+        self.playback_bar(ui);
         self.panels(ui);
     }
 
-    /// The panels without the per-frame work of [`App::tick`].
+    /// The panels below the playback bar, without the per-frame work of [`App::tick`].
     fn panels(&mut self, ui: &mut egui::Ui) {
-        self.playback_bar(ui);
         if let Some(m) = &self.message {
             ui.colored_label(egui::Color32::from_rgb(190, 30, 30), m);
         }

@@ -43,6 +43,49 @@ impl Default for Layers {
     }
 }
 
+impl Layers {
+    /// The layers named in a comma-separated `list` of `robot`, `inertia`, `frames`,
+    /// `shadow` (the others off); an unknown word is an error naming it.
+    pub fn parse(list: &str) -> Result<Layers, String> {
+        let mut l = Layers {
+            robot: false,
+            inertia_boxes: false,
+            frames: false,
+            shadow: false,
+        };
+        for word in list.split(',').map(str::trim).filter(|w| !w.is_empty()) {
+            match word {
+                "robot" => l.robot = true,
+                "inertia" => l.inertia_boxes = true,
+                "frames" => l.frames = true,
+                "shadow" => l.shadow = true,
+                other => {
+                    return Err(format!(
+                        "{:?} is not one of robot, inertia, frames, shadow",
+                        other.chars().take(40).collect::<String>()
+                    ));
+                }
+            }
+        }
+        Ok(l)
+    }
+
+    /// The layers on, as [`Layers::parse`] reads them.
+    pub fn names(&self) -> String {
+        [
+            (self.robot, "robot"),
+            (self.inertia_boxes, "inertia"),
+            (self.frames, "frames"),
+            (self.shadow, "shadow"),
+        ]
+        .iter()
+        .filter(|(on, _)| *on)
+        .map(|(_, n)| *n)
+        .collect::<Vec<_>>()
+        .join(",")
+    }
+}
+
 /// Length of a drawn link-frame axis [m] (longer than the limbs are thick, so it shows).
 const FRAME_AXIS_M: f64 = 0.15;
 
@@ -134,9 +177,9 @@ fn cube() -> (Vec<CubeVertex>, Vec<u16>) {
 }
 
 /// Segments around the sphere's and the cylinder's axis.
-const ROUND_SEGMENTS: u16 = 20;
+const ROUND_SEGMENTS: u16 = 16;
 /// Rings of the sphere from pole to pole.
-const SPHERE_RINGS: u16 = 10;
+const SPHERE_RINGS: u16 = 8;
 
 /// The unit sphere (radius 1), normals = positions; triangles counter-clockwise from outside.
 fn sphere() -> (Vec<CubeVertex>, Vec<u16>) {

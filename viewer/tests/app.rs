@@ -642,3 +642,18 @@ fn a_pinch_zooms_the_view() {
     let farther = h.state().camera_view().unwrap();
     assert!((farther.eye - farther.target).length() > 1.5 * (closer.eye - closer.target).length());
 }
+
+#[test]
+fn the_show_parameter_sets_the_layers_and_refuses_unknown_ones() {
+    let mut app = App::default();
+    app.set_param("show", "inertia,frames").unwrap();
+    let l = app.layers();
+    assert!(
+        !l.robot && l.inertia_boxes && l.frames && !l.shadow,
+        "{l:?}"
+    );
+    assert_eq!(app.get_param("show").unwrap(), "inertia,frames");
+    let e = app.set_param("show", "robot,boxes").unwrap_err();
+    assert!(e.contains("boxes") && e.contains("show"), "{e}");
+    assert_eq!(app.layers(), l, "a refused value changes nothing");
+}

@@ -67,29 +67,12 @@ pub const OPTS: &[OptSpec] = &[
 
 /// The `--show` list as layers; an unknown word is a usage error naming it.
 fn layers_arg(a: &crate::args::Args) -> Result<aaubot_viewer::Layers, CliError> {
-    let Some(list) = a.value("show") else {
-        return Ok(aaubot_viewer::Layers::default());
-    };
-    let mut l = aaubot_viewer::Layers {
-        robot: false,
-        inertia_boxes: false,
-        frames: false,
-        shadow: false,
-    };
-    for word in list.split(',').map(str::trim).filter(|w| !w.is_empty()) {
-        match word {
-            "robot" => l.robot = true,
-            "inertia" => l.inertia_boxes = true,
-            "frames" => l.frames = true,
-            "shadow" => l.shadow = true,
-            other => {
-                return Err(CliError::Usage(format!(
-                    "--show: {other:?} is not one of robot, inertia, frames, shadow"
-                )));
-            }
+    match a.value("show") {
+        None => Ok(aaubot_viewer::Layers::default()),
+        Some(list) => {
+            aaubot_viewer::Layers::parse(list).map_err(|e| CliError::Usage(format!("--show: {e}")))
         }
     }
-    Ok(l)
 }
 
 /// Runs `aaubot render` with `argv`, the arguments after its name.

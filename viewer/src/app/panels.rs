@@ -72,7 +72,8 @@ impl GaitVerdict {
 }
 
 impl App {
-    /// Sets a parameter by key: `scenario`, `speed` (0-8], `playing`, `gait.<field>`,
+    /// Sets a parameter by key: `scenario`, `speed` (0-8], `playing`, `show` (the view's layers,
+    /// as `aaubot render --show`), `gait.<field>`,
     /// `model/<JSON pointer>`, `control/<JSON pointer>`, `plant/<field>` (the keys of
     /// [`crate::tuning::TUNABLES`] and more). Values are text (numbers, true / false, a choice's
     /// name). A bad key or value is refused with the reason and nothing changes.
@@ -89,6 +90,12 @@ impl App {
                     return Err(format!("speed {v}: must be in (0, 8]"));
                 }
                 self.speed = v;
+                Ok(())
+            }
+            "show" => {
+                let layers =
+                    crate::renderer::Layers::parse(value).map_err(|e| format!("show {e}"))?;
+                self.set_layers(layers);
                 Ok(())
             }
             "playing" => {
@@ -122,6 +129,7 @@ impl App {
         match key {
             "speed" => Ok(Value::from(self.speed)),
             "playing" => Ok(Value::from(self.playing)),
+            "show" => Ok(Value::from(self.layers().names())),
             _ => self.config.get(key).map_err(|e| e.message),
         }
     }
