@@ -164,31 +164,15 @@ async fn open(c: &Client, url: &str) -> Value {
 }
 
 /// Leg-coloured pixels (right leg green, left leg blue, as the renderer's palette) in the left
-/// half of the screenshot, where the 3-D view is.
+/// half of the screenshot, where the 3-D view is; and the screenshot's size.
 fn robot_pixels(png_bytes: &[u8]) -> (usize, u32, u32) {
-    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
-    let mut r = decoder.read_info().expect("a PNG");
-    let mut buf = vec![0; r.output_buffer_size().expect("size")];
-    let info = r.next_frame(&mut buf).expect("a frame");
-    let (w, h) = (info.width as usize, info.height as usize);
-    let channels = info.color_type.samples();
-    let n = (0..h)
-        .flat_map(|y| (0..w / 2).map(move |x| channels * (y * w + x)))
-        .filter(|&i| {
-            let (r, g, b) = (
-                i32::from(buf[i]),
-                i32::from(buf[i + 1]),
-                i32::from(buf[i + 2]),
-            );
-            (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
-        })
-        .count();
-    (n, info.width, info.height)
+    let (n, w, h) = robot_pixels_in(png_bytes, (0.0, 0.5), (0.0, 1.0));
+    (n, w, h)
 }
 
-/// Robot-coloured pixels (legs green and blue, trunk grey) in the rectangle `x0..x1` x
-/// `y0..y1` (fractions of the screenshot's size).
-fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> usize {
+/// Leg-coloured pixels in the rectangle `x.0..x.1` x `y.0..y.1` (fractions of the
+/// screenshot's size), and the screenshot's width and height.
+fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> (usize, u32, u32) {
     let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
     let mut r = decoder.read_info().expect("a PNG");
     let mut buf = vec![0; r.output_buffer_size().expect("size")];
@@ -199,19 +183,21 @@ fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> usize {
         (x.0 * w) as usize..(x.1 * w) as usize,
         (y.0 * h) as usize..(y.1 * h) as usize,
     );
-    ys.flat_map(|row| {
-        xs.clone()
-            .map(move |col| channels * (row * w as usize + col))
-    })
-    .filter(|&i| {
-        let (r, g, b) = (
-            i32::from(buf[i]),
-            i32::from(buf[i + 1]),
-            i32::from(buf[i + 2]),
-        );
-        (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
-    })
-    .count()
+    let n = ys
+        .flat_map(|row| {
+            xs.clone()
+                .map(move |col| channels * (row * w as usize + col))
+        })
+        .filter(|&i| {
+            let (r, g, b) = (
+                i32::from(buf[i]),
+                i32::from(buf[i + 1]),
+                i32::from(buf[i + 2]),
+            );
+            (g > r + 40 && g > b + 20) || (b > r + 60 && b > g + 30)
+        })
+        .count();
+    (n, info.width, info.height)
 }
 
 /// A phone held upright (390x844): the controls fold into a drawer whose handle is at the
@@ -233,7 +219,7 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     assert_eq!(closed["drawer_open"], json!(false), "{closed}");
     let shot = c.screenshot().await.expect("screenshot");
     std::fs::write(out_dir.join("portrait.png"), &shot).expect("screenshot written");
-    let in_view = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.9));
+    let (in_view, _, _) = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.9));
     assert!(
         in_view > 300,
         "the 3-D view shows the robot in portrait: {in_view} px"
@@ -287,7 +273,7 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     tokio::time::sleep(Duration::from_secs(2)).await;
     let shot = c.screenshot().await.expect("screenshot");
     std::fs::write(out_dir.join("portrait-drawer.png"), &shot).expect("screenshot written");
-    let above = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.45));
+    let (above, _, _) = robot_pixels_in(&shot, (0.0, 1.0), (0.05, 0.45));
     assert!(
         above > 100,
         "the view above the open drawer shows the robot: {above} px"
