@@ -53,6 +53,18 @@ impl Drop for Driver {
     fn drop(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
+        // A test that panicked never closed its session, and Chromium outlives its driver:
+        // end the browsers of this test process (their profile is `profile-<our pid>`), or
+        // their GPU processes keep the cores busy for the next run. Best effort: no pkill, no
+        // cleanup.
+        let _ = Command::new("pkill")
+            .args([
+                "-f",
+                &format!("user-data-dir=.*profile-{}", std::process::id()),
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status();
     }
 }
 
