@@ -681,7 +681,7 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
     let _ = writeln!(progress, "bench: slider_release_ms ...");
     out.push(("slider_release_ms", slider_release_ms(budget)));
     let _ = writeln!(progress, "bench: headless_fps_720p ...");
-    match headless_frames(budget) {
+    match headless_frames(budget, aaubot_viewer::Layers::default()) {
         Ok((fps, cpu_ms)) => {
             out.push(("headless_fps_720p", fps));
             out.push(("renderer_cpu_ms", cpu_ms));
@@ -689,6 +689,12 @@ pub fn run_all(budget: Duration, progress: &mut dyn std::io::Write) -> Vec<(&'st
         Err(e) => {
             let _ = writeln!(progress, "bench: headless_fps_720p skipped: {e}");
         }
+    }
+    // The same frames with the inertia boxes alone (the drawing before the visual geometry):
+    // what the visual shapes and the shadow cost, measured in the same run.
+    let boxes = aaubot_viewer::Layers::parse("inertia").unwrap_or_default();
+    if let Ok((fps, _)) = headless_frames(budget, boxes) {
+        out.push(("headless_fps_720p_boxes", fps));
     }
     out
 }
@@ -717,9 +723,12 @@ pub fn slider_release_ms(budget: Duration) -> f64 {
     samples[samples.len() / 2]
 }
 
-/// Offscreen 1280x720 frames of the walking scene (render + readback): median frames per
-/// second and the renderer's median CPU time per frame [ms].
-pub fn headless_frames(budget: Duration) -> Result<(f64, f64), String> {
+/// Offscreen 1280x720 frames of the walking scene with `layers` drawn (render + readback):
+/// median frames per second and the renderer's median CPU time per frame [ms].
+pub fn headless_frames(
+    budget: Duration,
+    layers: aaubot_viewer::Layers,
+) -> Result<(f64, f64), String> {
     let model = RobotModel::thesis();
     let mut run = crate::render::SceneSource::new(
         "walk",
@@ -730,6 +739,7 @@ pub fn headless_frames(budget: Duration) -> Result<(f64, f64), String> {
         .map(|k| run.scene_at(k as f64 * 1.5))
         .collect::<Result<_, _>>()?;
     let mut off = aaubot_viewer::Offscreen::new(1280, 720).map_err(|e| e.to_string())?;
+    off.set_layers(layers);
     let (mut frame_s, mut cpu_s) = (Vec::new(), Vec::new());
     let start = Instant::now();
     let mut k = 0;
