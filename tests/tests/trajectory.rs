@@ -176,3 +176,18 @@ fn search_b_reports_heights_failures_and_draws_figure_7_5() {
     let png = std::fs::read(dir.join("search_b.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
+
+#[test]
+fn search_json_to_standard_output_is_json_alone_and_writes_no_file() {
+    // `--json -` (as `aaubot run --json -`): standard output is the JSON, the summary goes to
+    // standard error, and no file named "-" appears (it used to).
+    let (code, out, err) = aaubot(&["search", "--grid", "b", "--rate", "5", "--json", "-"]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).expect("standard output is one JSON document");
+    assert_eq!(
+        (v["grid"].as_str(), v["total"].as_u64()),
+        (Some("B"), Some(693))
+    );
+    assert!(err.contains("valid") && err.contains("search B"), "{err}");
+    assert!(!std::path::Path::new("-").exists(), "no file named -");
+}

@@ -18,7 +18,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "json",
         short: None,
         takes_value: true,
-        help: "write every variant and the summary as JSON to FILE",
+        help: "write every variant and the summary as JSON to FILE (- for standard output; the text summary then goes to standard error)",
     },
     OptSpec {
         name: "plot",
@@ -105,46 +105,55 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         "pelvis y-movement factor",
         "max torso roll [rad]",
     ];
+    // `--json -` makes standard output the JSON, so the summary goes to standard error.
+    let json_to_stdout = a.value("json") == Some("-");
+    let mut summary = Vec::new();
+    let text: &mut dyn Write = &mut summary;
     writeln!(
-        out,
+        text,
         "search {name}: {} variants in {seconds:.1} s ({} threads)",
         results.len(),
         settings.threads
     )
     .map_err(io)?;
-    writeln!(out, "valid {valid}; invalid: reach (V_l) {reach}, angle limit (V_a) {angle}, margin (V_sm) {margin}").map_err(io)?;
+    writeln!(text, "valid {valid}; invalid: reach (V_l) {reach}, angle limit (V_a) {angle}, margin (V_sm) {margin}").map_err(io)?;
     let heights: Vec<String> = by_height
         .iter()
         .map(|(h, v, n)| format!("{h} m {v}/{n}"))
         .collect();
-    writeln!(out, "valid by min pelvis height: {}", heights.join(", ")).map_err(io)?;
+    writeln!(text, "valid by min pelvis height: {}", heights.join(", ")).map_err(io)?;
     let top: Vec<String> = failures
         .iter()
         .take(6)
         .map(|(k, n)| format!("{k} {n}"))
         .collect();
     if !top.is_empty() {
-        writeln!(out, "first failures: {}", top.join(", ")).map_err(io)?;
+        writeln!(text, "first failures: {}", top.join(", ")).map_err(io)?;
     }
     match best {
         Some(b) => {
             writeln!(
-                out,
+                text,
                 "{:<26} {:>10} {:>10}",
                 "best variant", "found", "Table 7.3"
             )
             .map_err(io)?;
             for (k, v) in b.params.varied().iter().enumerate() {
-                writeln!(out, "{:<26} {:>10.4} {:>10.4}", names[k], v, table[k]).map_err(io)?;
+                writeln!(text, "{:<26} {:>10.4} {:>10.4}", names[k], v, table[k]).map_err(io)?;
             }
             writeln!(
-                out,
+                text,
                 "{:<26} {:>10.4} (at {:.2} s)",
                 "min stability margin [m]", b.min_margin_m, b.min_margin_time_s
             )
             .map_err(io)?;
         }
-        None => writeln!(out, "no valid variant").map_err(io)?,
+        None => writeln!(text, "no valid variant").map_err(io)?,
+    }
+    if json_to_stdout {
+        err.write_all(&summary).map_err(io)?;
+    } else {
+        out.write_all(&summary).map_err(io)?;
     }
     let mut staged = files::Staged::new();
     if let Some(out) = a.value("plot") {
@@ -189,15 +198,16 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
             "full_cycle": settings.full_cycle,
             "variants": results.iter().map(variant).collect::<Vec<_>>(),
         });
-        staged
-            .write(
-                std::path::Path::new(path),
-                serde_json::to_string_pretty(&doc)
-                    .map_err(|e| CliError::Failed(e.to_string()))?
-                    .as_bytes(),
-            )
-            .map_err(CliError::Failed)?;
-        let _ = writeln!(err, "wrote {path}");
+        let json =
+            serde_json::to_string_pretty(&doc).map_err(|e| CliError::Failed(e.to_string()))?;
+        if json_to_stdout {
+            writeln!(out, "{json}").map_err(io)?;
+        } else {
+            staged
+                .write(std::path::Path::new(path), json.as_bytes())
+                .map_err(CliError::Failed)?;
+            let _ = writeln!(err, "wrote {path}");
+        }
     }
     staged.commit().map_err(CliError::Failed)?;
     Ok(())
