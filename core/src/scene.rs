@@ -24,7 +24,7 @@ use alloc::vec::Vec;
 use glam::{DMat3, DVec3};
 
 pub mod visual;
-pub use visual::{Shape, ShapeKind, VisualDims, visual_shapes};
+pub use visual::{Part, Shape, ShapeKind, VisualDims, visual_shapes};
 
 /// Smallest half extent of a link box [m]: links with a nearly flat inertia ellipsoid (the toes)
 /// would otherwise vanish edge-on.
@@ -35,40 +35,6 @@ pub const FORCE_ARROW_M_PER_N: f64 = 1e-3;
 
 /// Contact points closer to the ground than this count for the support polygon [m].
 pub const SUPPORT_TOLERANCE_M: f64 = 2e-3;
-
-/// Which side of the robot a link belongs to; it picks the colour.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Part {
-    /// Right leg and arm (green in Figure 2.5).
-    Right,
-    /// Left leg and arm.
-    Left,
-    /// Pelvis, waist and torso.
-    Trunk,
-}
-
-impl Part {
-    /// The part of link `k`, from its name's `right_` / `left_` prefix in the link table.
-    pub fn of_link(model: &RobotModel, k: usize) -> Part {
-        let name = model.params().links[k].name.as_str();
-        if name.starts_with("right") {
-            Part::Right
-        } else if name.starts_with("left") {
-            Part::Left
-        } else {
-            Part::Trunk
-        }
-    }
-
-    /// Linear RGB colour in [0, 1].
-    pub fn rgb(self) -> [f32; 3] {
-        match self {
-            Part::Right => [0.20, 0.62, 0.25],
-            Part::Left => [0.22, 0.40, 0.78],
-            Part::Trunk => [0.62, 0.62, 0.64],
-        }
-    }
-}
 
 /// Colour of the support polygon (red, Figure 2.5).
 pub const SUPPORT_RGB: [f32; 3] = [0.85, 0.12, 0.10];
@@ -391,12 +357,14 @@ impl Scene {
             hi = hi.max(b);
         }
         for b in &self.links {
-            // Half extents of the turned box along the world axes: |R| h.
-            let r = b.rotation;
-            let abs = DMat3::from_cols(r.x_axis.abs(), r.y_axis.abs(), r.z_axis.abs());
-            let e = abs * b.half_extent_m;
-            lo = lo.min(b.center_m - e);
-            hi = hi.max(b.center_m + e);
+            let turned_box = ShapeKind::Slab {
+                center_m: b.center_m,
+                rotation: b.rotation,
+                half_extent_m: b.half_extent_m,
+            };
+            let (a, z) = turned_box.bounds();
+            lo = lo.min(a);
+            hi = hi.max(z);
         }
         (lo, hi)
     }

@@ -253,10 +253,11 @@ struct MeshRange {
     index_count: u32,
 }
 
-/// Instance ranges (start, end) of each mesh, in [`MESHES`] order.
+/// Instance ranges (start, end) of each mesh, indexed by [`Mesh`].
 type PerMesh = [(u32, u32); 3];
 
-/// The meshes every instance draws with, in [`Batches`] order.
+/// The meshes every instance draws with; the discriminant is the index into [`meshes`]'s
+/// ranges and [`Batches`]'s lists.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Mesh {
     Cube,
@@ -264,9 +265,7 @@ enum Mesh {
     Cylinder,
 }
 
-const MESHES: [Mesh; 3] = [Mesh::Cube, Mesh::Sphere, Mesh::Cylinder];
-
-/// The three meshes in one vertex and one index list.
+/// The three meshes in one vertex and one index list, in [`Mesh`] order.
 fn meshes() -> (Vec<CubeVertex>, Vec<u16>, [MeshRange; 3]) {
     let (mut vertices, mut indices) = (Vec::new(), Vec::new());
     let ranges = [cube(), sphere(), cylinder()].map(|(v, i)| {
@@ -703,14 +702,15 @@ fn vertex_buffer(device: &wgpu::Device, label: &str, size: usize) -> wgpu::Buffe
     })
 }
 
-/// A model matrix from three scaled axes and a centre.
-fn placed(axes: [DVec3; 3], center: DVec3) -> [[f32; 4]; 4] {
+/// The model matrix of a unit mesh turned by `rotation`, scaled by `half` along its own axes
+/// and moved to `center`.
+fn placed(rotation: aaubot_core::DMat3, half: DVec3, center: DVec3) -> [[f32; 4]; 4] {
     let col = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
     let c = v3(center);
     [
-        col(axes[0]),
-        col(axes[1]),
-        col(axes[2]),
+        col(rotation.x_axis * half.x),
+        col(rotation.y_axis * half.y),
+        col(rotation.z_axis * half.z),
         [c[0], c[1], c[2], 1.0],
     ]
 }
@@ -725,8 +725,7 @@ struct Batches {
 
 impl Batches {
     fn push(&mut self, mesh: Mesh, model: [[f32; 4]; 4], rgb: [f32; 3]) {
-        let i = MESHES.iter().position(|m| *m == mesh).unwrap_or(0);
-        self.lists[i].push(Instance {
+        self.lists[mesh as usize].push(Instance {
             model,
             color: rgba(rgb),
         });
@@ -738,12 +737,7 @@ impl Batches {
     }
 
     fn sphere(&mut self, center: DVec3, radii: DVec3, rotation: aaubot_core::DMat3, rgb: [f32; 3]) {
-        let axes = [
-            rotation.x_axis * radii.x,
-            rotation.y_axis * radii.y,
-            rotation.z_axis * radii.z,
-        ];
-        self.push(Mesh::Sphere, placed(axes, center), rgb);
+        self.push(Mesh::Sphere, placed(rotation, radii, center), rgb);
     }
 
     /// A capsule: the cylinder between the ends and a sphere on each.
@@ -756,9 +750,10 @@ impl Batches {
         if half > 1e-9 {
             let z = axis / (2.0 * half);
             let (x, y) = z.any_orthonormal_pair();
+            let frame = aaubot_core::DMat3::from_cols(x, y, z);
             self.push(
                 Mesh::Cylinder,
-                placed([x * r, y * r, z * half], 0.5 * (a + b)),
+                placed(frame, DVec3::new(r, r, half), 0.5 * (a + b)),
                 rgb,
             );
         }
@@ -781,22 +776,14 @@ impl Batches {
                         center_m,
                         rotation,
                         half_extent_m: h,
-                    } => {
-                        let axes = [
-                            rotation.x_axis * h.x,
-                            rotation.y_axis * h.y,
-                            rotation.z_axis * h.z,
-                        ];
-                        b.push(Mesh::Cube, placed(axes, center_m), rgb);
-                    }
+                    } => b.push(Mesh::Cube, placed(rotation, h, center_m), rgb),
                 }
             }
         }
         if layers.inertia_boxes {
             for l in &scene.links {
-                let (r, h) = (l.rotation, l.half_extent_m);
-                let axes = [r.x_axis * h.x, r.y_axis * h.y, r.z_axis * h.z];
-                b.push(Mesh::Cube, placed(axes, l.center_m), l.part.rgb());
+                let model = placed(l.rotation, l.half_extent_m, l.center_m);
+                b.push(Mesh::Cube, model, l.part.rgb());
             }
         }
         b.end_casting();

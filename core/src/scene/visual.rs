@@ -9,11 +9,44 @@
 //! reads as the robot, and they are display-only parameters ([`VisualDims`]): nothing in the
 //! dynamics, contact or control reads them.
 
-use super::Part;
 use crate::kinematics::KinematicsData;
 use crate::model::RobotModel;
 use alloc::vec::Vec;
 use glam::{DMat3, DVec3};
+
+/// Which side of the robot a link belongs to; it picks the colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// Right leg and arm (green in Figure 2.5).
+    Right,
+    /// Left leg and arm.
+    Left,
+    /// Pelvis, waist and torso.
+    Trunk,
+}
+
+impl Part {
+    /// The part of link `k`, from its name's `right_` / `left_` prefix in the link table.
+    pub fn of_link(model: &RobotModel, k: usize) -> Part {
+        let name = model.params().links[k].name.as_str();
+        if name.starts_with("right") {
+            Part::Right
+        } else if name.starts_with("left") {
+            Part::Left
+        } else {
+            Part::Trunk
+        }
+    }
+
+    /// Linear RGB colour in [0, 1].
+    pub fn rgb(self) -> [f32; 3] {
+        match self {
+            Part::Right => [0.20, 0.62, 0.25],
+            Part::Left => [0.22, 0.40, 0.78],
+            Part::Trunk => [0.62, 0.62, 0.64],
+        }
+    }
+}
 
 /// One visual shape, in the world.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -82,6 +115,7 @@ impl ShapeKind {
                 rotation,
                 half_extent_m,
             } => {
+                // Half extents of the turned box along the world axes: |R| h.
                 let r = rotation;
                 let abs = DMat3::from_cols(r.x_axis.abs(), r.y_axis.abs(), r.z_axis.abs());
                 let e = abs * half_extent_m;
