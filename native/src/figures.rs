@@ -3,6 +3,7 @@
 //! gait (for `docs/trajectory.md`), the valid variants of a search (Figures 7.4/7.5) and the robot
 //! through a step from four views (Figure 7.9).
 
+use crate::files::SavePng;
 use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::model::NUM_JOINTS;
 use aaubot_core::trajectory::{GaitPlan, ReferenceSample, SupportPhase};

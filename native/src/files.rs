@@ -163,6 +163,18 @@ impl Drop for Staged {
     }
 }
 
+/// Writing a figure: [`crate::plot::Canvas`] as a PNG file, whole or not at all.
+pub trait SavePng {
+    /// Writes the canvas as a PNG file (atomically: no half-written file).
+    fn save(&self, path: &Path) -> std::io::Result<()>;
+}
+
+impl SavePng for crate::plot::Canvas {
+    fn save(&self, path: &Path) -> std::io::Result<()> {
+        write_atomic(path, self.to_png()).map_err(std::io::Error::other)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,18 +6,14 @@ pub mod args;
 pub mod bench;
 pub mod buses;
 pub mod busload;
-pub mod c3d;
 pub mod cmd;
 pub mod codecs;
 pub mod export;
 pub mod figures;
 pub mod files;
-pub mod gait_lab;
-pub mod gait_report;
 pub mod matrix;
 pub mod params;
 pub mod patterns;
-pub mod plot;
 pub mod pool;
 pub mod push;
 pub mod render;
@@ -26,6 +22,9 @@ pub mod run;
 pub mod search;
 pub mod sketch;
 pub mod view;
+
+// The gait lab lives in the viewer crate, which the page shares; its paths stay here.
+pub use aaubot_viewer::lab::{c3d, gait_lab, gait_report, plot};
 
 use std::io::Write;
 

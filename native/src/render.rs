@@ -1,6 +1,7 @@
 //! `aaubot render`: PNG frames of a scenario drawn offscreen by the wgpu renderer (no window,
 //! no display; Mesa's CPU driver where there is no GPU), plus a contact sheet.
 
+use crate::files::SavePng;
 use aaubot_core::config::Config;
 pub use aaubot_core::config::source::{SCENARIOS, SceneSource, scenarios};
 use aaubot_core::model::RobotModel;

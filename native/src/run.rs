@@ -1,6 +1,7 @@
 //! `aaubot run`: the closed-loop scenarios of Chapter 9 (core::scenario) with a report, CSV
 //! telemetry and the figures of Sections 8.4 and 9.2.
 
+use crate::files::SavePng;
 use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::dynamics::control_model::ACTUATED_COUNT;
 use aaubot_core::model::RobotModel;

@@ -301,6 +301,81 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     })
 }
 
+/// The page's gait analysis (issue 19): started from JS on the ideal scenario, stepped until
+/// done, its report the native app's to the last digit, its C3D a C3D file, and the download
+/// buttons shown once it is done.
+async fn gait_analysis_check(c: &Client) -> Value {
+    set_param(c, "scenario", "ideal").await;
+    let hidden = "return document.getElementById('download-c3d').hidden;";
+    assert_eq!(
+        js(c, hidden).await,
+        json!(true),
+        "no C3D button before an analysis"
+    );
+    let before = js(c, "return aaubot.gaitC3d();").await;
+    assert!(
+        before["error"]
+            .as_str()
+            .unwrap_or("")
+            .contains("no gait analysis"),
+        "{before}"
+    );
+    let started = Instant::now();
+    js(c, "aaubot.startGaitAnalysis(); return null;").await;
+    let mut status = Value::Null;
+    while started.elapsed() < Duration::from_secs(300) {
+        status = js(
+            c,
+            "aaubot.advanceGaitAnalysis(2000); return JSON.parse(aaubot.gaitAnalysis());",
+        )
+        .await;
+        if status["state"] != "walking" {
+            break;
+        }
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    assert_eq!(status["state"], "done", "{status}");
+    let report: Value = serde_json::from_str(
+        js(c, "return aaubot.gaitReportJson();")
+            .await
+            .as_str()
+            .expect("report text"),
+    )
+    .expect("report JSON");
+    let native = {
+        let mut app = aaubot_viewer::app::App::with_config(
+            aaubot_core::config::Config::for_scenario("ideal"),
+        );
+        app.start_gait_analysis();
+        while app.gait_analysis().is_some_and(|j| j.state() == "walking") {
+            app.advance_gait_analysis(1.0);
+        }
+        let files = app
+            .gait_analysis()
+            .and_then(|j| j.files())
+            .expect("native analysis");
+        serde_json::from_str::<Value>(&files.json).unwrap()
+    };
+    assert_eq!(report, native, "the page's gait report is the native app's");
+    let c3d = js(
+        c,
+        "const b = aaubot.gaitC3d(); return [b.length, b[1], b[2] | (b[3] << 8)];",
+    )
+    .await;
+    assert_eq!(c3d[1], json!(0x50), "the C3D key byte: {c3d}");
+    assert_eq!(c3d[2], json!(16), "16 markers: {c3d}");
+    let html = js(c, "return aaubot.gaitReportHtml().length;").await;
+    assert!(html.as_u64().unwrap_or(0) > 10_000, "{html}");
+    // The page polls the analysis every second to show its download buttons.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    assert_eq!(js(c, hidden).await, json!(false), "the C3D button is shown");
+    json!({
+        "wall_s": wall_s,
+        "c3d_bytes": c3d[0],
+        "speed_mps": report["speed_mps"],
+    })
+}
+
 fn native_hash(seconds: &str) -> String {
     native_hash_of(&["run", "--scenario", "ideal", "--seconds", seconds, "--hash"])
 }
@@ -667,12 +742,14 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         native_hash("3"),
         "the page's tuning changes the run"
     );
+    let lab = gait_analysis_check(c).await;
     let portrait = portrait_check(c, out_dir).await;
     let errors = js(c, "return window.aaubotErrors;").await;
     assert_eq!(errors, json!([]), "console errors during the test");
 
     json!({
         "portrait": portrait,
+        "gait_analysis": lab,
         "backend": backend,
         "first_frame_ms": first["first_frame_ms"],
         "frame_rate_hz_playing_8x": frame_rate_8x,

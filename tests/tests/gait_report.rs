@@ -21,6 +21,54 @@ fn report(pattern: Option<&str>, name: &str) -> (Value, std::path::PathBuf) {
     (json, dir)
 }
 
+/// Runs the app's gait analysis of the default scenario (the healthy gait, which is its own
+/// reference) to the end, as the page's frames do; its report and C3D file.
+fn app_analysis() -> (Value, Vec<u8>) {
+    use aaubot_viewer::app::App;
+    let mut app = App::with_config(aaubot_core::config::Config::for_scenario("ideal"));
+    app.start_gait_analysis();
+    let job = app.gait_analysis().expect("started");
+    assert_eq!(job.state(), "walking", "{}", job.progress().1);
+    let mut last = 0.0;
+    for _ in 0..10_000 {
+        app.advance_gait_analysis(0.5);
+        let job = app.gait_analysis().unwrap();
+        let (fraction, what) = job.progress();
+        if job.state() != "walking" {
+            break;
+        }
+        assert!(
+            fraction >= last && fraction < 1.0,
+            "{fraction} after {last}: {what}"
+        );
+        last = fraction;
+    }
+    let job = app.gait_analysis().unwrap();
+    let files = job
+        .files()
+        .unwrap_or_else(|| panic!("{}", job.progress().1));
+    (
+        serde_json::from_str(&files.json).unwrap(),
+        files.c3d.clone(),
+    )
+}
+
+/// The C3D header (words of 16 bits, little-endian: Intel): 16 markers, 12 analog channels
+/// (two platforms), two cycles and a second of frames at 250 Hz.
+fn check_c3d_header(c3d: &[u8]) {
+    let word = |w: usize| i16::from_le_bytes([c3d[2 * w], c3d[2 * w + 1]]);
+    assert_eq!(c3d[1], 0x50, "the C3D key byte");
+    assert_eq!(word(1), 16, "markers");
+    assert_eq!(word(2), 12, "analog channels per frame");
+    let frames = i32::from(word(4)) - i32::from(word(3)) + 1;
+    assert_eq!(frames, (61.0f64 * 250.0) as i32, "frames");
+    let rate = f32::from_le_bytes(c3d[20..24].try_into().unwrap());
+    assert_eq!(rate, 250.0);
+    // The data section is the frames' points and analog values as floats (4 bytes each).
+    let data = frames as usize * (16 * 4 + 12) * 4;
+    assert!(c3d.len() >= data, "{} bytes for {data} of data", c3d.len());
+}
+
 fn gvs(r: &Value, key: &str) -> [f64; 2] {
     let row = r["gait_variable_scores_deg"]
         .as_array()
@@ -89,6 +137,15 @@ fn healthy_against_itself_and_a_stiff_knee_against_healthy() {
         .fold(0.0, f64::max);
     assert!((0.1..3.0).contains(&peak), "knee moment peak {peak} N m/kg");
     assert!(!html.contains("http://") && !html.contains("https://") && !html.contains("src=\"/"));
+
+    // The app's gait analysis (the page's and the desktop window's panel) is the same report:
+    // walked a slice at a time in the background, the same numbers to the last digit.
+    let (app_report, c3d) = app_analysis();
+    assert_eq!(
+        app_report, h,
+        "the app's report differs from aaubot gait-report's"
+    );
+    check_c3d_header(&c3d);
 
     let (s, _) = report(Some("stiff-knee:right:0.5"), "gait-report-stiff-knee");
     assert_eq!(s["pattern"], "stiff-knee:right:0.5");

@@ -106,6 +106,8 @@ pub struct App {
     help_open: bool,
     /// On a narrow window: the controls drawer is open.
     drawer_open: bool,
+    /// The gait analysis (report and C3D), walking in the background or done.
+    lab: Option<lab_panel::LabJob>,
     /// The table's defaults for the hover texts, and the scenario they are for.
     defaults: (
         String,
@@ -113,6 +115,7 @@ pub struct App {
     ),
 }
 
+pub mod lab_panel;
 mod operator;
 mod panels;
 pub use panels::GaitVerdict;
@@ -183,6 +186,7 @@ impl App {
             pattern_draft: (0, 0, 0.5),
             help_open: false,
             drawer_open: false,
+            lab: None,
             defaults: Default::default(),
             view: View3d {
                 preset: CameraPreset::Follow,
@@ -626,8 +630,82 @@ impl App {
     fn tick(&mut self, ui: &egui::Ui, wall_dt_s: f64) {
         self.shortcuts(ui);
         self.advance(wall_dt_s);
+        if let Some(job) = self.lab.as_mut()
+            && job.state() == "walking"
+        {
+            job.advance(lab_panel::frame_budget_s(wall_dt_s));
+            ui.ctx().request_repaint();
+        }
         if self.playing {
             ui.ctx().request_repaint();
+        }
+    }
+
+    /// Starts the gait analysis of the configuration shown: its walk (two cycles and a
+    /// second, with a C3D recording) and the healthy reference's, stepped in the background
+    /// a slice of each frame ([`App::gait_analysis`] says how far). Refused, with a message,
+    /// for a replay scenario.
+    pub fn start_gait_analysis(&mut self) {
+        let job = lab_panel::LabJob::start(&self.config);
+        if let lab_panel::LabJob::Failed(why) = &job {
+            self.message = Some(why.clone());
+        }
+        self.lab = Some(job);
+    }
+
+    /// Steps the gait analysis for at most `budget_s` of wall time (what each frame does;
+    /// for scripts and tests that want it done sooner).
+    pub fn advance_gait_analysis(&mut self, budget_s: f64) {
+        if let Some(job) = self.lab.as_mut() {
+            job.advance(budget_s);
+        }
+    }
+
+    /// The gait analysis: none started, or its job (progress, files).
+    pub fn gait_analysis(&self) -> Option<&lab_panel::LabJob> {
+        self.lab.as_ref()
+    }
+
+    fn gait_analysis_panel(&mut self, ui: &mut egui::Ui) {
+        let closed = aaubot_core::sim::scenario(&self.config.scenario).is_some();
+        let walking = self.lab.as_ref().is_some_and(|j| j.state() == "walking");
+        let button = ui
+            .add_enabled(
+                closed && !walking,
+                egui::Button::new("Analyse this gait (report and C3D)"),
+            )
+            .on_hover_text(
+                "walks the configuration shown for two gait cycles and a second, and the healthy gait as the reference band, as `aaubot gait-report` does (one sensor seed)",
+            )
+            .on_disabled_hover_text("a closed-loop scenario is analysed, not a replay");
+        if button.clicked() {
+            self.start_gait_analysis();
+        }
+        let Some(job) = self.lab.as_ref() else {
+            return;
+        };
+        let (fraction, what) = job.progress();
+        match job {
+            lab_panel::LabJob::Walking { .. } => {
+                ui.add(egui::ProgressBar::new(fraction as f32).text(what));
+            }
+            lab_panel::LabJob::Failed(why) => {
+                ui.colored_label(egui::Color32::from_rgb(190, 30, 30), why);
+            }
+            lab_panel::LabJob::Done(files) => {
+                lab_panel::parameter_table(ui, &files.report);
+                #[cfg(target_arch = "wasm32")]
+                ui.label(
+                    "Download the report and the C3D file with the buttons at the page's edge.",
+                );
+                #[cfg(not(target_arch = "wasm32"))]
+                let saved = lab_files_buttons(ui, files);
+                lab_panel::report_plots(ui, files);
+                #[cfg(not(target_arch = "wasm32"))]
+                if let Some(m) = saved {
+                    self.message = Some(m);
+                }
+            }
         }
     }
 
@@ -875,6 +953,9 @@ impl App {
             self.parameter_panel(ui)
         });
         self.pattern_panel(ui);
+        ui.collapsing("Gait analysis (report, C3D)", |ui| {
+            self.gait_analysis_panel(ui)
+        });
         self.operator_panel(ui);
         self.model_panel(ui);
         self.control_panel(ui);
@@ -1092,6 +1173,28 @@ impl App {
             panels::closed_loop_plots(ui, run, link, &mut self.plot_joint);
         }
     }
+}
+
+/// Save buttons for the gait analysis's files in the working directory (desktop); the message
+/// of a click.
+#[cfg(not(target_arch = "wasm32"))]
+fn lab_files_buttons(ui: &mut egui::Ui, files: &lab_panel::LabFiles) -> Option<String> {
+    let mut said = None;
+    ui.horizontal(|ui| {
+        for (name, bytes) in [
+            ("aaubot-gait-report.html", files.html.as_bytes()),
+            ("aaubot-gait-report.json", files.json.as_bytes()),
+            ("aaubot-walk.c3d", &files.c3d[..]),
+        ] {
+            if ui.button(format!("Save {name}")).clicked() {
+                said = Some(match std::fs::write(name, bytes) {
+                    Ok(()) => format!("wrote {name}"),
+                    Err(e) => format!("could not write {name}: {e}"),
+                });
+            }
+        }
+    });
+    said
 }
 
 /// Signed distance of the GCoM to the support polygon's edge (positive inside) [m].

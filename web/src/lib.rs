@@ -146,6 +146,66 @@ mod browser {
             .ok_or_else(|| JsValue::from_str("no telemetry: choose a closed-loop scenario"))
     }
 
+    /// Starts the gait analysis of the configuration shown (the "Gait analysis" panel's
+    /// button): its walk and the healthy reference's, stepped a slice of each frame.
+    #[wasm_bindgen(js_name = startGaitAnalysis)]
+    pub fn start_gait_analysis() -> Result<(), JsValue> {
+        with_app(|app| app.start_gait_analysis())
+    }
+
+    /// Steps the gait analysis for up to `ms` milliseconds now (the frames do it anyway; for
+    /// scripts and tests that want it sooner).
+    #[wasm_bindgen(js_name = advanceGaitAnalysis)]
+    pub fn advance_gait_analysis(ms: f64) -> Result<(), JsValue> {
+        let ms = if ms.is_finite() {
+            ms.clamp(0.0, 10_000.0)
+        } else {
+            0.0
+        };
+        with_app(|app| app.advance_gait_analysis(ms / 1000.0))
+    }
+
+    /// The gait analysis as JSON: `{"state": "none" | "walking" | "done" | "failed",
+    /// "progress": 0..1, "what": "..."}`.
+    #[wasm_bindgen(js_name = gaitAnalysis)]
+    pub fn gait_analysis() -> Result<String, JsValue> {
+        with_app(|app| {
+            let (state, (progress, what)) = match app.gait_analysis() {
+                Some(job) => (job.state(), job.progress()),
+                None => ("none", (0.0, String::new())),
+            };
+            serde_json::json!({ "state": state, "progress": progress, "what": what }).to_string()
+        })
+    }
+
+    /// The finished analysis's files: `report.json`, `report.html` (self-contained) and the
+    /// walk's C3D file. Throws until the analysis is done.
+    fn lab_file<R>(
+        f: impl FnOnce(&aaubot_viewer::app::lab_panel::LabFiles) -> R,
+    ) -> Result<R, JsValue> {
+        with_app(|app| app.gait_analysis().and_then(|j| j.files()).map(f))?.ok_or_else(|| {
+            JsValue::from_str("no gait analysis is done: start one (startGaitAnalysis) and wait")
+        })
+    }
+
+    /// The gait report as JSON (as `aaubot gait-report` writes `report.json`).
+    #[wasm_bindgen(js_name = gaitReportJson)]
+    pub fn gait_report_json() -> Result<String, JsValue> {
+        lab_file(|f| f.json.clone())
+    }
+
+    /// The gait report as one self-contained HTML page.
+    #[wasm_bindgen(js_name = gaitReportHtml)]
+    pub fn gait_report_html() -> Result<String, JsValue> {
+        lab_file(|f| f.html.clone())
+    }
+
+    /// The analysed walk as a C3D file (markers, two force platforms, gait events).
+    #[wasm_bindgen(js_name = gaitC3d)]
+    pub fn gait_c3d() -> Result<Vec<u8>, JsValue> {
+        lab_file(|f| f.c3d.clone())
+    }
+
     /// Starts an operator session (Section 4.4) on the current closed-loop scenario.
     #[wasm_bindgen(js_name = startOperatorSession)]
     pub fn start_operator_session() -> Result<(), JsValue> {

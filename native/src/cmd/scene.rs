@@ -3,6 +3,7 @@
 use super::{JSON, PARAMS, load, load_gait, no_positionals, number, parse_opts};
 use crate::CliError;
 use crate::args::{OptSpec, usage};
+use crate::files::SavePng;
 use crate::{render, sketch};
 use std::io::Write;
 

@@ -8,7 +8,7 @@
 //! and the channels carry the force the foot exerts on the plate and its moment about the
 //! plate's surface centre, so a reader's CoP = (-My/Fz, Mx/Fz) lands under the foot.
 
-use crate::c3d::{C3d, Event, ForcePlatform};
+use crate::lab::c3d::{C3d, Event, ForcePlatform};
 use aaubot_core::config::Config;
 use aaubot_core::kinematics::KinematicsData;
 use aaubot_core::plant::CORNERS;
@@ -213,46 +213,147 @@ pub struct Recording {
     pub grf: Vec<[(DVec3, DVec3); 2]>,
 }
 
-/// Records `cycles` gait cycles of `config`'s scenario at its control rate, a frame every
-/// `every` control samples.
-pub fn record(
-    config: &Config,
-    cycles: u32,
+/// Records the C3D contents of a closed loop sample by sample ([`C3dRecorder::observe`] after
+/// each control step), so a front can step the walk a budget at a time (the page) or in one
+/// loop ([`record`]).
+pub struct C3dRecorder {
+    c3d: C3d,
+    geometry: [(DVec3, [f64; 2]); 2],
     every: usize,
-    progress: &mut dyn std::io::Write,
-) -> Result<Recording, String> {
-    let mut run: ClosedLoop = config.closed_loop().map_err(|e| e.to_string())?;
-    let rate = run.settings().control_rate_hz;
-    let steps = (f64::from(cycles) * run.plan().cycle_s() * rate).round() as usize;
-    let frames = steps / every.max(1);
-    if frames > crate::c3d::MAX_FRAMES {
-        return Err(format!(
-            "{frames} frames at {} Hz: a C3D file holds at most {}; fewer cycles or a lower frame rate (--every)",
-            rate / every as f64,
-            crate::c3d::MAX_FRAMES
-        ));
+    rate_hz: f64,
+    weight_n: f64,
+    observed: usize,
+    forces: Vec<(f64, [f64; 2])>,
+    grf: Vec<[(DVec3, DVec3); 2]>,
+}
+
+impl C3dRecorder {
+    /// A recorder for `steps` control samples of `run` (of `config`), a frame every `every`;
+    /// refused when the frames would not fit a C3D file.
+    pub fn new(
+        config: &Config,
+        run: &ClosedLoop,
+        steps: usize,
+        every: usize,
+    ) -> Result<Self, String> {
+        let every = every.max(1);
+        let rate = run.settings().control_rate_hz;
+        let frames = steps / every;
+        if frames > crate::lab::c3d::MAX_FRAMES {
+            return Err(format!(
+                "{frames} frames at {} Hz: a C3D file holds at most {}; fewer cycles or a lower frame rate (--every)",
+                rate / every as f64,
+                crate::lab::c3d::MAX_FRAMES
+            ));
+        }
+        let model = run.plant().model();
+        let weight_n = model.total_mass_kg * model.params().gravity_mps2;
+        let walked_m = steps as f64 / rate / run.plan().cycle_s() * 2.0 * config.gait.step_length_m;
+        let geometry = platform_geometry(config.gait.feet_distance_m, walked_m + 0.8);
+        let mut c3d = C3d {
+            point_rate_hz: (rate / every as f64) as f32,
+            point_units: "mm".into(),
+            point_labels: MARKERS
+                .iter()
+                .map(|m| (m.name.to_string(), m.description.to_string()))
+                .collect(),
+            body_mass_kg: model.total_mass_kg as f32,
+            software: format!(
+                "aaubot {} (scenario {})",
+                env!("CARGO_PKG_VERSION"),
+                config.scenario
+            ),
+            ..C3d::default()
+        };
+        add_platforms(&mut c3d, &geometry);
+        Ok(Self {
+            c3d,
+            geometry,
+            every,
+            rate_hz: rate,
+            weight_n,
+            observed: 0,
+            forces: Vec::with_capacity(steps),
+            grf: Vec::with_capacity(frames),
+        })
     }
-    let model = run.plant().model().clone();
-    let weight_n = model.total_mass_kg * model.params().gravity_mps2;
-    let feet_distance = config.gait.feet_distance_m;
-    let length = f64::from(cycles) * 2.0 * config.gait.step_length_m + 0.8;
-    let geometry = platform_geometry(feet_distance, length);
-    let axes = plate_axes();
-    let mut c3d = C3d {
-        point_rate_hz: (rate / every as f64) as f32,
-        point_units: "mm".into(),
-        point_labels: MARKERS
+
+    /// Records the sample `run` has just stepped.
+    pub fn observe(&mut self, run: &ClosedLoop) {
+        let (state, outputs) = (run.state(), run.outputs());
+        self.forces.push((run.time_s(), outputs.foot_normal_n));
+        self.observed += 1;
+        if !self.observed.is_multiple_of(self.every) {
+            return;
+        }
+        let kin = run.plant().kinematics(state);
+        let corners = run.plant().contact_points(&kin);
+        let placed = Placed {
+            kin: &kin,
+            pelvis: (state.base.rotation, state.base.translation),
+            corners: &corners,
+        };
+        self.c3d.points.push(
+            MARKERS
+                .iter()
+                .map(|m| ((m.place)(&placed) * 1000.0).as_vec3().to_array())
+                .collect(),
+        );
+        let axes = plate_axes();
+        let mut analog = Vec::with_capacity(12);
+        for (p, (centre, _)) in self.geometry.iter().enumerate() {
+            // The force on the plate is minus the ground's force on the foot.
+            let (mut f, mut m) = (DVec3::ZERO, DVec3::ZERO);
+            for c in p * PER_FOOT..(p + 1) * PER_FOOT {
+                let on_plate = -outputs.corner_force_n[c];
+                f += on_plate;
+                m += ((corners[c] - *centre) * 1000.0).cross(on_plate);
+            }
+            let (f, m) = (axes.transpose() * f, axes.transpose() * m);
+            analog.extend([f.x, f.y, f.z, m.x, m.y, m.z].map(|v| v as f32));
+        }
+        self.c3d.analog.push(analog);
+        let weight_n = self.weight_n;
+        self.grf.push(core::array::from_fn(|p| {
+            let range = p * PER_FOOT..(p + 1) * PER_FOOT;
+            let f: DVec3 = range.clone().map(|c| outputs.corner_force_n[c]).sum();
+            if f.z < 0.01 * weight_n {
+                return (f, DVec3::ZERO);
+            }
+            let cop: DVec3 = range
+                .map(|c| corners[c] * outputs.corner_force_n[c].z)
+                .sum::<DVec3>()
+                / f.z;
+            (f, DVec3::new(cop.x, cop.y, 0.0))
+        }));
+    }
+
+    /// The recording of what was observed; `fell` says why the walk stopped early, if it did.
+    pub fn finish(mut self, fell: Option<String>) -> Recording {
+        let events = detect(&self.forces, self.weight_n, &EventSettings::default());
+        // Event times from the first frame (which is at the first recorded sample).
+        let t0 = self.forces.first().map_or(0.0, |f| f.0) + (self.every - 1) as f64 / self.rate_hz;
+        self.c3d.events = events
             .iter()
-            .map(|m| (m.name.to_string(), m.description.to_string()))
-            .collect(),
-        body_mass_kg: model.total_mass_kg as f32,
-        software: format!(
-            "aaubot {} (scenario {})",
-            env!("CARGO_PKG_VERSION"),
-            config.scenario
-        ),
-        ..C3d::default()
-    };
+            .map(|e| Event {
+                context: e.context().to_string(),
+                label: e.kind.c3d_label().to_string(),
+                time_s: e.time_s - t0,
+            })
+            .collect();
+        Recording {
+            c3d: self.c3d,
+            events,
+            weight_n: self.weight_n,
+            fell,
+            grf: self.grf,
+        }
+    }
+}
+
+/// The two platforms' analog channels and FORCE_PLATFORM corners.
+fn add_platforms(c3d: &mut C3d, geometry: &[(DVec3, [f64; 2]); 2]) {
+    let axes = plate_axes();
     for (p, name) in ["1", "2"].iter().enumerate() {
         for (c, unit) in [
             ("Fx", "N"),
@@ -285,85 +386,25 @@ pub fn record(
             channels: core::array::from_fn(|i| (6 * p + i + 1) as u16),
         });
     }
-    let mut forces = Vec::with_capacity(steps);
-    let mut grf = Vec::with_capacity(frames);
-    let mut fell = None;
-    let tenth = (steps / 10).max(1);
-    for k in 0..steps {
-        if !run.step() {
-            fell = run.fell().map(str::to_string);
-            break;
-        }
-        let (state, outputs) = (run.state(), run.outputs());
-        forces.push((run.time_s(), outputs.foot_normal_n));
-        if k % tenth == 0 {
-            let _ = writeln!(
-                progress,
-                "export c3d: {:.0} of {:.0} s",
-                run.time_s(),
-                steps as f64 / rate
-            );
-        }
-        if (k + 1) % every.max(1) != 0 {
-            continue;
-        }
-        let kin = run.plant().kinematics(state);
-        let corners = run.plant().contact_points(&kin);
-        let placed = Placed {
-            kin: &kin,
-            pelvis: (state.base.rotation, state.base.translation),
-            corners: &corners,
-        };
-        c3d.points.push(
-            MARKERS
-                .iter()
-                .map(|m| ((m.place)(&placed) * 1000.0).as_vec3().to_array())
-                .collect(),
-        );
-        let mut analog = Vec::with_capacity(12);
-        for (p, (centre, _)) in geometry.iter().enumerate() {
-            // The force on the plate is minus the ground's force on the foot.
-            let (mut f, mut m) = (DVec3::ZERO, DVec3::ZERO);
-            for c in p * PER_FOOT..(p + 1) * PER_FOOT {
-                let on_plate = -outputs.corner_force_n[c];
-                f += on_plate;
-                m += ((corners[c] - *centre) * 1000.0).cross(on_plate);
-            }
-            let (f, m) = (axes.transpose() * f, axes.transpose() * m);
-            analog.extend([f.x, f.y, f.z, m.x, m.y, m.z].map(|v| v as f32));
-        }
-        c3d.analog.push(analog);
-        grf.push(core::array::from_fn(|p| {
-            let range = p * PER_FOOT..(p + 1) * PER_FOOT;
-            let f: DVec3 = range.clone().map(|c| outputs.corner_force_n[c]).sum();
-            if f.z < 0.01 * weight_n {
-                return (f, DVec3::ZERO);
-            }
-            let cop: DVec3 = range
-                .map(|c| corners[c] * outputs.corner_force_n[c].z)
-                .sum::<DVec3>()
-                / f.z;
-            (f, DVec3::new(cop.x, cop.y, 0.0))
-        }));
-    }
-    let events = detect(&forces, weight_n, &EventSettings::default());
-    // Event times from the first frame (which is at the first recorded sample).
-    let t0 = forces.first().map_or(0.0, |f| f.0) + (every.max(1) - 1) as f64 / rate;
-    c3d.events = events
-        .iter()
-        .map(|e| Event {
-            context: e.context().to_string(),
-            label: e.kind.c3d_label().to_string(),
-            time_s: e.time_s - t0,
-        })
-        .collect();
-    Ok(Recording {
-        c3d,
-        events,
-        weight_n,
-        fell,
-        grf,
-    })
+}
+
+/// Records `cycles` gait cycles of `config`'s scenario at its control rate, a frame every
+/// `every` control samples (`aaubot export c3d`); progress to `progress` every tenth.
+pub fn record(
+    config: &Config,
+    cycles: u32,
+    every: usize,
+    progress: &mut dyn std::io::Write,
+) -> Result<Recording, String> {
+    let run: ClosedLoop = config.closed_loop().map_err(|e| e.to_string())?;
+    let steps = (f64::from(cycles) * run.plan().cycle_s() * run.settings().control_rate_hz).round()
+        as usize;
+    let mut walk = crate::lab::walk::LabWalk::with_run(run, steps, false, Some((config, every)))?;
+    walk.run_to_end(&mut |done, total| {
+        let _ = writeln!(progress, "export c3d: {done:.0} of {total:.0} s");
+    });
+    let (_, recording) = walk.finish();
+    recording.ok_or_else(|| "no C3D recorder".to_string())
 }
 
 /// Lab (x forward, y left, z up) to OpenSim's ground frame (X forward, Y up, Z right).

@@ -9,7 +9,7 @@
 //! pelvic tilt (anterior +), obliquity (the side's own iliac crest up +), hip flexion (+) and
 //! abduction (+, away from the midline), knee flexion (+), ankle dorsiflexion (+).
 
-use crate::plot::{Axes, Canvas, Rgb, colors};
+use crate::lab::plot::{Axes, Canvas, Rgb, colors};
 use aaubot_core::config::Config;
 use aaubot_core::plant::CORNERS;
 use aaubot_core::sim::gait_events::{EventKind, EventSettings, GaitEvent, detect};
@@ -29,7 +29,7 @@ pub const CURVES: [(&str, &str); 6] = [
     ("ankle_dorsiflexion", "ankle dorsiflexion [deg]"),
 ];
 
-use crate::gait_lab::{
+use crate::lab::gait_lab::{
     HEEL_BACK, J_ANKLE, J_HIP, J_KNEE, L_FOOT as FOOT, L_SHIN as SHIN, L_THIGH as THIGH, PER_FOOT,
     out,
 };
@@ -137,44 +137,66 @@ pub struct Walk {
     fell: Option<String>,
 }
 
-fn record(config: &Config, seed: u64) -> Result<Walk, String> {
-    let spec = aaubot_core::sim::scenario(&config.scenario)
-        .ok_or_else(|| format!("{} is not a closed-loop scenario", config.scenario))?;
-    let spec = aaubot_core::sim::ScenarioSpec {
-        perturbation: config.plant,
-        ..*spec
-    };
-    let mut settings = config.loop_settings();
-    settings.sensors.seed = seed;
-    let mut run = aaubot_core::sim::ClosedLoop::new(&config.model, &spec, &settings)
-        .map_err(|e| e.to_string())?;
-    // Two cycles and a second: each foot's first full cycle (strike to strike) lies inside.
-    let seconds = 2.0 * run.plan().cycle_s() + 1.0;
-    let model = run.plant().model().clone();
-    let weight_n = model.total_mass_kg * model.params().gravity_mps2;
-    let steps = (seconds * run.settings().control_rate_hz).round() as usize;
-    let mut samples = Vec::with_capacity(steps);
-    let mut fell = None;
-    let dm = aaubot_core::dynamics::DynModel::new(&model, aaubot_core::dynamics::DynKind::Floating);
-    let mut data = aaubot_core::dynamics::DynData::default();
-    let rate_hz = run.settings().control_rate_hz;
-    let mut previous_nu = run.plant().generalized_velocity(run.state());
-    for _ in 0..steps {
-        if !run.step() {
-            fell = run.fell().map(str::to_string);
-            break;
+impl Walk {
+    /// The gait events found in the feet's forces.
+    pub fn events(&self) -> &[GaitEvent] {
+        &self.events
+    }
+
+    /// Why the walk stopped early, if it fell.
+    pub fn fell(&self) -> Option<&str> {
+        self.fell.as_deref()
+    }
+}
+
+/// How long a report's walk is: two cycles and a second, so each foot's first full cycle
+/// (strike to strike) lies inside.
+pub fn walk_seconds(cycle_s: f64) -> f64 {
+    2.0 * cycle_s + 1.0
+}
+
+/// Records a closed loop for the report sample by sample ([`GaitRecorder::observe`] after each
+/// control step): segment angles, forces, CoP, and the joint torques by inverse dynamics.
+pub struct GaitRecorder {
+    dm: aaubot_core::dynamics::DynModel,
+    data: aaubot_core::dynamics::DynData,
+    previous_nu: [f64; aaubot_core::dynamics::MAX_DOF],
+    rate_hz: f64,
+    weight_n: f64,
+    samples: Vec<Sample>,
+}
+
+impl GaitRecorder {
+    /// A recorder for `run`, room for `steps` samples.
+    pub fn new(run: &aaubot_core::sim::ClosedLoop, steps: usize) -> Self {
+        let model = run.plant().model();
+        Self {
+            dm: aaubot_core::dynamics::DynModel::new(
+                model,
+                aaubot_core::dynamics::DynKind::Floating,
+            ),
+            data: aaubot_core::dynamics::DynData::default(),
+            previous_nu: run.plant().generalized_velocity(run.state()),
+            rate_hz: run.settings().control_rate_hz,
+            weight_n: model.total_mass_kg * model.params().gravity_mps2,
+            samples: Vec::with_capacity(steps),
         }
+    }
+
+    /// Records the sample `run` has just stepped.
+    pub fn observe(&mut self, run: &aaubot_core::sim::ClosedLoop) {
         let kin = run.plant().kinematics(run.state());
         let corners = run.plant().contact_points(&kin);
         let nu = run.plant().generalized_velocity(run.state());
+        let rate_hz = self.rate_hz;
         let nu_dot: Vec<f64> = nu
             .iter()
-            .zip(&previous_nu)
+            .zip(&self.previous_nu)
             .map(|(a, b)| (a - b) * rate_hz)
             .collect();
-        previous_nu = nu;
+        self.previous_nu = nu;
         let (joint_torque, residual_n) =
-            inverse_dynamics(&run, &dm, &mut data, &nu, &nu_dot, &kin, &corners);
+            inverse_dynamics(run, &self.dm, &mut self.data, &nu, &nu_dot, &kin, &corners);
         let state = run.state();
         let pick = |v: &dyn Fn(usize) -> f64| -> [[f64; 2]; 3] {
             core::array::from_fn(|i| core::array::from_fn(|side| v(SAGITTAL[i][side])))
@@ -186,6 +208,7 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
                 a[k][side] = v;
             }
         }
+        let weight_n = self.weight_n;
         let cop = core::array::from_fn(|f| {
             let (mut fz, mut m) = (0.0, [0.0, 0.0]);
             for c in f * PER_FOOT..(f + 1) * PER_FOOT {
@@ -196,7 +219,7 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
             }
             (fz > 0.05 * weight_n).then(|| [m[0] / fz, m[1] / fz])
         });
-        samples.push(Sample {
+        self.samples.push(Sample {
             t: run.time_s(),
             angles: a,
             force: out.foot_normal_n,
@@ -208,14 +231,25 @@ fn record(config: &Config, seed: u64) -> Result<Walk, String> {
             residual_n,
         });
     }
-    let forces: Vec<(f64, [f64; 2])> = samples.iter().map(|s| (s.t, s.force)).collect();
-    let events = detect(&forces, weight_n, &EventSettings::default());
-    Ok(Walk {
-        samples,
-        events,
-        weight_n,
-        fell,
-    })
+
+    /// The walk observed; `fell` says why it stopped early, if it did.
+    pub fn finish(self, fell: Option<String>) -> Walk {
+        let forces: Vec<(f64, [f64; 2])> = self.samples.iter().map(|s| (s.t, s.force)).collect();
+        let events = detect(&forces, self.weight_n, &EventSettings::default());
+        Walk {
+            samples: self.samples,
+            events,
+            weight_n: self.weight_n,
+            fell,
+        }
+    }
+}
+
+/// Walks `config`'s scenario at sensor seed `seed` for the report ([`walk_seconds`]).
+fn record(config: &Config, seed: u64) -> Result<Walk, String> {
+    let mut walk = crate::lab::walk::LabWalk::for_report(config, seed, false)?;
+    walk.run_to_end(&mut |_, _| {});
+    Ok(walk.finish().0.expect("a report walk records the gait"))
 }
 
 /// Strike times of one foot.
@@ -448,7 +482,6 @@ pub fn build(
     seeds: &[u64],
     progress: &mut dyn std::io::Write,
 ) -> Result<(GaitReport, Vec<Walk>), String> {
-    let pattern = aaubot_core::trajectory::pattern::to_text(&config.gait.pattern);
     let mut walks = Vec::new();
     let mut reference = Vec::new();
     for &seed in seeds {
@@ -457,6 +490,23 @@ pub fn build(
             list.push(record(c, seed)?);
         }
     }
+    let report = assemble(config, seeds, &walks, &reference)?;
+    Ok((report, walks))
+}
+
+/// The report of `walks` (of `config`, one per seed of `seeds`) against `reference` (the
+/// healthy walks, the band): what [`build`] walks, and what the page assembles from the walks
+/// it stepped a frame at a time.
+pub fn assemble(
+    config: &Config,
+    seeds: &[u64],
+    walks: &[Walk],
+    reference: &[Walk],
+) -> Result<GaitReport, String> {
+    if walks.is_empty() || reference.is_empty() {
+        return Err("a gait report needs at least one walk and one healthy walk".into());
+    }
+    let pattern = aaubot_core::trajectory::pattern::to_text(&config.gait.pattern);
     let params_of = |w: &Walk| -> Result<[SideParameters; 2], String> {
         Ok([side_parameters(w, 0)?, side_parameters(w, 1)?])
     };
@@ -466,7 +516,7 @@ pub fn build(
             .map(|w| Ok(walk_curves(w, &params_of(w)?)))
             .collect()
     };
-    let (mine, theirs) = (curves_of(&walks)?, curves_of(&reference)?);
+    let (mine, theirs) = (curves_of(walks)?, curves_of(reference)?);
     let mut curves = Vec::new();
     let mut healthy_band = Vec::new();
     let mut scores = Vec::new();
@@ -535,13 +585,13 @@ pub fn build(
         curves,
         healthy_band,
         grf_by_weight,
-        fell: walks.iter().chain(&reference).find_map(|w| w.fell.clone()),
+        fell: walks.iter().chain(reference).find_map(|w| w.fell.clone()),
         joint_moments_nm_per_kg,
         joint_powers_w_per_kg,
         inverse_dynamics_residual_of_weight: residual,
         parameters,
     };
-    Ok((report, walks))
+    Ok(report)
 }
 
 /// Draws a band between `lo` and `hi` over 0..100 %.

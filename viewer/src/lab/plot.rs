@@ -4,7 +4,6 @@
 //! fonts and no GPU.
 
 use font8x8::legacy::BASIC_LEGACY;
-use std::path::Path;
 
 /// An RGB colour.
 pub type Rgb = [u8; 3];
@@ -210,11 +209,6 @@ impl Canvas {
             w.write_image_data(&raw).expect("PNG data to memory");
         }
         out
-    }
-
-    /// Writes the canvas as a PNG file.
-    pub fn save(&self, path: &Path) -> std::io::Result<()> {
-        crate::files::write_atomic(path, self.to_png()).map_err(std::io::Error::other)
     }
 }
 
