@@ -301,11 +301,12 @@ async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     })
 }
 
-/// The page's gait analysis (issue 19): started from JS on the ideal scenario, stepped until
+/// The page's gait analysis (issue 19): started from JS on the default scenario, stepped until
 /// done, its report the native app's to the last digit, its C3D a C3D file, and the download
 /// buttons shown once it is done.
-async fn gait_analysis_check(c: &Client) -> Value {
-    set_param(c, "scenario", "ideal").await;
+async fn gait_analysis_check(c: &Client, url: &str) -> Value {
+    // A fresh page: the defaults (the test tuned the gains before).
+    open(c, url).await;
     let hidden = "return document.getElementById('download-c3d').hidden;";
     assert_eq!(
         js(c, hidden).await,
@@ -742,7 +743,7 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         native_hash("3"),
         "the page's tuning changes the run"
     );
-    let lab = gait_analysis_check(c).await;
+    let lab = gait_analysis_check(c, url).await;
     let portrait = portrait_check(c, out_dir).await;
     let errors = js(c, "return window.aaubotErrors;").await;
     assert_eq!(errors, json!([]), "console errors during the test");

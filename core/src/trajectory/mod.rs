@@ -23,6 +23,7 @@
 //! orientation (Table 7.2's note). The default gait is Table 7.3. `docs/trajectory.md` has the
 //! readings, the arithmetic behind them and the pictures.
 
+pub mod dynamic;
 pub mod pattern;
 pub mod search;
 pub mod spline;

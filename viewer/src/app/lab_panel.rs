@@ -181,7 +181,12 @@ fn assemble(
     } else {
         &reference[..]
     };
-    let report = gait_report::assemble(config, &[ANALYSIS_SEED], &walks, band)?;
+    let fell = walks[0].fell().map(str::to_string);
+    let report =
+        gait_report::assemble(config, &[ANALYSIS_SEED], &walks, band).map_err(|e| match fell {
+            Some(why) => format!("{e}; the walk fell: {why}"),
+            None => e,
+        })?;
     let [walk] = walks;
     let kinematics = gait_report::kinematics_png(&report);
     let kinetics = gait_report::kinetics_png(&report, &walk);

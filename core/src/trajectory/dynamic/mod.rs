@@ -1,0 +1,646 @@
+//! Dynamic gait generation (issue 21; beyond the thesis, whose gait is static, Chapter 7):
+//! a walk at a commanded speed with heel strike and toe off, from standing to standing.
+//!
+//! The pieces, each its own file:
+//! - [`footsteps`]: the footstep plan for the speed (step time and length as functions of
+//!   speed, [`DynamicParams::step_time_s`]);
+//! - a ZMP reference on the footsteps: on the stance foot in single support, moving from the
+//!   rear foot to the front one in double support;
+//! - [`preview`]: the CoM from the ZMP reference by preview control on the cart-table model
+//!   (Kajita et al. 2003);
+//! - [`swing`]: the feet: toe off (the rear foot rolls about its toe joint through double
+//!   support), the swing, heel strike (the front foot lands on its heel, toe up, and rolls
+//!   down to flat);
+//! - the posture by the thesis's closed-form IK ([`crate::ik`]): the pelvis placed so that the
+//!   multibody CoM follows the planned one, pelvis yaw with the swing leg and the torso and arms
+//!   counter-rotating (Section 2.3.2);
+//! - the check ([`DynamicPlan::evaluate`]): the multibody ZMP of the planned motion (Eq. 2.9
+//!   with every link's mass and rotational inertia) against the support polygon of the feet's
+//!   contacts, and the joint limits of Table 7.2.
+//!
+//! Frames: the gait's world (x forward, y left, z up), the right foot's toe joint at the origin
+//! at the start, the left one `feet_distance_m` to its left.
+
+pub mod footsteps;
+pub mod preview;
+pub mod swing;
+
+use crate::ik::{IkError, PostureIk, PostureTarget};
+use crate::kinematics::{JointVector, KinematicsData, Root, center_of_mass, forward_kinematics};
+use crate::math::{Axis, Pose, rotation};
+use crate::model::{
+    LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, NUM_JOINTS, NUM_LINKS,
+    RobotModel,
+};
+use crate::support::ConvexPolygon;
+use alloc::vec::Vec;
+use footsteps::Footstep;
+use glam::{DMat3, DVec2, DVec3};
+use preview::{PreviewGains, PreviewSettings};
+use serde::{Deserialize, Serialize};
+
+/// The dynamic gait's parameters. Defaults: 0.3 m/s, 20 steps, the static gait's feet
+/// distance (Table 7.3), values of human walking scaled to the robot where the thesis is
+/// silent (each field says why).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DynamicParams {
+    /// Commanded walking speed [m/s] (the requirement, thesis line ~259: at least 1 m/s).
+    pub speed_mps: f64,
+    /// Steps from standing to standing, the first a half step and the last the closing step.
+    pub steps: usize,
+    /// Double support as a fraction of a step (a person: about 0.2 at 1.2 m/s, 10 % of the
+    /// cycle per double support; Section 2.3).
+    pub double_support_fraction: f64,
+    /// Standing in double support before the first lift-off, the ZMP moving onto the first
+    /// stance foot [s].
+    pub start_s: f64,
+    /// Standing after the closing step, the ZMP moving back between the feet [s].
+    pub stop_s: f64,
+    /// Distance between the feet's centre lines [m] (Table 7.3's 0.234 m).
+    pub feet_distance_m: f64,
+    /// Pelvis centre height [m] (0.76: below the static gait's 0.78-0.81 m, so the rear leg
+    /// reaches a step of 0.35 m at 0.5 m/s; the ankle-hip distance is at most 0.68 m).
+    pub pelvis_height_m: f64,
+    /// Swing foot lift above its straight path [m].
+    pub swing_height_m: f64,
+    /// Foot pitch at heel strike, toe up [rad] (a person: about 0.2-0.3 rad; 0.15 here, the
+    /// robot's ankle pitch limit being 23.7 deg, Table 7.2).
+    pub heel_strike_rad: f64,
+    /// Foot pitch at toe off, heel up [rad].
+    pub toe_off_rad: f64,
+    /// Extra toe-down pitch of the swing foot at mid-swing [rad] (the knee flexes to lift the
+    /// foot; a level foot would need more ankle dorsiflexion than Table 7.2 allows).
+    pub swing_toe_down_rad: f64,
+    /// Share of the double support in which the front foot rolls from its heel to flat; the
+    /// rear foot's toe off takes the rest.
+    pub heel_rocker_fraction: f64,
+    /// Arm swing amplitude per speed [rad per m/s] (in opposition to the legs).
+    pub arm_swing_rad_per_mps: f64,
+    /// Pelvis yaw amplitude per speed [rad per m/s] (the swing side's hip forward; the torso
+    /// counter-rotates, staying facing forward).
+    pub pelvis_yaw_rad_per_mps: f64,
+    /// Planning rate [Hz] (the thesis's control rate).
+    pub rate_hz: f64,
+    /// Passes of the second-stage correction (Kajita 2003): the CoM re-planned against the
+    /// multibody ZMP's error.
+    pub correction_passes: usize,
+    /// Preview horizon [s] (2 s: the gains on the future fall below 0.1 % of the first
+    /// within it at the CoM's 0.8 m and 250 Hz).
+    pub preview_s: f64,
+}
+
+impl Default for DynamicParams {
+    fn default() -> Self {
+        Self {
+            speed_mps: 0.3,
+            steps: 20,
+            double_support_fraction: 0.3,
+            start_s: 1.0,
+            stop_s: 1.5,
+            feet_distance_m: 0.012 + 0.280 + 0.012 - 0.07,
+            pelvis_height_m: 0.80,
+            swing_height_m: 0.05,
+            heel_strike_rad: 0.1,
+            toe_off_rad: 0.1,
+            swing_toe_down_rad: 0.0,
+            heel_rocker_fraction: 0.4,
+            arm_swing_rad_per_mps: 0.3,
+            pelvis_yaw_rad_per_mps: 0.08,
+            rate_hz: 250.0,
+            preview_s: 2.0,
+            correction_passes: 2,
+        }
+    }
+}
+
+impl DynamicParams {
+    /// Step time [s] at the commanded speed: 0.85 s slowly down to 0.55 s at 1 m/s and above
+    /// (a person's cadence rises from about 70 to 110 steps/min between 0.3 and 1.2 m/s).
+    pub fn step_time_s(&self) -> f64 {
+        (0.85 - 0.3 * self.speed_mps).clamp(0.55, 0.85)
+    }
+
+    /// Step length [m]: speed times step time.
+    pub fn step_length_m(&self) -> f64 {
+        self.speed_mps * self.step_time_s()
+    }
+
+    /// Single support per step [s].
+    pub fn single_support_s(&self) -> f64 {
+        (1.0 - self.double_support_fraction) * self.step_time_s()
+    }
+
+    /// Double support per step [s].
+    pub fn double_support_s(&self) -> f64 {
+        self.double_support_fraction * self.step_time_s()
+    }
+
+    /// The first lift-off [s]: the robot stands still for the preview horizon (so the
+    /// preview controller's anticipation starts from rest, not with a jerk at t = 0), then
+    /// shifts its ZMP onto the first stance foot for `start_s`.
+    pub fn first_lift_s(&self) -> f64 {
+        self.preview_s + self.start_s
+    }
+
+    /// The walk's length [s]: standing, the start, the steps, stop.
+    pub fn duration_s(&self) -> f64 {
+        self.first_lift_s() + self.steps as f64 * self.step_time_s() + self.stop_s
+    }
+
+    /// Checks the values; the field named on a bad one.
+    pub fn validate(&self) -> Result<(), DynamicError> {
+        let bad = |field: &'static str, why: &'static str| Err(DynamicError::Param { field, why });
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(positive(self.speed_mps) && self.speed_mps <= 2.0) {
+            return bad("speed_mps", "must be in (0, 2] m/s");
+        }
+        if !(2..=200).contains(&self.steps) {
+            return bad("steps", "must be 2..=200");
+        }
+        if !(self.double_support_fraction > 0.05 && self.double_support_fraction < 0.6) {
+            return bad("double_support_fraction", "must be in (0.05, 0.6)");
+        }
+        for (field, v) in [
+            ("start_s", self.start_s),
+            ("stop_s", self.stop_s),
+            ("feet_distance_m", self.feet_distance_m),
+            ("pelvis_height_m", self.pelvis_height_m),
+            ("rate_hz", self.rate_hz),
+            ("preview_s", self.preview_s),
+        ] {
+            if !positive(v) {
+                return bad(field, "must be finite and > 0");
+            }
+        }
+        for (field, v) in [
+            ("swing_height_m", self.swing_height_m),
+            ("heel_strike_rad", self.heel_strike_rad),
+            ("toe_off_rad", self.toe_off_rad),
+            ("swing_toe_down_rad", self.swing_toe_down_rad),
+            ("arm_swing_rad_per_mps", self.arm_swing_rad_per_mps),
+            ("pelvis_yaw_rad_per_mps", self.pelvis_yaw_rad_per_mps),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return bad(field, "must be in [0, 1]");
+            }
+        }
+        if !(self.heel_rocker_fraction > 0.0 && self.heel_rocker_fraction <= 1.0) {
+            return bad("heel_rocker_fraction", "must be in (0, 1]");
+        }
+        if !(100.0..=2000.0).contains(&self.rate_hz) {
+            return bad("rate_hz", "must be 100..=2000 Hz");
+        }
+        Ok(())
+    }
+}
+
+/// Why no dynamic plan.
+#[derive(Clone, Debug, PartialEq)]
+pub enum DynamicError {
+    /// A parameter out of range: its field and why.
+    Param {
+        /// The field.
+        field: &'static str,
+        /// Why.
+        why: &'static str,
+    },
+    /// The preview controller's gains.
+    Preview(&'static str),
+    /// The IK failed at a time.
+    Ik {
+        /// When [s].
+        time_s: f64,
+        /// Why.
+        error: IkError,
+    },
+    /// The model's legs are not the closed form's geometry.
+    Geometry(&'static str),
+}
+
+impl core::fmt::Display for DynamicError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            DynamicError::Param { field, why } => write!(f, "dynamic gait: {field} {why}"),
+            DynamicError::Preview(why) => write!(f, "dynamic gait: preview control: {why}"),
+            DynamicError::Ik { time_s, error } => {
+                write!(f, "dynamic gait: IK at t = {time_s:.3} s: {error}")
+            }
+            DynamicError::Geometry(why) => write!(f, "dynamic gait: {why}"),
+        }
+    }
+}
+
+/// One sample of the dynamic plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynamicSample {
+    /// Time [s].
+    pub time_s: f64,
+    /// Joint angles [rad] (the passive toes at the angle that keeps a rolling foot's toe
+    /// flat on the ground).
+    pub q: JointVector,
+    /// Pelvis pose in the world.
+    pub pelvis: Pose,
+    /// The feet (right, left): pose at the toe joint and contact.
+    pub feet: [swing::FootState; 2],
+    /// The ZMP reference (x, y) [m].
+    pub zmp_ref: DVec2,
+    /// The cart-table model's CoM (planned) [m].
+    pub com_plan: DVec3,
+    /// The cart-table model's ZMP [m].
+    pub zmp_cart: DVec2,
+    /// The multibody CoM of the posture [m].
+    pub com: DVec3,
+}
+
+/// A planned dynamic walk.
+#[derive(Clone, Debug)]
+pub struct DynamicPlan {
+    params: DynamicParams,
+    steps: Vec<Footstep>,
+    samples: Vec<DynamicSample>,
+}
+
+/// Fixed-point passes of the pelvis placement at most.
+const OFFSET_PASSES: usize = 8;
+
+/// Toe joints (right, left): indices into the joint vector.
+const TOE_JOINTS: [usize; 2] = [0, 13];
+
+impl DynamicPlan {
+    /// Plans the walk of `params` on `model`.
+    pub fn new(model: &RobotModel, params: &DynamicParams) -> Result<Self, DynamicError> {
+        params.validate()?;
+        let ik = PostureIk::new(model).map_err(|e| DynamicError::Geometry(e.0))?;
+        let steps = footsteps::plan(params);
+        let feet = swing::FeetPlan::new(model, params, &steps);
+        let dt = 1.0 / params.rate_hz;
+        let n = libm::ceil(params.duration_s() / dt) as usize + 1;
+        let times: Vec<f64> = (0..n).map(|k| k as f64 * dt).collect();
+        let zmp_ref: Vec<DVec2> = times.iter().map(|&t| feet.zmp_reference(t)).collect();
+        let mut kin = KinematicsData::default();
+        // The CoM's height and offset from the pelvis in the standing posture.
+        let stand = feet.state(0.0);
+        let standing = |pelvis: DVec3| PostureTarget {
+            right_foot: stand[0].pose,
+            left_foot: stand[1].pose,
+            pelvis: Pose::new(DMat3::IDENTITY, pelvis),
+            torso_rotation: DMat3::IDENTITY,
+            arm_pitch_rad: [0.0, 0.0],
+        };
+        let mid = DVec3::new(
+            zmp_ref[0].x,
+            0.5 * params.feet_distance_m,
+            params.pelvis_height_m,
+        );
+        let q0 = ik
+            .solve(&standing(mid))
+            .map_err(|error| DynamicError::Ik { time_s: 0.0, error })?;
+        forward_kinematics(
+            model,
+            model.tree(Root::Pelvis),
+            &Pose::new(DMat3::IDENTITY, mid),
+            &q0,
+            &mut kin,
+        );
+        let com0 = center_of_mass(model, &kin);
+        let signs = toe_signs(model, &q0, &Pose::new(DMat3::IDENTITY, mid));
+        let settings = PreviewSettings {
+            dt_s: dt,
+            com_height_m: com0.z,
+            gravity_mps2: model.gravity(),
+            preview_s: params.preview_s,
+            q_error: 1.0,
+            r_jerk: 1e-6,
+        };
+        let gains = PreviewGains::new(&settings).map_err(|e| DynamicError::Preview(e.0))?;
+        let xs: Vec<f64> = zmp_ref.iter().map(|p| p.x).collect();
+        let ys: Vec<f64> = zmp_ref.iter().map(|p| p.y).collect();
+        let cart_x = gains.track([xs[0], 0.0, 0.0], &xs);
+        let cart_y = gains.track([ys[0], 0.0, 0.0], &ys);
+        let mut com_xy: Vec<DVec2> = (0..n)
+            .map(|k| DVec2::new(cart_x[k].com[0], cart_y[k].com[0]))
+            .collect();
+        let zmp_cart: Vec<DVec2> = (0..n)
+            .map(|k| DVec2::new(cart_x[k].zmp, cart_y[k].zmp))
+            .collect();
+        let postures = Postures {
+            model,
+            ik: &ik,
+            feet: &feet,
+            signs,
+            q0,
+            offset0: com0 - mid,
+            pelvis_height_m: params.pelvis_height_m,
+            com_height_m: com0.z,
+        };
+        let mut samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart)?;
+        // Kajita et al. 2003's second stage: the cart-table model ignores the swinging legs'
+        // dynamics, so the multibody ZMP strays from the plan; preview control on the error
+        // (the reference: minus it) shifts the CoM so that the multibody ZMP comes back.
+        for _ in 0..params.correction_passes {
+            let zmp = multibody_zmp(model, &samples, params.rate_hz);
+            let error: Vec<DVec2> = zmp.iter().zip(&zmp_ref).map(|(p, r)| *p - *r).collect();
+            let ex: Vec<f64> = error.iter().map(|e| -e.x).collect();
+            let ey: Vec<f64> = error.iter().map(|e| -e.y).collect();
+            let (dx, dy) = (gains.track([0.0; 3], &ex), gains.track([0.0; 3], &ey));
+            for k in 0..n {
+                com_xy[k] += DVec2::new(dx[k].com[0], dy[k].com[0]);
+            }
+            samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart)?;
+        }
+        Ok(Self {
+            params: params.clone(),
+            steps,
+            samples,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &DynamicParams {
+        &self.params
+    }
+
+    /// The footsteps.
+    pub fn steps(&self) -> &[Footstep] {
+        &self.steps
+    }
+
+    /// The samples at the planning rate.
+    pub fn samples(&self) -> &[DynamicSample] {
+        &self.samples
+    }
+
+    /// Checks the plan on `model`: the multibody ZMP against the contacts' support polygon,
+    /// the cart-table model's ZMP tracking, and the joint limits.
+    pub fn evaluate(&self, model: &RobotModel) -> DynamicEvaluation {
+        let zmp = multibody_zmp(model, &self.samples, self.params.rate_hz);
+        let mut worst_margin = (f64::INFINITY, 0.0);
+        let mut tracking = 0.0f64;
+        let mut limit = (f64::INFINITY, 0usize, 0.0);
+        for (s, p) in self.samples.iter().zip(&zmp) {
+            let hull = support_polygon(model, &s.feet);
+            let m = hull.signed_distance(*p);
+            if m < worst_margin.0 {
+                worst_margin = (m, s.time_s);
+            }
+            tracking = tracking.max((s.zmp_cart - s.zmp_ref).length());
+            for j in 0..NUM_JOINTS {
+                if TOE_JOINTS.contains(&j) {
+                    continue;
+                }
+                let d = (s.q[j] - model.lower_rad[j]).min(model.upper_rad[j] - s.q[j]);
+                if d < limit.0 {
+                    limit = (d, j + 1, s.time_s);
+                }
+            }
+        }
+        DynamicEvaluation {
+            zmp_margin_m: worst_margin.0,
+            zmp_margin_at_s: worst_margin.1,
+            cart_tracking_m: tracking,
+            joint_limit_margin_rad: limit.0,
+            joint_limit_joint: limit.1,
+            joint_limit_at_s: limit.2,
+            multibody_zmp: zmp,
+        }
+    }
+}
+
+/// What placing the posture on a CoM path needs.
+struct Postures<'a> {
+    model: &'a RobotModel,
+    ik: &'a PostureIk,
+    feet: &'a swing::FeetPlan,
+    signs: [f64; 2],
+    q0: JointVector,
+    offset0: DVec3,
+    pelvis_height_m: f64,
+    com_height_m: f64,
+}
+
+impl Postures<'_> {
+    /// The posture at each time with the multibody CoM on `com_xy`: the feet from the plan,
+    /// the pelvis where the CoM lands on the path (fixed-point passes on the CoM's offset from
+    /// the pelvis until it moves less than a micrometre; it changes slowly, so from the
+    /// previous sample's one or two passes do).
+    fn solve(
+        &self,
+        times: &[f64],
+        com_xy: &[DVec2],
+        zmp_ref: &[DVec2],
+        zmp_cart: &[DVec2],
+    ) -> Result<Vec<DynamicSample>, DynamicError> {
+        let (model, ik) = (self.model, self.ik);
+        let mut kin = KinematicsData::default();
+        let mut offset = self.offset0;
+        let mut samples = Vec::with_capacity(times.len());
+        for (k, &t) in times.iter().enumerate() {
+            let com_plan = DVec3::new(com_xy[k].x, com_xy[k].y, self.com_height_m);
+            let state = self.feet.state(t);
+            let yaw = self.feet.pelvis_yaw(t);
+            let arm = self.feet.arm_swing(t);
+            let mut q = self.q0;
+            let mut pelvis = Pose::default();
+            for _ in 0..OFFSET_PASSES {
+                let before = offset;
+                let centre = DVec3::new(
+                    com_plan.x - offset.x,
+                    com_plan.y - offset.y,
+                    self.pelvis_height_m,
+                );
+                pelvis = Pose::new(rotation(Axis::Z, yaw), centre);
+                let target = PostureTarget {
+                    right_foot: state[0].pose,
+                    left_foot: state[1].pose,
+                    pelvis,
+                    torso_rotation: DMat3::IDENTITY,
+                    arm_pitch_rad: [arm, -arm],
+                };
+                q = ik
+                    .solve(&target)
+                    .map_err(|error| DynamicError::Ik { time_s: t, error })?;
+                level_toes(&mut q, &state, &self.signs);
+                forward_kinematics(model, model.tree(Root::Pelvis), &pelvis, &q, &mut kin);
+                offset = center_of_mass(model, &kin) - centre;
+                if (offset - before).truncate().length() < 1e-6 {
+                    break;
+                }
+            }
+            samples.push(DynamicSample {
+                time_s: t,
+                q,
+                pelvis,
+                feet: state,
+                zmp_ref: zmp_ref[k],
+                com_plan,
+                zmp_cart: zmp_cart[k],
+                com: center_of_mass(model, &kin),
+            });
+        }
+        Ok(samples)
+    }
+}
+
+/// What [`DynamicPlan::evaluate`] finds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DynamicEvaluation {
+    /// The smallest signed distance of the multibody ZMP to the support polygon's edge
+    /// (positive inside) [m] (the first and last samples, whose differences are one-sided,
+    /// excluded).
+    pub zmp_margin_m: f64,
+    /// When [s].
+    pub zmp_margin_at_s: f64,
+    /// The largest distance of the cart-table model's ZMP from its reference [m].
+    pub cart_tracking_m: f64,
+    /// The smallest distance of an actuated joint to its limit (Table 7.2) [rad].
+    pub joint_limit_margin_rad: f64,
+    /// Which joint (thesis number).
+    pub joint_limit_joint: usize,
+    /// When [s].
+    pub joint_limit_at_s: f64,
+    /// The multibody ZMP of each sample [m].
+    pub multibody_zmp: Vec<DVec2>,
+}
+
+/// The sign of each passive toe's angle that keeps the toe flat when its foot pitches heel up
+/// (found once on the standing posture `q`: the sign that brings the toe's x axis back to
+/// the ground when the foot is pitched by a test angle).
+fn toe_signs(model: &RobotModel, q: &JointVector, pelvis: &Pose) -> [f64; 2] {
+    let mut kin = KinematicsData::default();
+    let test = 0.2;
+    core::array::from_fn(|side| {
+        let toe_link = if side == 0 {
+            LINK_RIGHT_TOE
+        } else {
+            LINK_LEFT_TOE
+        };
+        let mut tilt = |sign: f64| {
+            let mut q = *q;
+            q[TOE_JOINTS[side]] = sign * test;
+            forward_kinematics(model, model.tree(Root::Pelvis), pelvis, &q, &mut kin);
+            // The toe relative to its foot: pitched by the toe joint alone.
+            let foot = kin.link_rotation[if side == 0 {
+                LINK_RIGHT_FOOT
+            } else {
+                LINK_LEFT_FOOT
+            }];
+            let toe = foot.transpose() * kin.link_rotation[toe_link];
+            // Heel up is a positive pitch of the foot: the toe must pitch by minus that
+            // relative to the foot, x turning up (positive z in the foot frame).
+            (toe * DVec3::X).z
+        };
+        if tilt(1.0) > tilt(-1.0) { 1.0 } else { -1.0 }
+    })
+}
+
+/// Sets the passive toes to their planned bend ([`swing::FootState::toe_bend_rad`]: flat on
+/// the ground while the foot rolls about them; the IK leaves them at zero).
+fn level_toes(q: &mut JointVector, feet: &[swing::FootState; 2], signs: &[f64; 2]) {
+    for side in 0..2 {
+        q[TOE_JOINTS[side]] = signs[side] * feet[side].toe_bend_rad;
+    }
+}
+
+/// The support polygon of the feet's contacts: a flat foot's whole sole, a foot on its heel
+/// the heel's back edge, a foot on its toe the toe's segment (the toe joint line to the toe's
+/// front edge).
+pub fn support_polygon(model: &RobotModel, feet: &[swing::FootState; 2]) -> ConvexPolygon {
+    let g = &model.params().foot;
+    let w = g.half_width_m;
+    let heel_back = g.heel_centre_x_m - w;
+    let mut points = Vec::new();
+    for f in feet {
+        let at = |x: f64, y: f64| {
+            let p = f.pose.translation + f.pose.rotation * DVec3::new(x, y, 0.0);
+            DVec2::new(p.x, p.y)
+        };
+        let toe = f.pose.translation;
+        match f.contact {
+            swing::Contact::Flat => {
+                for (x, y) in [
+                    (g.toe_front_x_m, w),
+                    (g.toe_front_x_m, -w),
+                    (heel_back, w),
+                    (heel_back, -w),
+                ] {
+                    points.push(at(x, y));
+                }
+            }
+            swing::Contact::Heel => {
+                points.push(at(heel_back, w));
+                points.push(at(heel_back, -w));
+            }
+            swing::Contact::Toe => {
+                for (x, y) in [(0.0, w), (0.0, -w)] {
+                    points.push(at(x, y));
+                }
+                // The toe stays flat: its front edge lies the toe's length ahead on the ground.
+                let ahead = f.pose.rotation * DVec3::X;
+                let dir = DVec2::new(ahead.x, ahead.y).normalize_or_zero();
+                let side = DVec2::new(-dir.y, dir.x) * w;
+                let front = DVec2::new(toe.x, toe.y) + dir * g.toe_front_x_m;
+                points.push(front + side);
+                points.push(front - side);
+            }
+            swing::Contact::Air => {}
+        }
+    }
+    ConvexPolygon::from_points(&points)
+}
+
+/// The multibody ZMP of each sample (Eq. 2.9 with every link's mass and rotational inertia):
+/// the point on the ground where the moment of gravity and the links' inertial forces has no
+/// horizontal part. Central differences at `rate_hz` for the accelerations and the rates of
+/// angular momentum; the ends repeat their neighbours.
+pub fn multibody_zmp(model: &RobotModel, samples: &[DynamicSample], rate_hz: f64) -> Vec<DVec2> {
+    let mut kin = KinematicsData::default();
+    let placed: Vec<([DVec3; NUM_LINKS], [DMat3; NUM_LINKS])> = samples
+        .iter()
+        .map(|s| {
+            forward_kinematics(model, model.tree(Root::Pelvis), &s.pelvis, &s.q, &mut kin);
+            (kin.link_com, kin.link_rotation)
+        })
+        .collect();
+    let n = placed.len();
+    if n < 5 {
+        return samples
+            .iter()
+            .map(|s| DVec2::new(s.com.x, s.com.y))
+            .collect();
+    }
+    // Each link's spin angular momentum R I R^T w, w from the rotation's central difference.
+    let spin = |k: usize, i: usize| -> DVec3 {
+        let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+        let dr = placed[b].1[i] * placed[a].1[i].transpose();
+        let w = DVec3::new(
+            dr.y_axis.z - dr.z_axis.y,
+            dr.z_axis.x - dr.x_axis.z,
+            dr.x_axis.y - dr.y_axis.x,
+        ) * 0.5
+            * rate_hz
+            / (b - a) as f64;
+        let r = placed[k].1[i];
+        let inertia = model.link_inertia_kgm2[i];
+        r * (inertia * (r.transpose() * w))
+    };
+    let g = model.gravity();
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let k = k.clamp(2, n - 3);
+        let (mut force, mut moment) = (DVec3::ZERO, DVec3::ZERO);
+        for i in 0..NUM_LINKS {
+            let m = model.link_mass_kg[i];
+            let c = placed[k].0[i];
+            let acc = (placed[k + 1].0[i] - 2.0 * c + placed[k - 1].0[i]) * rate_hz * rate_hz;
+            let f = m * (acc + DVec3::new(0.0, 0.0, g));
+            force += f;
+            moment += c.cross(f) + (spin(k + 1, i) - spin(k - 1, i)) * 0.5 * rate_hz;
+        }
+        out.push(DVec2::new(-moment.y / force.z, moment.x / force.z));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests;

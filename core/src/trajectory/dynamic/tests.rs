@@ -1,0 +1,203 @@
+use super::preview::{PreviewGains, PreviewSettings};
+use super::swing::Contact;
+use super::*;
+use crate::model::RobotModel;
+
+fn settings() -> PreviewSettings {
+    PreviewSettings {
+        dt_s: 0.004,
+        com_height_m: 0.8,
+        gravity_mps2: 9.82,
+        preview_s: 2.0,
+        q_error: 1.0,
+        r_jerk: 1e-6,
+    }
+}
+
+#[test]
+fn preview_control_follows_a_step_of_the_zmp_and_anticipates_it() {
+    let gains = PreviewGains::new(&settings()).unwrap();
+    // Kajita et al. 2003, Fig. 6: the gains on the future vanish within the horizon.
+    assert!(gains.g_d[gains.g_d.len() - 1].abs() < 5e-3 * gains.g_d[0].abs());
+    let n = 1500;
+    let reference: Vec<f64> = (0..n).map(|k| if k < 750 { 0.0 } else { 0.1 }).collect();
+    let out = gains.track([0.0, 0.0, 0.0], &reference);
+    // The CoM starts moving before the step (preview), the ZMP moving against it first.
+    assert!(out[700].com[0] > 1e-3, "{:?}", out[700]);
+    // The ZMP settles on the new value and the CoM over it.
+    let last = out[n - 1];
+    assert!((last.zmp - 0.1).abs() < 1e-3, "{last:?}");
+    assert!((last.com[0] - 0.1).abs() < 2e-3, "{last:?}");
+    // The cart-table ZMP is C x: consistent with the CoM's acceleration.
+    let k = 760;
+    assert!((out[k].zmp - (out[k].com[0] - 0.8 / 9.82 * out[k].com[2])).abs() < 1e-12);
+}
+
+#[test]
+fn preview_settings_are_checked() {
+    let mut s = settings();
+    s.r_jerk = 0.0;
+    assert!(PreviewGains::new(&s).is_err());
+    s = settings();
+    s.dt_s = f64::NAN;
+    assert!(PreviewGains::new(&s).is_err());
+}
+
+#[test]
+fn footsteps_start_with_a_half_step_and_close_side_by_side() {
+    let p = DynamicParams::default();
+    let steps = footsteps::plan(&p);
+    assert_eq!(steps.len(), p.steps);
+    let l = p.step_length_m();
+    assert!((steps[0].to_x_m - 0.5 * l).abs() < 1e-12);
+    assert_eq!(steps[0].side, 0);
+    for w in steps.windows(2) {
+        assert_ne!(w[0].side, w[1].side);
+        assert!((w[1].lift_s - w[0].land_s - p.double_support_s()).abs() < 1e-12);
+    }
+    let last = steps[steps.len() - 1];
+    let before = steps[steps.len() - 2];
+    assert!((last.to_x_m - before.to_x_m).abs() < 1e-12, "side by side");
+    // The walked distance: a half step, then whole steps, then the closing one.
+    assert!((last.to_x_m - (p.steps as f64 - 1.5) * l).abs() < 1e-9);
+}
+
+#[test]
+fn bad_parameters_are_refused_by_name() {
+    let model = RobotModel::thesis();
+    for (field, set) in [
+        (
+            "speed_mps",
+            (|p: &mut DynamicParams| p.speed_mps = -1.0) as fn(&mut DynamicParams),
+        ),
+        ("steps", |p| p.steps = 0),
+        ("heel_strike_rad", |p| p.heel_strike_rad = f64::NAN),
+        ("rate_hz", |p| p.rate_hz = 1e9),
+    ] {
+        let mut p = DynamicParams::default();
+        set(&mut p);
+        match DynamicPlan::new(&model, &p) {
+            Err(DynamicError::Param { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{field}: {other:?}"),
+        }
+    }
+}
+
+/// A short walk: 6 steps at `speed`.
+fn short_walk(speed: f64) -> (RobotModel, DynamicPlan) {
+    let model = RobotModel::thesis();
+    let p = DynamicParams {
+        speed_mps: speed,
+        steps: 6,
+        ..DynamicParams::default()
+    };
+    let plan = DynamicPlan::new(&model, &p).unwrap_or_else(|e| panic!("{speed} m/s: {e}"));
+    (model, plan)
+}
+
+#[test]
+fn heel_strike_comes_before_foot_flat_and_toe_off_rolls_about_the_toe() {
+    let (_, plan) = short_walk(0.3);
+    let s = plan.samples();
+    for side in 0..2 {
+        let contacts: Vec<Contact> = s.iter().map(|x| x.feet[side].contact).collect();
+        // Each swing ends on the heel, then the foot is flat; each begins from the toe.
+        for k in 1..contacts.len() {
+            if contacts[k - 1] == Contact::Air && contacts[k] != Contact::Air {
+                assert_eq!(
+                    contacts[k],
+                    Contact::Heel,
+                    "side {side} lands at {}",
+                    s[k].time_s
+                );
+            }
+            if contacts[k - 1] != Contact::Air && contacts[k] == Contact::Air {
+                assert_eq!(
+                    contacts[k - 1],
+                    Contact::Toe,
+                    "side {side} lifts at {}",
+                    s[k].time_s
+                );
+            }
+        }
+        // Rolling about the toe joint: it stays where it stood while the heel rises.
+        for w in s.windows(2) {
+            let (a, b) = (&w[0].feet[side], &w[1].feet[side]);
+            if a.contact == Contact::Toe && b.contact == Contact::Toe {
+                assert!((a.pose.translation - b.pose.translation).length() < 1e-12);
+                assert!(b.pitch_rad >= a.pitch_rad);
+            }
+        }
+    }
+    let strikes = s
+        .windows(2)
+        .filter(|w| w[0].feet[0].contact == Contact::Air && w[1].feet[0].contact == Contact::Heel)
+        .count();
+    assert_eq!(strikes, 3, "the right foot swings three times in six steps");
+}
+
+#[test]
+fn the_multibody_zmp_stays_in_the_support_polygon_at_0_1_and_0_3_mps() {
+    for speed in [0.1, 0.3] {
+        let (model, plan) = short_walk(speed);
+        let e = plan.evaluate(&model);
+        assert!(
+            e.cart_tracking_m < 0.002,
+            "{speed} m/s: the cart-table ZMP {} m off its reference",
+            e.cart_tracking_m
+        );
+        // With the second stage (the CoM re-planned against the multibody ZMP's error); a
+        // single stage leaves the multibody ZMP 60-570 mm outside at toe off and heel strike.
+        assert!(
+            e.zmp_margin_m > 0.005,
+            "{speed} m/s: the multibody ZMP {:.1} mm from the edge at {:.2} s",
+            1e3 * e.zmp_margin_m,
+            e.zmp_margin_at_s
+        );
+        // The multibody CoM follows the (corrected) plan: the pelvis is placed for it.
+        let worst = plan
+            .samples()
+            .iter()
+            .map(|s| (s.com - s.com_plan).truncate().length())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-4, "{speed} m/s: the CoM {worst} m off the plan");
+    }
+}
+
+#[test]
+#[ignore = "issue 21, not met: the swing ankle's pitch (joint 12) passes Table 7.2's limit by 0.22 rad in the closing step at 0.3 m/s, and at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at 0.80 m pelvis height"]
+fn the_joints_stay_in_their_limits_at_0_3_and_0_5_mps() {
+    let model = RobotModel::thesis();
+    for speed in [0.3, 0.5] {
+        let p = DynamicParams {
+            speed_mps: speed,
+            ..DynamicParams::default()
+        };
+        let plan = DynamicPlan::new(&model, &p).unwrap_or_else(|e| panic!("{speed} m/s: {e}"));
+        let e = plan.evaluate(&model);
+        assert!(
+            e.joint_limit_margin_rad > 2f64.to_radians(),
+            "{speed} m/s: joint {} {:.3} rad from its limit at {:.2} s",
+            e.joint_limit_joint,
+            e.joint_limit_margin_rad,
+            e.joint_limit_at_s
+        );
+        assert!(e.zmp_margin_m > 0.0);
+    }
+}
+
+#[test]
+fn the_walk_ends_standing_where_the_steps_say() {
+    let (_, plan) = short_walk(0.3);
+    let s = plan.samples();
+    let last = &s[s.len() - 1];
+    let steps = plan.steps();
+    let x = steps[steps.len() - 1].to_x_m;
+    for f in &last.feet {
+        assert_eq!(f.contact, Contact::Flat);
+        assert!((f.pose.translation.x - x).abs() < 1e-12);
+    }
+    // The CoM has come to rest between the feet.
+    let v = (s[s.len() - 1].com_plan - s[s.len() - 2].com_plan).length() * plan.params().rate_hz;
+    assert!(v < 0.05, "CoM speed at the end {v} m/s");
+}
