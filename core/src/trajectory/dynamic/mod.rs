@@ -62,15 +62,17 @@ pub struct DynamicParams {
     /// Pelvis centre height [m] (0.76: below the static gait's 0.78-0.81 m, so the rear leg
     /// reaches a step of 0.35 m at 0.5 m/s; the ankle-hip distance is at most 0.68 m).
     pub pelvis_height_m: f64,
-    /// Swing foot lift above its straight path [m].
+    /// Swing foot lift above its straight path [m] (3 cm: each centimetre more folds the knee
+    /// and asks more of the ankle).
     pub swing_height_m: f64,
     /// Foot pitch at heel strike, toe up [rad] (a person: about 0.2-0.3 rad; 0.15 here, the
     /// robot's ankle pitch limit being 23.7 deg, Table 7.2).
     pub heel_strike_rad: f64,
     /// Foot pitch at toe off, heel up [rad].
     pub toe_off_rad: f64,
-    /// Extra toe-down pitch of the swing foot at mid-swing [rad] (the knee flexes to lift the
-    /// foot; a level foot would need more ankle dorsiflexion than Table 7.2 allows).
+    /// Extra pitch of the swing foot at mid-swing [rad], toe down positive, the foot turning
+    /// about its ankle (0.25: the knee folds to lift the foot, and a level foot would need
+    /// about 33 deg of plantarflexion against Table 7.2's 25 deg).
     pub swing_toe_down_rad: f64,
     /// Share of the double support in which the front foot rolls from its heel to flat; the
     /// rear foot's toe off takes the rest.
@@ -100,10 +102,10 @@ impl Default for DynamicParams {
             stop_s: 1.5,
             feet_distance_m: 0.012 + 0.280 + 0.012 - 0.07,
             pelvis_height_m: 0.80,
-            swing_height_m: 0.05,
+            swing_height_m: 0.03,
             heel_strike_rad: 0.1,
             toe_off_rad: 0.1,
-            swing_toe_down_rad: 0.0,
+            swing_toe_down_rad: 0.25,
             heel_rocker_fraction: 0.4,
             arm_swing_rad_per_mps: 0.3,
             pelvis_yaw_rad_per_mps: 0.08,
@@ -177,13 +179,15 @@ impl DynamicParams {
             ("swing_height_m", self.swing_height_m),
             ("heel_strike_rad", self.heel_strike_rad),
             ("toe_off_rad", self.toe_off_rad),
-            ("swing_toe_down_rad", self.swing_toe_down_rad),
             ("arm_swing_rad_per_mps", self.arm_swing_rad_per_mps),
             ("pelvis_yaw_rad_per_mps", self.pelvis_yaw_rad_per_mps),
         ] {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
                 return bad(field, "must be in [0, 1]");
             }
+        }
+        if !(self.swing_toe_down_rad.is_finite() && self.swing_toe_down_rad.abs() <= 1.0) {
+            return bad("swing_toe_down_rad", "must be in [-1, 1]");
         }
         if !(self.heel_rocker_fraction > 0.0 && self.heel_rocker_fraction <= 1.0) {
             return bad("heel_rocker_fraction", "must be in (0, 1]");

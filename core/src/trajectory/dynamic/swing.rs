@@ -61,6 +61,21 @@ fn smooth(tau: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// Where the right ankle's pitch axis lies in the foot frame, from the toe joint (the zero
+/// posture, foot flat: the foot frame is the world's) [m]. The left foot mirrors it in y, which
+/// a turn about y does not see.
+fn ankle_in_foot(model: &RobotModel) -> DVec3 {
+    let mut kin = crate::kinematics::KinematicsData::default();
+    crate::kinematics::forward_kinematics(
+        model,
+        model.tree(crate::kinematics::Root::RightFoot),
+        &Pose::default(),
+        &[0.0; crate::model::NUM_JOINTS],
+        &mut kin,
+    );
+    kin.joint_origin[2] - kin.joint_origin[0]
+}
+
 /// The feet's plan.
 #[derive(Clone, Debug)]
 pub struct FeetPlan {
@@ -70,6 +85,11 @@ pub struct FeetPlan {
     heel_back_x_m: f64,
     /// The sole's centre, ahead of the toe joint [m].
     sole_centre_x_m: f64,
+    /// Extra pitch at mid-swing of each step [rad], toe down positive: what keeps the ankle
+    /// inside its range ([`FeetPlan::set_swing_pitch`]).
+    swing_pitch_rad: Vec<f64>,
+    /// The ankle pitch axis's point in the foot frame, from the toe joint [m].
+    ankle_in_foot_m: DVec3,
 }
 
 /// How far the ZMP travels along the stance sole in single support, behind and ahead of its
@@ -86,6 +106,38 @@ impl FeetPlan {
             steps: steps.to_vec(),
             heel_back_x_m: heel_back,
             sole_centre_x_m: 0.5 * (g.toe_front_x_m + heel_back),
+            swing_pitch_rad: alloc::vec![params.swing_toe_down_rad; steps.len()],
+            ankle_in_foot_m: ankle_in_foot(model),
+        }
+    }
+
+    /// Sets step `k`'s extra pitch at mid-swing [rad] (toe down positive; a sine over the
+    /// swing, so lift-off and touch-down keep their pitch).
+    pub fn set_swing_pitch(&mut self, k: usize, pitch_rad: f64) {
+        if let Some(p) = self.swing_pitch_rad.get_mut(k) {
+            *p = pitch_rad;
+        }
+    }
+
+    /// Step `k`'s extra pitch at mid-swing [rad].
+    pub fn swing_pitch(&self, k: usize) -> f64 {
+        self.swing_pitch_rad.get(k).copied().unwrap_or(0.0)
+    }
+
+    /// The step the `side` foot is swinging in at `t`, if any.
+    pub fn swinging(&self, side: usize, t: f64) -> Option<usize> {
+        self.steps
+            .iter()
+            .position(|s| s.side == side && t >= s.lift_s && t < s.land_s)
+    }
+
+    /// The heel-strike pitch of step `k` (toe up positive): none for the closing step, which
+    /// sets the foot down flat beside the other as a person does when stopping.
+    fn heel_strike(&self, k: usize) -> f64 {
+        if k + 1 == self.steps.len() {
+            0.0
+        } else {
+            self.params.heel_strike_rad
         }
     }
 
@@ -121,7 +173,13 @@ impl FeetPlan {
         };
         let mut x = 0.0;
         let dsp = p.double_support_s();
-        for s in self.steps.iter().filter(|s| s.side == side) {
+        for (k_step, s) in self
+            .steps
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.side == side)
+        {
+            let strike_rad = self.heel_strike(k_step);
             // The heel rises once the other foot has rolled down flat onto the ground: the rest
             // of the double support.
             let toe_off = (1.0 - p.heel_rocker_fraction) * dsp;
@@ -147,23 +205,28 @@ impl FeetPlan {
             let strike = Self::pivoted(
                 DVec3::new(s.to_x_m + self.heel_back_x_m, y, 0.0),
                 self.heel_back_x_m,
-                -p.heel_strike_rad,
+                -strike_rad,
             );
             if t < s.land_s {
                 let tau = (t - s.lift_s) / (s.land_s - s.lift_s);
                 let k = min_jerk(tau);
-                let start = DVec3::new(s.from_x_m, y, 0.0);
-                let end = strike.translation;
-                let lift = p.swing_height_m * libm::sin(core::f64::consts::PI * tau).powi(2);
-                // Toe down in mid-swing: the knee flexes to lift the foot, and a level foot
-                // would need more dorsiflexion than the ankle has (Table 7.2's pitch limit).
-                let mid = p.swing_toe_down_rad * libm::sin(core::f64::consts::PI * tau);
-                let pitch = p.toe_off_rad * (1.0 - k) - p.heel_strike_rad * k + mid;
+                let bump = libm::sin(core::f64::consts::PI * tau);
+                let lift = p.swing_height_m * bump * bump;
+                // The ankle travels (minimum jerk, lifted) and the foot turns about it, so a
+                // change of pitch does not swing the whole leg up and down; toe down in
+                // mid-swing by the step's extra pitch (sin^2: no jump of the rate at the ends).
+                let start_pitch = p.toe_off_rad;
+                let end_pitch = -strike_rad;
+                let a0 = DVec3::new(s.from_x_m, y, 0.0)
+                    + rotation(Axis::Y, start_pitch) * self.ankle_in_foot_m;
+                let a1 = strike.translation + strike.rotation * self.ankle_in_foot_m;
+                let ankle = a0 + (a1 - a0) * k + DVec3::new(0.0, 0.0, lift);
+                let pitch = start_pitch * (1.0 - k)
+                    + end_pitch * k
+                    + self.swing_pitch(k_step) * bump * bump;
+                let r = rotation(Axis::Y, pitch);
                 return FootState {
-                    pose: Pose::new(
-                        rotation(Axis::Y, pitch),
-                        start + (end - start) * k + DVec3::new(0.0, 0.0, lift),
-                    ),
+                    pose: Pose::new(r, ankle - r * self.ankle_in_foot_m),
                     pitch_rad: pitch,
                     contact: Contact::Air,
                     toe_on_ground: false,
@@ -172,7 +235,7 @@ impl FeetPlan {
             }
             let rocker = p.heel_rocker_fraction * dsp;
             if t < s.land_s + rocker {
-                let pitch = -p.heel_strike_rad * (1.0 - smooth((t - s.land_s) / rocker));
+                let pitch = -strike_rad * (1.0 - smooth((t - s.land_s) / rocker));
                 return FootState {
                     pose: Self::pivoted(
                         DVec3::new(s.to_x_m + self.heel_back_x_m, y, 0.0),

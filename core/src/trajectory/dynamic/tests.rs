@@ -101,12 +101,18 @@ fn heel_strike_comes_before_foot_flat_and_toe_off_rolls_about_the_toe() {
     let s = plan.samples();
     for side in 0..2 {
         let contacts: Vec<Contact> = s.iter().map(|x| x.feet[side].contact).collect();
-        // Each swing ends on the heel, then the foot is flat; each begins from the toe.
+        // Each swing ends on the heel, then the foot is flat (the closing step sets the foot
+        // down flat beside the other, as a person stopping does); each begins from the toe.
+        let closing = plan.steps()[plan.steps().len() - 1];
         for k in 1..contacts.len() {
             if contacts[k - 1] == Contact::Air && contacts[k] != Contact::Air {
+                let expected = if side == closing.side && s[k].time_s > closing.lift_s {
+                    Contact::Flat
+                } else {
+                    Contact::Heel
+                };
                 assert_eq!(
-                    contacts[k],
-                    Contact::Heel,
+                    contacts[k], expected,
                     "side {side} lands at {}",
                     s[k].time_s
                 );
@@ -133,7 +139,10 @@ fn heel_strike_comes_before_foot_flat_and_toe_off_rolls_about_the_toe() {
         .windows(2)
         .filter(|w| w[0].feet[0].contact == Contact::Air && w[1].feet[0].contact == Contact::Heel)
         .count();
-    assert_eq!(strikes, 3, "the right foot swings three times in six steps");
+    assert_eq!(
+        strikes, 3,
+        "the right foot strikes with its heel three times in six steps"
+    );
 }
 
 #[test]
@@ -165,7 +174,7 @@ fn the_multibody_zmp_stays_in_the_support_polygon_at_0_1_and_0_3_mps() {
 }
 
 #[test]
-#[ignore = "issue 21, not met: the swing ankle's pitch (joint 12) passes Table 7.2's limit by 0.22 rad in the closing step at 0.3 m/s, and at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at 0.80 m pelvis height"]
+#[ignore = "issue 21, not met: at 0.3 m/s the left ankle pitch (joint 12) reaches Table 7.2's limit (0.002 rad past it, not 2 deg inside) in the double support before the closing step; at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at the 0.80 m pelvis"]
 fn the_joints_stay_in_their_limits_at_0_3_and_0_5_mps() {
     let model = RobotModel::thesis();
     for speed in [0.3, 0.5] {
