@@ -7,6 +7,7 @@ pub mod bench;
 pub mod busload;
 pub mod capture;
 pub mod decode;
+pub mod dynamic;
 pub mod encode;
 pub mod estimate_friction;
 pub mod export;
@@ -79,6 +80,12 @@ pub const COMMANDS: &[Command] = &[
         summary: "dysfunctional gait patterns (stiff knee, drop foot, ...) in the closed loop: which walk, where each stops",
         opts: patterns::OPTS,
         exec: patterns::exec,
+    },
+    Command {
+        name: "dynamic",
+        summary: "plans a dynamic walk (heel strike, toe off) at a speed and checks its multibody ZMP and joint limits; --search for the fastest",
+        opts: dynamic::OPTS,
+        exec: dynamic::exec,
     },
     Command {
         name: "gait-report",

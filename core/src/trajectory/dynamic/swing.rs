@@ -131,10 +131,12 @@ impl FeetPlan {
             .position(|s| s.side == side && t >= s.lift_s && t < s.land_s)
     }
 
-    /// The heel-strike pitch of step `k` (toe up positive): none for the closing step, which
-    /// sets the foot down flat beside the other as a person does when stopping.
+    /// The heel-strike pitch of step `k` (toe up positive): none for the first, half step and
+    /// the closing step, which set the foot down flat as a person starting and stopping does
+    /// (with a heel strike, the half step's landing asks 2.7 deg more of the ankle than
+    /// Table 7.2 has at 0.1 m/s, the closing step's 12 deg).
     fn heel_strike(&self, k: usize) -> f64 {
-        if k + 1 == self.steps.len() {
+        if k == 0 || k + 1 == self.steps.len() {
             0.0
         } else {
             self.params.heel_strike_rad

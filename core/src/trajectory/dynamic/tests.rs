@@ -101,16 +101,17 @@ fn heel_strike_comes_before_foot_flat_and_toe_off_rolls_about_the_toe() {
     let s = plan.samples();
     for side in 0..2 {
         let contacts: Vec<Contact> = s.iter().map(|x| x.feet[side].contact).collect();
-        // Each swing ends on the heel, then the foot is flat (the closing step sets the foot
-        // down flat beside the other, as a person stopping does); each begins from the toe.
-        let closing = plan.steps()[plan.steps().len() - 1];
+        // Each swing ends on the heel, then the foot is flat (the first, half step and the
+        // closing step set the foot down flat, as a person starting and stopping does); each
+        // begins from the toe.
+        let steps = plan.steps();
+        let (first, closing) = (steps[0], steps[steps.len() - 1]);
         for k in 1..contacts.len() {
             if contacts[k - 1] == Contact::Air && contacts[k] != Contact::Air {
-                let expected = if side == closing.side && s[k].time_s > closing.lift_s {
-                    Contact::Flat
-                } else {
-                    Contact::Heel
-                };
+                let t = s[k].time_s;
+                let flat = (side == closing.side && t > closing.lift_s)
+                    || (side == first.side && t <= first.land_s + 1e-9);
+                let expected = if flat { Contact::Flat } else { Contact::Heel };
                 assert_eq!(
                     contacts[k], expected,
                     "side {side} lands at {}",

@@ -1,0 +1,104 @@
+//! `aaubot dynamic` (issue 21): the dynamic gait's plan, its check, its figures and frames,
+//! the speed search, and bad arguments refused by name.
+
+use aaubot_tests::{aaubot, scratch_dir};
+use serde_json::Value;
+
+fn png_width(path: &std::path::Path) -> u32 {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap();
+    reader.info().width
+}
+
+#[test]
+fn a_six_step_plan_with_its_figures_and_frames() {
+    let dir = scratch_dir("dynamic-plan");
+    let out = dir.to_string_lossy().into_owned();
+    let (code, stdout, err) = aaubot(&["dynamic", "--steps", "6", "--json", "--out", &out]);
+    assert_eq!(code, 0, "{err}");
+    let s: Value = serde_json::from_str(&stdout).unwrap();
+    // Six steps: the first (half) and the closing step set the foot down flat, the other
+    // four strike with the heel; every step begins with a toe off.
+    assert_eq!(s["steps"], 6);
+    assert_eq!(s["heel_strikes"], 4, "{s}");
+    assert_eq!(s["toe_offs"], 6, "{s}");
+    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    assert!((f("speed_mps") - 0.3).abs() < 1e-12);
+    assert!((f("step_length_m") - f("speed_mps") * f("step_time_s")).abs() < 1e-12);
+    // A half step, four whole ones, the closing one: 4.5 step lengths.
+    assert!(
+        (f("distance_m") - 4.5 * f("step_length_m")).abs() < 1e-9,
+        "{s}"
+    );
+    assert!(f("zmp_margin_m") > 0.005, "{s}");
+    assert!(f("cart_tracking_m") < 0.002, "{s}");
+    let holds = f("zmp_margin_m") > 0.0 && f("joint_limit_margin_rad") >= 2f64.to_radians();
+    assert_eq!(s["holds"], holds, "the verdict follows the margins: {s}");
+    assert_eq!(png_width(&dir.join("zmp.png")), 1200);
+    assert_eq!(png_width(&dir.join("timeline.png")), 1200);
+    assert_eq!(png_width(&dir.join("frames.png")), 4 * 320);
+    let saved: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(saved["heel_strikes"], s["heel_strikes"]);
+}
+
+#[test]
+fn the_speed_search_brackets_its_answer() {
+    let (code, stdout, err) = aaubot(&[
+        "dynamic",
+        "--search",
+        "--steps",
+        "4",
+        "--limit-margin-deg",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r: Value = serde_json::from_str(&stdout).unwrap();
+    let tried = r["tried"].as_array().unwrap();
+    let holding: Vec<f64> = tried
+        .iter()
+        .filter(|t| t["holds"] == true)
+        .map(|t| t["speed_mps"].as_f64().unwrap())
+        .collect();
+    match r["fastest_holding_mps"].as_f64() {
+        Some(v) => {
+            // The answer is the fastest speed tried that holds, and a faster one failed.
+            assert!(holding.iter().all(|h| *h <= v + 1e-12), "{r}");
+            assert!(
+                tried
+                    .iter()
+                    .any(|t| t["holds"] == false && t["speed_mps"].as_f64().unwrap() > v)
+            );
+        }
+        None => assert!(holding.is_empty(), "{r}"),
+    }
+    // Every failure says why: the IK's refusal, or its margins.
+    for t in tried.iter().filter(|t| t["holds"] == false) {
+        assert!(
+            t.get("why").is_some() || t.get("zmp_margin_m").is_some(),
+            "{t}"
+        );
+    }
+}
+
+#[test]
+fn bad_arguments_are_refused_by_name() {
+    for (args, says) in [
+        (vec!["dynamic", "--param", "nope=1"], "no field"),
+        (vec!["dynamic", "--param", "speed_mps=fast"], "not a number"),
+        (vec!["dynamic", "--param", "steps"], "FIELD=VALUE"),
+        (vec!["dynamic", "--speed", "5"], "--speed"),
+        (vec!["dynamic", "--steps", "1"], "--steps"),
+        (
+            vec!["dynamic", "--param", "heel_strike_rad=2"],
+            "heel_strike_rad",
+        ),
+    ] {
+        let (code, _, err) = aaubot(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}
