@@ -357,7 +357,11 @@ async fn gait_analysis_check(c: &Client, url: &str) -> Value {
             .expect("native analysis");
         serde_json::from_str::<Value>(&files.json).unwrap()
     };
-    assert_eq!(report, native, "the page's gait report is the native app's");
+    // The plant runs bit for bit the same (the state hash above); the report's angles go
+    // through the platform's atan2 / asin, whose last bits differ between wasm and native.
+    if let Some(at) = differs(&report, &native, "") {
+        panic!("the page's gait report is not the native app's: {at}");
+    }
     let c3d = js(
         c,
         "const b = aaubot.gaitC3d(); return [b.length, b[1], b[2] | (b[3] << 8)];",
@@ -375,6 +379,32 @@ async fn gait_analysis_check(c: &Client, url: &str) -> Value {
         "c3d_bytes": c3d[0],
         "speed_mps": report["speed_mps"],
     })
+}
+
+/// Where two JSON values differ beyond 1e-9 (relative, numbers) or at all (the rest).
+fn differs(a: &Value, b: &Value, at: &str) -> Option<String> {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (
+                x.as_f64().unwrap_or(f64::NAN),
+                y.as_f64().unwrap_or(f64::NAN),
+            );
+            let ok = (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1.0);
+            (!ok).then(|| format!("{at}: {x} against {y}"))
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (x, y))| differs(x, y, &format!("{at}/{i}"))),
+        (Value::Object(x), Value::Object(y)) if x.len() == y.len() => {
+            x.iter().find_map(|(k, v)| match y.get(k) {
+                Some(w) => differs(v, w, &format!("{at}/{k}")),
+                None => Some(format!("{at}/{k}: missing")),
+            })
+        }
+        _ => (a != b).then(|| format!("{at}: {a} against {b}")),
+    }
 }
 
 fn native_hash(seconds: &str) -> String {

@@ -4,8 +4,9 @@
 //! from the thesis values the core documents.
 //!
 //! Keys are those of `App::set_param` and the web page's `aaubot.setParam`:
-//! `gait.<field>` (Table 7.1), `control/<JSON pointer>` (`core::scenario::ControlParams`) and
-//! `plant/<field>` (`core::scenario::Perturbation`, the plant of the closed-loop scenarios).
+//! `gait.<field>` (Table 7.1), `control/<JSON pointer>` (`core::scenario::ControlParams`),
+//! `plant/<field>` (`core::scenario::Perturbation`, the plant of the closed-loop scenarios) and
+//! `dynamic.<field>` (`core::trajectory::dynamic::DynamicParams`, the `dynamic-walk` scenario).
 
 /// How an entry is edited.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,7 +44,7 @@ pub struct Tunable {
 }
 
 /// The panel groups, in the order the panel shows them.
-pub const GROUPS: [&str; 7] = [
+pub const GROUPS: [&str; 8] = [
     "Balance (Section 6.4)",
     "Posture LQR (Section 6.3)",
     "Friction compensation (Eq. 6.11)",
@@ -51,6 +52,7 @@ pub const GROUPS: [&str; 7] = [
     "Phase (Section 6.5)",
     "Trajectory (Table 7.1)",
     "Plant perturbation (Chapter 9)",
+    "Dynamic walk (scenario dynamic-walk, docs/dynamic.md)",
 ];
 
 const fn num(
@@ -171,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 61] = [
+pub const TUNABLES: [Tunable; 68] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -231,6 +233,14 @@ pub const TUNABLES: [Tunable; 61] = [
     choice("plant/mass", 6, "missing mass placed", &["nominal", "torso", "legs"], "Section 9.1"),
     log("plant/gear_stiffness_factor", 6, "gear stiffness K_g factor", "", 0.05, 20.0, "Section 8.4 (x10, /10)"),
     num("plant/coulomb_factor", 6, "Coulomb friction factor", "", 0.0, 2.0, "Section 9.2.3 (+-10 %)"),
+    // The dynamic walk (beyond the thesis: issue 21).
+    num("dynamic.speed_mps", 7, "walking speed", "m/s", 0.05, 1.0, "thesis line ~259: 1 m/s asked (docs/dynamic.md)"),
+    num("dynamic.pelvis_height_m", 7, "pelvis height", "m", 0.70, 0.85, "ours (docs/dynamic.md)"),
+    num("dynamic.double_support_fraction", 7, "double support share of a step", "", 0.1, 0.5, "Section 2.3 (docs/dynamic.md)"),
+    num("dynamic.swing_height_m", 7, "swing foot lift", "m", 0.0, 0.1, "ours (docs/dynamic.md)"),
+    num("dynamic.heel_strike_rad", 7, "heel strike pitch (toe up)", "rad", 0.0, 0.3, "Section 2.3.1 (docs/dynamic.md)"),
+    num("dynamic.toe_off_rad", 7, "toe off pitch (heel up)", "rad", 0.0, 0.3, "Section 2.3.1 (docs/dynamic.md)"),
+    num("dynamic.swing_toe_down_rad", 7, "mid-swing toe down", "rad", -0.2, 0.5, "ours: the ankle's range (docs/dynamic.md)"),
 ];
 
 /// The table entry of `key`.

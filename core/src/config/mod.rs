@@ -33,6 +33,7 @@ use crate::control::ControlParams;
 use crate::model::{RobotModel, RobotParams};
 use crate::sim::{ClosedLoop, LoopSettings, Perturbation, perturbed_model};
 use crate::trajectory::GaitParams;
+use crate::trajectory::dynamic::DynamicParams;
 use alloc::format;
 use alloc::string::{String, ToString};
 use serde_json::Value;
@@ -71,6 +72,10 @@ pub struct Preset {
     pub plant: Option<Value>,
     /// Closed-loop scenarios through the simulated CAN and serial frames.
     pub frames: Option<bool>,
+    /// The dynamic gait (any subset of [`DynamicParams`]'s fields; the `dynamic-walk`
+    /// scenario).
+    #[serde(default)]
+    pub dynamic: Option<Value>,
 }
 
 /// The whole configuration of a run.
@@ -88,6 +93,8 @@ pub struct Config {
     pub plant: Perturbation,
     /// Closed-loop scenarios through the simulated frames.
     pub frames: bool,
+    /// The dynamic gait's parameters (the `dynamic-walk` scenario; docs/dynamic.md).
+    pub dynamic: DynamicParams,
 }
 
 /// Two configurations are equal when they would run the same: the model compared by its
@@ -100,6 +107,7 @@ impl PartialEq for Config {
             && self.control == other.control
             && self.plant == other.plant
             && self.frames == other.frames
+            && self.dynamic == other.dynamic
     }
 }
 
@@ -127,6 +135,7 @@ impl Config {
             control: ControlParams::default(),
             plant: scenario_plant(name),
             frames: false,
+            dynamic: DynamicParams::default(),
         }
     }
 
@@ -143,6 +152,8 @@ impl Config {
                     )))
                 } else if let Some(field) = key.strip_prefix("gait.") {
                     to_json(&self.gait).get(field).cloned()
+                } else if let Some(field) = key.strip_prefix("dynamic.") {
+                    to_json(&self.dynamic).get(field).cloned()
                 } else if let Some(pointer) = key.strip_prefix("model") {
                     to_json(self.model.params()).pointer(pointer).cloned()
                 } else if let Some(pointer) = key.strip_prefix("control") {
@@ -175,6 +186,8 @@ impl Config {
             _ => {
                 if let Some(field) = key.strip_prefix("gait.") {
                     next.gait = self.gait_with(field, value).map_err(|m| error(key, m))?;
+                } else if let Some(field) = key.strip_prefix("dynamic.") {
+                    next.dynamic = self.dynamic_with(field, value).map_err(|m| error(key, m))?;
                 } else if let Some(pointer) = key.strip_prefix("model") {
                     next.model = self.model_with(pointer, value).map_err(|m| error(key, m))?;
                 } else if let Some(pointer) = key.strip_prefix("control") {
@@ -231,6 +244,14 @@ impl Config {
         if let Some(f) = preset.frames {
             next.frames = f;
         }
+        if let Some(v) = preset.dynamic {
+            let dynamic: DynamicParams =
+                merged(&self.dynamic, v).map_err(|e| error("dynamic", format!("dynamic: {e}")))?;
+            dynamic
+                .validate()
+                .map_err(|e| error("dynamic", e.to_string()))?;
+            next.dynamic = dynamic;
+        }
         Ok(next)
     }
 
@@ -243,6 +264,7 @@ impl Config {
             control: serde_json::to_value(&self.control).ok(),
             plant: serde_json::to_value(self.plant).ok(),
             frames: Some(self.frames),
+            dynamic: serde_json::to_value(&self.dynamic).ok(),
         };
         serde_json::to_string_pretty(&preset).unwrap_or_default()
     }
@@ -353,6 +375,28 @@ impl Config {
         };
         gait.validate().map_err(|e| e.to_string())?;
         Ok(gait)
+    }
+
+    fn dynamic_with(&self, name: &str, value: &str) -> Result<DynamicParams, String> {
+        let mut json = to_json(&self.dynamic);
+        let slot = json
+            .get_mut(name)
+            .ok_or_else(|| format!("{name}: no such dynamic gait parameter"))?;
+        *slot = if slot.is_u64() {
+            let v: u64 = value.trim().parse().map_err(|_| {
+                format!(
+                    "{name}: {} is not a whole number",
+                    crate::limits::echo_quoted(value)
+                )
+            })?;
+            Value::from(v)
+        } else {
+            Value::from(finite_number(name, value)?)
+        };
+        let dynamic: DynamicParams =
+            serde_json::from_value(json).map_err(|e| format!("{name}: {e}"))?;
+        dynamic.validate().map_err(|e| e.to_string())?;
+        Ok(dynamic)
     }
 
     fn model_with(&self, path: &str, value: &str) -> Result<RobotModel, String> {

@@ -24,6 +24,10 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         "stand",
         "the simulated robot standing with every joint held",
     ),
+    (
+        "dynamic-walk",
+        "the planned dynamic walk (heel strike, toe off; the `dynamic` parameters), replayed kinematically (no dynamics)",
+    ),
 ];
 
 /// Every scenario `aaubot render`, `aaubot view` and the app know: [`SCENARIOS`], then the
@@ -46,6 +50,13 @@ pub enum SceneSource {
         plan: Box<GaitPlan>,
         /// Sole height (the ground).
         ground_z_m: f64,
+    },
+    /// Kinematic replay of a dynamic walk's plan (docs/dynamic.md).
+    DynamicWalk {
+        /// The plan.
+        plan: Box<crate::trajectory::dynamic::DynamicPlan>,
+        /// Its multibody ZMP per sample, shown as the scene's ZMP marker.
+        zmp: Vec<glam::DVec2>,
     },
     /// The closed loop of a Chapter 9 scenario.
     Closed(Box<ClosedLoop>),
@@ -86,6 +97,15 @@ impl SceneSource {
                     ground_z_m: model.params().foot.sole_z_m,
                 })
             }
+            "dynamic-walk" => {
+                let plan = crate::trajectory::dynamic::DynamicPlan::new(model, &config.dynamic)
+                    .map_err(|e| e.to_string())?;
+                let zmp = plan.evaluate(model).multibody_zmp;
+                Ok(SceneSource::DynamicWalk {
+                    plan: Box::new(plan),
+                    zmp,
+                })
+            }
             "stand" => {
                 let plant =
                     Plant::new(model, PlantSettings::default()).map_err(|e| e.to_string())?;
@@ -119,6 +139,12 @@ impl SceneSource {
         match self {
             SceneSource::Walk { .. } => SCENARIOS[0].1.to_string(),
             SceneSource::Stand { .. } => SCENARIOS[1].1.to_string(),
+            SceneSource::DynamicWalk { plan, .. } => format!(
+                "{} at {:.2} m/s, {} steps",
+                SCENARIOS[2].1,
+                plan.params().speed_mps,
+                plan.steps().len()
+            ),
             SceneSource::Operator { session, .. } => format!(
                 "an operator session (Section 4.4) on {}: stage {:?}",
                 session.run().spec().name,
@@ -153,6 +179,7 @@ impl SceneSource {
     pub fn default_seconds(&self) -> f64 {
         match self {
             SceneSource::Walk { plan, .. } => plan.cycle_s(),
+            SceneSource::DynamicWalk { plan, .. } => plan.params().duration_s(),
             SceneSource::Closed(run) => run.plan().cycle_s(),
             SceneSource::Operator { session, .. } => session.run().plan().cycle_s(),
             SceneSource::Stand { .. } => 2.0,
@@ -173,6 +200,26 @@ impl SceneSource {
                 }
                 Scene::from_kinematics(plan.model(), &kin, t, *ground_z_m)
                     .map_err(|e| e.to_string())
+            }
+            SceneSource::DynamicWalk { plan, zmp } => {
+                let samples = plan.samples();
+                let k = ((t * plan.params().rate_hz).round().max(0.0) as usize)
+                    .min(samples.len().saturating_sub(1));
+                let s = &samples[k];
+                let mut kin = KinematicsData::default();
+                crate::kinematics::forward_kinematics(
+                    plan.model(),
+                    plan.model().tree(crate::kinematics::Root::Pelvis),
+                    &s.pelvis,
+                    &s.q,
+                    &mut kin,
+                );
+                let mut scene = Scene::from_kinematics(plan.model(), &kin, t, 0.0)
+                    .map_err(|e| e.to_string())?;
+                if let Some(p) = zmp.get(k) {
+                    scene.add_marker(crate::scene::MarkerKind::Zmp, p.extend(0.0));
+                }
+                Ok(scene)
             }
             SceneSource::Closed(run) => {
                 // At least one control sample, then every sample up to t.
@@ -233,5 +280,37 @@ mod tests {
         };
         assert_eq!(run.settings().control.balance.limit_rad, 0.05);
         assert_eq!(run.settings().control.posture.feedforward, 0.5);
+    }
+
+    #[test]
+    fn the_dynamic_walk_replays_its_plan_with_the_parameters_set() {
+        let config = Config::for_scenario("dynamic-walk")
+            .set("dynamic.speed_mps", "0.25")
+            .and_then(|c| c.set("dynamic.steps", "4"))
+            .unwrap();
+        assert_eq!(config.get("dynamic.steps").unwrap(), 4);
+        let mut run = SceneSource::of_config(&config).unwrap();
+        let SceneSource::DynamicWalk { plan, .. } = &run else {
+            panic!("dynamic-walk is a replay of the dynamic plan");
+        };
+        assert_eq!(plan.params().speed_mps, 0.25);
+        let end = run.default_seconds();
+        assert!((end - config.dynamic.duration_s()).abs() < 1e-12);
+        let scene = run.scene_at(0.5 * end).unwrap();
+        assert!(scene.marker(crate::scene::MarkerKind::Zmp).is_some());
+        // Bad values are refused by name, the configuration untouched.
+        for (key, value) in [
+            ("dynamic.steps", "1.5"),
+            ("dynamic.speed_mps", "-1"),
+            ("dynamic.nope", "1"),
+        ] {
+            let e = config.set(key, value).unwrap_err();
+            assert_eq!(e.key, key, "{e:?}");
+        }
+        // A preset carries the dynamic gait.
+        let back = Config::default()
+            .merge_preset(&config.preset_json())
+            .unwrap();
+        assert_eq!(back, config);
     }
 }

@@ -14,7 +14,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "scenario",
         short: None,
         takes_value: true,
-        help: "walk (default: the planned gait, replayed kinematically), stand, or a closed-loop scenario of `aaubot run --list` (the simulated robot walking)",
+        help: "walk (default: the planned gait, replayed kinematically), stand, dynamic-walk (the planned dynamic walk, replayed), or a closed-loop scenario of `aaubot run --list` (the simulated robot walking)",
     },
     OptSpec {
         name: "seconds",

@@ -260,6 +260,7 @@ pub struct DynamicSample {
 /// A planned dynamic walk.
 #[derive(Clone, Debug)]
 pub struct DynamicPlan {
+    model: RobotModel,
     params: DynamicParams,
     steps: Vec<Footstep>,
     samples: Vec<DynamicSample>,
@@ -354,10 +355,16 @@ impl DynamicPlan {
             samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart)?;
         }
         Ok(Self {
+            model: model.clone(),
             params: params.clone(),
             steps,
             samples,
         })
+    }
+
+    /// The model it was planned on.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
     }
 
     /// The parameters.
