@@ -140,9 +140,10 @@ fn heel_strike_comes_before_foot_flat_and_toe_off_rolls_about_the_toe() {
         .windows(2)
         .filter(|w| w[0].feet[0].contact == Contact::Air && w[1].feet[0].contact == Contact::Heel)
         .count();
+    // The right foot swings in steps 1, 3 and 5; the first sets it down flat.
     assert_eq!(
-        strikes, 3,
-        "the right foot strikes with its heel three times in six steps"
+        strikes, 2,
+        "the right foot strikes with its heel twice in six steps"
     );
 }
 
