@@ -203,7 +203,7 @@ impl SceneSource {
             }
             SceneSource::DynamicWalk { plan, zmp } => {
                 let samples = plan.samples();
-                let k = ((t * plan.params().rate_hz).round().max(0.0) as usize)
+                let k = (libm::round(t * plan.params().rate_hz).max(0.0) as usize)
                     .min(samples.len().saturating_sub(1));
                 let s = &samples[k];
                 let mut kin = KinematicsData::default();
