@@ -202,18 +202,9 @@ impl SceneSource {
                     .map_err(|e| e.to_string())
             }
             SceneSource::DynamicWalk { plan, zmp } => {
-                let samples = plan.samples();
-                let k = (libm::round(t * plan.params().rate_hz).max(0.0) as usize)
-                    .min(samples.len().saturating_sub(1));
-                let s = &samples[k];
+                let k = plan.index_at(t);
                 let mut kin = KinematicsData::default();
-                crate::kinematics::forward_kinematics(
-                    plan.model(),
-                    plan.model().tree(crate::kinematics::Root::Pelvis),
-                    &s.pelvis,
-                    &s.q,
-                    &mut kin,
-                );
+                plan.place(&plan.samples()[k], &mut kin);
                 let mut scene = Scene::from_kinematics(plan.model(), &kin, t, 0.0)
                     .map_err(|e| e.to_string())?;
                 if let Some(p) = zmp.get(k) {

@@ -464,7 +464,7 @@ fn timeline(plan: &DynamicPlan, e: &DynamicEvaluation) -> Canvas {
 /// A contact sheet of one stride from the side, rendered offscreen: twelve instants from the
 /// third step's lift-off to the fifth's (toe off, swing, heel strike, foot flat of each foot).
 fn frames(model: &RobotModel, plan: &DynamicPlan) -> Result<Vec<u8>, String> {
-    use aaubot_core::kinematics::{KinematicsData, Root, forward_kinematics};
+    use aaubot_core::kinematics::KinematicsData;
     use aaubot_core::scene::Scene;
     let steps = plan.steps();
     let k = 2.min(steps.len().saturating_sub(1));
@@ -478,9 +478,8 @@ fn frames(model: &RobotModel, plan: &DynamicPlan) -> Result<Vec<u8>, String> {
     let n = 12;
     for i in 0..n {
         let t = a + (b - a) * i as f64 / (n - 1) as f64;
-        let idx = ((t * plan.params().rate_hz).round() as usize).min(samples.len() - 1);
-        let s = &samples[idx];
-        forward_kinematics(model, model.tree(Root::Pelvis), &s.pelvis, &s.q, &mut kin);
+        let s = &samples[plan.index_at(t)];
+        plan.place(s, &mut kin);
         let scene =
             Scene::from_kinematics(model, &kin, s.time_s, 0.0).map_err(|e| e.to_string())?;
         let cam =

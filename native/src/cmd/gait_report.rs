@@ -39,10 +39,7 @@ pub fn exec(argv: &[String], _out: &mut dyn Write, err: &mut dyn Write) -> Resul
         .ok_or_else(|| CliError::Usage("`aaubot gait-report` needs --out DIR".into()))?;
     let mut config = config_arg(&a, "ideal")?;
     // The reference: the same configuration walking the healthy gait, nominal plant.
-    let healthy = config
-        .set("gait.pattern", "healthy")
-        .and_then(|c| c.set("scenario", "ideal"))
-        .map_err(|e| CliError::Usage(format!("{e}")))?;
+    let healthy = gait_report::healthy_reference(&config).map_err(CliError::Usage)?;
     if let Some(p) = a.value("pattern") {
         config = config
             .set("scenario", &format!("pattern:{p}"))

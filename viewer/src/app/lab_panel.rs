@@ -51,20 +51,11 @@ pub enum LabJob {
     Failed(String),
 }
 
-/// The healthy reference of `config`: its gait without a pattern, on the nominal plant (as
-/// `aaubot gait-report` takes it).
-pub fn healthy_of(config: &Config) -> Result<Config, String> {
-    config
-        .set("gait.pattern", "healthy")
-        .and_then(|c| c.set("scenario", "ideal"))
-        .map_err(|e| e.to_string())
-}
-
 impl LabJob {
     /// Starts the analysis of `config` (a closed-loop scenario).
     pub fn start(config: &Config) -> Self {
         let walks = || -> Result<[Option<LabWalk>; 2], String> {
-            let healthy = healthy_of(config)?;
+            let healthy = gait_report::healthy_reference(config)?;
             let own = LabWalk::for_report(config, ANALYSIS_SEED, true)?;
             let reference = if healthy.preset_json() == config.preset_json() {
                 None

@@ -149,6 +149,15 @@ impl Walk {
     }
 }
 
+/// The healthy reference of `config`: its gait without a pattern, on the nominal plant (the
+/// band every report is read against).
+pub fn healthy_reference(config: &Config) -> Result<Config, String> {
+    config
+        .set("gait.pattern", "healthy")
+        .and_then(|c| c.set("scenario", "ideal"))
+        .map_err(|e| e.to_string())
+}
+
 /// How long a report's walk is: two cycles and a second, so each foot's first full cycle
 /// (strike to strike) lies inside.
 pub fn walk_seconds(cycle_s: f64) -> f64 {

@@ -71,8 +71,8 @@ pub struct DynamicParams {
     /// Foot pitch at toe off, heel up [rad].
     pub toe_off_rad: f64,
     /// Extra pitch of the swing foot at mid-swing [rad], toe down positive, the foot turning
-    /// about its ankle (0.25: the knee folds to lift the foot, and a level foot would need
-    /// about 33 deg of plantarflexion against Table 7.2's 25 deg).
+    /// about its ankle (0.25: the knee folds to lift the foot, and a level foot needs about
+    /// 31 deg at the ankle against Table 7.2's 25 deg).
     pub swing_toe_down_rad: f64,
     /// Share of the double support in which the front foot rolls from its heel to flat; the
     /// rear foot's toe off takes the rest.
@@ -87,8 +87,8 @@ pub struct DynamicParams {
     /// Passes of the second-stage correction (Kajita 2003): the CoM re-planned against the
     /// multibody ZMP's error.
     pub correction_passes: usize,
-    /// Preview horizon [s] (2 s: the gains on the future fall below 0.1 % of the first
-    /// within it at the CoM's 0.8 m and 250 Hz).
+    /// Preview horizon [s] (2 s: the gains on the future fall to 0.2 % of the first within
+    /// it at the CoM's 0.67 m and 250 Hz).
     pub preview_s: f64,
 }
 
@@ -382,6 +382,19 @@ impl DynamicPlan {
         &self.samples
     }
 
+    /// Index of the sample nearest time `t` (the first before the start, the last after
+    /// the end).
+    pub fn index_at(&self, t: f64) -> usize {
+        let k = libm::round(t * self.params.rate_hz).max(0.0) as usize;
+        k.min(self.samples.len().saturating_sub(1))
+    }
+
+    /// Places the links of sample `s` (forward kinematics from its pelvis).
+    pub fn place(&self, s: &DynamicSample, kin: &mut KinematicsData) {
+        let tree = self.model.tree(Root::Pelvis);
+        forward_kinematics(&self.model, tree, &s.pelvis, &s.q, kin);
+    }
+
     /// Checks the plan on `model`: the multibody ZMP against the contacts' support polygon,
     /// the cart-table model's ZMP tracking, and the joint limits.
     pub fn evaluate(&self, model: &RobotModel) -> DynamicEvaluation {
@@ -497,8 +510,8 @@ impl Postures<'_> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct DynamicEvaluation {
     /// The smallest signed distance of the multibody ZMP to the support polygon's edge
-    /// (positive inside) [m] (the first and last samples, whose differences are one-sided,
-    /// excluded).
+    /// (positive inside) [m] (the first and last two samples take their neighbours' ZMP:
+    /// central differences need both sides).
     pub zmp_margin_m: f64,
     /// When [s].
     pub zmp_margin_at_s: f64,

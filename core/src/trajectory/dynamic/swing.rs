@@ -85,9 +85,6 @@ pub struct FeetPlan {
     heel_back_x_m: f64,
     /// The sole's centre, ahead of the toe joint [m].
     sole_centre_x_m: f64,
-    /// Extra pitch at mid-swing of each step [rad], toe down positive: what keeps the ankle
-    /// inside its range ([`FeetPlan::set_swing_pitch`]).
-    swing_pitch_rad: Vec<f64>,
     /// The ankle pitch axis's point in the foot frame, from the toe joint [m].
     ankle_in_foot_m: DVec3,
 }
@@ -106,29 +103,8 @@ impl FeetPlan {
             steps: steps.to_vec(),
             heel_back_x_m: heel_back,
             sole_centre_x_m: 0.5 * (g.toe_front_x_m + heel_back),
-            swing_pitch_rad: alloc::vec![params.swing_toe_down_rad; steps.len()],
             ankle_in_foot_m: ankle_in_foot(model),
         }
-    }
-
-    /// Sets step `k`'s extra pitch at mid-swing [rad] (toe down positive; a sine over the
-    /// swing, so lift-off and touch-down keep their pitch).
-    pub fn set_swing_pitch(&mut self, k: usize, pitch_rad: f64) {
-        if let Some(p) = self.swing_pitch_rad.get_mut(k) {
-            *p = pitch_rad;
-        }
-    }
-
-    /// Step `k`'s extra pitch at mid-swing [rad].
-    pub fn swing_pitch(&self, k: usize) -> f64 {
-        self.swing_pitch_rad.get(k).copied().unwrap_or(0.0)
-    }
-
-    /// The step the `side` foot is swinging in at `t`, if any.
-    pub fn swinging(&self, side: usize, t: f64) -> Option<usize> {
-        self.steps
-            .iter()
-            .position(|s| s.side == side && t >= s.lift_s && t < s.land_s)
     }
 
     /// The heel-strike pitch of step `k` (toe up positive): none for the first, half step and
@@ -223,9 +199,8 @@ impl FeetPlan {
                     + rotation(Axis::Y, start_pitch) * self.ankle_in_foot_m;
                 let a1 = strike.translation + strike.rotation * self.ankle_in_foot_m;
                 let ankle = a0 + (a1 - a0) * k + DVec3::new(0.0, 0.0, lift);
-                let pitch = start_pitch * (1.0 - k)
-                    + end_pitch * k
-                    + self.swing_pitch(k_step) * bump * bump;
+                let pitch =
+                    start_pitch * (1.0 - k) + end_pitch * k + p.swing_toe_down_rad * bump * bump;
                 let r = rotation(Axis::Y, pitch);
                 return FootState {
                     pose: Pose::new(r, ankle - r * self.ankle_in_foot_m),

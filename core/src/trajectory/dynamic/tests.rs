@@ -158,7 +158,7 @@ fn the_multibody_zmp_stays_in_the_support_polygon_at_0_1_and_0_3_mps() {
             e.cart_tracking_m
         );
         // With the second stage (the CoM re-planned against the multibody ZMP's error); a
-        // single stage leaves the multibody ZMP 60-570 mm outside at toe off and heel strike.
+        // single stage leaves it 15.8 mm outside at 0.3 m/s (`--param correction_passes=0`).
         assert!(
             e.zmp_margin_m > 0.005,
             "{speed} m/s: the multibody ZMP {:.1} mm from the edge at {:.2} s",
