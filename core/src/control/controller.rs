@@ -20,6 +20,7 @@ use crate::math::Vec6;
 use crate::model::RobotModel;
 use crate::readings::SensorReadings;
 use crate::support::double_support_weight;
+use crate::trajectory::track::ReferenceTrack;
 use crate::trajectory::{GaitPlan, ReferenceSample, SupportPhase};
 use alloc::boxed::Box;
 use alloc::string::{String, ToString};
@@ -173,10 +174,8 @@ pub struct ThesisController {
     model: RobotModel,
     params: ControlParams,
     rate_hz: f64,
-    plan: GaitPlan,
-    refs: Vec<ReferenceSample>,
-    /// Planned ZMP (x, y) of each reference sample: what a measured CoP is compared with.
-    planned_zmp: Vec<DVec2>,
+    /// The references, planned ZMP and feet of every control sample.
+    track: ReferenceTrack,
     filter: RobotFilter,
     posture: PostureLaw,
     balance: BalanceController,
@@ -192,8 +191,8 @@ pub struct ThesisController {
 }
 
 impl ThesisController {
-    /// The controller for `plan` on the nominal `model`, at `rate_hz`, with the FTS zero points
-    /// `fts_zero` taken at start-up; `params` must have been validated
+    /// The controller for the static gait `plan` on the nominal `model`, at `rate_hz`, with
+    /// the FTS zero points `fts_zero` taken at start-up; `params` must have been validated
     /// ([`ControlParams::validate`]).
     pub fn new(
         model: &RobotModel,
@@ -203,10 +202,22 @@ impl ThesisController {
         rate_hz: f64,
         fts_zero: [Vec6; 2],
     ) -> Result<Self, String> {
-        let refs = plan
-            .reference(rate_hz)
+        let track = ReferenceTrack::of_gait(&plan, rate_hz)
             .map_err(|e| alloc::format!("gait reference at t = {:.2} s: {}", e.time_s, e.reason))?;
-        let q0 = refs[0].sample.q;
+        Self::following(model, params, kind, track, fts_zero)
+    }
+
+    /// The controller following `track` (a static gait's or a dynamic walk's) at the track's
+    /// rate; otherwise as [`ThesisController::new`].
+    pub fn following(
+        model: &RobotModel,
+        params: &ControlParams,
+        kind: ControllerKind,
+        track: ReferenceTrack,
+        fts_zero: [Vec6; 2],
+    ) -> Result<Self, String> {
+        let rate_hz = track.rate_hz();
+        let q0 = track.first().reference.sample.q;
         let mut filter_settings = params.filter;
         filter_settings.dt_s = 1.0 / rate_hz;
         let filter = RobotFilter::new(model, &filter_settings, &actuated_of(&q0), 1.0)
@@ -217,20 +228,18 @@ impl ThesisController {
             )),
             ControllerKind::IndependentJoint => {
                 // Designed in the single-support posture of the middle of the SSP-R.
-                let t = plan.params().phase_middles_s()[3].1;
-                let k = ((t * rate_hz) as usize).min(refs.len() - 1);
+                let k = track.design_tick();
                 PostureLaw::Independent(Box::new(
                     IndependentController::new(
                         model,
                         params.independent,
-                        &actuated_of(&refs[k].sample.q),
+                        &actuated_of(&track.at(k).reference.sample.q),
                     )
                     .map_err(|e| e.to_string())?,
                 ))
             }
         };
         let balance = BalanceController::new(params.balance, torso_sensitivity(model, &q0));
-        let planned_zmp = plan.planned_zmp(&refs, rate_hz);
         let weight_n = model.total_mass_kg * model.gravity();
         let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport);
         let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective);
@@ -238,9 +247,7 @@ impl ThesisController {
             model: model.clone(),
             params: params.clone(),
             rate_hz,
-            plan,
-            refs,
-            planned_zmp,
+            track,
             filter,
             posture,
             balance,
@@ -291,9 +298,9 @@ impl ThesisController {
         &self.last
     }
 
-    /// The gait plan it follows.
-    pub fn plan(&self) -> &GaitPlan {
-        &self.plan
+    /// The reference it follows.
+    pub fn track(&self) -> &ReferenceTrack {
+        &self.track
     }
 
     /// The parameters it was built with.
@@ -301,31 +308,20 @@ impl ThesisController {
         &self.params
     }
 
-    /// The reference sample of tick `k` (the gait repeats every cycle, a stride further on).
-    fn reference(&self, k: usize) -> ReferenceSample {
+    /// The reference sample of tick `k`, its planned ZMP and feet: the track's, or its first
+    /// at rest when standing (the ZMP then the GCoM), with the step on the balance reference.
+    fn reference(&self, k: usize) -> (ReferenceSample, DVec2, [glam::DVec3; 2]) {
         if let Some(offset) = self.stand_offset(k) {
-            let mut r = self.refs[0].clone();
+            let first = self.track.first();
+            let mut r = first.reference.clone();
             r.qd = [0.0; crate::model::NUM_JOINTS];
             r.qdd = [0.0; crate::model::NUM_JOINTS];
             r.sample.gcom += offset;
-            return r;
+            let zmp = r.sample.gcom;
+            return (r, zmp, first.feet);
         }
-        let n = self.refs.len();
-        let mut r = self.refs[k % n].clone();
-        r.sample.gcom.x += (k / n) as f64 * self.plan.params().step_length_m;
-        r
-    }
-
-    /// The planned ZMP at tick `k` (the gait repeats every cycle, a stride further on).
-    fn planned_zmp_at(&self, k: usize) -> DVec2 {
-        if let Some(offset) = self.stand_offset(k) {
-            // At rest the ZMP is the GCoM.
-            return self.refs[0].sample.gcom + offset;
-        }
-        let n = self.planned_zmp.len();
-        let mut p = self.planned_zmp[k % n];
-        p.x += (k / n) as f64 * self.plan.params().step_length_m;
-        p
+        let s = self.track.at(k);
+        (s.reference, s.zmp, s.feet)
     }
 
     /// Eq. (6.15): the right model's weight, 1 in SSP-R, 0 in SSP-L, and in double support
@@ -341,8 +337,8 @@ impl ThesisController {
                     let g = self.zmp.model_gcom(&q_prev, feet, 0.5);
                     double_support_weight(
                         g,
-                        &self.plan.foot_outline(feet.right_toe),
-                        &self.plan.foot_outline(feet.left_toe),
+                        &self.track.foot_outline(feet.right_toe),
+                        &self.track.foot_outline(feet.left_toe),
                     )
                 }
                 WeightMode::Forces => force_weight(fz[0], self.phase.left_force_n(fz[0], fz[1])),
@@ -362,10 +358,10 @@ impl ThesisController {
         feet: &PlannedFeet<'_>,
         weight: f64,
         gcom_ref: DVec2,
+        zmp_ref: DVec2,
     ) -> (DVec2, DVec2, ZmpSource) {
         let mut source = zmp_source(phase, self.params.phase.left_fts_defective);
         let gcom_est = self.zmp.model_gcom(q_est, feet, weight);
-        let zmp_ref = self.planned_zmp_at(self.tick);
         let (zmp, reference) = match source {
             ZmpSource::ModelGcom => (gcom_est, gcom_ref),
             _ => match self.zmp.measured_cop(q_est, wrenches, phase, feet) {
@@ -398,7 +394,6 @@ impl Controller for ThesisController {
 
     fn step(&mut self, readings: &SensorReadings) -> ControlStep {
         let dt = 1.0 / self.rate_hz;
-        let t = self.tick as f64 / self.rate_hz;
         let (motor_angle, motor_rate) = encoders(&self.model, readings);
         // Phase from the foot forces the FTS measure. Before the first plant step there are no
         // contact forces to read: keep the initial phase (double support).
@@ -409,14 +404,11 @@ impl Controller for ThesisController {
         } else {
             self.phase.update(fz[0], fz[1])
         };
-        let reference = self.reference(self.tick);
-        let (right_toe, left_toe) = self
-            .plan
-            .feet(if self.standing.is_some() { 0.0 } else { t });
+        let (reference, zmp_ref, [right_toe, left_toe]) = self.reference(self.tick);
         let defective_dsp =
             self.params.phase.left_fts_defective && phase == SupportPhase::DoubleSupport;
         let left_outline = if defective_dsp {
-            self.plan.foot_outline(left_toe)
+            self.track.foot_outline(left_toe)
         } else {
             Vec::new()
         };
@@ -444,7 +436,7 @@ impl Controller for ThesisController {
         // Balance (Section 6.4) on the balance point of Section 6.2.
         let gcom_ref = reference.sample.gcom;
         let (zmp, balance_ref, source) =
-            self.balance_point(&q_est, &wrenches, phase, &feet, weight, gcom_ref);
+            self.balance_point(&q_est, &wrenches, phase, &feet, weight, gcom_ref, zmp_ref);
         let comp = self
             .balance
             .step([balance_ref.x, balance_ref.y], [zmp.x, zmp.y], dt);

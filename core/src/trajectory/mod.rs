@@ -27,6 +27,7 @@ pub mod dynamic;
 pub mod pattern;
 pub mod search;
 pub mod spline;
+pub mod track;
 
 use crate::ik::{IkError, PostureIk, PostureTarget, UnsupportedGeometry};
 use crate::kinematics::{
@@ -528,21 +529,7 @@ impl GaitPlan {
         let fall = CubicSpline::clamped(&swing_t[1..], &[lift, 0.0], 0.0, 0.0)
             .map_err(GaitError::Spline)?;
 
-        let foot_hull = {
-            let mut d = KinematicsData::default();
-            forward_kinematics(
-                model,
-                model.tree(Root::RightFoot),
-                &Pose::IDENTITY,
-                &[0.0; NUM_JOINTS],
-                &mut d,
-            );
-            ConvexPolygon::from_points(&crate::support::foot_polygon(
-                model,
-                &d,
-                crate::support::Foot::Right,
-            ))
-        };
+        let foot_hull = flat_sole_hull(model);
         let mut plan = Self {
             model: model.clone(),
             ik,
@@ -973,6 +960,23 @@ impl GaitPlan {
         }
         Ok(out)
     }
+}
+
+/// One foot's sole hull (x, y) relative to its toe joint, flat and facing forward.
+pub(crate) fn flat_sole_hull(model: &RobotModel) -> ConvexPolygon {
+    let mut d = KinematicsData::default();
+    forward_kinematics(
+        model,
+        model.tree(Root::RightFoot),
+        &Pose::IDENTITY,
+        &[0.0; NUM_JOINTS],
+        &mut d,
+    );
+    ConvexPolygon::from_points(&crate::support::foot_polygon(
+        model,
+        &d,
+        crate::support::Foot::Right,
+    ))
 }
 
 /// A foot's orientation rolled about x, then pitched about y (toe down for positive pitch).

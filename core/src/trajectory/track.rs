@@ -1,0 +1,256 @@
+//! The reference a closed loop follows, sample by sample at the control rate, whichever gait
+//! it came from: the static gait of Chapter 7 (one cycle, repeated a stride further on each
+//! time) or the dynamic walk of issue 21 (from standing to standing, then held).
+//!
+//! The controller of Chapter 6 reads per control sample: the joint references with their rates
+//! and accelerations (Section 6.3's feed-forward), the planned GCoM and ZMP (Section 6.2's
+//! balance reference), the planned support phase and the toe-joint positions of both feet
+//! (where its model stands, Eq. 6.15's weight). [`ReferenceTrack`] holds exactly that, so the
+//! controller needs neither plan.
+
+use super::dynamic::swing::Contact;
+use super::dynamic::{DynamicPlan, multibody_zmp};
+use super::{GaitPlan, GaitSample, Invalid, ReferenceSample, SupportPhase};
+use crate::kinematics::JointVector;
+use crate::model::{NUM_JOINTS, RobotModel};
+use crate::support::ConvexPolygon;
+use alloc::vec::Vec;
+use glam::{DVec2, DVec3};
+
+/// One control sample of the reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackSample {
+    /// Angles, rates, accelerations, planned phase and GCoM.
+    pub reference: ReferenceSample,
+    /// Planned ZMP (x, y) [m]: what a measured CoP is compared with.
+    pub zmp: DVec2,
+    /// Toe-joint positions of the right and left foot [m].
+    pub feet: [DVec3; 2],
+}
+
+/// What follows the last sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum After {
+    /// The samples are one cycle; the next cycle is the same a stride `[m]` further on in x.
+    Repeat { stride_m: f64 },
+    /// The walk ends standing: the last sample holds, at rest.
+    Hold,
+}
+
+/// The reference of a closed loop at its control rate.
+#[derive(Clone, Debug)]
+pub struct ReferenceTrack {
+    samples: Vec<TrackSample>,
+    rate_hz: f64,
+    after: After,
+    /// A foot's sole outline relative to its toe joint (x, y), flat and facing forward.
+    sole: ConvexPolygon,
+    /// The sample in the middle of the first right single support (Appendix E's design
+    /// posture).
+    design_tick: usize,
+}
+
+impl ReferenceTrack {
+    /// The static gait's cycle at `rate_hz` (Chapter 7; [`GaitPlan::reference`], its ZMP by
+    /// the cart-table model, [`GaitPlan::planned_zmp`]).
+    pub fn of_gait(plan: &GaitPlan, rate_hz: f64) -> Result<Self, Invalid> {
+        let refs = plan.reference(rate_hz)?;
+        let zmp = plan.planned_zmp(&refs, rate_hz);
+        let t_design = plan.params().phase_middles_s()[3].1;
+        let design_tick = ((t_design * rate_hz) as usize).min(refs.len() - 1);
+        let samples = refs
+            .into_iter()
+            .zip(zmp)
+            .map(|(reference, zmp)| {
+                let (right, left) = plan.feet(reference.sample.time_s);
+                TrackSample {
+                    reference,
+                    zmp,
+                    feet: [right, left],
+                }
+            })
+            .collect();
+        Ok(Self {
+            samples,
+            rate_hz,
+            after: After::Repeat {
+                stride_m: plan.params().step_length_m,
+            },
+            sole: sole_outline(plan.model()),
+            design_tick,
+        })
+    }
+
+    /// The dynamic walk, whose samples must be at the control rate (plan it with
+    /// `rate_hz` = the loop's). Rates and accelerations by central differences of the
+    /// samples (one-sided at the ends), the planned ZMP the plan's multibody ZMP (Eq. 2.9,
+    /// what the plant's contact forces will show), the phase from the feet's contacts.
+    pub fn of_dynamic(plan: &DynamicPlan) -> Self {
+        let model = plan.model();
+        let rate_hz = plan.params().rate_hz;
+        let s = plan.samples();
+        let zmp = multibody_zmp(model, s, rate_hz);
+        let q: Vec<JointVector> = s.iter().map(|x| x.q).collect();
+        let (qd, qdd) = differences(&q, rate_hz);
+        let sole = sole_outline(model);
+        let mut design_tick = None;
+        let samples: Vec<TrackSample> = s
+            .iter()
+            .enumerate()
+            .map(|(k, x)| {
+                let phase = phase_of(x.feet[0].contact, x.feet[1].contact);
+                if phase == SupportPhase::RightSupport && design_tick.is_none() {
+                    design_tick = Some(k);
+                }
+                let gcom = x.com.truncate();
+                let feet = [x.feet[0].pose.translation, x.feet[1].pose.translation];
+                TrackSample {
+                    reference: ReferenceSample {
+                        sample: GaitSample {
+                            time_s: x.time_s,
+                            q: x.q,
+                            phase,
+                            gcom,
+                            margin_m: support_margin(&sole, phase, feet, gcom),
+                        },
+                        qd: qd[k],
+                        qdd: qdd[k],
+                    },
+                    zmp: zmp[k],
+                    feet,
+                }
+            })
+            .collect();
+        // The middle of the first right single support.
+        let first = design_tick.unwrap_or(0);
+        let end = samples[first..]
+            .iter()
+            .position(|x| x.reference.sample.phase != SupportPhase::RightSupport)
+            .map_or(samples.len(), |n| first + n);
+        Self {
+            design_tick: (first + end) / 2,
+            samples,
+            rate_hz,
+            after: After::Hold,
+            sole,
+        }
+    }
+
+    /// The sample of control tick `k` (any k: a static cycle repeats a stride further on, a
+    /// dynamic walk holds its last posture at rest).
+    pub fn at(&self, k: usize) -> TrackSample {
+        let n = self.samples.len();
+        match self.after {
+            After::Repeat { stride_m } => {
+                let mut s = self.samples[k % n].clone();
+                let shift = (k / n) as f64 * stride_m;
+                s.reference.sample.gcom.x += shift;
+                s.zmp.x += shift;
+                for f in &mut s.feet {
+                    f.x += shift;
+                }
+                s
+            }
+            After::Hold if k < n => self.samples[k].clone(),
+            After::Hold => {
+                let mut s = self.samples[n - 1].clone();
+                s.reference.qd = [0.0; NUM_JOINTS];
+                s.reference.qdd = [0.0; NUM_JOINTS];
+                s
+            }
+        }
+    }
+
+    /// The first sample (where the plant starts standing).
+    pub fn first(&self) -> &TrackSample {
+        &self.samples[0]
+    }
+
+    /// The planned phase at time `t` [s].
+    pub fn phase(&self, t: f64) -> SupportPhase {
+        let k = libm::floor(t * self.rate_hz).max(0.0) as usize;
+        self.at(k).reference.sample.phase
+    }
+
+    /// The control rate of its samples [Hz].
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// The time its samples cover [s]: a static gait's cycle, a dynamic walk's whole length.
+    pub fn span_s(&self) -> f64 {
+        self.samples.len() as f64 / self.rate_hz
+    }
+
+    /// Whether it repeats (a static gait) or ends standing (a dynamic walk).
+    pub fn repeats(&self) -> bool {
+        matches!(self.after, After::Repeat { .. })
+    }
+
+    /// The tick of the middle of the first right single support (Appendix E's design posture).
+    pub fn design_tick(&self) -> usize {
+        self.design_tick
+    }
+
+    /// A foot's sole outline (x, y) with its toe joint at `toe`, flat and facing forward (a
+    /// rolling foot's outline is its projection when flat: the controller's model stands on
+    /// flat feet).
+    pub fn foot_outline(&self, toe: DVec3) -> Vec<DVec2> {
+        self.sole
+            .vertices()
+            .iter()
+            .map(|p| *p + toe.truncate())
+            .collect()
+    }
+}
+
+/// The support phase of two feet's contacts.
+fn phase_of(right: Contact, left: Contact) -> SupportPhase {
+    match (right == Contact::Air, left == Contact::Air) {
+        (false, true) => SupportPhase::RightSupport,
+        (true, false) => SupportPhase::LeftSupport,
+        _ => SupportPhase::DoubleSupport,
+    }
+}
+
+/// Signed distance of `gcom` to the flat soles' support area of `phase` [m].
+fn support_margin(sole: &ConvexPolygon, phase: SupportPhase, feet: [DVec3; 2], gcom: DVec2) -> f64 {
+    let placed = |toe: DVec3| sole.vertices().iter().map(move |p| *p + toe.truncate());
+    let area = match phase {
+        SupportPhase::RightSupport => {
+            ConvexPolygon::from_points(&placed(feet[0]).collect::<Vec<_>>())
+        }
+        SupportPhase::LeftSupport => {
+            ConvexPolygon::from_points(&placed(feet[1]).collect::<Vec<_>>())
+        }
+        SupportPhase::DoubleSupport => {
+            ConvexPolygon::from_points(&placed(feet[0]).chain(placed(feet[1])).collect::<Vec<_>>())
+        }
+    };
+    area.signed_distance(gcom)
+}
+
+/// The sole outline of the model's foot relative to its toe joint.
+fn sole_outline(model: &RobotModel) -> ConvexPolygon {
+    super::flat_sole_hull(model)
+}
+
+/// Rates and accelerations of samples at `rate_hz` by central differences (one-sided at the
+/// ends, where a walk from and to standing is at rest anyway).
+fn differences(q: &[JointVector], rate_hz: f64) -> (Vec<JointVector>, Vec<JointVector>) {
+    let n = q.len();
+    let h = 1.0 / rate_hz;
+    let mut qd = alloc::vec![[0.0; NUM_JOINTS]; n];
+    let mut qdd = alloc::vec![[0.0; NUM_JOINTS]; n];
+    for k in 1..n.saturating_sub(1) {
+        for j in 0..NUM_JOINTS {
+            qd[k][j] = (q[k + 1][j] - q[k - 1][j]) / (2.0 * h);
+            qdd[k][j] = (q[k + 1][j] - 2.0 * q[k][j] + q[k - 1][j]) / (h * h);
+        }
+    }
+    if n >= 2 {
+        qd[0] = qd[1];
+        qd[n - 1] = qd[n - 2];
+    }
+    (qd, qdd)
+}
