@@ -273,6 +273,7 @@ impl Config {
     /// hold: control rate, sensor noise, plant numerics).
     pub fn loop_settings(&self) -> LoopSettings {
         let mut settings = LoopSettings::with_control(&self.control, &self.gait);
+        settings.dynamic = self.dynamic.clone();
         if self.frames {
             settings.bus = Some(Default::default());
         }

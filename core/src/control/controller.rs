@@ -11,6 +11,7 @@ use super::balance::{BalanceController, torso_sensitivity};
 use super::independent::IndependentController;
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
 use super::posture::{CurrentDemand, PostureController};
+use super::stabilizer::{ANKLES, DcmStabilizer, ankle_corrections, ankle_sensitivity};
 use super::zmp::{PlannedFeet, ZmpEstimator};
 use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
@@ -188,6 +189,8 @@ pub struct ThesisController {
     last: LastSample,
     /// Standing instead of walking: the step on the balance reference (x, y) [m] and when.
     standing: Option<([f64; 2], f64)>,
+    /// The DCM stabiliser of a dynamic walk, and the GCoM's sensitivity to the ankles.
+    stabilizer: Option<(DcmStabilizer, [[f64; 2]; 2])>,
 }
 
 impl ThesisController {
@@ -243,6 +246,13 @@ impl ThesisController {
         let weight_n = model.total_mass_kg * model.gravity();
         let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport);
         let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective);
+        let stabilizer = (params.stabilizer.enabled && !track.repeats()).then(|| {
+            let com_height = crate::trajectory::track::com_height(model, &q0);
+            (
+                DcmStabilizer::new(params.stabilizer, com_height, model.gravity()),
+                ankle_sensitivity(model, &q0),
+            )
+        });
         Ok(Self {
             model: model.clone(),
             params: params.clone(),
@@ -258,6 +268,7 @@ impl ThesisController {
             faults: 0,
             last: LastSample::default(),
             standing: None,
+            stabilizer,
         })
     }
 
@@ -437,15 +448,35 @@ impl Controller for ThesisController {
         let gcom_ref = reference.sample.gcom;
         let (zmp, balance_ref, source) =
             self.balance_point(&q_est, &wrenches, phase, &feet, weight, gcom_ref, zmp_ref);
-        let comp = self
-            .balance
-            .step([balance_ref.x, balance_ref.y], [zmp.x, zmp.y], dt);
+        // A dynamic walk's DCM stabiliser takes the waist loop's place: that loop's slow PI on
+        // the GCoM is for a quasi-static gait (docs/dynamic.md).
+        let comp = if self.stabilizer.is_some() {
+            [0.0, 0.0]
+        } else {
+            self.balance
+                .step([balance_ref.x, balance_ref.y], [zmp.x, zmp.y], dt)
+        };
         // Posture (Section 6.3 / Appendix E), the corrections on the waist references.
         let mut q_ref = actuated_of(&reference.sample.q);
         let qd_ref = actuated_of(&reference.qd);
         let qdd_ref = actuated_of(&reference.qdd);
         q_ref[PITCH_SLOT] += comp[0];
         q_ref[ROLL_SLOT] += comp[1];
+        if let Some((stabilizer, sensitivity)) = &mut self.stabilizer {
+            let right = self.zmp.model_gcom(&q_est, &feet, 1.0);
+            let left = self.zmp.model_gcom(&q_est, &feet, 0.0);
+            let gcom = right * weight + left * (1.0 - weight);
+            let shift = stabilizer.step(gcom, gcom_ref, dt);
+            let limit = stabilizer.settings().limit_rad;
+            let turn = ankle_corrections(shift, sensitivity, weight, limit);
+            for side in 0..2 {
+                for k in 0..2 {
+                    if let Some(a) = actuated_index(ANKLES[side][k]) {
+                        q_ref[a] += turn[side][k];
+                    }
+                }
+            }
+        }
         self.last.q_ref = q_ref;
         self.last.qd_ref = qd_ref;
         self.last.qdd_ref = qdd_ref;

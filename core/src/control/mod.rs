@@ -10,6 +10,7 @@ pub mod lqr;
 pub mod phase;
 pub mod posture;
 pub mod sampled;
+pub mod stabilizer;
 pub mod zmp;
 
 pub use controller::{ControlStep, Controller, ControllerKind, LastSample, ThesisController};
@@ -22,6 +23,7 @@ use core::sync::atomic::{AtomicUsize, Ordering};
 use independent::IndependentSettings;
 use phase::PhaseSettings;
 use posture::PostureSettings;
+use stabilizer::StabilizerSettings;
 
 /// Every tunable of the controller as one serialisable value: what the page's control panel,
 /// presets and `aaubot run --set control/...` edit.
@@ -38,6 +40,8 @@ pub struct ControlParams {
     pub phase: PhaseSettings,
     /// Appendix E controller.
     pub independent: IndependentSettings,
+    /// The dynamic walk's DCM stabiliser (issue 21; acts on a dynamic walk only).
+    pub stabilizer: StabilizerSettings,
 }
 
 impl ControlParams {
@@ -50,7 +54,8 @@ impl ControlParams {
         within("balance", self.balance.validate())?;
         within("filter", self.filter.validate())?;
         within("phase", self.phase.validate())?;
-        within("independent", self.independent.validate())
+        within("independent", self.independent.validate())?;
+        within("stabilizer", self.stabilizer.validate())
     }
 }
 

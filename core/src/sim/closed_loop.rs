@@ -8,7 +8,7 @@
 
 use super::link::{FrameIo, Link};
 use super::report::{BusReport, Report, RunRecord};
-use super::scenarios::{PelvisPush, ScenarioSpec, perturbed_model};
+use super::scenarios::{PelvisPush, ScenarioSpec, Task, perturbed_model};
 use super::settings::LoopSettings;
 use super::telemetry::Telemetry;
 use crate::control::{ControlStep, Controller, ThesisController};
@@ -16,6 +16,8 @@ use crate::dynamics::control_model::{actuated_of, to_joints};
 use crate::model::RobotModel;
 use crate::plant::sensors::Sensors;
 use crate::plant::{Plant, PlantOutputs, PlantState};
+use crate::trajectory::dynamic::DynamicPlan;
+use crate::trajectory::track::ReferenceTrack;
 use crate::trajectory::{GaitPlan, SupportPhase};
 use alloc::boxed::Box;
 use alloc::format;
@@ -70,6 +72,8 @@ pub struct ClosedLoop {
     settings: LoopSettings,
     model: RobotModel,
     plan: GaitPlan,
+    /// What the controller follows: the gait's cycle, or the dynamic walk.
+    track: ReferenceTrack,
     plant: Plant,
     state: PlantState,
     out: PlantOutputs,
@@ -121,12 +125,12 @@ impl ClosedLoop {
         plant_settings.dt_s = 1.0 / (rate * substeps as f64);
         let plant = Plant::new(&plant_model, plant_settings).map_err(|e| setup(e.to_string()))?;
         let sensors = Sensors::new(&plant, settings.sensors);
-        let controller = ThesisController::new(
+        let track = Self::track_of(model, spec, settings, &plan)?;
+        let controller = ThesisController::following(
             model,
             &settings.control,
             spec.controller,
-            plan.clone(),
-            rate,
+            track.clone(),
             sensors.fts_zero(),
         )
         .map_err(setup)?;
@@ -134,12 +138,7 @@ impl ClosedLoop {
             Some((step, at)) => controller.stand(step, at),
             None => controller,
         };
-        let q0 = plan.initial_posture().map_err(|e| {
-            setup(format!(
-                "gait reference at t = {:.2} s: {}",
-                e.time_s, e.reason
-            ))
-        })?;
+        let q0 = track.first().reference.sample.q;
         let state = plant.standing(&q0);
         let link =
             Link::new(&plant_model, rate, settings.bus, settings.device_units).map_err(setup)?;
@@ -148,6 +147,7 @@ impl ClosedLoop {
             settings: settings.clone(),
             model: model.clone(),
             plan,
+            track,
             plant,
             state,
             out: PlantOutputs::default(),
@@ -159,6 +159,32 @@ impl ClosedLoop {
             telemetry: Vec::new(),
             fell: None,
             push: spec.task.scheduled_push(&settings.gait),
+        })
+    }
+
+    /// The reference of `spec`'s task at the control rate: the dynamic walk planned at that
+    /// rate, or the static gait's cycle.
+    fn track_of(
+        model: &RobotModel,
+        spec: &ScenarioSpec,
+        settings: &LoopSettings,
+        plan: &GaitPlan,
+    ) -> Result<ReferenceTrack, LoopError> {
+        let rate = settings.control_rate_hz;
+        if spec.task == Task::DynamicWalk {
+            let params = crate::trajectory::dynamic::DynamicParams {
+                rate_hz: rate,
+                ..settings.dynamic.clone()
+            };
+            let walk = DynamicPlan::new(model, &params)
+                .map_err(|e| LoopError::Setup(format!("dynamic walk: {e}")))?;
+            return Ok(ReferenceTrack::of_dynamic(&walk));
+        }
+        ReferenceTrack::of_gait(plan, rate).map_err(|e| {
+            LoopError::Setup(format!(
+                "gait reference at t = {:.2} s: {}",
+                e.time_s, e.reason
+            ))
         })
     }
 
@@ -225,7 +251,7 @@ impl ClosedLoop {
             phase_plan: if self.spec.task.standing().is_some() {
                 SupportPhase::DoubleSupport
             } else {
-                self.plan.phase(t)
+                self.track.phase(t)
             },
             weight: c.weight,
             foot_force_n: self.out.foot_normal_n,
@@ -312,9 +338,24 @@ impl ClosedLoop {
         &self.plant
     }
 
-    /// The gait plan.
+    /// The static gait plan of the settings (what every task but the dynamic walk follows).
     pub fn plan(&self) -> &GaitPlan {
         &self.plan
+    }
+
+    /// What the controller follows, sample by sample.
+    pub fn track(&self) -> &ReferenceTrack {
+        &self.track
+    }
+
+    /// The length of one cycle of what it walks [s]: the static gait's cycle, or the whole
+    /// dynamic walk (which ends standing).
+    pub fn cycle_s(&self) -> f64 {
+        if self.track.repeats() {
+            self.plan.cycle_s()
+        } else {
+            self.track.span_s()
+        }
     }
 
     /// Simulated time [s].
@@ -365,6 +406,7 @@ impl ClosedLoop {
             missing_txpdos: io.missing_txpdos,
         });
         let record = RunRecord {
+            periodic: self.track.repeats(),
             name: self.spec.name,
             seconds: self.time_s(),
             settings: &self.settings,

@@ -182,6 +182,8 @@ pub struct RunRecord<'a> {
     pub model: &'a RobotModel,
     /// One entry per control sample.
     pub telemetry: &'a [Telemetry],
+    /// The gait repeats its cycle (the static gait; a dynamic walk does not).
+    pub periodic: bool,
     /// Why and when it fell.
     pub fell: Option<&'a str>,
     /// Samples the filter refused.
@@ -294,8 +296,11 @@ fn contact_as_planned(run: &RunRecord<'_>) -> bool {
     if tel.is_empty() {
         return false;
     }
-    let g = &run.settings.gait;
     let threshold = 0.05 * run.model.total_mass_kg * run.model.gravity();
+    if !run.periodic {
+        return contact_as_planned_per_run(tel, threshold);
+    }
+    let g = &run.settings.gait;
     let checks = g.phase_middles_s().map(|(_, t)| t);
     let end = run.seconds;
     let rate = run.settings.control_rate_hz;
@@ -308,20 +313,44 @@ fn contact_as_planned(run: &RunRecord<'_>) -> bool {
                 return true;
             }
             let i = ((t * rate) as usize).min(tel.len() - 1);
-            let f = tel[i].foot_force_n;
-            let loaded = [f[0] > threshold, f[1] > threshold];
             // The planned phase at that instant says which feet carry (standing: both).
-            let expect = match tel[i].phase_plan {
-                SupportPhase::DoubleSupport => [true, true],
-                SupportPhase::RightSupport => [true, false],
-                SupportPhase::LeftSupport => [false, true],
-            };
-            if loaded != expect {
+            if !loaded_as(tel[i].phase_plan, tel[i].foot_force_n, threshold) {
                 return false;
             }
         }
         k += 1;
     }
+}
+
+/// The feet carry load as `phase` plans: both in double support, the stance foot alone in
+/// single support.
+fn loaded_as(phase: SupportPhase, force_n: [f64; 2], threshold: f64) -> bool {
+    let loaded = [force_n[0] > threshold, force_n[1] > threshold];
+    let expect = match phase {
+        SupportPhase::DoubleSupport => [true, true],
+        SupportPhase::RightSupport => [true, false],
+        SupportPhase::LeftSupport => [false, true],
+    };
+    loaded == expect
+}
+
+/// [`contact_as_planned`] for a walk that does not repeat: in the middle of every run of one
+/// planned phase in the telemetry (a run cut off by the end of the telemetry is not checked).
+fn contact_as_planned_per_run(tel: &[Telemetry], threshold: f64) -> bool {
+    let mut start = 0;
+    for i in 1..=tel.len() {
+        if i < tel.len() && tel[i].phase_plan == tel[start].phase_plan {
+            continue;
+        }
+        if i < tel.len() {
+            let mid = &tel[(start + i) / 2];
+            if !loaded_as(mid.phase_plan, mid.foot_force_n, threshold) {
+                return false;
+            }
+        }
+        start = i;
+    }
+    true
 }
 
 /// A state hash of the plant (FNV-1a over the bits of time, base pose and joint angles), the

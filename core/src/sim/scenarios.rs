@@ -55,6 +55,9 @@ pub enum Task {
         /// When it is given [s].
         at_s: f64,
     },
+    /// Walk the dynamic gait (issue 21: heel strike and toe off, from standing to standing;
+    /// `LoopSettings::dynamic`).
+    DynamicWalk,
     /// Walk and be pushed: a constant force on the pelvis of impulse `impulse_ns` (x, y)
     /// [N s] for `duration_s`, starting in the middle of a phase of the first cycle.
     Push {
@@ -249,7 +252,7 @@ const fn push(
 
 /// The controller's own tests on the nominal plant: Section 6.4's standstill and balance steps,
 /// and pushes on the pelvis while walking (ours).
-pub const CONTROL_TESTS: [ScenarioSpec; 11] = [
+pub const CONTROL_TESTS: [ScenarioSpec; 12] = [
     // "stand" is the held-joints standing of the page and `aaubot render` (config::source).
     test(
         "stand-balance",
@@ -274,6 +277,11 @@ pub const CONTROL_TESTS: [ScenarioSpec; 11] = [
             step_m: [0.0, BALANCE_STEP_M],
             at_s: BALANCE_STEP_AT_S,
         },
+    ),
+    test(
+        "dynamic",
+        "walking the dynamic gait: heel strike and toe off at the dynamic speed (docs/dynamic.md)",
+        Task::DynamicWalk,
     ),
     push(
         "push-x-dsp",

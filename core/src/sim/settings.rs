@@ -6,6 +6,7 @@ use crate::plant::PlantSettings;
 use crate::plant::sensors::SensorSettings;
 use crate::rig::BusSettings;
 use crate::trajectory::GaitParams;
+use crate::trajectory::dynamic::DynamicParams;
 
 /// Every setting of a closed-loop run.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,6 +15,9 @@ pub struct LoopSettings {
     pub control_rate_hz: f64,
     /// The gait.
     pub gait: GaitParams,
+    /// The dynamic walk (the `dynamic` scenario's; planned at the control rate, whatever its
+    /// `rate_hz`).
+    pub dynamic: DynamicParams,
     /// The controller's tunables.
     pub control: ControlParams,
     /// Plant.
@@ -34,6 +38,7 @@ impl Default for LoopSettings {
         Self {
             control_rate_hz: 250.0,
             gait: GaitParams::default(),
+            dynamic: DynamicParams::default(),
             control: ControlParams::default(),
             plant: PlantSettings::default(),
             sensors: SensorSettings::default(),

@@ -45,7 +45,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DynamicParams {
-    /// Commanded walking speed [m/s] (the requirement, thesis line ~259: at least 1 m/s).
+    /// Commanded walking speed [m/s] (the requirement, thesis line ~259: at least 1 m/s;
+    /// 0.2 by default, the fastest the `dynamic` closed loop walks over seeds:
+    /// docs/dynamic.md).
     pub speed_mps: f64,
     /// Steps from standing to standing, the first a half step and the last the closing step.
     pub steps: usize,
@@ -62,8 +64,9 @@ pub struct DynamicParams {
     /// Pelvis centre height [m] (0.76: below the static gait's 0.78-0.81 m, so the rear leg
     /// reaches a step of 0.35 m at 0.5 m/s; the ankle-hip distance is at most 0.68 m).
     pub pelvis_height_m: f64,
-    /// Swing foot lift above its straight path [m] (3 cm: each centimetre more folds the knee
-    /// and asks more of the ankle).
+    /// Swing foot lift above its straight path [m] (4 cm: with the 0.1 rad toe-down it keeps
+    /// the passive toe off the ground in closed loop; each centimetre more folds the knee and
+    /// asks more of the ankle).
     pub swing_height_m: f64,
     /// Foot pitch at heel strike, toe up [rad] (a person: about 0.2-0.3 rad; 0.15 here, the
     /// robot's ankle pitch limit being 23.7 deg, Table 7.2).
@@ -71,8 +74,9 @@ pub struct DynamicParams {
     /// Foot pitch at toe off, heel up [rad].
     pub toe_off_rad: f64,
     /// Extra pitch of the swing foot at mid-swing [rad], toe down positive, the foot turning
-    /// about its ankle (0.25: the knee folds to lift the foot, and a level foot needs about
-    /// 31 deg at the ankle against Table 7.2's 25 deg).
+    /// about its ankle (0.1: the knee folds to lift the foot, and a level foot needs more
+    /// ankle than Table 7.2's limit; at 0.25 the passive toe, relaxed straight, drags over
+    /// the ground in closed loop and the robot falls within two steps: docs/dynamic.md).
     pub swing_toe_down_rad: f64,
     /// Share of the double support in which the front foot rolls from its heel to flat; the
     /// rear foot's toe off takes the rest.
@@ -95,17 +99,17 @@ pub struct DynamicParams {
 impl Default for DynamicParams {
     fn default() -> Self {
         Self {
-            speed_mps: 0.3,
+            speed_mps: 0.2,
             steps: 20,
             double_support_fraction: 0.3,
             start_s: 1.0,
             stop_s: 1.5,
             feet_distance_m: 0.012 + 0.280 + 0.012 - 0.07,
             pelvis_height_m: 0.80,
-            swing_height_m: 0.03,
+            swing_height_m: 0.04,
             heel_strike_rad: 0.1,
             toe_off_rad: 0.1,
-            swing_toe_down_rad: 0.25,
+            swing_toe_down_rad: 0.1,
             heel_rocker_fraction: 0.4,
             arm_swing_rad_per_mps: 0.3,
             pelvis_yaw_rad_per_mps: 0.08,

@@ -1,0 +1,147 @@
+//! The dynamic walk's stabiliser (issue 21; ours, beyond the thesis, whose static gait needs
+//! none): feedback of the divergent component of motion (DCM, the capture point,
+//! xi = c + c_dot / omega with omega = sqrt(g / z_c); Englsberger et al. 2011) onto the stance
+//! ankles ("ankle strategy").
+//!
+//! A walk on the cart-table model is unstable: a CoM error grows e-fold every 1 / omega,
+//! about 0.28 s at the robot's 0.78 m CoM height, so joint tracking alone does not keep a
+//! planned dynamic walk upright. The stabiliser estimates the GCoM from the estimated joint
+//! angles on the planned stance feet (the weight of Eq. 6.15 blends the two feet's models),
+//! its rate by a filtered difference, and compares the DCM with the planned one. The error
+//! turns the stance ankles' pitch and roll references by `gain` times the angle that moves
+//! the GCoM back by the error (the sensitivity of the GCoM to each ankle joint, measured on
+//! the model at the first posture, sets the signs), limited to `limit_rad`.
+
+use crate::kinematics::{JointVector, KinematicsData, Root, center_of_mass, forward_kinematics};
+use crate::limits::non_negative;
+use crate::math::Pose;
+use crate::model::RobotModel;
+use alloc::format;
+use alloc::string::String;
+use glam::DVec2;
+
+/// Gains and limits (ours: docs/dynamic.md).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StabilizerSettings {
+    /// On or off (it acts only on a dynamic walk).
+    pub enabled: bool,
+    /// The share of the DCM error the ankles take back (x, y) [-].
+    pub gain: [f64; 2],
+    /// Largest ankle correction [rad].
+    pub limit_rad: f64,
+    /// Time constant of the low-pass on the GCoM rate [s].
+    pub rate_filter_s: f64,
+}
+
+impl Default for StabilizerSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            gain: [1.0, 1.0],
+            limit_rad: 0.1,
+            rate_filter_s: 0.02,
+        }
+    }
+}
+
+impl StabilizerSettings {
+    /// Checks every value's domain; the error names the field (relative to the settings).
+    pub fn validate(&self) -> Result<(), String> {
+        for k in 0..2 {
+            non_negative(&format!("gain/{k}"), self.gain[k])?;
+        }
+        non_negative("limit_rad", self.limit_rad)?;
+        non_negative("rate_filter_s", self.rate_filter_s)
+    }
+}
+
+/// The DCM feedback's state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DcmStabilizer {
+    settings: StabilizerSettings,
+    omega: f64,
+    last: Option<(DVec2, DVec2)>,
+    rate: DVec2,
+    rate_ref: DVec2,
+}
+
+impl DcmStabilizer {
+    /// The stabiliser for a CoM height `com_height_m` under `gravity`.
+    pub fn new(settings: StabilizerSettings, com_height_m: f64, gravity: f64) -> Self {
+        Self {
+            settings,
+            omega: libm::sqrt(gravity / com_height_m),
+            last: None,
+            rate: DVec2::ZERO,
+            rate_ref: DVec2::ZERO,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &StabilizerSettings {
+        &self.settings
+    }
+
+    /// The GCoM shift (x, y) [m] that takes back `gain` of the DCM error, for the estimated
+    /// GCoM `gcom` and the planned `gcom_ref`, one sample `dt` [s] after the last.
+    pub fn step(&mut self, gcom: DVec2, gcom_ref: DVec2, dt: f64) -> DVec2 {
+        if let Some((g0, r0)) = self.last {
+            let a = dt / (dt + self.settings.rate_filter_s);
+            self.rate += ((gcom - g0) / dt - self.rate) * a;
+            self.rate_ref += ((gcom_ref - r0) / dt - self.rate_ref) * a;
+        }
+        self.last = Some((gcom, gcom_ref));
+        let error = (gcom - gcom_ref) + (self.rate - self.rate_ref) / self.omega;
+        -DVec2::new(
+            self.settings.gain[0] * error.x,
+            self.settings.gain[1] * error.y,
+        )
+    }
+}
+
+/// Ankle pitch and roll joints (right, left): indices into the joint vector.
+pub const ANKLES: [[usize; 2]; 2] = [[2, 1], [11, 12]];
+
+/// How the GCoM moves per radian of each stance ankle's pitch (x) and roll (y) with that foot
+/// on the ground, in posture `q` [m/rad] (right, left).
+pub fn ankle_sensitivity(model: &RobotModel, q: &JointVector) -> [[f64; 2]; 2] {
+    let mut kin = KinematicsData::default();
+    let roots = [Root::RightFoot, Root::LeftFoot];
+    let h = 1e-3;
+    core::array::from_fn(|side| {
+        let mut gcom = |q: &JointVector| {
+            forward_kinematics(model, model.tree(roots[side]), &Pose::IDENTITY, q, &mut kin);
+            center_of_mass(model, &kin)
+        };
+        let base = gcom(q);
+        let [pitch, roll] = ANKLES[side];
+        let mut qx = *q;
+        qx[pitch] += h;
+        let mut qy = *q;
+        qy[roll] += h;
+        [(gcom(&qx).x - base.x) / h, (gcom(&qy).y - base.y) / h]
+    })
+}
+
+/// The ankle angles [rad] (pitch, roll per side) that move the GCoM by `shift` with the feet
+/// bearing `weight` (right) and `1 - weight` (left), each limited to `limit_rad`.
+pub fn ankle_corrections(
+    shift: DVec2,
+    sensitivity: &[[f64; 2]; 2],
+    weight: f64,
+    limit_rad: f64,
+) -> [[f64; 2]; 2] {
+    let share = [weight, 1.0 - weight];
+    let s = [shift.x, shift.y];
+    core::array::from_fn(|side| {
+        core::array::from_fn(|k| {
+            let d = sensitivity[side][k];
+            if d.abs() < 1e-9 {
+                0.0
+            } else {
+                (share[side] * s[k] / d).clamp(-limit_rad, limit_rad)
+            }
+        })
+    })
+}
