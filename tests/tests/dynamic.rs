@@ -25,7 +25,7 @@ fn a_six_step_plan_with_its_figures_and_frames() {
     assert_eq!(s["heel_strikes"], 4, "{s}");
     assert_eq!(s["toe_offs"], 6, "{s}");
     let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
-    assert!((f("speed_mps") - 0.3).abs() < 1e-12);
+    assert!((f("speed_mps") - 0.2).abs() < 1e-12);
     assert!((f("step_length_m") - f("speed_mps") * f("step_time_s")).abs() < 1e-12);
     // A half step, four whole ones, the closing one: 4.5 step lengths.
     assert!(
@@ -101,4 +101,43 @@ fn bad_arguments_are_refused_by_name() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(says), "{args:?}: {err}");
     }
+}
+
+/// The `dynamic` scenario in closed loop (issue 21): the default walk (0.2 m/s, 20 steps)
+/// from standing to standing without a fall, the pelvis as far on as planned, at seed 1 and
+/// 250 Hz (over seeds 1-3 and 250/400/500 Hz: docs/dynamic.md), and the stabiliser in the
+/// waist loop's place.
+#[test]
+fn the_dynamic_walk_walks_in_closed_loop() {
+    use aaubot_core::model::RobotModel;
+    use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
+    let model = RobotModel::thesis();
+    let settings = LoopSettings::default();
+    let mut run = ClosedLoop::new(&model, scenario("dynamic").unwrap(), &settings).unwrap();
+    let span = run.cycle_s();
+    assert!(!run.track().repeats());
+    run.run(span + 2.0, &mut |_| {});
+    assert!(run.fell().is_none(), "fell: {:?}", run.fell());
+    let plan =
+        aaubot_core::trajectory::dynamic::DynamicPlan::new(&model, &settings.dynamic).unwrap();
+    let last = plan.samples().last().unwrap();
+    let planned = last.pelvis.translation.x - plan.samples()[0].pelvis.translation.x;
+    let report = run.report(0.0);
+    assert!(
+        (report.pelvis_advance_m - planned).abs() < 0.05 * planned,
+        "advanced {:.3} m of {planned:.3} m",
+        report.pelvis_advance_m
+    );
+    assert!(report.max_compensation_deg.iter().all(|c| *c == 0.0));
+    // Both feet took their turns: single support on each side for seconds.
+    assert!(
+        report.phase_seconds.left_support > 3.0,
+        "{:?}",
+        report.phase_seconds
+    );
+    assert!(
+        report.phase_seconds.right_support > 3.0,
+        "{:?}",
+        report.phase_seconds
+    );
 }

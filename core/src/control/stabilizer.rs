@@ -145,3 +145,69 @@ pub fn ankle_corrections(
         })
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::{GaitParams, GaitPlan};
+
+    #[test]
+    fn the_ankle_corrections_move_the_gcom_by_the_shift_asked() {
+        let model = RobotModel::thesis();
+        let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+        let q0 = plan.initial_posture().unwrap();
+        let s = ankle_sensitivity(&model, &q0);
+        let mut kin = KinematicsData::default();
+        for (side, root) in [Root::RightFoot, Root::LeftFoot].into_iter().enumerate() {
+            let mut gcom = |q: &JointVector| {
+                forward_kinematics(&model, model.tree(root), &Pose::IDENTITY, q, &mut kin);
+                center_of_mass(&model, &kin).truncate()
+            };
+            let base = gcom(&q0);
+            let shift = DVec2::new(-0.004, 0.003);
+            let weight = if side == 0 { 1.0 } else { 0.0 };
+            let turn = ankle_corrections(shift, &s, weight, 0.1);
+            // The unloaded foot's ankle is not turned.
+            assert_eq!(turn[1 - side], [0.0, 0.0]);
+            let mut q = q0;
+            for k in 0..2 {
+                q[ANKLES[side][k]] += turn[side][k];
+            }
+            let moved = gcom(&q) - base;
+            assert!(
+                (moved - shift).length() < 2e-4,
+                "side {side}: {moved} for {shift}"
+            );
+        }
+        // Limited.
+        let big = ankle_corrections(DVec2::new(1.0, -1.0), &s, 0.5, 0.05);
+        assert!(big.iter().flatten().all(|a| a.abs() <= 0.05 + 1e-15));
+    }
+
+    #[test]
+    fn the_shift_opposes_the_dcm_error_and_is_zero_on_the_plan() {
+        let mut st = DcmStabilizer::new(StabilizerSettings::default(), 0.78, 9.81);
+        let dt = 0.004;
+        for k in 0..100 {
+            let p = DVec2::new(0.001 * k as f64, 0.0);
+            assert_eq!(st.step(p, p, dt), DVec2::ZERO);
+        }
+        // Ahead of the plan and moving away from it: a shift back, larger than the offset.
+        let mut st = DcmStabilizer::new(StabilizerSettings::default(), 0.78, 9.81);
+        let mut out = DVec2::ZERO;
+        for k in 0..50 {
+            let g = DVec2::new(0.01 + 0.0001 * k as f64, 0.0);
+            out = st.step(g, DVec2::ZERO, dt);
+        }
+        assert!(out.x < -0.0149 && out.y == 0.0, "{out}");
+        assert!(
+            StabilizerSettings {
+                gain: [-1.0, 0.0],
+                ..Default::default()
+            }
+            .validate()
+            .unwrap_err()
+            .contains("gain/0")
+        );
+    }
+}

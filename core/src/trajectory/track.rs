@@ -267,3 +267,83 @@ pub fn com_height(model: &RobotModel, q: &JointVector) -> f64 {
     );
     crate::kinematics::center_of_mass(model, &kin).z
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::GaitParams;
+    use crate::trajectory::dynamic::DynamicParams;
+
+    #[test]
+    fn a_static_cycle_repeats_a_stride_on_with_the_plan_s_feet() {
+        let model = RobotModel::thesis();
+        let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+        let track = ReferenceTrack::of_gait(&plan, 50.0).unwrap();
+        assert!(track.repeats());
+        let n = (track.span_s() * 50.0).round() as usize;
+        let stride = plan.params().step_length_m;
+        for k in [0, 7, n / 2, n - 1] {
+            let (a, b) = (track.at(k), track.at(k + 2 * n));
+            assert_eq!(a.reference.sample.q, b.reference.sample.q);
+            assert!((b.zmp.x - a.zmp.x - 2.0 * stride).abs() < 1e-12);
+            assert!((b.feet[1].x - a.feet[1].x - 2.0 * stride).abs() < 1e-12);
+            let t = (k + 2 * n) as f64 / 50.0;
+            let (r, l) = plan.feet(t);
+            assert!((b.feet[0] - r).length() < 1e-9 && (b.feet[1] - l).length() < 1e-9);
+            assert_eq!(track.phase(t), plan.phase(t));
+        }
+    }
+
+    #[test]
+    fn a_dynamic_walk_follows_its_samples_then_holds_at_rest() {
+        let model = RobotModel::thesis();
+        let params = DynamicParams {
+            steps: 4,
+            ..Default::default()
+        };
+        let plan = DynamicPlan::new(&model, &params).unwrap();
+        let track = ReferenceTrack::of_dynamic(&plan);
+        assert!(!track.repeats());
+        let s = plan.samples();
+        assert_eq!(track.span_s(), s.len() as f64 / params.rate_hz);
+        let mut phases = [0usize; 3];
+        for (k, x) in s.iter().enumerate() {
+            let r = track.at(k);
+            assert_eq!(r.reference.sample.q, x.q);
+            assert_eq!(r.feet[0], x.feet[0].pose.translation);
+            // Single support exactly where one foot is in the air.
+            let air = [x.feet[0].contact, x.feet[1].contact].map(|c| c == Contact::Air);
+            let expect = match air {
+                [false, true] => SupportPhase::RightSupport,
+                [true, false] => SupportPhase::LeftSupport,
+                _ => SupportPhase::DoubleSupport,
+            };
+            assert_eq!(r.reference.sample.phase, expect);
+            phases[expect as usize] += 1;
+        }
+        assert!(phases.iter().all(|&n| n > 0), "{phases:?}");
+        // The rates are the samples' differences: one step of qd * dt reaches the next sample.
+        let k = s.len() / 2;
+        let dt = 1.0 / params.rate_hz;
+        let r = track.at(k);
+        for j in 0..NUM_JOINTS {
+            let mid = (s[k + 1].q[j] - s[k - 1].q[j]) / 2.0;
+            assert!((r.reference.qd[j] * dt - mid).abs() < 1e-12);
+        }
+        // After the end: the last posture, at rest.
+        let end = track.at(s.len() + 100);
+        assert_eq!(end.reference.sample.q, s[s.len() - 1].q);
+        assert!(
+            end.reference
+                .qd
+                .iter()
+                .chain(&end.reference.qdd)
+                .all(|v| *v == 0.0)
+        );
+        let d = track.design_tick();
+        assert_eq!(
+            track.at(d).reference.sample.phase,
+            SupportPhase::RightSupport
+        );
+    }
+}

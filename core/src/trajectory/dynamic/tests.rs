@@ -176,7 +176,7 @@ fn the_multibody_zmp_stays_in_the_support_polygon_at_0_1_and_0_3_mps() {
 }
 
 #[test]
-#[ignore = "issue 21, not met: at 0.3 m/s the left ankle pitch (joint 12) reaches Table 7.2's limit (0.002 rad past it, not 2 deg inside) in the double support before the closing step; at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at the 0.80 m pelvis"]
+#[ignore = "issue 21, not met: at 0.3 m/s the swing ankle pitch (joint 3) goes 0.055 rad past Table 7.2's limit in the first whole step (the 0.1 rad toe-down that keeps the passive toe off the ground); at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at the 0.80 m pelvis"]
 fn the_joints_stay_in_their_limits_at_0_3_and_0_5_mps() {
     let model = RobotModel::thesis();
     for speed in [0.3, 0.5] {
