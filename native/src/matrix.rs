@@ -99,7 +99,7 @@ pub fn run_point(
     settings.control_rate_hz = rate_hz;
     settings.sensors.seed = seed;
     let mut run = ClosedLoop::new(&config.model, spec, &settings).map_err(|e| e.to_string())?;
-    let seconds = f64::from(cycles) * run.plan().cycle_s();
+    let seconds = run.walk_seconds(cycles);
     run.run(seconds, &mut |_| {});
     Ok(MatrixPoint::of(
         &run.report(started.elapsed().as_secs_f64()),

@@ -73,7 +73,7 @@ pub fn survives(
         ..*spec
     };
     let mut run = ClosedLoop::new(&config.model, &pushed, &settings).map_err(|e| e.to_string())?;
-    let seconds = run.plan().cycle_s();
+    let seconds = run.walk_seconds(1);
     run.run(seconds, &mut |_| {});
     let report = run.report(0.0);
     Ok((report.completed, report.fall_reason))

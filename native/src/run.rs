@@ -11,16 +11,17 @@ use aaubot_core::sim::{
 use std::io::Write;
 use std::path::Path;
 
-/// Runs `spec` for `seconds`, writing a progress line per simulated second to `progress`.
+/// Runs `spec` for `seconds` (`None`: [`ClosedLoop::walk_seconds`] of one cycle), writing a progress line per simulated second to `progress`.
 pub fn run_scenario(
     model: &RobotModel,
     spec: &ScenarioSpec,
     settings: &LoopSettings,
-    seconds: f64,
+    seconds: Option<f64>,
     progress: &mut dyn Write,
 ) -> Result<(ClosedLoop, Report), String> {
     let started = std::time::Instant::now();
     let mut run = ClosedLoop::new(model, spec, settings).map_err(|e| e.to_string())?;
+    let seconds = seconds.unwrap_or_else(|| run.walk_seconds(1));
     run.run(seconds, &mut |t| {
         let _ = write!(progress, "\rrun {}: {t:.0} / {seconds:.0} s", spec.name);
         let _ = progress.flush();
@@ -37,7 +38,7 @@ pub fn list_text() -> String {
     for sc in &SCENARIOS {
         s.push_str(&format!("  {:<18} {}\n", sc.name, sc.what));
     }
-    s.push_str("the controller's own tests (standing from the gait's first posture; pushes while walking):\n");
+    s.push_str("the controller's own tests (standing from the gait's first posture; pushes while walking; the dynamic walk):\n");
     for sc in &CONTROL_TESTS {
         s.push_str(&format!("  {:<18} {}\n", sc.name, sc.what));
     }

@@ -180,8 +180,8 @@ impl SceneSource {
         match self {
             SceneSource::Walk { plan, .. } => plan.cycle_s(),
             SceneSource::DynamicWalk { plan, .. } => plan.params().duration_s(),
-            SceneSource::Closed(run) => run.plan().cycle_s(),
-            SceneSource::Operator { session, .. } => session.run().plan().cycle_s(),
+            SceneSource::Closed(run) => run.cycle_s(),
+            SceneSource::Operator { session, .. } => session.run().cycle_s(),
             SceneSource::Stand { .. } => 2.0,
         }
     }

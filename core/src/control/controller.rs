@@ -11,7 +11,7 @@ use super::balance::{BalanceController, torso_sensitivity};
 use super::independent::IndependentController;
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
 use super::posture::{CurrentDemand, PostureController};
-use super::stabilizer::{ANKLES, DcmStabilizer, ankle_corrections, ankle_sensitivity};
+use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity};
 use super::zmp::{PlannedFeet, ZmpEstimator};
 use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
@@ -466,9 +466,7 @@ impl Controller for ThesisController {
             let right = self.zmp.model_gcom(&q_est, &feet, 1.0);
             let left = self.zmp.model_gcom(&q_est, &feet, 0.0);
             let gcom = right * weight + left * (1.0 - weight);
-            let shift = stabilizer.step(gcom, gcom_ref, dt);
-            let limit = stabilizer.settings().limit_rad;
-            let turn = ankle_corrections(shift, sensitivity, weight, limit);
+            let turn = stabilizer.corrections(gcom, gcom_ref, weight, sensitivity, dt);
             for side in 0..2 {
                 for k in 0..2 {
                     if let Some(a) = actuated_index(ANKLES[side][k]) {

@@ -32,6 +32,10 @@ pub struct StabilizerSettings {
     pub limit_rad: f64,
     /// Time constant of the low-pass on the GCoM rate [s].
     pub rate_filter_s: f64,
+    /// Time constant of the low-pass on the ankle corrections [s]: the weight moves between
+    /// the feet within a sample when a foot lands, and so does the estimate's foot model; a
+    /// step of the correction would be a step of the ankle's current.
+    pub output_filter_s: f64,
 }
 
 impl Default for StabilizerSettings {
@@ -41,6 +45,7 @@ impl Default for StabilizerSettings {
             gain: [1.0, 1.0],
             limit_rad: 0.1,
             rate_filter_s: 0.02,
+            output_filter_s: 0.05,
         }
     }
 }
@@ -52,7 +57,8 @@ impl StabilizerSettings {
             non_negative(&format!("gain/{k}"), self.gain[k])?;
         }
         non_negative("limit_rad", self.limit_rad)?;
-        non_negative("rate_filter_s", self.rate_filter_s)
+        non_negative("rate_filter_s", self.rate_filter_s)?;
+        non_negative("output_filter_s", self.output_filter_s)
     }
 }
 
@@ -64,6 +70,8 @@ pub struct DcmStabilizer {
     last: Option<(DVec2, DVec2)>,
     rate: DVec2,
     rate_ref: DVec2,
+    /// The filtered ankle corrections (pitch, roll per side) [rad].
+    turn: [[f64; 2]; 2],
 }
 
 impl DcmStabilizer {
@@ -75,6 +83,7 @@ impl DcmStabilizer {
             last: None,
             rate: DVec2::ZERO,
             rate_ref: DVec2::ZERO,
+            turn: [[0.0; 2]; 2],
         }
     }
 
@@ -83,9 +92,32 @@ impl DcmStabilizer {
         &self.settings
     }
 
+    /// The stance ankles' corrections (pitch, roll per side) [rad] for the estimated GCoM
+    /// `gcom`, the planned `gcom_ref`, the right foot's share of the weight `weight` and the
+    /// ankles' `sensitivity` ([`ankle_sensitivity`]), one sample `dt` [s] after the last:
+    /// [`DcmStabilizer::shift`] through [`ankle_corrections`], low-passed.
+    pub fn corrections(
+        &mut self,
+        gcom: DVec2,
+        gcom_ref: DVec2,
+        weight: f64,
+        sensitivity: &[[f64; 2]; 2],
+        dt: f64,
+    ) -> [[f64; 2]; 2] {
+        let shift = self.shift(gcom, gcom_ref, dt);
+        let target = ankle_corrections(shift, sensitivity, weight, self.settings.limit_rad);
+        let a = dt / (dt + self.settings.output_filter_s);
+        for side in 0..2 {
+            for k in 0..2 {
+                self.turn[side][k] += (target[side][k] - self.turn[side][k]) * a;
+            }
+        }
+        self.turn
+    }
+
     /// The GCoM shift (x, y) [m] that takes back `gain` of the DCM error, for the estimated
     /// GCoM `gcom` and the planned `gcom_ref`, one sample `dt` [s] after the last.
-    pub fn step(&mut self, gcom: DVec2, gcom_ref: DVec2, dt: f64) -> DVec2 {
+    pub fn shift(&mut self, gcom: DVec2, gcom_ref: DVec2, dt: f64) -> DVec2 {
         if let Some((g0, r0)) = self.last {
             let a = dt / (dt + self.settings.rate_filter_s);
             self.rate += ((gcom - g0) / dt - self.rate) * a;
@@ -190,14 +222,14 @@ mod tests {
         let dt = 0.004;
         for k in 0..100 {
             let p = DVec2::new(0.001 * k as f64, 0.0);
-            assert_eq!(st.step(p, p, dt), DVec2::ZERO);
+            assert_eq!(st.shift(p, p, dt), DVec2::ZERO);
         }
         // Ahead of the plan and moving away from it: a shift back, larger than the offset.
         let mut st = DcmStabilizer::new(StabilizerSettings::default(), 0.78, 9.81);
         let mut out = DVec2::ZERO;
         for k in 0..50 {
             let g = DVec2::new(0.01 + 0.0001 * k as f64, 0.0);
-            out = st.step(g, DVec2::ZERO, dt);
+            out = st.shift(g, DVec2::ZERO, dt);
         }
         assert!(out.x < -0.0149 && out.y == 0.0, "{out}");
         assert!(

@@ -26,6 +26,10 @@ use alloc::vec::Vec;
 use core::sync::atomic::{AtomicUsize, Ordering};
 use glam::{DVec2, DVec3};
 
+/// How long a dynamic walk's run stands on after the walk's end [s]: the robot comes to
+/// rest, or shows that it does not.
+pub const SETTLE_S: f64 = 2.0;
+
 /// Why a run stopped early.
 #[derive(Clone, Debug, PartialEq)]
 pub enum LoopError {
@@ -341,6 +345,17 @@ impl ClosedLoop {
     /// The static gait plan of the settings (what every task but the dynamic walk follows).
     pub fn plan(&self) -> &GaitPlan {
         &self.plan
+    }
+
+    /// How long a run of `cycles` gait cycles lasts [s]: that many of the static gait's
+    /// cycles, or the whole dynamic walk and [`SETTLE_S`] standing after it (a walk that ends
+    /// standing has one "cycle").
+    pub fn walk_seconds(&self, cycles: u32) -> f64 {
+        if self.track.repeats() {
+            f64::from(cycles) * self.plan.cycle_s()
+        } else {
+            self.track.span_s() + SETTLE_S
+        }
     }
 
     /// What the controller follows, sample by sample.

@@ -27,7 +27,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "seconds",
         short: None,
         takes_value: true,
-        help: "simulated time (default 30: one gait cycle)",
+        help: "simulated time (default: one gait cycle, 30 s; the dynamic walk: all of it and 2 s standing)",
     },
     OptSpec {
         name: "rate",
@@ -81,7 +81,11 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     }
     let config = config_arg(&a, "ideal")?;
     let spec = closed_loop_spec(&config, "run")?;
-    let seconds = number(&a, "seconds", 30.0, 0.0, 3600.0)?;
+    // Without --seconds: one gait cycle, or the whole dynamic walk (`walk_seconds`).
+    let seconds = match a.value("seconds") {
+        Some(_) => Some(number(&a, "seconds", 30.0, 0.0, 3600.0)?),
+        None => None,
+    };
     let rate = control_rate(&a, err)?;
     let mut settings = config.loop_settings();
     settings.control_rate_hz = rate;
