@@ -98,13 +98,28 @@ pub fn run_point(
     let mut settings = config.loop_settings();
     settings.control_rate_hz = rate_hz;
     settings.sensors.seed = seed;
-    let mut run = ClosedLoop::new(&config.model, spec, &settings).map_err(|e| e.to_string())?;
+    let spec = on_plant(spec, config);
+    let mut run = ClosedLoop::new(&config.model, &spec, &settings).map_err(|e| e.to_string())?;
     let seconds = run.walk_seconds(cycles);
     run.run(seconds, &mut |_| {});
     Ok(MatrixPoint::of(
         &run.report(started.elapsed().as_secs_f64()),
         seed,
     ))
+}
+
+/// The plant `spec` runs on: the configuration's (`--set plant/...`) for a scenario on the
+/// nominal plant, the scenario's own perturbation otherwise (a Chapter 9 scenario keeps what it
+/// tests).
+fn on_plant(spec: &ScenarioSpec, config: &Config) -> ScenarioSpec {
+    if spec.perturbation == aaubot_core::sim::Perturbation::default() {
+        ScenarioSpec {
+            perturbation: config.plant,
+            ..*spec
+        }
+    } else {
+        *spec
+    }
 }
 
 /// Runs every point of `matrix` on `config` (its model, gait, control and plant; each

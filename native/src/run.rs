@@ -56,7 +56,7 @@ pub fn summary(r: &Report) -> String {
             |acc, (i, e)| if *e > acc.1 { (i, *e) } else { acc },
         );
     format!(
-        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m; phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
+        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m ({:.3} m/s, {} landings, cost of transport {:.2}); phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
         r.scenario,
         if r.completed {
             "COMPLETED"
@@ -81,6 +81,9 @@ pub fn summary(r: &Report) -> String {
         r.max_compensation_deg[0],
         r.max_compensation_deg[1],
         r.pelvis_advance_m,
+        r.mean_speed_mps,
+        r.landings,
+        r.cost_of_transport,
         r.phase_seconds.double_support,
         r.phase_seconds.left_support,
         r.phase_seconds.right_support,

@@ -129,6 +129,10 @@ fn the_dynamic_walk_walks_in_closed_loop() {
         report.pelvis_advance_m
     );
     assert!(report.max_compensation_deg.iter().all(|c| *c == 0.0));
+    // Every one of the 20 steps lands (a foot touching down twice in a step counts twice).
+    assert!(report.landings >= 20, "{} landings", report.landings);
+    assert!(report.cost_of_transport > 0.0 && report.cost_of_transport.is_finite());
+    assert!((report.mean_speed_mps * report.seconds - report.pelvis_advance_m).abs() < 1e-9);
     // Both feet took their turns: single support on each side for seconds.
     assert!(
         report.phase_seconds.left_support > 3.0,

@@ -74,6 +74,22 @@ pub struct Report {
     pub max_compensation_deg: [f64; 2],
     /// How far the pelvis moved forward [m].
     pub pelvis_advance_m: f64,
+    /// The pelvis's advance over the run's time [m/s].
+    #[serde(default)]
+    pub mean_speed_mps: f64,
+    /// Foot landings seen in the plant's foot forces, both feet (a foot lands when its force
+    /// rises above 5 % of the weight after 50 ms below 1 %, having carried before): a foot
+    /// that touches down twice in one step counts twice.
+    #[serde(default)]
+    pub landings: usize,
+    /// The motors' positive mechanical work, the sum over the drives of max(0, tau_m omega_m)
+    /// with tau_m = motors k_t i and omega_m = G theta_dot [J].
+    #[serde(default)]
+    pub positive_work_j: f64,
+    /// Mechanical cost of transport: the positive work over weight times the pelvis's advance
+    /// (0 below 1 cm of advance) [-].
+    #[serde(default)]
+    pub cost_of_transport: f64,
     /// Samples the filter refused.
     pub filter_faults: usize,
     /// Control rate [Hz].
@@ -136,6 +152,8 @@ impl Report {
             (Some(a), Some(b)) => b.pelvis_m[0] - a.pelvis_m[0],
             _ => 0.0,
         };
+        let weight_n = run.model.total_mass_kg * run.model.gravity();
+        let work = positive_work_j(tel, &cm, dt);
         Self {
             scenario: run.name.to_string(),
             gait_pattern: crate::trajectory::pattern::to_text(&run.settings.gait.pattern),
@@ -161,12 +179,68 @@ impl Report {
             phase_seconds: phases,
             max_compensation_deg: comp,
             pelvis_advance_m: advance,
+            mean_speed_mps: if run.seconds > 0.0 {
+                advance / run.seconds
+            } else {
+                0.0
+            },
+            landings: landings(tel, weight_n, dt),
+            positive_work_j: work,
+            cost_of_transport: if advance > 0.01 {
+                work / (weight_n * advance)
+            } else {
+                0.0
+            },
             filter_faults: run.filter_faults,
             control_rate_hz: run.settings.control_rate_hz,
             bus: run.bus,
             wall_seconds,
         }
     }
+}
+
+/// The motors' positive mechanical work over the telemetry [J]: per drive and sample
+/// max(0, motors k_t i G theta_dot) dt.
+fn positive_work_j(tel: &[Telemetry], cm: &ControlModel, dt: f64) -> f64 {
+    tel.iter()
+        .map(|s| {
+            (0..N)
+                .map(|a| {
+                    let d = &cm.drives[a];
+                    let power =
+                        d.motors * d.torque_constant * s.current_a[a] * d.gear_ratio * s.qd[a];
+                    power.max(0.0) * dt
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+/// Foot landings in the plant's foot forces, both feet: a foot that has carried is off the
+/// ground once its force stays below 1 % of `weight_n` for 50 ms, and lands when it rises
+/// above 5 % again (the hysteresis and the wait keep a bouncing contact from counting twice;
+/// "having carried" keeps the first samples, before the plant's first contact forces, out).
+fn landings(tel: &[Telemetry], weight_n: f64, dt: f64) -> usize {
+    let wait = libm::ceil(0.05 / dt) as usize;
+    let mut count = 0;
+    for foot in 0..2 {
+        let (mut below, mut airborne, mut carried) = (0usize, false, false);
+        for s in tel {
+            let f = s.foot_force_n[foot];
+            if f < 0.01 * weight_n {
+                below += 1;
+                airborne |= carried && below >= wait;
+            } else {
+                carried |= f > 0.05 * weight_n;
+                below = 0;
+                if airborne && f > 0.05 * weight_n {
+                    count += 1;
+                    airborne = false;
+                }
+            }
+        }
+    }
+    count
 }
 
 /// What a report is made of: a run's record, apart from the loop that made it.
@@ -588,5 +662,69 @@ pub fn step_response(telemetry: &[Telemetry], axis: usize, at_s: f64, step_m: f6
         } else {
             window(after.len() - 1, 2.0)
         },
+    }
+}
+
+#[cfg(test)]
+mod work_and_landing_tests {
+    use super::*;
+    use crate::control::phase::ZmpSource;
+    use crate::model::RobotModel;
+
+    fn sample(current: f64, rate: f64, forces: [f64; 2]) -> Telemetry {
+        let mut i = [0.0; N];
+        let mut qd = [0.0; N];
+        i[3] = current;
+        qd[3] = rate;
+        Telemetry {
+            time_s: 0.0,
+            q_ref: [0.0; N],
+            q: [0.0; N],
+            q_est: [0.0; N],
+            qd,
+            qd_est: [0.0; N],
+            current_a: i,
+            demand: Default::default(),
+            compensation_rad: [0.0; 2],
+            gcom_ref: [0.0; 2],
+            gcom: [0.0; 2],
+            zmp_est: [0.0; 2],
+            zmp_source: ZmpSource::ModelGcom,
+            phase: SupportPhase::DoubleSupport,
+            phase_plan: SupportPhase::DoubleSupport,
+            weight: 0.5,
+            foot_force_n: forces,
+            margin_m: 0.0,
+            pelvis_m: [0.0; 3],
+        }
+    }
+
+    #[test]
+    fn positive_work_counts_the_motor_s_power_when_it_drives() {
+        let cm = ControlModel::new(&RobotModel::thesis());
+        let d = &cm.drives[3];
+        let dt = 0.004;
+        // 1 s driving at 1 A and 0.5 rad/s, then 1 s braking (negative power: not counted).
+        let tel: Vec<Telemetry> = (0..500)
+            .map(|k| sample(1.0, if k < 250 { 0.5 } else { -0.5 }, [300.0; 2]))
+            .collect();
+        let expect = d.motors * d.torque_constant * d.gear_ratio * 0.5;
+        assert!((positive_work_j(&tel, &cm, dt) - expect).abs() < 1e-9 * expect);
+    }
+
+    #[test]
+    fn a_bouncing_landing_counts_once_and_a_short_dip_not_at_all() {
+        let w = 630.0;
+        let dt = 0.004;
+        let mut f = Vec::new();
+        f.extend(core::iter::repeat_n(0.0, 30)); // before the first contact forces
+        f.extend(core::iter::repeat_n(300.0, 50)); // standing
+        f.extend(core::iter::repeat_n(0.0, 100)); // swing, 0.4 s
+        f.extend([200.0, 0.0, 0.0, 250.0, 0.0, 300.0]); // a bouncing landing
+        f.extend(core::iter::repeat_n(300.0, 50));
+        f.extend(core::iter::repeat_n(0.0, 5)); // 20 ms unloaded: not a swing
+        f.extend(core::iter::repeat_n(300.0, 50));
+        let tel: Vec<Telemetry> = f.iter().map(|&x| sample(0.0, 0.0, [x, 300.0])).collect();
+        assert_eq!(landings(&tel, w, dt), 1);
     }
 }

@@ -16,7 +16,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "scenarios",
         short: None,
         takes_value: true,
-        help: "comma-separated closed-loop scenarios (default: the 7 of Chapter 9 and independent-joint)",
+        help: "comma-separated closed-loop scenarios (default: the 7 of Chapter 9 and independent-joint); a --set plant/... applies to those on the nominal plant",
     },
     OptSpec {
         name: "seeds",
