@@ -94,7 +94,7 @@ fn closed_loop_spec(config: &aaubot_core::config::Config) -> Result<ScenarioSpec
 
 /// The closed-loop scenarios as `(name, what)` pairs: `group="thesis"` the 7 of Chapter 9 and
 /// Appendix E's (the robustness matrix's rows), `"tests"` the controller's own (standing, balance
-/// steps, pushes), `None` both.
+/// steps, pushes, the dynamic walk), `None` both.
 #[pyfunction]
 #[pyo3(signature = (group=None))]
 pub fn scenarios<'py>(py: Python<'py>, group: Option<&str>) -> PyResult<Bound<'py, PyList>> {

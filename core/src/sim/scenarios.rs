@@ -280,7 +280,7 @@ pub const CONTROL_TESTS: [ScenarioSpec; 12] = [
     ),
     test(
         "dynamic",
-        "walking the dynamic gait: heel strike and toe off at the dynamic speed (docs/dynamic.md)",
+        "walking the dynamic gait (planned with heel strike and toe off) with the DCM stabiliser (docs/dynamic.md)",
         Task::DynamicWalk,
     ),
     push(
