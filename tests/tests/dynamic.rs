@@ -93,6 +93,11 @@ fn bad_arguments_are_refused_by_name() {
         (vec!["dynamic", "--speed", "5"], "--speed"),
         (vec!["dynamic", "--steps", "1"], "--steps"),
         (
+            vec!["run", "--scenario", "dynamic", "--speed", "fast"],
+            "--speed",
+        ),
+        (vec!["run", "--speed", "0.3"], "--scenario dynamic"),
+        (
             vec!["dynamic", "--param", "heel_strike_rad=2"],
             "heel_strike_rad",
         ),
@@ -105,7 +110,7 @@ fn bad_arguments_are_refused_by_name() {
 
 /// The `dynamic` scenario in closed loop (issue 21): the default walk (0.2 m/s, 20 steps)
 /// from standing to standing without a fall, the pelvis as far on as planned, at seed 1 and
-/// 250 Hz (over seeds 1-3 and 250/400/500 Hz: docs/dynamic.md), and the stabiliser in the
+/// 250 Hz (over seeds 1-10 and 250/400/500 Hz: docs/dynamic.md), and the stabiliser in the
 /// waist loop's place.
 #[test]
 fn the_dynamic_walk_walks_in_closed_loop() {
@@ -144,4 +149,21 @@ fn the_dynamic_walk_walks_in_closed_loop() {
         "{:?}",
         report.phase_seconds
     );
+}
+
+#[test]
+fn run_speed_is_the_dynamic_speed_setting() {
+    let hash = |extra: &[&str]| {
+        let mut args = vec!["run", "--scenario", "dynamic", "--seconds", "4", "--hash"];
+        args.extend_from_slice(extra);
+        let (code, out, err) = aaubot(&args);
+        assert_eq!(code, 0, "{err}");
+        out.lines()
+            .find(|l| l.contains("hash"))
+            .unwrap_or_else(|| panic!("no hash in {out}"))
+            .to_string()
+    };
+    let by_flag = hash(&["--speed", "0.1"]);
+    assert_eq!(by_flag, hash(&["--set", "dynamic.speed_mps=0.1"]));
+    assert_ne!(by_flag, hash(&[]));
 }

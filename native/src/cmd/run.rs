@@ -30,6 +30,12 @@ pub const OPTS: &[OptSpec] = &[
         help: "simulated time (default: one gait cycle, 30 s; the dynamic walk: all of it and 2 s standing)",
     },
     OptSpec {
+        name: "speed",
+        short: None,
+        takes_value: true,
+        help: "walking speed of the dynamic scenario in m/s (as --set dynamic.speed_mps=V; default 0.2)",
+    },
+    OptSpec {
         name: "rate",
         short: None,
         takes_value: true,
@@ -79,7 +85,18 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     if a.has("list") {
         return write!(out, "{}", run::list_text()).map_err(io);
     }
-    let config = config_arg(&a, "ideal")?;
+    let mut config = config_arg(&a, "ideal")?;
+    if let Some(v) = a.value("speed") {
+        if config.scenario != "dynamic" {
+            return Err(CliError::Usage(format!(
+                "--speed sets the dynamic walk's speed: it needs --scenario dynamic, not {}",
+                config.scenario
+            )));
+        }
+        config = config
+            .set("dynamic.speed_mps", v)
+            .map_err(|e| CliError::Usage(format!("--speed: {e}")))?;
+    }
     let spec = closed_loop_spec(&config, "run")?;
     // Without --seconds: one gait cycle, or the whole dynamic walk (`walk_seconds`).
     let seconds = match a.value("seconds") {
