@@ -11,7 +11,7 @@ use super::balance::{BalanceController, torso_sensitivity};
 use super::independent::IndependentController;
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
 use super::posture::{CurrentDemand, PostureController};
-use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity};
+use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity, com_height};
 use super::zmp::{PlannedFeet, ZmpEstimator};
 use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
@@ -25,6 +25,7 @@ use crate::trajectory::track::ReferenceTrack;
 use crate::trajectory::{GaitPlan, ReferenceSample, SupportPhase};
 use alloc::boxed::Box;
 use alloc::string::{String, ToString};
+use alloc::sync::Arc;
 use alloc::vec::Vec;
 use glam::DVec2;
 
@@ -175,8 +176,9 @@ pub struct ThesisController {
     model: RobotModel,
     params: ControlParams,
     rate_hz: f64,
-    /// The references, planned ZMP and feet of every control sample.
-    track: ReferenceTrack,
+    /// The references, planned ZMP and feet of every control sample (shared with the loop
+    /// that runs it: megabytes at the control rate).
+    track: Arc<ReferenceTrack>,
     filter: RobotFilter,
     posture: PostureLaw,
     balance: BalanceController,
@@ -207,7 +209,7 @@ impl ThesisController {
     ) -> Result<Self, String> {
         let track = ReferenceTrack::of_gait(&plan, rate_hz)
             .map_err(|e| alloc::format!("gait reference at t = {:.2} s: {}", e.time_s, e.reason))?;
-        Self::following(model, params, kind, track, fts_zero)
+        Self::following(model, params, kind, Arc::new(track), fts_zero)
     }
 
     /// The controller following `track` (a static gait's or a dynamic walk's) at the track's
@@ -216,7 +218,7 @@ impl ThesisController {
         model: &RobotModel,
         params: &ControlParams,
         kind: ControllerKind,
-        track: ReferenceTrack,
+        track: Arc<ReferenceTrack>,
         fts_zero: [Vec6; 2],
     ) -> Result<Self, String> {
         let rate_hz = track.rate_hz();
@@ -247,9 +249,8 @@ impl ThesisController {
         let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport);
         let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective);
         let stabilizer = (params.stabilizer.enabled && !track.repeats()).then(|| {
-            let com_height = crate::trajectory::track::com_height(model, &q0);
             (
-                DcmStabilizer::new(params.stabilizer, com_height, model.gravity()),
+                DcmStabilizer::new(params.stabilizer, com_height(model, &q0), model.gravity()),
                 ankle_sensitivity(model, &q0),
             )
         });

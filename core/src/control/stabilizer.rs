@@ -18,7 +18,7 @@ use crate::math::Pose;
 use crate::model::RobotModel;
 use alloc::format;
 use alloc::string::String;
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 
 /// Gains and limits (ours: docs/dynamic.md).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -142,10 +142,7 @@ pub fn ankle_sensitivity(model: &RobotModel, q: &JointVector) -> [[f64; 2]; 2] {
     let roots = [Root::RightFoot, Root::LeftFoot];
     let h = 1e-3;
     core::array::from_fn(|side| {
-        let mut gcom = |q: &JointVector| {
-            forward_kinematics(model, model.tree(roots[side]), &Pose::IDENTITY, q, &mut kin);
-            center_of_mass(model, &kin)
-        };
+        let mut gcom = |q: &JointVector| com_on_foot(model, roots[side], q, &mut kin);
         let base = gcom(q);
         let [pitch, roll] = ANKLES[side];
         let mut qx = *q;
@@ -154,6 +151,18 @@ pub fn ankle_sensitivity(model: &RobotModel, q: &JointVector) -> [[f64; 2]; 2] {
         qy[roll] += h;
         [(gcom(&qx).x - base.x) / h, (gcom(&qy).y - base.y) / h]
     })
+}
+
+/// The CoM of posture `q` standing on the foot `root` (its toe joint at the origin) [m].
+fn com_on_foot(model: &RobotModel, root: Root, q: &JointVector, kin: &mut KinematicsData) -> DVec3 {
+    forward_kinematics(model, model.tree(root), &Pose::IDENTITY, q, kin);
+    center_of_mass(model, kin)
+}
+
+/// The GCoM's height over the feet in posture `q`, standing on the right foot [m]: the
+/// cart-table model's z_c.
+pub fn com_height(model: &RobotModel, q: &JointVector) -> f64 {
+    com_on_foot(model, Root::RightFoot, q, &mut KinematicsData::default()).z
 }
 
 /// The ankle angles [rad] (pitch, roll per side) that move the GCoM by `shift` with the feet

@@ -22,6 +22,7 @@ use crate::trajectory::{GaitPlan, SupportPhase};
 use alloc::boxed::Box;
 use alloc::format;
 use alloc::string::{String, ToString};
+use alloc::sync::Arc;
 use alloc::vec::Vec;
 use core::sync::atomic::{AtomicUsize, Ordering};
 use glam::{DVec2, DVec3};
@@ -76,8 +77,9 @@ pub struct ClosedLoop {
     settings: LoopSettings,
     model: RobotModel,
     plan: GaitPlan,
-    /// What the controller follows: the gait's cycle, or the dynamic walk.
-    track: ReferenceTrack,
+    /// What the controller follows: the gait's cycle, or the dynamic walk (the controller's,
+    /// shared).
+    track: Arc<ReferenceTrack>,
     plant: Plant,
     state: PlantState,
     out: PlantOutputs,
@@ -129,7 +131,7 @@ impl ClosedLoop {
         plant_settings.dt_s = 1.0 / (rate * substeps as f64);
         let plant = Plant::new(&plant_model, plant_settings).map_err(|e| setup(e.to_string()))?;
         let sensors = Sensors::new(&plant, settings.sensors);
-        let track = Self::track_of(model, spec, settings, &plan)?;
+        let track = Arc::new(Self::track_of(model, spec, settings, &plan)?);
         let controller = ThesisController::following(
             model,
             &settings.control,
@@ -352,9 +354,9 @@ impl ClosedLoop {
     /// standing has one "cycle").
     pub fn walk_seconds(&self, cycles: u32) -> f64 {
         if self.track.repeats() {
-            f64::from(cycles) * self.plan.cycle_s()
+            f64::from(cycles) * self.cycle_s()
         } else {
-            self.track.span_s() + SETTLE_S
+            self.cycle_s() + SETTLE_S
         }
     }
 

@@ -255,19 +255,6 @@ fn differences(q: &[JointVector], rate_hz: f64) -> (Vec<JointVector>, Vec<JointV
     (qd, qdd)
 }
 
-/// The GCoM's height over the feet in posture `q`, standing on the right foot [m].
-pub fn com_height(model: &RobotModel, q: &JointVector) -> f64 {
-    let mut kin = crate::kinematics::KinematicsData::default();
-    crate::kinematics::forward_kinematics(
-        model,
-        model.tree(crate::kinematics::Root::RightFoot),
-        &crate::math::Pose::IDENTITY,
-        q,
-        &mut kin,
-    );
-    crate::kinematics::center_of_mass(model, &kin).z
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
