@@ -106,6 +106,8 @@ pub struct App {
     help_open: bool,
     /// On a narrow window: the controls drawer is open.
     drawer_open: bool,
+    /// Whether [`crate::fonts`] are installed in the context that draws the app.
+    fonts_installed: bool,
     /// The gait analysis (report and C3D), walking in the background or done.
     lab: Option<lab_panel::LabJob>,
     /// The table's defaults for the hover texts, and the scenario they are for.
@@ -186,6 +188,7 @@ impl App {
             pattern_draft: (0, 0, 0.5),
             help_open: false,
             drawer_open: false,
+            fonts_installed: false,
             lab: None,
             defaults: Default::default(),
             view: View3d {
@@ -628,6 +631,7 @@ impl App {
     /// Keys, gestures and playback: what runs every frame whether the controls are shown or
     /// folded away.
     fn tick(&mut self, ui: &egui::Ui, wall_dt_s: f64) {
+        self.install_fonts_once(ui.ctx());
         self.shortcuts(ui);
         self.advance(wall_dt_s);
         if let Some(job) = self.lab.as_mut()
@@ -762,6 +766,15 @@ impl App {
         self.view.wanted_px
     }
 
+    /// The app's fonts ([`crate::fonts`]) into `ctx` on the first frame, before any text is laid
+    /// out, whichever host runs the app (window, page, test harness).
+    fn install_fonts_once(&mut self, ctx: &egui::Context) {
+        if !self.fonts_installed {
+            crate::fonts::install(ctx);
+            self.fonts_installed = true;
+        }
+    }
+
     /// Hands the app the texture the host renders the 3-D view into (`None`: no renderer, the
     /// view says so instead).
     pub fn set_view_texture(&mut self, texture: Option<egui::TextureId>) {
@@ -771,6 +784,7 @@ impl App {
     /// The whole window (`root`, from `Context::run_ui`): controls on the right, the 3-D view
     /// filling the rest.
     pub fn show(&mut self, root: &mut egui::Ui, wall_dt_s: f64) {
+        self.install_fonts_once(root.ctx());
         if root.available_width() < NARROW_WIDTH_PT {
             self.show_narrow(root, wall_dt_s);
         } else {

@@ -9,6 +9,7 @@ pub mod app;
 pub mod camera;
 #[cfg(feature = "eframe")]
 pub mod eframe_app;
+pub mod fonts;
 pub mod lab;
 pub mod offscreen;
 pub mod renderer;

@@ -657,3 +657,18 @@ fn the_show_parameter_sets_the_layers_and_refuses_unknown_ones() {
     assert!(e.contains("boxes") && e.contains("show"), "{e}");
     assert_eq!(app.layers(), l, "a refused value changes nothing");
 }
+
+#[test]
+fn the_app_draws_with_its_own_fonts() {
+    // The harness starts with egui's default fonts; the app installs its subsets
+    // (viewer::fonts) before any text of its first pass.
+    let mut h = harness();
+    h.run_steps(1);
+    let ours = aaubot_viewer::fonts::definitions();
+    let installed = h.ctx.fonts(|f| f.definitions().clone());
+    assert!(
+        installed == ours,
+        "installed fonts: {:?}",
+        installed.font_data.keys().collect::<Vec<_>>()
+    );
+}

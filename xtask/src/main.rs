@@ -16,6 +16,7 @@
 //!   (`web.rs`).
 
 mod python;
+mod wasm_size;
 mod web;
 
 use std::process::{Command, ExitCode};

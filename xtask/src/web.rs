@@ -98,13 +98,63 @@ pub fn build() -> Result<PathBuf, String> {
     std::fs::copy("web/hash.html", site.join("hash.html"))
         .map_err(|e| format!("web/hash.html: {e}"))?;
     remove_strays(&site)?;
-    let size = std::fs::metadata(&bg).map(|m| m.len()).unwrap_or(0);
-    eprintln!(
-        "xtask: site in {} (wasm {:.2} MB)",
-        site.display(),
-        size as f64 / 1e6
-    );
+    report_size(&wasm, &bg, &target.join("wasm-size.json"))?;
+    eprintln!("xtask: site in {}", site.display());
     Ok(site)
+}
+
+/// The issue's targets for what the browser loads first (issue 18): raw and gzip bytes.
+const TARGET_RAW_BYTES: u64 = 4_000_000;
+const TARGET_GZIP_BYTES: u64 = 1_500_000;
+
+/// Prints the site's wasm size, raw and gzip -9, against the targets, and the breakdown of
+/// cargo's output (`built`, with its name section) by section and crate; writes the breakdown
+/// to `json`.
+fn report_size(built: &Path, site_wasm: &Path, json: &Path) -> Result<(), String> {
+    let bytes = std::fs::read(site_wasm).map_err(|e| format!("{}: {e}", site_wasm.display()))?;
+    let raw = bytes.len() as u64;
+    let gzip = gzip_size(site_wasm);
+    let mb = |b: u64| b as f64 / 1e6;
+    eprintln!(
+        "xtask: site wasm {:.2} MB raw (target {:.1}), {} gzip -9 (target {:.1})",
+        mb(raw),
+        mb(TARGET_RAW_BYTES),
+        gzip.map_or("?".to_string(), |g| format!("{:.2} MB", mb(g))),
+        mb(TARGET_GZIP_BYTES)
+    );
+    let module = std::fs::read(built).map_err(|e| format!("{}: {e}", built.display()))?;
+    let b = crate::wasm_size::breakdown(&module)?;
+    let section = |k: &str| b.sections.get(k).copied().unwrap_or(0) as f64 / 1e3;
+    eprintln!(
+        "xtask: cargo's wasm {:.0} kB: code {:.0} kB, data {:.0} kB, names {:.0} kB; code by crate:",
+        b.total as f64 / 1e3,
+        section("code"),
+        section("data"),
+        section("name")
+    );
+    for (krate, n) in b.largest_crates(16) {
+        eprintln!("  {:>8.1} kB  {krate}", n as f64 / 1e3);
+    }
+    let mut text = b.to_json();
+    text.insert_str(
+        1,
+        &format!(
+            "\"site_wasm_bytes\": {raw}, \"site_wasm_gzip_bytes\": {}, ",
+            gzip.map_or("null".to_string(), |g| g.to_string())
+        ),
+    );
+    std::fs::write(json, text).map_err(|e| format!("{}: {e}", json.display()))
+}
+
+/// Bytes of `path` compressed by `gzip -9` (what a static host serves with compression on);
+/// `None` without gzip.
+fn gzip_size(path: &Path) -> Option<u64> {
+    let out = std::process::Command::new("gzip")
+        .args(["-9", "-c"])
+        .arg(path)
+        .output()
+        .ok()?;
+    out.status.success().then_some(out.stdout.len() as u64)
 }
 
 /// The files of the site, relative to its folder: nothing else is left in it.
@@ -149,6 +199,9 @@ fn bindgen_and_shrink(wasm: &Path, pkg: &Path, bg: &Path) -> Result<(), String> 
             "--target",
             "web",
             "--no-typescript",
+            // The `web` profile keeps the names for the size breakdown; the site needs none.
+            "--remove-name-section",
+            "--remove-producers-section",
             "--out-dir",
             &pkg.to_string_lossy(),
             &wasm.to_string_lossy(),
