@@ -471,7 +471,7 @@ const JOINT_COLUMNS: [&str; 9] = [
 ];
 
 /// The columns after the joints'.
-const LOOP_COLUMNS: [&str; 13] = [
+const LOOP_COLUMNS: [&str; 14] = [
     "comp16_rad",
     "comp17_rad",
     "gcom_ref_x_m",
@@ -481,6 +481,7 @@ const LOOP_COLUMNS: [&str; 13] = [
     "zmp_est_x_m",
     "zmp_est_y_m",
     "phase",
+    "phase_plan",
     "weight",
     "force_right_n",
     "force_left_n",
@@ -499,8 +500,8 @@ pub fn telemetry_column_names(model: &RobotModel) -> Vec<String> {
     names
 }
 
-/// The code of a phase in [`telemetry_columns`]' `phase` column: 0 double support, 1 on the
-/// left foot, 2 on the right foot.
+/// The code of a phase in [`telemetry_columns`]' `phase` (the estimator's, Section 6.5) and
+/// `phase_plan` (the gait's) columns: 0 double support, 1 on the left foot, 2 on the right foot.
 pub fn phase_code(p: SupportPhase) -> f64 {
     match p {
         SupportPhase::DoubleSupport => 0.0,
@@ -546,6 +547,7 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
         t.zmp_est[0],
         t.zmp_est[1],
         phase_code(t.phase),
+        phase_code(t.phase_plan),
         t.weight,
         t.foot_force_n[0],
         t.foot_force_n[1],
@@ -555,7 +557,7 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
 }
 
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
-/// then balance, GCoM, ZMP estimate, phase, weight and foot forces. `model` names the joints.
+/// then balance, GCoM, ZMP estimate, estimated and planned phase, weight and foot forces. `model` names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let mut s = telemetry_column_names(model).join(",");
     s.push('\n');
@@ -577,7 +579,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             ));
         }
         s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{:.4},{:.2},{:.2},{:.5}\n",
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5}\n",
             t.compensation_rad[0],
             t.compensation_rad[1],
             t.gcom_ref[0],
@@ -587,6 +589,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.zmp_est[0],
             t.zmp_est[1],
             phase_name(t.phase),
+            phase_name(t.phase_plan),
             t.weight,
             t.foot_force_n[0],
             t.foot_force_n[1],
@@ -697,6 +700,29 @@ mod work_and_landing_tests {
             margin_m: 0.0,
             pelvis_m: [0.0; 3],
         }
+    }
+
+    #[test]
+    fn every_csv_row_has_the_header_s_columns_and_both_phases() {
+        let model = RobotModel::thesis();
+        let mut t = sample(1.0, 0.5, [300.0, 0.0]);
+        t.phase_plan = SupportPhase::RightSupport;
+        let csv = telemetry_csv(&model, &[t.clone(), t]);
+        let mut lines = csv.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        assert_eq!(header, telemetry_column_names(&model));
+        let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+        for line in lines {
+            let row: Vec<&str> = line.split(',').collect();
+            assert_eq!(row.len(), header.len(), "{line}");
+            assert_eq!(row[at("phase")], "DSP");
+            assert_eq!(row[at("phase_plan")], "SSP-R");
+            assert_eq!(row[at("weight")].parse::<f64>().unwrap(), 0.5);
+            assert_eq!(row[at("force_right_n")].parse::<f64>().unwrap(), 300.0);
+        }
+        let columns = telemetry_columns(&[sample(1.0, 0.5, [300.0, 0.0])]);
+        assert_eq!(columns.len(), header.len());
+        assert_eq!(columns[at("phase_plan")][0], 0.0);
     }
 
     #[test]
