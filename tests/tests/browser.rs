@@ -457,10 +457,25 @@ fn the_page_runs_the_app_in_headless_chromium() {
                 "hash.html",
                 "index.html",
                 "pkg/aaubot_web.js",
-                "pkg/aaubot_web_bg.wasm"
+                "pkg/aaubot_web_bg.wasm",
+                "pkg/webgpu/aaubot_web.js",
+                "pkg/webgpu/aaubot_web_bg.wasm"
             ],
             "only site files in {}",
             site.display()
+        );
+        let size = |rel: &str| std::fs::metadata(site.join(rel)).map_or(0, |m| m.len());
+        let full = size("pkg/aaubot_web_bg.wasm");
+        let webgpu = size("pkg/webgpu/aaubot_web_bg.wasm");
+        println!(
+            "wasm raw: full build {full} B, WebGPU build {webgpu} B (target for what loads \
+             first: 4 000 000 B; gzip sizes: `cargo xtask web` and target/wasm-size.json)"
+        );
+        // WebGL2's path (naga's GLSL writer, wgpu-core, wgpu-hal) is 1.9 MB of the full build;
+        // a feature that leaked `wgpu/webgl` into the WebGPU build would bring it back.
+        assert!(
+            webgpu > 0 && webgpu + 1_000_000 < full,
+            "the WebGPU build carries no WebGL2: {webgpu} B against the full {full} B"
         );
     }
     let out_dir = std::env::var_os("AAUBOT_BROWSER_OUT")
@@ -512,6 +527,30 @@ fn the_page_uses_webgpu_where_the_browser_has_it() {
             backend.contains("WebGpu"),
             "WebGPU chosen where offered: {backend}"
         );
+        // ... from the WebGPU build, the one without WebGL2 (docs/web.md).
+        let loaded = js(
+            &c,
+            "return performance.getEntriesByType('resource').map(e => e.name);",
+        )
+        .await;
+        let wasm: Vec<&str> = loaded
+            .as_array()
+            .map(|a| a.iter().filter_map(|n| n.as_str()).collect())
+            .unwrap_or_default();
+        let wasm: Vec<&str> = wasm.into_iter().filter(|n| n.ends_with(".wasm")).collect();
+        assert_eq!(wasm.len(), 1, "one wasm loaded: {wasm:?}");
+        assert!(
+            wasm[0].ends_with("/pkg/webgpu/aaubot_web_bg.wasm"),
+            "the WebGPU build: {wasm:?}"
+        );
+        assert_eq!(js(&c, "return window.aaubotBuild;").await, json!("webgpu"));
+        // Figures for docs/web.md: the first frame and the frame rate playing at 1x here.
+        tokio::time::sleep(Duration::from_secs(5)).await;
+        let playing = state(&c).await;
+        println!(
+            "webgpu figures: first frame {} ms, {} frames/s playing at 1x, playing {}",
+            first["first_frame_ms"], playing["frame_rate_hz"], playing["playing"]
+        );
         let shot = c.screenshot().await.expect("screenshot");
         std::fs::write(out_dir.join("webgpu.png"), &shot).expect("screenshot written");
         let (pixels, _, _) = robot_pixels(&shot);
@@ -550,10 +589,16 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
                 .collect()
         })
         .unwrap_or_default();
+    // Without a WebGPU adapter (these flags) the page loads the full build, WebGPU and WebGL2.
     assert!(
-        names.iter().any(|n| n.ends_with("_bg.wasm")),
-        "the wasm was loaded: {names:?}"
+        names.iter().any(|n| n.ends_with("/pkg/aaubot_web_bg.wasm")),
+        "the full build's wasm was loaded: {names:?}"
     );
+    assert!(
+        !names.iter().any(|n| n.contains("/pkg/webgpu/")),
+        "not the WebGPU build: {names:?}"
+    );
+    assert_eq!(js(c, "return window.aaubotBuild;").await, json!("full"));
     let foreign: Vec<&String> = names
         .iter()
         .filter(|n| !n.starts_with(&origin) && !n.starts_with("data:"))

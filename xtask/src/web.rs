@@ -64,69 +64,115 @@ pub fn build() -> Result<PathBuf, String> {
             &["install", "wasm-bindgen-cli", "--version", BINDGEN_VERSION],
         )?;
     }
-    // The `web` profile (Cargo.toml): size-optimised, the core itself at full speed.
-    run(
-        "cargo",
-        &[
-            "build",
-            "--profile",
-            "web",
-            "-p",
-            "aaubot-web",
-            "--target",
-            WASM,
-        ],
-    )?;
     let target = target_dir();
     // Not `target/web`: cargo keeps the `web` profile's host outputs (deps, build scripts,
     // fingerprints) there, and the site folder is what gets copied to a static host.
     let site = target.join("site");
-    let pkg = site.join("pkg");
-    std::fs::create_dir_all(&pkg).map_err(|e| format!("{}: {e}", pkg.display()))?;
-    let wasm = target.join(WASM).join("web").join("aaubot_web.wasm");
-    let bg = pkg.join("aaubot_web_bg.wasm");
-    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    let fresh =
-        matches!((modified(&bg), modified(&wasm)), (Some(site), Some(built)) if site >= built);
-    if fresh {
-        eprintln!("xtask: the site is up to date with the wasm build");
-    } else {
-        bindgen_and_shrink(&wasm, &pkg, &bg)?;
+    let mut sizes = Vec::new();
+    for build in BUILDS {
+        sizes.push(build_one(&build, &target, &site)?);
     }
     std::fs::copy("web/index.html", site.join("index.html"))
         .map_err(|e| format!("web/index.html: {e}"))?;
     std::fs::copy("web/hash.html", site.join("hash.html"))
         .map_err(|e| format!("web/hash.html: {e}"))?;
     remove_strays(&site)?;
-    report_size(&wasm, &bg, &target.join("wasm-size.json"))?;
+    let json = target.join("wasm-size.json");
+    std::fs::write(&json, format!("{{{}}}\n", sizes.join(", ")))
+        .map_err(|e| format!("{}: {e}", json.display()))?;
     eprintln!("xtask: site in {}", site.display());
     Ok(site)
+}
+
+/// One of the page's wasm builds: its folder in the site and its cargo features.
+struct WasmBuild {
+    /// Its name in `target/wasm-size.json` and the messages.
+    name: &'static str,
+    /// Its folder in the site.
+    dir: &'static str,
+    /// Arguments to `cargo build` beyond the profile, package and target.
+    features: &'static [&'static str],
+}
+
+/// The page's builds. `index.html` loads the WebGPU one where the browser hands out a WebGPU
+/// adapter, the full one (WebGPU and WebGL2, eframe choosing) otherwise; `hash.html` the full
+/// one. Only WebGL2 needs naga (WGSL to GLSL), wgpu-core and wgpu-hal: 1.9 MB of 6.3.
+const BUILDS: [WasmBuild; 2] = [
+    WasmBuild {
+        name: "full",
+        dir: "pkg",
+        features: &[],
+    },
+    WasmBuild {
+        name: "webgpu",
+        dir: "pkg/webgpu",
+        features: &["--no-default-features"],
+    },
+];
+
+/// Builds `build` (the `web` profile: size-optimised, the core itself at full speed), puts its
+/// JS and wasm into the site, and reports its size; returns its `wasm-size.json` entry.
+fn build_one(build: &WasmBuild, target: &Path, site: &Path) -> Result<String, String> {
+    let mut args = vec![
+        "build",
+        "--profile",
+        "web",
+        "-p",
+        "aaubot-web",
+        "--target",
+        WASM,
+    ];
+    args.extend_from_slice(build.features);
+    run("cargo", &args)?;
+    // Both builds write cargo's one output file: keep each one's copy, rewritten only when its
+    // bytes change, so that an unchanged build is not bound and shrunk again.
+    let wasm = target.join(WASM).join("web").join("aaubot_web.wasm");
+    let kept = target
+        .join(WASM)
+        .join("web")
+        .join(format!("aaubot_web-{}.wasm", build.name));
+    let bytes = std::fs::read(&wasm).map_err(|e| format!("{}: {e}", wasm.display()))?;
+    if std::fs::read(&kept).ok().as_deref() != Some(&bytes[..]) {
+        std::fs::write(&kept, &bytes).map_err(|e| format!("{}: {e}", kept.display()))?;
+    }
+    let pkg = site.join(build.dir);
+    std::fs::create_dir_all(&pkg).map_err(|e| format!("{}: {e}", pkg.display()))?;
+    let bg = pkg.join("aaubot_web_bg.wasm");
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    let fresh =
+        matches!((modified(&bg), modified(&kept)), (Some(site), Some(built)) if site >= built);
+    if fresh {
+        eprintln!("xtask: {} build: the site is up to date", build.name);
+    } else {
+        bindgen_and_shrink(&kept, &pkg, &bg)?;
+    }
+    report_size(build.name, &bytes, &bg)
 }
 
 /// The issue's targets for what the browser loads first (issue 18): raw and gzip bytes.
 const TARGET_RAW_BYTES: u64 = 4_000_000;
 const TARGET_GZIP_BYTES: u64 = 1_500_000;
 
-/// Prints the site's wasm size, raw and gzip -9, against the targets, and the breakdown of
-/// cargo's output (`built`, with its name section) by section and crate; writes the breakdown
-/// to `json`.
-fn report_size(built: &Path, site_wasm: &Path, json: &Path) -> Result<(), String> {
-    let bytes = std::fs::read(site_wasm).map_err(|e| format!("{}: {e}", site_wasm.display()))?;
-    let raw = bytes.len() as u64;
+/// Prints the size of `name`'s wasm in the site (`site_wasm`), raw and gzip -9, against the
+/// targets, and the breakdown of cargo's output (`built`, with its name section) by section
+/// and crate; returns the breakdown as a `wasm-size.json` entry.
+fn report_size(name: &str, built: &[u8], site_wasm: &Path) -> Result<String, String> {
+    let raw = std::fs::metadata(site_wasm)
+        .map_err(|e| format!("{}: {e}", site_wasm.display()))?
+        .len();
     let gzip = gzip_size(site_wasm);
     let mb = |b: u64| b as f64 / 1e6;
     eprintln!(
-        "xtask: site wasm {:.2} MB raw (target {:.1}), {} gzip -9 (target {:.1})",
+        "xtask: {name} build: site wasm {:.2} MB raw (target {:.1}), {} gzip -9 (target {:.1})",
         mb(raw),
         mb(TARGET_RAW_BYTES),
         gzip.map_or("?".to_string(), |g| format!("{:.2} MB", mb(g))),
         mb(TARGET_GZIP_BYTES)
     );
-    let module = std::fs::read(built).map_err(|e| format!("{}: {e}", built.display()))?;
-    let b = crate::wasm_size::breakdown(&module)?;
+    let b = crate::wasm_size::breakdown(built)?;
     let section = |k: &str| b.sections.get(k).copied().unwrap_or(0) as f64 / 1e3;
     eprintln!(
-        "xtask: cargo's wasm {:.0} kB: code {:.0} kB, data {:.0} kB, names {:.0} kB; code by crate:",
+        "xtask: {name} build: cargo's wasm {:.0} kB: code {:.0} kB, data {:.0} kB, names {:.0} kB; code by crate:",
         b.total as f64 / 1e3,
         section("code"),
         section("data"),
@@ -135,15 +181,15 @@ fn report_size(built: &Path, site_wasm: &Path, json: &Path) -> Result<(), String
     for (krate, n) in b.largest_crates(16) {
         eprintln!("  {:>8.1} kB  {krate}", n as f64 / 1e3);
     }
-    let mut text = b.to_json();
-    text.insert_str(
+    let mut entry = b.to_json();
+    entry.insert_str(
         1,
         &format!(
             "\"site_wasm_bytes\": {raw}, \"site_wasm_gzip_bytes\": {}, ",
             gzip.map_or("null".to_string(), |g| g.to_string())
         ),
     );
-    std::fs::write(json, text).map_err(|e| format!("{}: {e}", json.display()))
+    Ok(format!("\"{name}\": {}", entry.trim_end()))
 }
 
 /// Bytes of `path` compressed by `gzip -9` (what a static host serves with compression on);
@@ -158,17 +204,23 @@ fn gzip_size(path: &Path) -> Option<u64> {
 }
 
 /// The files of the site, relative to its folder: nothing else is left in it.
-pub const SITE_FILES: [&str; 4] = [
+pub const SITE_FILES: [&str; 6] = [
     "index.html",
     "hash.html",
     "pkg/aaubot_web.js",
     "pkg/aaubot_web_bg.wasm",
+    "pkg/webgpu/aaubot_web.js",
+    "pkg/webgpu/aaubot_web_bg.wasm",
 ];
+
+/// The site's folders below its root.
+const SITE_DIRS: [&str; 2] = ["pkg", "pkg/webgpu"];
 
 /// Removes from the site folder anything that is not one of [`SITE_FILES`] (an earlier build's
 /// leftovers), so the folder can be copied to a static host as it is.
 fn remove_strays(site: &Path) -> Result<(), String> {
-    for dir in [site.to_path_buf(), site.join("pkg")] {
+    let dirs = core::iter::once(site.to_path_buf()).chain(SITE_DIRS.iter().map(|d| site.join(d)));
+    for dir in dirs {
         let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         for e in entries.flatten() {
             let rel = e
@@ -176,7 +228,7 @@ fn remove_strays(site: &Path) -> Result<(), String> {
                 .strip_prefix(site)
                 .map(|r| r.to_string_lossy().replace('\\', "/"))
                 .unwrap_or_default();
-            if rel == "pkg" || SITE_FILES.contains(&rel.as_str()) {
+            if SITE_DIRS.contains(&rel.as_str()) || SITE_FILES.contains(&rel.as_str()) {
                 continue;
             }
             let p = e.path();
@@ -202,6 +254,9 @@ fn bindgen_and_shrink(wasm: &Path, pkg: &Path, bg: &Path) -> Result<(), String> 
             // The `web` profile keeps the names for the size breakdown; the site needs none.
             "--remove-name-section",
             "--remove-producers-section",
+            // The kept copy's file name says which build it is; the site's names do not.
+            "--out-name",
+            "aaubot_web",
             "--out-dir",
             &pkg.to_string_lossy(),
             &wasm.to_string_lossy(),
