@@ -66,6 +66,7 @@ def test_telemetry_columns_match_the_csv(cli, tmp_path):
         col = header.index(name)
         np.testing.assert_allclose(rows[:, col], tel[name], rtol=1e-4, atol=1e-5)
     assert set(np.unique(tel["phase"])) <= {0.0, 1.0, 2.0}
+    assert set(np.unique(tel["phase_plan"])) <= {0.0, 1.0, 2.0}
 
 
 def test_the_run_releases_the_gil():
