@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 72] = [
+pub const TUNABLES: [Tunable; 73] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -241,6 +241,7 @@ pub const TUNABLES: [Tunable; 72] = [
     num("dynamic.heel_strike_rad", 7, "heel strike pitch (toe up)", "rad", 0.0, 0.3, "Section 2.3.1 (docs/dynamic.md)"),
     num("dynamic.toe_off_rad", 7, "toe off pitch (heel up)", "rad", 0.0, 0.3, "Section 2.3.1 (docs/dynamic.md)"),
     num("dynamic.swing_toe_down_rad", 7, "mid-swing toe down", "rad", -0.2, 0.5, "ours: the ankle's range (docs/dynamic.md)"),
+    num("dynamic.strike_speed_mps", 7, "heel strike speed (down)", "m/s", 0.0, 0.3, "ours: 0, landing at rest (docs/dynamic.md)"),
     switch("control/stabilizer/enabled", 7, "DCM stabiliser on", "ours (docs/dynamic.md)"),
     num("control/stabilizer/gain/0", 7, "DCM gain x", "", 0.0, 3.0, "ours (docs/dynamic.md)"),
     num("control/stabilizer/gain/1", 7, "DCM gain y", "", 0.0, 3.0, "ours (docs/dynamic.md)"),

@@ -81,6 +81,14 @@ pub struct DynamicParams {
     /// Share of the double support in which the front foot rolls from its heel to flat; the
     /// rear foot's toe off takes the rest.
     pub heel_rocker_fraction: f64,
+    /// Speed at which a heel-striking swing foot comes down onto the ground [m/s] (0: it
+    /// arrives at rest, as the plan always did; the first and the closing step, which set the
+    /// foot down flat, always do). In closed loop a foot planned to arrive at rest touches
+    /// down 60-120 ms late at 0.2 m/s, because a few millimetres of tracking error take the
+    /// plan's slowest part; 0.1 brings that to 0-110 ms and lowers the worst tracking error,
+    /// but the leg then stops at once at touch-down, which moves the multibody ZMP out of the
+    /// support at 0.3 m/s. So 0 by default, a slider to try (docs/dynamic.md).
+    pub strike_speed_mps: f64,
     /// Arm swing amplitude per speed [rad per m/s] (in opposition to the legs).
     pub arm_swing_rad_per_mps: f64,
     /// Pelvis yaw amplitude per speed [rad per m/s] (the swing side's hip forward; the torso
@@ -111,6 +119,7 @@ impl Default for DynamicParams {
             toe_off_rad: 0.1,
             swing_toe_down_rad: 0.1,
             heel_rocker_fraction: 0.4,
+            strike_speed_mps: 0.0,
             arm_swing_rad_per_mps: 0.3,
             pelvis_yaw_rad_per_mps: 0.08,
             rate_hz: 250.0,
@@ -183,6 +192,7 @@ impl DynamicParams {
             ("swing_height_m", self.swing_height_m),
             ("heel_strike_rad", self.heel_strike_rad),
             ("toe_off_rad", self.toe_off_rad),
+            ("strike_speed_mps", self.strike_speed_mps),
             ("arm_swing_rad_per_mps", self.arm_swing_rad_per_mps),
             ("pelvis_yaw_rad_per_mps", self.pelvis_yaw_rad_per_mps),
         ] {

@@ -198,7 +198,8 @@ impl FeetPlan {
                 let a0 = DVec3::new(s.from_x_m, y, 0.0)
                     + rotation(Axis::Y, start_pitch) * self.ankle_in_foot_m;
                 let a1 = strike.translation + strike.rotation * self.ankle_in_foot_m;
-                let ankle = a0 + (a1 - a0) * k + DVec3::new(0.0, 0.0, lift);
+                let sink = self.sink(s, strike_rad, tau);
+                let ankle = a0 + (a1 - a0) * k + DVec3::new(0.0, 0.0, lift + sink);
                 let pitch =
                     start_pitch * (1.0 - k) + end_pitch * k + p.swing_toe_down_rad * bump * bump;
                 let r = rotation(Axis::Y, pitch);
@@ -232,6 +233,31 @@ impl FeetPlan {
             x = s.to_x_m;
         }
         flat(x)
+    }
+
+    /// The speed at which a step's heel comes down: `strike_speed_mps` for a heel strike;
+    /// none for a step that sets its foot down flat (no rocker would carry the leg on, and
+    /// the whole sole would stop at once).
+    fn strike_speed(&self, strike_rad: f64) -> f64 {
+        if strike_rad > 0.0 {
+            self.params.strike_speed_mps
+        } else {
+            0.0
+        }
+    }
+
+    /// The swing's extra height that makes the heel come down at [`Self::strike_speed`]:
+    /// `v T tau^3 (1 - tau)` over the swing's time `T`, whose rate at touch-down (`tau` = 1)
+    /// is `-v`, and which adds no position, rate or acceleration at lift-off. The foot's
+    /// pitch rate is zero at touch-down, so the heel comes down as the ankle does.
+    fn sink(&self, s: &Footstep, strike_rad: f64, tau: f64) -> f64 {
+        let swing_s = s.land_s - s.lift_s;
+        self.strike_speed(strike_rad) * swing_s * tau * tau * tau * (1.0 - tau)
+    }
+
+    /// The heel's back edge of `foot` in the world (where it strikes).
+    pub fn heel(&self, foot: &FootState) -> DVec3 {
+        foot.pose.translation + foot.pose.rotation * DVec3::new(self.heel_back_x_m, 0.0, 0.0)
     }
 
     /// The centre of a foot's sole standing with its toe joint at `x`.

@@ -212,3 +212,55 @@ fn the_walk_ends_standing_where_the_steps_say() {
     let v = (s[s.len() - 1].com_plan - s[s.len() - 2].com_plan).length() * plan.params().rate_hz;
     assert!(v < 0.05, "CoM speed at the end {v} m/s");
 }
+
+#[test]
+fn the_swing_heel_comes_down_at_the_strike_speed_and_lands_where_planned() {
+    let model = RobotModel::thesis();
+    for v in [0.0, 0.1, 0.3] {
+        let p = DynamicParams {
+            steps: 6,
+            strike_speed_mps: v,
+            ..DynamicParams::default()
+        };
+        let plan = DynamicPlan::new(&model, &p).unwrap();
+        let feet = super::swing::FeetPlan::new(&model, &p, plan.steps());
+        let at_rest = DynamicParams {
+            strike_speed_mps: 0.0,
+            ..p.clone()
+        };
+        let still = super::swing::FeetPlan::new(&model, &at_rest, plan.steps());
+        let eps = 1e-5;
+        let steps = plan.steps();
+        for (k, s) in steps.iter().enumerate() {
+            // The first and the closing step set the foot down flat, at rest.
+            let flat = k == 0 || k + 1 == steps.len();
+            let speed = if flat { 0.0 } else { v };
+            let foot = |t: f64| feet.state(t)[s.side];
+            let heel_z = |t: f64| feet.heel(&foot(t)).z;
+            // At touch-down the heel is on the ground, reached continuously, moving down.
+            assert!(heel_z(s.land_s).abs() < 1e-9, "{v}: {}", heel_z(s.land_s));
+            let rate = (heel_z(s.land_s - eps) - heel_z(s.land_s - 2.0 * eps)) / eps;
+            assert!(
+                (rate + speed).abs() < 0.01 * speed + 1e-3,
+                "{v} m/s, step {k}: heel rate {rate}"
+            );
+            // Nothing changes at lift-off: 10 ms into the swing the heel is where the plan
+            // that lands at rest has it, to a micrometre (the extra height grows as tau^3).
+            let t = s.lift_s + 0.01;
+            let apart = feet.heel(&feet.state(t)[s.side]) - still.heel(&still.state(t)[s.side]);
+            assert!(apart.length() < 1e-6, "{v} m/s: {apart}");
+        }
+    }
+}
+
+#[test]
+fn a_negative_strike_speed_is_refused_by_name() {
+    let p = DynamicParams {
+        strike_speed_mps: -0.1,
+        ..DynamicParams::default()
+    };
+    match DynamicPlan::new(&RobotModel::thesis(), &p) {
+        Err(DynamicError::Param { field, .. }) => assert_eq!(field, "strike_speed_mps"),
+        other => panic!("{other:?}"),
+    }
+}
