@@ -1,6 +1,9 @@
 //! aaubot-web: the shared egui app ([`aaubot_viewer::app::App`]) in the browser. eframe's web
 //! runner drives it on the page's canvas; wgpu uses WebGPU where the browser has it and WebGL2
-//! otherwise (eframe tries them in that order), and the page logs which. The app it starts is
+//! otherwise (eframe tries them in that order), and the page logs which. Two builds: with the
+//! default `webgl` feature both backends (the full build), without it WebGPU alone, 1.9 MB
+//! smaller; `index.html` loads the second where the browser hands out a WebGPU adapter
+//! (docs/web.md). The app it starts is
 //! the desktop window's ([`aaubot_viewer::eframe_app::EframeApp`]), so the 3-D view is painted
 //! in one place for both; this crate adds the page's JS API and its frame statistics.
 //!

@@ -1,5 +1,6 @@
 //! `cargo xtask web [--build-only] [--port N]`: builds the browser page (the shared app in
-//! wasm32, release, wasm-opt when installed) into `target/site/`, the site alone (cargo's own
+//! wasm32, release, wasm-opt when installed; a full build and a WebGPU-only one, [`BUILDS`]),
+//! reports their sizes, and writes them into `target/site/`, the site alone (cargo's own
 //! outputs of the `web` profile stay in `target/web/`), and serves it on 127.0.0.1 (a
 //! secure context, as WebGPU requires). Installs the rustup target and wasm-bindgen-cli
 //! 0.2.130 (the version of the `wasm-bindgen` crate) when missing.
