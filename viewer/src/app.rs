@@ -766,8 +766,8 @@ impl App {
         self.view.wanted_px
     }
 
-    /// The app's fonts ([`crate::fonts`]) into `ctx` on the first frame, before any text is laid
-    /// out, whichever host runs the app (window, page, test harness).
+    /// The app's fonts ([`crate::fonts`]) into `ctx` on the first frame, whichever host runs the
+    /// app (window, page, test harness): [`App::tick`] calls it before any text is laid out.
     fn install_fonts_once(&mut self, ctx: &egui::Context) {
         if !self.fonts_installed {
             crate::fonts::install(ctx);
@@ -784,7 +784,6 @@ impl App {
     /// The whole window (`root`, from `Context::run_ui`): controls on the right, the 3-D view
     /// filling the rest.
     pub fn show(&mut self, root: &mut egui::Ui, wall_dt_s: f64) {
-        self.install_fonts_once(root.ctx());
         if root.available_width() < NARROW_WIDTH_PT {
             self.show_narrow(root, wall_dt_s);
         } else {

@@ -36,16 +36,26 @@ impl Breakdown {
         rows
     }
 
-    /// The breakdown as JSON (no serde in xtask: the keys are crate and section names).
-    pub fn to_json(&self) -> String {
+    /// The breakdown as one JSON object (no serde in xtask: the keys are crate and section
+    /// names), `extra` fields first (`null` where `None`).
+    pub fn to_json(&self, extra: &[(&str, Option<u64>)]) -> String {
         let map = |m: &BTreeMap<String, usize>| {
             m.iter()
                 .map(|(k, v)| format!("\"{}\": {v}", k.replace(['"', '\\'], "_")))
                 .collect::<Vec<_>>()
                 .join(", ")
         };
+        let extra: String = extra
+            .iter()
+            .map(|(k, v)| {
+                format!(
+                    "\"{k}\": {}, ",
+                    v.map_or("null".to_string(), |v| v.to_string())
+                )
+            })
+            .collect();
         format!(
-            "{{\"total_bytes\": {}, \"sections\": {{{}}}, \"code_by_crate\": {{{}}}}}\n",
+            "{{{extra}\"total_bytes\": {}, \"sections\": {{{}}}, \"code_by_crate\": {{{}}}}}",
             self.total,
             map(&self.sections),
             map(&self.code_by_crate)
@@ -356,6 +366,20 @@ mod tests {
         assert_eq!(
             crate_of("_ZN50_$LT$$RF$T$u20$as$u20$core..fmt..Debug$GT$3fmt17h0E"),
             "(impls on &T, [T], tuples)"
+        );
+    }
+
+    #[test]
+    fn the_json_has_the_extra_fields_first_and_null_for_none() {
+        let b = Breakdown {
+            total: 10,
+            sections: [("code".to_string(), 7)].into(),
+            code_by_crate: [("naga".to_string(), 7)].into(),
+        };
+        assert_eq!(
+            b.to_json(&[("raw", Some(3)), ("gzip", None)]),
+            "{\"raw\": 3, \"gzip\": null, \"total_bytes\": 10, \"sections\": {\"code\": 7}, \
+             \"code_by_crate\": {\"naga\": 7}}"
         );
     }
 

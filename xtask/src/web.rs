@@ -182,15 +182,11 @@ fn report_size(name: &str, built: &[u8], site_wasm: &Path) -> Result<String, Str
     for (krate, n) in b.largest_crates(16) {
         eprintln!("  {:>8.1} kB  {krate}", n as f64 / 1e3);
     }
-    let mut entry = b.to_json();
-    entry.insert_str(
-        1,
-        &format!(
-            "\"site_wasm_bytes\": {raw}, \"site_wasm_gzip_bytes\": {}, ",
-            gzip.map_or("null".to_string(), |g| g.to_string())
-        ),
-    );
-    Ok(format!("\"{name}\": {}", entry.trim_end()))
+    let entry = b.to_json(&[
+        ("site_wasm_bytes", Some(raw)),
+        ("site_wasm_gzip_bytes", gzip),
+    ]);
+    Ok(format!("\"{name}\": {entry}"))
 }
 
 /// Bytes of `path` compressed by `gzip -9` (what a static host serves with compression on);
@@ -214,13 +210,11 @@ pub const SITE_FILES: [&str; 6] = [
     "pkg/webgpu/aaubot_web_bg.wasm",
 ];
 
-/// The site's folders below its root.
-const SITE_DIRS: [&str; 2] = ["pkg", "pkg/webgpu"];
-
 /// Removes from the site folder anything that is not one of [`SITE_FILES`] (an earlier build's
 /// leftovers), so the folder can be copied to a static host as it is.
 fn remove_strays(site: &Path) -> Result<(), String> {
-    let dirs = core::iter::once(site.to_path_buf()).chain(SITE_DIRS.iter().map(|d| site.join(d)));
+    // The site's folders below its root are the builds' (`pkg`, `pkg/webgpu`).
+    let dirs = core::iter::once(site.to_path_buf()).chain(BUILDS.iter().map(|b| site.join(b.dir)));
     for dir in dirs {
         let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         for e in entries.flatten() {
@@ -229,7 +223,8 @@ fn remove_strays(site: &Path) -> Result<(), String> {
                 .strip_prefix(site)
                 .map(|r| r.to_string_lossy().replace('\\', "/"))
                 .unwrap_or_default();
-            if SITE_DIRS.contains(&rel.as_str()) || SITE_FILES.contains(&rel.as_str()) {
+            let is_build_dir = BUILDS.iter().any(|b| b.dir == rel);
+            if is_build_dir || SITE_FILES.contains(&rel.as_str()) {
                 continue;
             }
             let p = e.path();

@@ -557,7 +557,8 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
 }
 
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
-/// then balance, GCoM, ZMP estimate, estimated and planned phase, weight and foot forces. `model` names the joints.
+/// then balance, GCoM, ZMP estimate, estimated and planned phase, weight and foot forces.
+/// `model` names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let mut s = telemetry_column_names(model).join(",");
     s.push('\n');

@@ -83,11 +83,12 @@ pub struct DynamicParams {
     pub heel_rocker_fraction: f64,
     /// Speed at which a heel-striking swing foot comes down onto the ground [m/s] (0: it
     /// arrives at rest, as the plan always did; the first and the closing step, which set the
-    /// foot down flat, always do). In closed loop a foot planned to arrive at rest touches
-    /// down 60-120 ms late at 0.2 m/s, because a few millimetres of tracking error take the
-    /// plan's slowest part; 0.1 brings that to 0-110 ms and lowers the worst tracking error,
-    /// but the leg then stops at once at touch-down, which moves the multibody ZMP out of the
-    /// support at 0.3 m/s. So 0 by default, a slider to try (docs/dynamic.md).
+    /// foot down flat, always do). In closed loop at 0.2 m/s a foot planned to arrive at rest
+    /// touches down 32-86 ms late on average (worst 150 ms; seeds 1-5, 250-500 Hz), because a
+    /// few millimetres of tracking error take the plan's slowest part; 0.1 brings that to
+    /// 6-31 ms (worst 104), but the leg then stops at once at touch-down, which moves the
+    /// multibody ZMP out of the support at 0.3 m/s. So 0 by default, a slider to try
+    /// (docs/dynamic.md).
     pub strike_speed_mps: f64,
     /// Arm swing amplitude per speed [rad per m/s] (in opposition to the legs).
     pub arm_swing_rad_per_mps: f64,

@@ -72,6 +72,7 @@ fn bad_parameters_are_refused_by_name() {
         ),
         ("steps", |p| p.steps = 0),
         ("heel_strike_rad", |p| p.heel_strike_rad = f64::NAN),
+        ("strike_speed_mps", |p| p.strike_speed_mps = -0.1),
         ("rate_hz", |p| p.rate_hz = 1e9),
     ] {
         let mut p = DynamicParams::default();
@@ -250,17 +251,5 @@ fn the_swing_heel_comes_down_at_the_strike_speed_and_lands_where_planned() {
             let apart = feet.heel(&feet.state(t)[s.side]) - still.heel(&still.state(t)[s.side]);
             assert!(apart.length() < 1e-6, "{v} m/s: {apart}");
         }
-    }
-}
-
-#[test]
-fn a_negative_strike_speed_is_refused_by_name() {
-    let p = DynamicParams {
-        strike_speed_mps: -0.1,
-        ..DynamicParams::default()
-    };
-    match DynamicPlan::new(&RobotModel::thesis(), &p) {
-        Err(DynamicError::Param { field, .. }) => assert_eq!(field, "strike_speed_mps"),
-        other => panic!("{other:?}"),
     }
 }
