@@ -435,16 +435,20 @@ impl ControlStep {
         }
     }
 
-    /// One UKF step (68 states, 137 sigma points) on a copy of the filter.
+    /// One UKF step (68 states, 137 sigma points) from the filter's state at 8 s of the ideal
+    /// run, on a fresh copy each time (the copy, about 40 kB, is in the time). Stepping one
+    /// filter again and again on the same sample would drive it away from any state the loop
+    /// reaches, into covariances that need regularising (extra factorisations).
     pub fn ukf(&mut self) -> f64 {
         let l = &self.last;
-        let _ = self.filter.step(
+        let mut filter = self.filter.clone();
+        let _ = filter.step(
             black_box(&l.filter_current_a),
             &l.motor_angle_rad,
             &l.motor_rate_rad_s,
             l.weight,
         );
-        self.filter.angles()[0]
+        filter.angles()[0]
     }
 
     /// One posture controller step (blended M and load, LQR, friction compensation, currents).

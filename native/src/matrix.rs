@@ -60,6 +60,8 @@ pub struct MatrixPoint {
     pub max_current_reversals: usize,
     /// Largest RMS angle error of the UKF [rad].
     pub ukf_rms_angle_error_rad: f64,
+    /// Longest time the phase estimator took to see double support after a touch-down [s].
+    pub max_phase_detection_delay_s: f64,
     /// Why and when it fell, if it did.
     pub fall: Option<String>,
     /// Wall time of the run [s].
@@ -80,6 +82,7 @@ impl MatrixPoint {
             max_seconds_at_limit: max(&report.seconds_at_limit),
             max_current_reversals: report.current_reversals.iter().copied().max().unwrap_or(0),
             ukf_rms_angle_error_rad: report.ukf_rms_angle_error_rad_all,
+            max_phase_detection_delay_s: report.max_phase_detection_delay_s,
             fall: report.fall_reason.clone(),
             wall_s: report.wall_seconds,
         }
@@ -159,11 +162,12 @@ pub fn run_matrix(
 }
 
 /// The summary table: one row per scenario and rate (pass count over the seeds, worst error,
-/// worst current, longest time at the limit, first fall).
+/// worst current, longest time at the limit, worst UKF error, longest phase detection delay,
+/// first fall).
 pub fn table(points: &[MatrixPoint]) -> String {
     let mut s = format!(
-        "{:<18} {:>6} {:>6} {:>10} {:>9} {:>9} {:>8}  first fall\n",
-        "scenario", "rate", "pass", "max err", "max i/iN", "at limit", "UKF rms"
+        "{:<18} {:>6} {:>6} {:>10} {:>9} {:>9} {:>8} {:>8}  first fall\n",
+        "scenario", "rate", "pass", "max err", "max i/iN", "at limit", "UKF rms", "DSP late"
     );
     let mut keys: Vec<(String, f64)> = Vec::new();
     for p in points {
@@ -184,7 +188,7 @@ pub fn table(points: &[MatrixPoint]) -> String {
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(String::new(), |(_, seed, f)| format!("seed {seed}: {f}"));
         s.push_str(&format!(
-            "{:<18} {:>4.0}Hz {:>3}/{:<2} {:>8.2}deg {:>9.2} {:>7.2}s {:>8.1e}  {}\n",
+            "{:<18} {:>4.0}Hz {:>3}/{:<2} {:>8.2}deg {:>9.2} {:>7.2}s {:>8.1e} {:>7.2}s  {}\n",
             name,
             rate,
             passed,
@@ -193,6 +197,7 @@ pub fn table(points: &[MatrixPoint]) -> String {
             max(&|p| p.max_current_over_nominal),
             max(&|p| p.max_seconds_at_limit),
             max(&|p| p.ukf_rms_angle_error_rad),
+            max(&|p| p.max_phase_detection_delay_s),
             fall
         ));
     }

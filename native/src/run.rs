@@ -56,7 +56,7 @@ pub fn summary(r: &Report) -> String {
             |acc, (i, e)| if *e > acc.1 { (i, *e) } else { acc },
         );
     format!(
-        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m ({:.3} m/s, {} landings, cost of transport {:.2}); phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
+        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m ({:.3} m/s, {} landings, cost of transport {:.2}); phase estimator up to {:.2} s behind a touch-down; phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
         r.scenario,
         if r.completed {
             "COMPLETED"
@@ -84,6 +84,7 @@ pub fn summary(r: &Report) -> String {
         r.mean_speed_mps,
         r.landings,
         r.cost_of_transport,
+        r.max_phase_detection_delay_s,
         r.phase_seconds.double_support,
         r.phase_seconds.left_support,
         r.phase_seconds.right_support,

@@ -25,6 +25,7 @@ use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
 use alloc::format;
 use alloc::string::{String, ToString};
+use alloc::vec::Vec;
 use nalgebra::{DMatrix, DVector};
 
 /// Number of states.
@@ -283,6 +284,40 @@ impl ProcessModel for Process {
             self.implicit_step(x, u);
         }
     }
+
+    fn propagate_rows(&self, rows: &mut [f64], count: usize, u: &[f64]) {
+        let mut scratch = Lanes::new(count);
+        for _ in 0..self.substeps {
+            self.implicit_step_rows(rows, count, u, &mut scratch);
+        }
+    }
+}
+
+/// Work rows of [`Process::implicit_step_rows`], one per joint, `count` lanes each.
+struct Lanes {
+    count: usize,
+    /// a of the motor equation w_m(k+1) = a + b theta_dot(k+1), per joint.
+    motor: Vec<f64>,
+    /// The right-hand side, then the forward substitution's result, per free joint.
+    y: Vec<f64>,
+    /// The new joint rates, per joint (zero for held ones).
+    rate: Vec<f64>,
+}
+
+impl Lanes {
+    fn new(count: usize) -> Self {
+        let zeros = || Vec::from_iter(core::iter::repeat_n(0.0, N * count));
+        Self {
+            count,
+            motor: zeros(),
+            y: zeros(),
+            rate: zeros(),
+        }
+    }
+
+    fn row(v: &[f64], count: usize, k: usize) -> &[f64] {
+        &v[k * count..(k + 1) * count]
+    }
 }
 
 impl Process {
@@ -332,6 +367,99 @@ impl Process {
             x[TORSION + a] += h * (w_m - g * rate[a]);
             x[RATE + a] = rate[a];
             x[ANGLE + a] += h * rate[a];
+        }
+    }
+}
+
+impl Process {
+    /// [`Process::implicit_step`] on `count` points at once, stored state by state: every
+    /// operation runs along the points (contiguous lanes the compiler vectorises) in the order
+    /// of the scalar step, so each point gets the scalar step's numbers to the bit.
+    fn implicit_step_rows(&self, x: &mut [f64], count: usize, u: &[f64], w: &mut Lanes) {
+        debug_assert_eq!(w.count, count);
+        let h = self.h;
+        let eta = self.cm.gear_efficiency;
+        let k_g = self.cm.gear_stiffness;
+        let state = |k: usize| k * count..(k + 1) * count;
+        for a in 0..N {
+            let d = &self.cm.drives[a];
+            let (im_h, tau) = (d.motor_inertia / self.h, self.motor_torque(a, u[a]));
+            let (friction, inertia) = (self.motor_friction[a], self.inertia[a]);
+            let (wm, td) = (
+                Lanes::row(x, count, MOTOR_RATE + a),
+                Lanes::row(x, count, TORSION + a),
+            );
+            for ((m, wm), td) in w.motor[state(a)].iter_mut().zip(wm).zip(td) {
+                *m = (im_h * wm + tau - friction - k_g * td) / inertia;
+            }
+        }
+        let nf = self.free_count;
+        for (i, &r) in self.free[..nf].iter().enumerate() {
+            let y = &mut w.y[state(i)];
+            y.fill(0.0);
+            for c in 0..N {
+                let m = self.m_h.a[r][c];
+                for (v, rate) in y.iter_mut().zip(Lanes::row(x, count, RATE + c)) {
+                    *v += m * rate;
+                }
+            }
+            let g = self.cm.drives[r].gear_ratio;
+            let (c_r, load, friction) = (self.c[r], self.load[r], self.joint_friction[r]);
+            let torsion = Lanes::row(x, count, TORSION + r);
+            for ((v, td), ma) in y
+                .iter_mut()
+                .zip(torsion)
+                .zip(Lanes::row(&w.motor, count, r))
+            {
+                *v = *v + eta * g * (k_g * td + c_r * ma) - load - friction;
+            }
+        }
+        // Forward substitution in place (row i only reads the rows before it), then back
+        // substitution into the joints' rate rows; both with the scalar step's sums.
+        let l = &self.factor;
+        let mut sum = Vec::from_iter(core::iter::repeat_n(0.0, count));
+        for i in 0..nf {
+            sum.fill(-0.0);
+            for k in 0..i {
+                let lik = l.a[i][k];
+                for (s, y) in sum.iter_mut().zip(Lanes::row(&w.y, count, k)) {
+                    *s += lik * y;
+                }
+            }
+            let d = l.a[i][i];
+            for (y, s) in w.y[state(i)].iter_mut().zip(&sum) {
+                *y = (*y - s) / d;
+            }
+        }
+        w.rate.fill(0.0);
+        for i in (0..nf).rev() {
+            sum.fill(-0.0);
+            for k in i + 1..nf {
+                let lki = l.a[k][i];
+                for (s, v) in sum.iter_mut().zip(Lanes::row(&w.rate, count, self.free[k])) {
+                    *s += lki * v;
+                }
+            }
+            let d = l.a[i][i];
+            let (y, rate) = (Lanes::row(&w.y, count, i), &mut w.rate[state(self.free[i])]);
+            for ((v, y), s) in rate.iter_mut().zip(y).zip(&sum) {
+                *v = (y - s) / d;
+            }
+        }
+        for a in 0..N {
+            let g = self.cm.drives[a].gear_ratio;
+            let b = self.c[a] * g / self.inertia[a];
+            let (rate, motor) = (
+                Lanes::row(&w.rate, count, a),
+                Lanes::row(&w.motor, count, a),
+            );
+            for j in 0..count {
+                let w_m = motor[j] + b * rate[j];
+                x[(MOTOR_RATE + a) * count + j] = w_m;
+                x[(TORSION + a) * count + j] += h * (w_m - g * rate[j]);
+                x[(RATE + a) * count + j] = rate[j];
+                x[(ANGLE + a) * count + j] += h * rate[j];
+            }
         }
     }
 }

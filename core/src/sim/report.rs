@@ -82,6 +82,15 @@ pub struct Report {
     /// that touches down twice in one step counts twice.
     #[serde(default)]
     pub landings: usize,
+    /// Per landing, in the order of the touch-downs: the time from the plant's touch-down (the
+    /// first sample of the landing above 1 % of the weight) to the phase estimator's first
+    /// double support at or after it [s]; a landing the estimator never answered (the run
+    /// ended first) is left out. Issue 16 asks for at most 0.2 s.
+    #[serde(default)]
+    pub phase_detection_delay_s: Vec<f64>,
+    /// The largest of them (0 without landings) [s].
+    #[serde(default)]
+    pub max_phase_detection_delay_s: f64,
     /// The motors' positive mechanical work, the sum over the drives of max(0, tau_m omega_m)
     /// with tau_m = motors k_t i and omega_m = G theta_dot [J].
     #[serde(default)]
@@ -154,6 +163,8 @@ impl Report {
         };
         let weight_n = run.model.total_mass_kg * run.model.gravity();
         let work = positive_work_j(tel, &cm, dt);
+        let touchdowns = touchdowns(tel, weight_n, dt);
+        let delays = phase_detection_delays(tel, &touchdowns, dt);
         Self {
             scenario: run.name.to_string(),
             gait_pattern: crate::trajectory::pattern::to_text(&run.settings.gait.pattern),
@@ -184,7 +195,9 @@ impl Report {
             } else {
                 0.0
             },
-            landings: landings(tel, weight_n, dt),
+            landings: touchdowns.len(),
+            max_phase_detection_delay_s: delays.iter().copied().fold(0.0, f64::max),
+            phase_detection_delay_s: delays,
             positive_work_j: work,
             cost_of_transport: if advance > 0.01 {
                 work / (weight_n * advance)
@@ -216,31 +229,52 @@ fn positive_work_j(tel: &[Telemetry], cm: &ControlModel, dt: f64) -> f64 {
         .sum()
 }
 
-/// Foot landings in the plant's foot forces, both feet: a foot that has carried is off the
-/// ground once its force stays below 1 % of `weight_n` for 50 ms, and lands when it rises
-/// above 5 % again (the hysteresis and the wait keep a bouncing contact from counting twice;
-/// "having carried" keeps the first samples, before the plant's first contact forces, out).
-fn landings(tel: &[Telemetry], weight_n: f64, dt: f64) -> usize {
+/// Foot landings in the plant's foot forces, both feet, as the sample index where each
+/// touched down, in time order: a foot that has carried is off the ground once its force stays
+/// below 1 % of `weight_n` for 50 ms, and lands when it rises above 5 % again (the hysteresis
+/// and the wait keep a bouncing contact from counting twice; "having carried" keeps the first
+/// samples, before the plant's first contact forces, out). The touch-down is the first sample of
+/// that rise above 1 %.
+fn touchdowns(tel: &[Telemetry], weight_n: f64, dt: f64) -> Vec<usize> {
     let wait = libm::ceil(0.05 / dt) as usize;
-    let mut count = 0;
+    let mut found = Vec::new();
     for foot in 0..2 {
         let (mut below, mut airborne, mut carried) = (0usize, false, false);
-        for s in tel {
+        let mut rise = 0;
+        for (k, s) in tel.iter().enumerate() {
             let f = s.foot_force_n[foot];
             if f < 0.01 * weight_n {
                 below += 1;
                 airborne |= carried && below >= wait;
             } else {
+                if below > 0 {
+                    rise = k;
+                }
                 carried |= f > 0.05 * weight_n;
                 below = 0;
                 if airborne && f > 0.05 * weight_n {
-                    count += 1;
+                    found.push(rise);
                     airborne = false;
                 }
             }
         }
     }
-    count
+    found.sort_unstable();
+    found
+}
+
+/// The phase estimator's delay behind each touch-down (sample indices into `tel`): the time to
+/// its first double support at or after the touch-down [s].
+fn phase_detection_delays(tel: &[Telemetry], touchdowns: &[usize], dt: f64) -> Vec<f64> {
+    touchdowns
+        .iter()
+        .filter_map(|&k| {
+            tel[k..]
+                .iter()
+                .position(|s| s.phase == SupportPhase::DoubleSupport)
+                .map(|wait| wait as f64 * dt)
+        })
+        .collect()
 }
 
 /// What a report is made of: a run's record, apart from the loop that made it.
@@ -752,6 +786,43 @@ mod work_and_landing_tests {
         f.extend(core::iter::repeat_n(0.0, 5)); // 20 ms unloaded: not a swing
         f.extend(core::iter::repeat_n(300.0, 50));
         let tel: Vec<Telemetry> = f.iter().map(|&x| sample(0.0, 0.0, [x, 300.0])).collect();
-        assert_eq!(landings(&tel, w, dt), 1);
+        assert_eq!(touchdowns(&tel, w, dt).len(), 1);
+    }
+
+    #[test]
+    fn the_phase_delay_runs_from_the_first_rise_above_one_percent_to_the_estimated_dsp() {
+        let (w, dt) = (630.0, 0.004);
+        let mut f = Vec::new();
+        f.extend(core::iter::repeat_n(300.0, 50)); // standing on the right foot
+        f.extend(core::iter::repeat_n(0.0, 100)); // swing
+        f.extend([10.0, 20.0, 40.0]); // touch-down at sample 150, 5 % reached at 152
+        f.extend(core::iter::repeat_n(300.0, 100));
+        // The estimator stays in single support until sample 150 + 30.
+        let tel: Vec<Telemetry> = f
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                let mut s = sample(0.0, 0.0, [x, 300.0]);
+                if k < 180 {
+                    s.phase = SupportPhase::LeftSupport;
+                }
+                s
+            })
+            .collect();
+        let touch = touchdowns(&tel, w, dt);
+        assert_eq!(touch, vec![150]);
+        let delays = phase_detection_delays(&tel, &touch, dt);
+        assert_eq!(delays.len(), 1);
+        assert!((delays[0] - 30.0 * dt).abs() < 1e-12, "{delays:?}");
+        // Never answered: the landing is left out.
+        let never: Vec<Telemetry> = tel
+            .iter()
+            .cloned()
+            .map(|mut s| {
+                s.phase = SupportPhase::LeftSupport;
+                s
+            })
+            .collect();
+        assert!(phase_detection_delays(&never, &touch, dt).is_empty());
     }
 }

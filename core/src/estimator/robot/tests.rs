@@ -118,3 +118,50 @@ fn the_affine_shortcut_gives_the_full_unscented_filter() {
         );
     }
 }
+
+#[test]
+fn the_process_model_across_points_gives_each_point_its_own_step_to_the_bit() {
+    // The filter propagates its points state by state (lanes); the scalar step per point is
+    // the reference. A mean with moving and resting joints, so that some are held by friction.
+    let model = RobotModel::thesis();
+    let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+    let q0 = actuated_of(&plan_ik(&plan, &plan.target(0.0)));
+    let mut process = Process::new(ControlModel::new(&model), &FilterSettings::default());
+    let mut mean = [0.0; STATES];
+    for a in 0..N {
+        mean[ANGLE + a] = q0[a];
+        mean[RATE + a] = if a % 3 == 0 {
+            0.0
+        } else {
+            0.05 * (a as f64 - 8.0)
+        };
+        mean[MOTOR_RATE + a] = mean[RATE + a] * model.drive(ACTUATED[a]).unwrap().total_gear_ratio;
+        mean[TORSION + a] = 1e-3 * libm::sin(a as f64);
+    }
+    let currents: Actuated = core::array::from_fn(|a| 0.3 * libm::cos(a as f64));
+    process.prepare(&mean, &currents);
+    assert!(
+        process.free_count > 0 && process.free_count < N,
+        "the test wants held and free joints: {} free",
+        process.free_count
+    );
+    let count = 9;
+    let point = |i: usize, r: usize| mean[r] + 1e-4 * libm::sin((i * STATES + r) as f64);
+    let mut rows: Vec<f64> = (0..STATES * count)
+        .map(|k| point(k % count, k / count))
+        .collect();
+    process.propagate_rows(&mut rows, count, &currents);
+    for i in 0..count {
+        let mut x: Vec<f64> = (0..STATES).map(|r| point(i, r)).collect();
+        process.propagate(&mut x, &currents);
+        for r in 0..STATES {
+            assert_eq!(
+                rows[r * count + i].to_bits(),
+                x[r].to_bits(),
+                "point {i}, state {r}: {} vs {}",
+                rows[r * count + i],
+                x[r]
+            );
+        }
+    }
+}
