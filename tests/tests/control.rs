@@ -1,5 +1,6 @@
 //! The Control issue (16) in tests that can fail: the UKF's two implicit steps per sample against
-//! the 250 Hz limit cycle, the balance step of Section 6.4 (Figure 6.9), and push recovery.
+//! the 250 Hz limit cycle, the balance step of Section 6.4 (Figure 6.9), push recovery, and the
+//! phase estimator's delay behind a touch-down.
 //! The figures these bounds come from (seeds, rates, the full tables) are in docs/control.md.
 
 use aaubot_core::model::RobotModel;
@@ -82,4 +83,37 @@ fn the_walking_robot_survives_pushes_below_its_measured_thresholds_and_not_far_a
         ssp.fall_reason
     );
     assert!(!hard.completed, "75 N s should fell it");
+}
+
+#[test]
+fn adding_the_feet_weight_back_lets_the_phase_estimator_see_a_touch_down_at_once() {
+    // The sensors read the ground's force less the foot's 24 N: at the defaults (15 % / 5 %)
+    // the right foot's touch-down of the ideal cycle is seen about 1.6 s late and the left
+    // one's 3.0 s; with the weight added back at 5 % / 2 %, within 0.05 s (seed 1, 250 Hz;
+    // over seeds 1-3 and 250-500 Hz up to 0.85 s, docs/control.md). Bounds: 1 s and 0.2 s.
+    let plain = LoopSettings::default();
+    let mut compensated = LoopSettings::default();
+    compensated.control.phase.foot_weight_compensation = true;
+    compensated.control.phase.on_fraction = 0.05;
+    compensated.control.phase.off_fraction = 0.02;
+    let (late, prompt) = std::thread::scope(|s| {
+        let a = s.spawn(|| run("ideal", 30.0, &plain).1);
+        let b = s.spawn(|| run("ideal", 30.0, &compensated).1);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    for r in [&late, &prompt] {
+        assert!(r.completed, "{:?}", r.fall_reason);
+        assert!(r.landings >= 2, "{} landings", r.landings);
+    }
+    assert!(
+        late.max_phase_detection_delay_s > 1.0,
+        "defaults: {:?}",
+        late.phase_detection_delay_s
+    );
+    assert_eq!(prompt.phase_detection_delay_s.len(), prompt.landings);
+    assert!(
+        prompt.max_phase_detection_delay_s < 0.2,
+        "compensated: {:?}",
+        prompt.phase_detection_delay_s
+    );
 }

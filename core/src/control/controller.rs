@@ -18,7 +18,7 @@ use crate::dynamics::control_model::{
 };
 use crate::estimator::robot::RobotFilter;
 use crate::math::Vec6;
-use crate::model::RobotModel;
+use crate::model::{LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, RobotModel};
 use crate::readings::SensorReadings;
 use crate::support::double_support_weight;
 use crate::trajectory::track::ReferenceTrack;
@@ -246,7 +246,14 @@ impl ThesisController {
         };
         let balance = BalanceController::new(params.balance, torso_sensitivity(model, &q0));
         let weight_n = model.total_mass_kg * model.gravity();
-        let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport);
+        let below_sensor = |foot: usize, toe: usize| {
+            (model.link_mass_kg[foot] + model.link_mass_kg[toe]) * model.gravity()
+        };
+        let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport)
+            .with_foot_weight([
+                below_sensor(LINK_RIGHT_FOOT, LINK_RIGHT_TOE),
+                below_sensor(LINK_LEFT_FOOT, LINK_LEFT_TOE),
+            ]);
         let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective);
         let stabilizer = (params.stabilizer.enabled && !track.repeats()).then(|| {
             (
@@ -353,7 +360,10 @@ impl ThesisController {
                         &self.track.foot_outline(feet.left_toe),
                     )
                 }
-                WeightMode::Forces => force_weight(fz[0], self.phase.left_force_n(fz[0], fz[1])),
+                WeightMode::Forces => {
+                    let [right, left] = self.phase.ground_forces_n(fz[0], fz[1]);
+                    force_weight(right, left)
+                }
                 WeightMode::Half => 0.5,
             },
         }

@@ -30,6 +30,14 @@ pub struct PhaseSettings {
     /// How the double support phase splits the robot between the right and the left model.
     #[serde(default)]
     pub weight_mode: WeightMode,
+    /// Add the weight of the parts below each sensor (the foot and its toe, 2.49 kg: 3.9 % of
+    /// the robot's weight) to the force it measures, so the thresholds compare the ground's
+    /// force rather than the ground's force less the foot's weight (issue 16: the measured force
+    /// of a foot that touched down stays below 15 % of the weight until the ground carries
+    /// 19 %). The foot is taken as level: the static gait sets its feet down flat. Not in the
+    /// thesis, which does not say how its thresholds treat the foot's own weight.
+    #[serde(default)]
+    pub foot_weight_compensation: bool,
 }
 
 /// The double support weight w of the right model (Eq. 6.8-6.10 blend the two models with it).
@@ -69,6 +77,7 @@ impl Default for PhaseSettings {
             off_fraction: 0.05,
             left_fts_defective: true,
             weight_mode: WeightMode::Gcom,
+            foot_weight_compensation: false,
         }
     }
 }
@@ -94,6 +103,8 @@ impl PhaseSettings {
 pub struct PhaseEstimator {
     settings: PhaseSettings,
     weight_n: f64,
+    /// Weight of the parts below each sensor (right, left) [N].
+    foot_weight_n: [f64; 2],
     loaded: [bool; 2],
 }
 
@@ -108,8 +119,34 @@ impl PhaseEstimator {
         Self {
             settings,
             weight_n,
+            foot_weight_n: [0.0; 2],
             loaded,
         }
+    }
+
+    /// The weight of the parts below the right and the left sensor [N], which
+    /// [`PhaseSettings::foot_weight_compensation`] adds back.
+    pub fn with_foot_weight(mut self, foot_weight_n: [f64; 2]) -> Self {
+        self.foot_weight_n = foot_weight_n;
+        self
+    }
+
+    /// The ground's vertical forces on the feet (right, left) [N] from the measured ones: the
+    /// feet's weight added back when compensating, the left one what the right one leaves of
+    /// the robot's weight when its sensor is defective.
+    pub fn ground_forces_n(&self, right_n: f64, left_n: f64) -> [f64; 2] {
+        let below = if self.settings.foot_weight_compensation {
+            self.foot_weight_n
+        } else {
+            [0.0; 2]
+        };
+        let right = right_n + below[0];
+        let left = if self.settings.left_fts_defective {
+            self.weight_n - right
+        } else {
+            left_n + below[1]
+        };
+        [right, left]
     }
 
     /// The settings.
@@ -120,18 +157,17 @@ impl PhaseEstimator {
     /// The left foot's vertical force [N]: measured, or what the right one leaves of the
     /// weight when its sensor is defective.
     pub fn left_force_n(&self, right_n: f64, left_n: f64) -> f64 {
-        if self.settings.left_fts_defective {
-            self.weight_n - right_n
-        } else {
-            left_n
-        }
+        self.ground_forces_n(right_n, left_n)[1]
     }
 
     /// The phase for measured vertical forces (right, left) [N]; the left one is ignored when
     /// its sensor is defective. Non-finite forces keep the last phase.
     pub fn update(&mut self, right_n: f64, left_n: f64) -> SupportPhase {
-        let left_n = self.left_force_n(right_n, left_n);
-        for (k, f) in [right_n, left_n].into_iter().enumerate() {
+        for (k, f) in self
+            .ground_forces_n(right_n, left_n)
+            .into_iter()
+            .enumerate()
+        {
             if !f.is_finite() {
                 continue;
             }
@@ -268,5 +304,34 @@ mod tests {
             phase_from_heights([0.0; 4], 0.005),
             SupportPhase::DoubleSupport
         );
+    }
+
+    #[test]
+    fn the_feet_weight_is_added_back_only_when_compensating() {
+        let w = 630.0;
+        let feet = [24.4, 24.6];
+        let mut settings = PhaseSettings::default();
+        let plain =
+            PhaseEstimator::new(settings, w, SupportPhase::DoubleSupport).with_foot_weight(feet);
+        assert_eq!(plain.ground_forces_n(200.0, 0.0), [200.0, 430.0]);
+        settings.foot_weight_compensation = true;
+        let p =
+            PhaseEstimator::new(settings, w, SupportPhase::DoubleSupport).with_foot_weight(feet);
+        // Defective left sensor: the left foot carries what the right one's ground force leaves.
+        assert_eq!(p.ground_forces_n(200.0, 0.0), [224.4, 630.0 - 224.4]);
+        settings.left_fts_defective = false;
+        let p =
+            PhaseEstimator::new(settings, w, SupportPhase::DoubleSupport).with_foot_weight(feet);
+        assert_eq!(p.ground_forces_n(200.0, 100.0), [224.4, 124.6]);
+        // A swinging foot's sensor reads minus its weight: the ground force is zero.
+        let mut p =
+            PhaseEstimator::new(settings, w, SupportPhase::RightSupport).with_foot_weight(feet);
+        assert_eq!(p.update(605.6, -24.6), SupportPhase::RightSupport);
+        // Touch-down: 20 N measured on the left is 44.6 N from the ground, above 5 % (31.5 N).
+        settings.on_fraction = 0.05;
+        settings.off_fraction = 0.01;
+        let mut p =
+            PhaseEstimator::new(settings, w, SupportPhase::RightSupport).with_foot_weight(feet);
+        assert_eq!(p.update(585.6, 20.0), SupportPhase::DoubleSupport);
     }
 }
