@@ -17,7 +17,7 @@
 //! (M/h + D) theta_dot(k+1) = M/h theta_dot(k) + eta G (K_g theta_delta + c a) - load - friction,
 //! with one matrix for all sigma points, factorised once per sample (docs/control.md).
 
-use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams};
+use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams, row};
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
@@ -314,10 +314,6 @@ impl Lanes {
             rate: zeros(),
         }
     }
-
-    fn row(v: &[f64], count: usize, k: usize) -> &[f64] {
-        &v[k * count..(k + 1) * count]
-    }
 }
 
 impl Process {
@@ -385,10 +381,7 @@ impl Process {
             let d = &self.cm.drives[a];
             let (im_h, tau) = (d.motor_inertia / self.h, self.motor_torque(a, u[a]));
             let (friction, inertia) = (self.motor_friction[a], self.inertia[a]);
-            let (wm, td) = (
-                Lanes::row(x, count, MOTOR_RATE + a),
-                Lanes::row(x, count, TORSION + a),
-            );
+            let (wm, td) = (row(x, MOTOR_RATE + a, count), row(x, TORSION + a, count));
             for ((m, wm), td) in w.motor[state(a)].iter_mut().zip(wm).zip(td) {
                 *m = (im_h * wm + tau - friction - k_g * td) / inertia;
             }
@@ -399,18 +392,14 @@ impl Process {
             y.fill(0.0);
             for c in 0..N {
                 let m = self.m_h.a[r][c];
-                for (v, rate) in y.iter_mut().zip(Lanes::row(x, count, RATE + c)) {
+                for (v, rate) in y.iter_mut().zip(row(x, RATE + c, count)) {
                     *v += m * rate;
                 }
             }
             let g = self.cm.drives[r].gear_ratio;
             let (c_r, load, friction) = (self.c[r], self.load[r], self.joint_friction[r]);
-            let torsion = Lanes::row(x, count, TORSION + r);
-            for ((v, td), ma) in y
-                .iter_mut()
-                .zip(torsion)
-                .zip(Lanes::row(&w.motor, count, r))
-            {
+            let torsion = row(x, TORSION + r, count);
+            for ((v, td), ma) in y.iter_mut().zip(torsion).zip(row(&w.motor, r, count)) {
                 *v = *v + eta * g * (k_g * td + c_r * ma) - load - friction;
             }
         }
@@ -422,7 +411,7 @@ impl Process {
             sum.fill(-0.0);
             for k in 0..i {
                 let lik = l.a[i][k];
-                for (s, y) in sum.iter_mut().zip(Lanes::row(&w.y, count, k)) {
+                for (s, y) in sum.iter_mut().zip(row(&w.y, k, count)) {
                     *s += lik * y;
                 }
             }
@@ -436,12 +425,12 @@ impl Process {
             sum.fill(-0.0);
             for k in i + 1..nf {
                 let lki = l.a[k][i];
-                for (s, v) in sum.iter_mut().zip(Lanes::row(&w.rate, count, self.free[k])) {
+                for (s, v) in sum.iter_mut().zip(row(&w.rate, self.free[k], count)) {
                     *s += lki * v;
                 }
             }
             let d = l.a[i][i];
-            let (y, rate) = (Lanes::row(&w.y, count, i), &mut w.rate[state(self.free[i])]);
+            let (y, rate) = (row(&w.y, i, count), &mut w.rate[state(self.free[i])]);
             for ((v, y), s) in rate.iter_mut().zip(y).zip(&sum) {
                 *v = (y - s) / d;
             }
@@ -449,10 +438,7 @@ impl Process {
         for a in 0..N {
             let g = self.cm.drives[a].gear_ratio;
             let b = self.c[a] * g / self.inertia[a];
-            let (rate, motor) = (
-                Lanes::row(&w.rate, count, a),
-                Lanes::row(&w.motor, count, a),
-            );
+            let (rate, motor) = (row(&w.rate, a, count), row(&w.motor, a, count));
             for j in 0..count {
                 let w_m = motor[j] + b * rate[j];
                 x[(MOTOR_RATE + a) * count + j] = w_m;
