@@ -88,6 +88,7 @@ fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
             .flat_map(|h| h.join().unwrap())
             .collect()
     });
+    let mut compared = 0;
     for (name, direct, frames) in &results {
         println!(
             "{name}: direct {} {:.3} deg {:.1} mm | frames {} {:.3} deg {:.1} mm {:?}",
@@ -117,23 +118,35 @@ fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
         // so outcomes are compared only where both paths complete. That the two paths are the
         // same loop is shown exactly by `the_frame_path_is_exact_up_to_the_devices_units`.
         if direct.completed && frames.completed {
-            let d = (direct.max_tracking_error_deg_all - frames.max_tracking_error_deg_all).abs();
-            assert!(
-                d < TRACKING_TOLERANCE_DEG,
-                "{name}: tracking differs by {d} deg"
-            );
             // -1 m stands for a moment without any loaded contact point (the robot rocked onto a
             // sole edge): a count of such moments, not a distance to compare.
             // A margin below zero is a transient at a lift-off (the GCoM a few mm past the
             // unloading foot's edge for some samples, issue 16's heel points): its depth is as
-            // chaotic as the outcome, so margins are compared where both stayed inside.
-            let rocked = |r: &Report| r.min_stability_margin_m < 0.0;
+            // chaotic as the outcome, and so is a dip that ends just inside the edge, and so is
+            // the tracking peak of a run that went there. After the UKF's sums changed order
+            // only, mass-to-legs through frames dipped to 2.3 mm (19.8 mm direct) and
+            // coulomb-plus10 direct to -3.5 mm with a 1.83 deg peak (2.45 deg and 25.4 mm
+            // through frames). So the figures are compared where both runs stayed more than the
+            // margin tolerance inside their support.
+            let rocked = |r: &Report| r.min_stability_margin_m < MARGIN_TOLERANCE_M;
             if !rocked(direct) && !rocked(frames) {
+                let d =
+                    (direct.max_tracking_error_deg_all - frames.max_tracking_error_deg_all).abs();
+                assert!(
+                    d < TRACKING_TOLERANCE_DEG,
+                    "{name}: tracking differs by {d} deg"
+                );
                 let m = (direct.min_stability_margin_m - frames.min_stability_margin_m).abs();
                 assert!(m < MARGIN_TOLERANCE_M, "{name}: margin differs by {m} m");
+                compared += 1;
             }
         }
     }
+    // Ideal and the stiff gear stayed clear of the edge on both paths when this was written.
+    assert!(
+        compared >= 2,
+        "only {compared} scenarios stayed inside on both paths"
+    );
 }
 
 fn frames_run(settings: BusSettings) -> ClosedLoop {

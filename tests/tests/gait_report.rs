@@ -7,9 +7,14 @@ use aaubot_tests::{aaubot, scratch_dir};
 use serde_json::Value;
 
 fn report(pattern: Option<&str>, name: &str) -> (Value, std::path::PathBuf) {
+    report_at(pattern, name, "1")
+}
+
+/// [`report`] at sensor seeds `seeds` (`--seeds`).
+fn report_at(pattern: Option<&str>, name: &str, seeds: &str) -> (Value, std::path::PathBuf) {
     let dir = scratch_dir(name);
     let out = dir.to_string_lossy().into_owned();
-    let mut args = vec!["gait-report", "--seeds", "1", "--out", &out];
+    let mut args = vec!["gait-report", "--seeds", seeds, "--out", &out];
     if let Some(p) = pattern {
         args.extend(["--pattern", p]);
     }
@@ -147,7 +152,14 @@ fn healthy_against_itself_and_a_stiff_knee_against_healthy() {
     );
     check_c3d_header(&c3d);
 
-    let (s, _) = report(Some("stiff-knee:right:0.5"), "gait-report-stiff-knee");
+    // The stiff knee at the report's default seeds (1-3; its curves are their mean): one seed
+    // is an anecdote. Seed 1 alone puts the right knee's score at 4.03 deg against the left's
+    // 2.31 (the left stance of that walk wobbles), seeds 2 and 3 at 4.21 / 0.73 and 4.13 / 0.80.
+    let (s, _) = report_at(
+        Some("stiff-knee:right:0.5"),
+        "gait-report-stiff-knee",
+        "1-3",
+    );
     assert_eq!(s["pattern"], "stiff-knee:right:0.5");
     let gps = s["gait_profile_score_deg"].as_f64().unwrap();
     assert!(gps > 1.0, "{gps}");

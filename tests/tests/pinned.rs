@@ -14,16 +14,18 @@ use aaubot_core::trajectory::{GaitParams, GaitPlan};
 
 /// (scenario, hash after 30 s direct, hash after 30 s through frames). A run that falls stops
 /// at its fall: its hash is the state there. Re-pinned by issue 16 (the UKF's two implicit steps
-/// per sample, three more heel contact points, friction per drive).
+/// per sample, three more heel contact points, friction per drive), then by the UKF's layout for
+/// speed (its covariance sums and Cholesky factors summed in another order; the same filter to
+/// rounding, docs/control.md).
 const PINNED: [(&str, u64, u64); 8] = [
-    ("ideal", 0xfe623eca67e573c0, 0xe8d0a8130f196225),
-    ("mass-to-torso", 0x50057f56d743d765, 0x6022db7f62fd8902),
-    ("mass-to-legs", 0x6c743e9243341057, 0xf8c2a44d8ae9c753),
-    ("gear-stiff-x10", 0x74b6765f8f5bc15e, 0x6e0b17d8024446ca),
-    ("gear-stiff-div10", 0x0329604e2869c709, 0x0d143729e547ebab),
-    ("coulomb-plus10", 0x5b1ff6a589852d3d, 0xccf7c379c597204b),
-    ("coulomb-minus10", 0x84da849f3660723d, 0x1b0771dcaf4f768d),
-    ("independent-joint", 0x04cc5b94b529819e, 0x718b2c848cb5e866),
+    ("ideal", 0xce344e19ca14f4e8, 0x1919a380a7216687),
+    ("mass-to-torso", 0xb4ca0c310b37ec14, 0xb7b85cf154f2ffb8),
+    ("mass-to-legs", 0x7044635cb6df8e4b, 0x73ca7d858fcf3e96),
+    ("gear-stiff-x10", 0xad4ea4dbbd085394, 0x0a090198dc31cd83),
+    ("gear-stiff-div10", 0xb07a0ffbfcbcbfc4, 0xb14e94034a2fa894),
+    ("coulomb-plus10", 0x9b723c305ac159a3, 0x00f5a5866a78385c),
+    ("coulomb-minus10", 0xeb5aa6043aaa8b8a, 0xd2122ee5267d8252),
+    ("independent-joint", 0x949fc6c31b5709dd, 0x718b2c848cb5e866),
 ];
 
 /// FNV-1a over the bits of the walk replay's link positions, 10 samples a second.

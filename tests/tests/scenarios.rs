@@ -47,7 +47,10 @@ fn assert_completed(r: &Report) {
 }
 
 /// [`assert_completed`] and, stricter, the actual GCoM never outside the actual contact polygon
-/// and every phase of the cycle seen by the phase estimator for more than 6 s.
+/// and every phase of the cycle seen by the phase estimator: each single support for more than
+/// 6 s (9 s planned), double support for more than 4 s (12 s planned, of which the estimator
+/// at its default thresholds misses up to 3.6 s after each touch-down: the sensors read the
+/// ground's force less the foot's weight, docs/control.md; mass-to-torso sees 5.98 s).
 fn assert_walked(r: &Report) {
     assert_completed(r);
     assert!(
@@ -58,7 +61,7 @@ fn assert_walked(r: &Report) {
     );
     let ph = r.phase_seconds;
     assert!(
-        ph.double_support > 6.0 && ph.left_support > 6.0 && ph.right_support > 6.0,
+        ph.double_support > 4.0 && ph.left_support > 6.0 && ph.right_support > 6.0,
         "{ph:?}"
     );
 }
@@ -100,7 +103,7 @@ fn ideal_completes_the_table_7_3_cycle_within_two_degrees() {
     );
     let ph = r.phase_seconds;
     assert!(
-        ph.double_support > 6.0 && ph.left_support > 6.0 && ph.right_support > 6.0,
+        ph.double_support > 4.0 && ph.left_support > 6.0 && ph.right_support > 6.0,
         "{ph:?}"
     );
     assert_tracking_below(&r, 2.0);

@@ -350,7 +350,7 @@ impl Ukf {
         }
         let mut info = StepInfo::default();
         // 1. Sigma points, Eq. (8.2): x +- columns of sqrt((n + lambda) P).
-        let l = cholesky_regularised(&self.p, &mut info, "P_xx")?.l();
+        let l = cholesky_regularised(&self.p, &mut info, "P_xx")?;
         // 2. Propagation, Eq. (8.4), with the shared work done once at the mean; 3. the
         // predicted mean, Eq. (8.5), and covariance, Eq. (8.9).
         f.prepare(self.x.as_slice(), u);
@@ -395,7 +395,7 @@ impl Ukf {
             }
             _ => {
                 if self.params.redraw {
-                    let l = cholesky_regularised(&p_pred, &mut info, "P_xx(k|k-1)")?.l();
+                    let l = cholesky_regularised(&p_pred, &mut info, "P_xx(k|k-1)")?;
                     self.spread_sigma_points(&x_pred, &l);
                 }
                 let mut zi = Vec::from_iter(core::iter::repeat_n(0.0, m));
@@ -413,8 +413,7 @@ impl Ukf {
         };
         // 7.-9. Gain and update, Eq. (8.12)-(8.14), through the Cholesky factor L of P_zz:
         // with Y = L^-1 P_xz^T, K P_zz K^T = Y^T Y and K (z - z_pred) = Y^T L^-1 (z - z_pred).
-        let lzz = cholesky_regularised(&pzz, &mut info, "P_zz")?;
-        let l = lzz.l_dirty();
+        let l = cholesky_regularised(&pzz, &mut info, "P_zz")?;
         // Y row by row (each row is n long and contiguous): forward substitution on all n
         // right-hand sides at once; the innovation rides along as an extra column.
         let mut y = Vec::from_iter(core::iter::repeat_n(0.0, m * n));
@@ -439,16 +438,10 @@ impl Ukf {
         for i in 0..m {
             axpy(x_new.as_mut_slice(), nu[i], &y[i * n..(i + 1) * n]);
         }
-        // P -= Y^T Y as rank-one updates of the upper triangle (contiguous column parts).
-        let mut p_new = p_pred;
-        for i in 0..m {
-            let yi = &y[i * n..(i + 1) * n];
-            for c in 0..n {
-                let col = &mut p_new.column_mut(c);
-                axpy(&mut col.as_mut_slice()[..=c], -yi[c], &yi[..=c]);
-            }
-        }
-        mirror_upper(&mut p_new);
+        // P -= Y^T Y, the sum of the outer products of Y's rows. P(k|k-1) and Y^T Y are both
+        // exactly symmetric, so the result is too.
+        let ones = Vec::from_iter(core::iter::repeat_n(1.0, m));
+        let p_new = p_pred - sum_of_outer_products(&y, n, &ones);
         if !(x_new.iter().chain(p_new.iter()).all(|v| v.is_finite())) {
             return Err(UkfError::NonFinite("the estimate"));
         }
@@ -459,24 +452,18 @@ impl Ukf {
 }
 
 impl Ukf {
-    /// Eq. (8.9) without Q: sum of w_c,i (X_i - x)(X_i - x)^T over the sigma points. The
-    /// deviations are laid out state by state (each row contiguous over the 2n + 1 points), and
-    /// only the lower triangle is summed, as dot products.
+    /// Eq. (8.9) without Q: sum of w_c,i (X_i - x)(X_i - x)^T over the sigma points.
     fn spread_covariance(&self, mean: &DVector<f64>) -> DMatrix<f64> {
         let n = mean.len();
         let count = self.sigma.ncols();
-        let mut rows = Vec::from_iter(core::iter::repeat_n(0.0, n * count));
-        let mut weighted = rows.clone();
-        for i in 0..count {
-            let w = self.weights.cov(i);
-            let col = self.sigma.column(i);
-            for r in 0..n {
-                let d = col[r] - mean[r];
-                rows[r * count + i] = d;
-                weighted[r * count + i] = w * d;
+        let mut deviations = self.sigma.as_slice().to_vec();
+        for point in deviations.chunks_exact_mut(n) {
+            for (d, m) in point.iter_mut().zip(mean.iter()) {
+                *d -= m;
             }
         }
-        gram_lower(&weighted, &rows, n, count, 1.0)
+        let weights: Vec<f64> = (0..count).map(|i| self.weights.cov(i)).collect();
+        sum_of_outer_products(&deviations, n, &weights)
     }
 }
 
@@ -526,15 +513,16 @@ impl Ukf {
                 }
             }
         }
-        // The deviations from the 0th point, state by state, in place of the points.
+        // The plus points' deviations from the 0th point, point by point.
         let mut deviations = Vec::from_iter(core::iter::repeat_n(0.0, n * n));
         for r in 0..n {
             let row = &rows[r * count..(r + 1) * count];
-            for (d, v) in deviations[r * n..(r + 1) * n].iter_mut().zip(&row[1..]) {
-                *d = v - row[0];
+            for (i, v) in row[1..].iter().enumerate() {
+                deviations[i * n + r] = v - row[0];
             }
         }
-        let spread = gram_lower(&deviations, &deviations, n, n, 2.0 * self.weights.other);
+        let weights = Vec::from_iter(core::iter::repeat_n(2.0 * self.weights.other, n));
+        let spread = sum_of_outer_products(&deviations, n, &weights);
         Ok((x_pred, spread))
     }
 
@@ -582,111 +570,47 @@ fn weighted_columns(d: &DMatrix<f64>, w: &Weights) -> DMatrix<f64> {
     out
 }
 
-/// Dot product in four independent lanes (so the compiler can vectorise it without
-/// reassociating).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// scale A B^T for the symmetric case (A B^T = B A^T): `a` and `b` hold `n` rows of `count`
-/// values each; the lower triangle is summed in 2 x 2 blocks (each loaded value serves two
-/// products) and mirrored.
-fn gram_lower(a: &[f64], b: &[f64], n: usize, count: usize, scale: f64) -> DMatrix<f64> {
-    let mut p = DMatrix::zeros(n, n);
-    let mut r = 0;
-    while r + 1 < n {
-        let (a0, a1) = (row(a, r, count), row(a, r + 1, count));
-        let mut c = 0;
-        while c < r {
-            let [p00, p01, p10, p11] = block_dots(a0, a1, row(b, c, count), row(b, c + 1, count));
-            p[(r, c)] = scale * p00;
-            p[(r, c + 1)] = scale * p01;
-            p[(r + 1, c)] = scale * p10;
-            p[(r + 1, c + 1)] = scale * p11;
-            c += 2;
-        }
-        // The diagonal block's remaining entries.
-        for c in c..=r + 1 {
-            p[(r + 1, c)] = scale * dot(a1, row(b, c, count));
-            if c <= r {
-                p[(r, c)] = scale * dot(a0, row(b, c, count));
+/// sum over k of w_k v_k v_k^T, the `vectors` laid one after the other (`n` values each). The
+/// lower triangle is summed row by row, four vectors at a time (each entry loaded and stored
+/// once per four products; the loop over a row's columns is independent, so it vectorises
+/// without reassociating any sum), and mirrored.
+fn sum_of_outer_products(vectors: &[f64], n: usize, weights: &[f64]) -> DMatrix<f64> {
+    debug_assert_eq!(vectors.len(), n * weights.len());
+    let mut p = Vec::from_iter(core::iter::repeat_n(0.0, n * n));
+    let v = |k: usize| &vectors[k * n..(k + 1) * n];
+    let mut k = 0;
+    while k + 4 <= weights.len() {
+        let [v0, v1, v2, v3] = [v(k), v(k + 1), v(k + 2), v(k + 3)];
+        for r in 0..n {
+            let w = [0, 1, 2, 3].map(|j| weights[k + j] * v(k + j)[r]);
+            let row = &mut p[r * n..=r * n + r];
+            let columns = v0[..=r].iter().zip(&v1[..=r]).zip(&v2[..=r]).zip(&v3[..=r]);
+            for (pc, (((a, b), c), d)) in row.iter_mut().zip(columns) {
+                *pc += w[0] * a + w[1] * b + w[2] * c + w[3] * d;
             }
         }
-        r += 2;
+        k += 4;
     }
-    if r < n {
-        let ar = row(a, r, count);
-        for c in 0..=r {
-            p[(r, c)] = scale * dot(ar, row(b, c, count));
+    for k in k..weights.len() {
+        let vk = v(k);
+        for r in 0..n {
+            let w = weights[k] * vk[r];
+            axpy(&mut p[r * n..=r * n + r], w, &vk[..=r]);
         }
     }
-    mirror_lower(&mut p);
-    p
-}
-
-/// The four dot products of rows a0, a1 with rows b0, b1, in two lanes each.
-fn block_dots(a0: &[f64], a1: &[f64], b0: &[f64], b1: &[f64]) -> [f64; 4] {
-    let mut acc = [[0.0; 2]; 4];
-    let n = a0.len() / 2 * 2;
-    for k in (0..n).step_by(2) {
-        for l in 0..2 {
-            let (x0, x1, y0, y1) = (a0[k + l], a1[k + l], b0[k + l], b1[k + l]);
-            acc[0][l] += x0 * y0;
-            acc[1][l] += x0 * y1;
-            acc[2][l] += x1 * y0;
-            acc[3][l] += x1 * y1;
+    // Row-major lower triangle mirrored: the symmetric matrix reads the same column-major.
+    for r in 0..n {
+        for c in 0..r {
+            p[c * n + r] = p[r * n + c];
         }
     }
-    let mut out = [0.0; 4];
-    for (o, a) in out.iter_mut().zip(acc) {
-        *o = a[0] + a[1];
-    }
-    for k in n..a0.len() {
-        out[0] += a0[k] * b0[k];
-        out[1] += a0[k] * b1[k];
-        out[2] += a1[k] * b0[k];
-        out[3] += a1[k] * b1[k];
-    }
-    out
+    DMatrix::from_vec(n, n, p)
 }
 
 /// y += a x.
 fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
     for (v, u) in y.iter_mut().zip(x) {
         *v += a * u;
-    }
-}
-
-/// Copies the upper triangle onto the lower one.
-fn mirror_upper(p: &mut DMatrix<f64>) {
-    let n = p.nrows();
-    for c in 0..n {
-        for r in c + 1..n {
-            p[(r, c)] = p[(c, r)];
-        }
-    }
-}
-
-/// Copies the lower triangle onto the upper one.
-fn mirror_lower(p: &mut DMatrix<f64>) {
-    let n = p.nrows();
-    for c in 0..n {
-        for r in c + 1..n {
-            p[(c, r)] = p[(r, c)];
-        }
     }
 }
 
@@ -706,9 +630,9 @@ fn cholesky_regularised(
     a: &DMatrix<f64>,
     info: &mut StepInfo,
     what: &'static str,
-) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, UkfError> {
-    if let Some(c) = a.clone().cholesky() {
-        return Ok(c);
+) -> Result<DMatrix<f64>, UkfError> {
+    if let Some(l) = cholesky_lower(a) {
+        return Ok(l);
     }
     let mut b = a.clone();
     symmetrise(&mut b);
@@ -721,12 +645,53 @@ fn cholesky_regularised(
         for i in 0..c.nrows() {
             c[(i, i)] += jitter;
         }
-        if let Some(l) = c.cholesky() {
+        if let Some(l) = cholesky_lower(&c) {
             return Ok(l);
         }
         jitter *= 10.0;
     }
     Err(UkfError::NotPositiveDefinite(what))
+}
+
+/// The lower Cholesky factor L of a symmetric `a` (L L^T = a; its lower triangle is read), or
+/// `None` when a pivot is not positive and finite. Column by column (left-looking): column j
+/// is a's column less the columns before it, weighted by row j of L, four columns at a time
+/// (contiguous in the column-major storage, independent along the column, so the loop
+/// vectorises).
+fn cholesky_lower(a: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    let mut l = Vec::from_iter(core::iter::repeat_n(0.0, n * n));
+    for j in 0..n {
+        let (done, rest) = l.split_at_mut(j * n);
+        let column = &mut rest[j..n];
+        column.copy_from_slice(&a.as_slice()[j * n + j..(j + 1) * n]);
+        let earlier = |k: usize| &done[k * n + j..(k + 1) * n];
+        let mut k = 0;
+        while k + 4 <= j {
+            let [c0, c1, c2, c3] = [earlier(k), earlier(k + 1), earlier(k + 2), earlier(k + 3)];
+            let w = [c0[0], c1[0], c2[0], c3[0]];
+            let others = c0.iter().zip(c1).zip(c2).zip(c3);
+            for (x, (((a, b), c), d)) in column.iter_mut().zip(others) {
+                *x -= w[0] * a + w[1] * b + w[2] * c + w[3] * d;
+            }
+            k += 4;
+        }
+        for k in k..j {
+            let ck = earlier(k);
+            axpy(column, -ck[0], ck);
+        }
+        let pivot = column[0];
+        if !(pivot > 0.0 && pivot.is_finite()) {
+            return None;
+        }
+        let d = libm::sqrt(pivot);
+        let inverse = 1.0 / d;
+        column[0] = d;
+        for x in &mut column[1..] {
+            *x *= inverse;
+        }
+    }
+    Some(DMatrix::from_vec(n, n, l))
 }
 
 #[cfg(test)]

@@ -334,3 +334,50 @@ fn non_finite_inputs_and_models_are_refused_and_the_estimate_kept() {
     bad[(0, 0)] = f64::INFINITY;
     assert!(Ukf::new(x0, p0, bad, r, UkfParams::default()).is_err());
 }
+
+#[test]
+fn the_outer_product_sum_matches_the_plain_sum() {
+    // Vector counts with blocks of four, a remainder, and none at all.
+    let mut seed = 7;
+    for n in [1, 2, 5, 8, 13] {
+        for count in [0, 1, 3, 4, 9] {
+            let v: Vec<f64> = (0..n * count).map(|_| noise(&mut seed)).collect();
+            let w: Vec<f64> = (0..count).map(|_| noise(&mut seed)).collect();
+            let p = sum_of_outer_products(&v, n, &w);
+            for r in 0..n {
+                for c in 0..n {
+                    let want: f64 = (0..count).map(|k| w[k] * v[k * n + r] * v[k * n + c]).sum();
+                    assert!(
+                        (p[(r, c)] - want).abs() <= 1e-14 * (1.0 + want.abs()),
+                        "n {n}, count {count}, ({r}, {c}): {} vs {want}",
+                        p[(r, c)]
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_cholesky_factor_matches_nalgebras_and_refuses_what_is_not_positive_definite() {
+    let mut seed = 11;
+    for n in [1, 3, 4, 7, 12, 34] {
+        let b = DMatrix::from_fn(n, n, |_, _| noise(&mut seed));
+        let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.1;
+        let ours = cholesky_lower(&a).expect("positive definite");
+        let theirs = a.clone().cholesky().unwrap().l();
+        let worst = (&ours - &theirs).abs().max();
+        assert!(worst < 1e-12 * a.abs().max(), "n {n}: differs by {worst:e}");
+        for r in 0..n {
+            for c in r + 1..n {
+                assert_eq!(ours[(r, c)], 0.0, "n {n}: upper ({r}, {c})");
+            }
+        }
+        let mut indefinite = a.clone();
+        indefinite[(n - 1, n - 1)] = -1.0;
+        assert!(cholesky_lower(&indefinite).is_none(), "n {n}: indefinite");
+        let mut nan = a.clone();
+        nan[(n / 2, n / 2)] = f64::NAN;
+        assert!(cholesky_lower(&nan).is_none(), "n {n}: NaN");
+    }
+}
