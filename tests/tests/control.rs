@@ -3,6 +3,7 @@
 //! phase estimator's delay behind a touch-down.
 //! The figures these bounds come from (seeds, rates, the full tables) are in docs/control.md.
 
+use aaubot_core::control::phase::DoubleSupportY;
 use aaubot_core::model::RobotModel;
 use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, scenario, step_response};
 
@@ -53,6 +54,35 @@ fn the_balance_step_in_x_reaches_two_thirds_within_seven_seconds() {
 }
 
 #[test]
+fn the_balance_step_in_y_goes_the_wrong_way_on_the_force_split_and_the_right_way_on_the_model() {
+    // With the left FTS defective, double support's y is the right CoP and the left share at
+    // its sole's centre (Section 6.2); standing on the gait's first posture the left foot
+    // carries 50-115 N on its inner edge, 6 cm from there, so the split reads 5-11 mm too far
+    // left and the loop walks the GCoM the other way. On the model GCoM
+    // (`control/phase/double_support_y = model-gcom`) the step goes the right way. Seeds 1-3,
+    // 250 Hz, share of the 5 mm step over the last 2 s of 20: -100, -92, -113 % on the split,
+    // 69, 61, 90 % on the model GCoM (at 400 and 500 Hz 4-54 %: docs/control.md). Bounds
+    // (seeds 1 and 2): below 0, and above 30 %.
+    let covered = |seed: u64, on_model: bool| {
+        let mut settings = LoopSettings::default();
+        settings.sensors.seed = seed;
+        if on_model {
+            settings.control.phase.double_support_y = DoubleSupportY::ModelGcom;
+        }
+        let (run, report) = run("balance-step-y", 20.0, &settings);
+        assert!(report.completed, "{:?}", report.fall_reason);
+        step_response(&run.telemetry, 1, 2.0, 0.005).final_fraction
+    };
+    let [split, model] = std::thread::scope(|s| {
+        [false, true]
+            .map(|on_model| s.spawn(move || [1, 2].map(|seed| covered(seed, on_model))))
+            .map(|h| h.join().unwrap())
+    });
+    assert!(split.iter().all(|&f| f < 0.0), "the split: {split:?}");
+    assert!(model.iter().all(|&f| f > 0.3), "the model GCoM: {model:?}");
+}
+
+#[test]
 fn the_walking_robot_survives_pushes_below_its_measured_thresholds_and_not_far_above() {
     // `aaubot push` (seed 1, 250 Hz): push-x-dsp survives 25.0 N s, push-y-ssp 11.2 N s. Bounds:
     // 20 % below them survive, three times push-x-dsp's fells it.
@@ -89,8 +119,9 @@ fn the_walking_robot_survives_pushes_below_its_measured_thresholds_and_not_far_a
 fn adding_the_feet_weight_back_lets_the_phase_estimator_see_a_touch_down_at_once() {
     // The sensors read the ground's force less the foot's 24 N: at the defaults (15 % / 5 %)
     // the ideal cycle's touch-downs are seen up to 3.0 s late; with the weight added back at
-    // 5 % / 2 %, up to 0.45 s (seed 1, 250 Hz). Over seeds 1-3 and 250-500 Hz: 2.97-3.64 s
-    // against 0.12-0.85 s (docs/control.md). Bounds: over 1.5 s, and under 1 s.
+    // 5 % / 2 % (to the phase thresholds and the balance point), within a second. Over
+    // `aaubot matrix --seeds 1-3 --cycles 1` (8 scenarios, 250-500 Hz): 2.97-3.64 s per row
+    // against 0.06-0.85 s (docs/control.md). Bounds: over 1.5 s, and under 1 s.
     let plain = LoopSettings::default();
     let mut compensated = LoopSettings::default();
     compensated.control.phase.foot_weight_compensation = true;

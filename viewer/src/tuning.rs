@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 73] = [
+pub const TUNABLES: [Tunable; 75] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -214,6 +214,8 @@ pub const TUNABLES: [Tunable; 73] = [
     num("control/phase/off_fraction", 4, "foot unloaded below", "x m g", 0.0, 0.4, "Eq. 6.14 (hysteresis, ours)"),
     switch("control/phase/left_fts_defective", 4, "left FTS defective", "Section 6.2"),
     choice("control/phase/weight_mode", 4, "double support weight", &["gcom", "forces", "half"], "Eq. 6.15 (gcom)"),
+    switch("control/phase/foot_weight_compensation", 4, "add the feet's weight back", "ours (docs/control.md)"),
+    choice("control/phase/double_support_y", 4, "double support y from", &["forces", "model-gcom"], "Section 6.2 (forces)"),
     // Trajectory.
     num("gait.average_speed_mps", 5, "average speed v_avg", "m/s", 0.002, 0.05, "Table 7.1"),
     num("gait.step_length_m", 5, "step length l_step", "m", 0.1, 0.5, "Table 7.1"),

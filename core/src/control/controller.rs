@@ -254,7 +254,8 @@ impl ThesisController {
                 below_sensor(LINK_RIGHT_FOOT, LINK_RIGHT_TOE),
                 below_sensor(LINK_LEFT_FOOT, LINK_LEFT_TOE),
             ]);
-        let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective);
+        let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective)
+            .with_foot_weight(params.phase.foot_weight_compensation);
         let stabilizer = (params.stabilizer.enabled && !track.repeats()).then(|| {
             (
                 DcmStabilizer::new(params.stabilizer, com_height(model, &q0), model.gravity()),
@@ -382,7 +383,12 @@ impl ThesisController {
         gcom_ref: DVec2,
         zmp_ref: DVec2,
     ) -> (DVec2, DVec2, ZmpSource) {
-        let mut source = zmp_source(phase, self.params.phase.left_fts_defective);
+        let settings = &self.params.phase;
+        let mut source = zmp_source(
+            phase,
+            settings.left_fts_defective,
+            settings.double_support_y,
+        );
         let gcom_est = self.zmp.model_gcom(q_est, feet, weight);
         let (zmp, reference) = match source {
             ZmpSource::ModelGcom => (gcom_est, gcom_ref),

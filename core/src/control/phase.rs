@@ -31,13 +31,42 @@ pub struct PhaseSettings {
     #[serde(default)]
     pub weight_mode: WeightMode,
     /// Add the weight of the parts below each sensor (the foot and its toe, 2.49 kg: 3.9 % of
-    /// the robot's weight) to the force it measures, so the thresholds compare the ground's
+    /// the robot's weight) back to what it measures, so the thresholds compare the ground's
     /// force rather than the ground's force less the foot's weight (issue 16: the measured force
     /// of a foot that touched down stays below 15 % of the weight until the ground carries
-    /// 19 %). The foot is taken as level: the static gait sets its feet down flat. Not in the
-    /// thesis, which does not say how its thresholds treat the foot's own weight.
+    /// 19 %), and the balance point is the ground's CoP and force split
+    /// ([`super::zmp::ZmpEstimator::with_foot_weight`]). The foot is taken as level and at
+    /// rest: the static gait sets its feet down flat. Not in the thesis, which does not say how
+    /// its thresholds or Eq. (3.4)-(3.5) treat the foot's own weight.
     #[serde(default)]
     pub foot_weight_compensation: bool,
+    /// Where double support's balance point comes from in y while the left sensor is
+    /// defective ([`zmp_source`]).
+    #[serde(default)]
+    pub double_support_y: DoubleSupportY,
+}
+
+/// The balance point's y in double support with the left FTS defective.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DoubleSupportY {
+    /// The thesis's (Section 6.2): the right CoP and the left foot's inferred share m g - F_z,r
+    /// at its sole's centre. Where on its 0.12 m width the left share acts is unknown: the
+    /// error is up to F_z,l / (m g) x 0.06 m (standing on Table 7.3's first posture the left
+    /// foot carries 50-115 N on its inner edge: 5-11 mm, as large as Section 6.4's step).
+    #[default]
+    Forces,
+    /// The model GCoM from the estimated angles, as x already is in that phase (its error is
+    /// the estimator's and the model's masses', not the left share's unknown CoP).
+    ModelGcom,
+}
+
+impl DoubleSupportY {
+    /// Every choice with its name in presets (`"forces"`, `"model-gcom"`).
+    pub const ALL: [(DoubleSupportY, &'static str); 2] = [
+        (DoubleSupportY::Forces, "forces"),
+        (DoubleSupportY::ModelGcom, "model-gcom"),
+    ];
 }
 
 /// The double support weight w of the right model (Eq. 6.8-6.10 blend the two models with it).
@@ -78,6 +107,7 @@ impl Default for PhaseSettings {
             left_fts_defective: true,
             weight_mode: WeightMode::Gcom,
             foot_weight_compensation: false,
+            double_support_y: DoubleSupportY::Forces,
         }
     }
 }
@@ -218,11 +248,17 @@ pub enum ZmpSource {
     ModelGcom,
 }
 
-/// The ZMP estimator's choice (Section 6.2) for the estimated phase.
-pub fn zmp_source(phase: SupportPhase, left_fts_defective: bool) -> ZmpSource {
-    match (phase, left_fts_defective) {
-        (SupportPhase::LeftSupport, true) => ZmpSource::ModelGcom,
-        (SupportPhase::DoubleSupport, true) => ZmpSource::SplitForces,
+/// The ZMP estimator's choice (Section 6.2) for the estimated phase; `double_support_y` picks
+/// double support's source while the left sensor is defective.
+pub fn zmp_source(
+    phase: SupportPhase,
+    left_fts_defective: bool,
+    double_support_y: DoubleSupportY,
+) -> ZmpSource {
+    match (phase, left_fts_defective, double_support_y) {
+        (SupportPhase::LeftSupport, true, _) => ZmpSource::ModelGcom,
+        (SupportPhase::DoubleSupport, true, DoubleSupportY::Forces) => ZmpSource::SplitForces,
+        (SupportPhase::DoubleSupport, true, DoubleSupportY::ModelGcom) => ZmpSource::ModelGcom,
         _ => ZmpSource::Measured,
     }
 }
@@ -273,19 +309,27 @@ mod tests {
         assert_eq!(p.update(0.5 * w, 1e6), SupportPhase::DoubleSupport);
         assert_eq!(p.update(0.0, 0.0), SupportPhase::LeftSupport);
         assert_eq!(
-            zmp_source(SupportPhase::LeftSupport, true),
+            zmp_source(SupportPhase::LeftSupport, true, DoubleSupportY::Forces),
             ZmpSource::ModelGcom
         );
         assert_eq!(
-            zmp_source(SupportPhase::DoubleSupport, true),
+            zmp_source(SupportPhase::DoubleSupport, true, DoubleSupportY::Forces),
             ZmpSource::SplitForces
         );
         assert_eq!(
-            zmp_source(SupportPhase::RightSupport, true),
+            zmp_source(SupportPhase::DoubleSupport, true, DoubleSupportY::ModelGcom),
+            ZmpSource::ModelGcom
+        );
+        assert_eq!(
+            zmp_source(SupportPhase::RightSupport, true, DoubleSupportY::ModelGcom),
             ZmpSource::Measured
         );
         assert_eq!(
-            zmp_source(SupportPhase::DoubleSupport, false),
+            zmp_source(SupportPhase::RightSupport, true, DoubleSupportY::Forces),
+            ZmpSource::Measured
+        );
+        assert_eq!(
+            zmp_source(SupportPhase::DoubleSupport, false, DoubleSupportY::Forces),
             ZmpSource::Measured
         );
     }

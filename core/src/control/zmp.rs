@@ -11,7 +11,7 @@ use crate::kinematics::{
     KinematicsData, Root, Wrench, center_of_mass, cop_from_wrench, forward_kinematics,
 };
 use crate::math::{Pose, Vec6};
-use crate::model::{LINK_LEFT_FOOT, LINK_RIGHT_FOOT, RobotModel};
+use crate::model::{LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, RobotModel};
 use crate::readings::SensorReadings;
 use crate::trajectory::SupportPhase;
 use glam::{DMat3, DVec2, DVec3};
@@ -23,6 +23,7 @@ pub struct ZmpEstimator {
     model: RobotModel,
     fts_zero: [Vec6; 2],
     left_fts_defective: bool,
+    foot_weight: bool,
     kin: KinematicsData,
 }
 
@@ -46,7 +47,37 @@ impl ZmpEstimator {
             model: model.clone(),
             fts_zero,
             left_fts_defective,
+            foot_weight: false,
             kin: KinematicsData::default(),
+        }
+    }
+
+    /// With `on`, the weight of the parts below each sensor (the foot and its toe) is taken out
+    /// of its wrench before the CoP is formed, so the CoP and the force split are the ground's
+    /// (`control/phase/foot_weight_compensation`). The sensor measures what the foot exerts on
+    /// the leg: the ground's force plus the foot's weight, which pulls the other way, and with
+    /// the left sensor defective the left foot's inferred share m g - F_z,r would also carry
+    /// the right foot's 24 N (standing on Table 7.3's first posture: 76 N inferred against
+    /// 51 N on the ground, which moves the balance point 9 mm towards the left foot).
+    pub fn with_foot_weight(mut self, on: bool) -> Self {
+        self.foot_weight = on;
+        self
+    }
+
+    /// The ground's part of a sensor's wrench `w` (sensor frame `rot`, centre `centre`): `w`
+    /// less the weight of `links` about the centre, by the model's masses and the current
+    /// kinematics (the stance foot is at rest: its weight is its only inertial load).
+    fn ground_part(&self, w: &Wrench, rot: DMat3, centre: DVec3, links: [usize; 2]) -> Wrench {
+        let g = self.model.gravity();
+        let (mut force, mut moment) = (DVec3::ZERO, DVec3::ZERO);
+        for link in links {
+            let weight = DVec3::new(0.0, 0.0, -self.model.link_mass_kg[link] * g);
+            force += weight;
+            moment += (self.kin.link_com[link] - centre).cross(weight);
+        }
+        Wrench {
+            force_n: w.force_n - rot.transpose() * force,
+            moment_nm: w.moment_nm - rot.transpose() * moment,
         }
     }
 
@@ -106,20 +137,27 @@ impl ZmpEstimator {
         let min = 0.02 * self.model.total_mass_kg * self.model.gravity();
         let mut sum = DVec2::ZERO;
         let mut fz = 0.0;
-        let sensors: &[(usize, usize, usize)] = if self.left_fts_defective {
-            &[(0, 1, LINK_RIGHT_FOOT)]
+        let right = (0, 1, [LINK_RIGHT_FOOT, LINK_RIGHT_TOE]);
+        let left = (1, 12, [LINK_LEFT_FOOT, LINK_LEFT_TOE]);
+        let sensors: &[(usize, usize, [usize; 2])] = if self.left_fts_defective {
+            &[right]
         } else {
-            &[(0, 1, LINK_RIGHT_FOOT), (1, 12, LINK_LEFT_FOOT)]
+            &[right, left]
         };
-        for &(f, ankle, link) in sensors {
-            let rot = self.kin.link_rotation[link];
+        for &(f, ankle, links) in sensors {
+            let rot = self.kin.link_rotation[links[0]];
             let centre = self.kin.joint_origin[ankle]
                 - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
+            let wrench = if self.foot_weight {
+                self.ground_part(&w[f], rot, centre, links)
+            } else {
+                w[f]
+            };
             // The gait world's ground is z = 0 (toe joints on the ground, Appendix D).
-            if let Some((x, y)) = cop_from_wrench(&w[f], centre.z, min) {
+            if let Some((x, y)) = cop_from_wrench(&wrench, centre.z, min) {
                 let at = centre + rot * DVec3::new(x, y, 0.0);
-                sum += at.truncate() * w[f].force_n.z;
-                fz += w[f].force_n.z;
+                sum += at.truncate() * wrench.force_n.z;
+                fz += wrench.force_n.z;
             }
         }
         // Double support with the left sensor defective: the left foot carries what the right
@@ -135,5 +173,93 @@ impl ZmpEstimator {
             fz += left_n;
         }
         (fz > min).then(|| sum / fz)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::control_model::ACTUATED_COUNT;
+
+    /// What the right sensor reads when the ground pushes `ground_n` up at `cop` (world) under
+    /// the right foot: the ground's force and the foot's and toe's weight about the sensor
+    /// centre, in the foot frame (the plant's sensor model, `plant::sensors`).
+    fn right_reading(
+        z: &mut ZmpEstimator,
+        q: &Actuated,
+        feet: &PlannedFeet<'_>,
+        ground_n: f64,
+        cop: DVec3,
+    ) -> Wrench {
+        z.place(q, feet, 1.0);
+        let p = z.model.params();
+        let rot = z.kin.link_rotation[LINK_RIGHT_FOOT];
+        let centre = z.kin.joint_origin[1] - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
+        let up = DVec3::new(0.0, 0.0, ground_n);
+        let (mut force, mut moment) = (up, (cop - centre).cross(up));
+        for link in [LINK_RIGHT_FOOT, LINK_RIGHT_TOE] {
+            let w = DVec3::new(0.0, 0.0, -z.model.link_mass_kg[link] * z.model.gravity());
+            force += w;
+            moment += (z.kin.link_com[link] - centre).cross(w);
+        }
+        Wrench {
+            force_n: rot.transpose() * force,
+            moment_nm: rot.transpose() * moment,
+        }
+    }
+
+    #[test]
+    fn with_the_foot_weight_taken_out_the_cop_and_the_split_are_the_grounds() {
+        let model = RobotModel::thesis();
+        let q = [0.0; ACTUATED_COUNT];
+        let outline = [
+            DVec2::new(-0.1, 0.18),
+            DVec2::new(0.1, 0.18),
+            DVec2::new(0.1, 0.3),
+            DVec2::new(-0.1, 0.3),
+        ];
+        let mut z = ZmpEstimator::new(&model, [[0.0; 6]; 2], true);
+        let feet = PlannedFeet {
+            right_toe: DVec3::ZERO,
+            left_toe: DVec3::new(0.0, 0.24, 0.0),
+            left_outline: &outline,
+        };
+        let cop = DVec3::new(0.03, -0.012, 0.0);
+        let weight_n = model.total_mass_kg * model.gravity();
+        // Right single support: the whole weight on the right foot at `cop`.
+        let w = right_reading(&mut z, &q, &feet, weight_n, cop);
+        let none = Wrench::default();
+        let plain = z
+            .measured_cop(&q, &[w, none], SupportPhase::RightSupport, &feet)
+            .unwrap();
+        let mut z = z.with_foot_weight(true);
+        let ground = z
+            .measured_cop(&q, &[w, none], SupportPhase::RightSupport, &feet)
+            .unwrap();
+        assert!(
+            (ground - cop.truncate()).length() < 1e-9,
+            "{ground} against {cop}"
+        );
+        // Without it the CoP is that of the rest of the robot: off by the foot's weight times
+        // its centre of mass's distance from the CoP over the sensor's force, not zero.
+        assert!((plain - cop.truncate()).length() > 1e-4, "{plain}");
+        // Double support, left sensor defective: 90 % of the weight on the right foot, the
+        // rest inferred on the left at its sole's centre (y = 0.24): the ground's split.
+        let w = right_reading(&mut z, &q, &feet, 0.9 * weight_n, cop);
+        let split = z
+            .measured_cop(&q, &[w, none], SupportPhase::DoubleSupport, &feet)
+            .unwrap();
+        let expected = 0.9 * cop.y + 0.1 * 0.24;
+        assert!(
+            (split.y - expected).abs() < 1e-9,
+            "{} against {expected}",
+            split.y
+        );
+        // Uncompensated the left share also carries the right foot's 24 N: y too far left.
+        let mut z = z.with_foot_weight(false);
+        let split = z
+            .measured_cop(&q, &[w, none], SupportPhase::DoubleSupport, &feet)
+            .unwrap();
+        assert!(split.y - expected > 0.005, "{} against {expected}", split.y);
     }
 }
