@@ -91,6 +91,11 @@ pub fn summary(r: &Report) -> String {
         r.wall_seconds,
         r.seconds / r.wall_seconds.max(1e-9),
     ) + &duty_line(r)
+        + if r.estimator_in_the_loop {
+            ""
+        } else {
+            "  estimator out of the loop (Section 8.4's evaluation): the controller was given the true state; the UKF figures are the filter's beside it\n"
+        }
 }
 
 /// The drives' duty in one line: the joints longest over nominal, at the limit, and with the

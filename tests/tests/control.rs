@@ -83,6 +83,43 @@ fn the_balance_step_in_y_goes_the_wrong_way_on_the_force_split_and_the_right_way
 }
 
 #[test]
+fn out_of_the_loop_the_filter_misses_the_soft_gears_static_torsion() {
+    // Section 8.4's evaluation (`control/filter/in_the_loop = false`): the controller is given
+    // the true state, the filter runs beside it. With K_g / 10 in the plant the cycle completes
+    // (in closed loop it falls at about 7 s) and the filter's error is the soft gears' static
+    // torsion its K_g does not predict, largest on the loaded knees: worst joint RMS 15-16
+    // mrad over seeds 1-3 at 250, 400 and 500 Hz, against 0.24-0.41 mrad on the nominal plant.
+    // Figure 8.7 calls the estimate "very close" without a scale. Bounds: completes, 5-30 mrad
+    // on a knee, under 1 mrad nominal.
+    let beside = |name: &'static str| {
+        let mut settings = LoopSettings::default();
+        settings.control.filter.in_the_loop = false;
+        run(name, 30.0, &settings).1
+    };
+    let [soft, nominal] = std::thread::scope(|s| {
+        ["gear-stiff-div10", "ideal"]
+            .map(|name| s.spawn(move || beside(name)))
+            .map(|h| h.join().unwrap())
+    });
+    for r in [&soft, &nominal] {
+        assert!(r.completed, "{}: {:?}", r.scenario, r.fall_reason);
+        assert!(!r.estimator_in_the_loop);
+    }
+    let worst =
+        soft.ukf_rms_angle_error_rad
+            .iter()
+            .zip(&soft.joints)
+            .fold(
+                (0.0, ""),
+                |w, (e, j)| if *e > w.0 { (*e, j.as_str()) } else { w },
+            );
+    assert!((0.005..0.03).contains(&worst.0), "{worst:?}");
+    assert!(worst.1.contains("knee"), "{worst:?}");
+    let n = nominal.ukf_rms_angle_error_rad_all;
+    assert!(n < 1e-3, "nominal: {n} rad");
+}
+
+#[test]
 fn the_walking_robot_survives_pushes_below_its_measured_thresholds_and_not_far_above() {
     // `aaubot push` (seed 1, 250 Hz): push-x-dsp survives 25.0 N s, push-y-ssp 11.2 N s. Bounds:
     // 20 % below them survive, three times push-x-dsp's fells it.

@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 75] = [
+pub const TUNABLES: [Tunable; 76] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -209,6 +209,7 @@ pub const TUNABLES: [Tunable; 75] = [
     log("control/filter/initial_covariance", 3, "P_xx(0)", "", 1e-14, 1e-4, "Eq. 8.18"),
     log("control/filter/dead_zone_rad_s", 3, "dead zone", "rad/s", 1e-5, 1e-1, "Section 8.3.3"),
     switch("control/filter/ukf/redraw", 3, "redraw sigma points", "ours (docs/control.md)"),
+    switch("control/filter/in_the_loop", 3, "UKF in the loop (off: the controller sees the truth)", "Section 8.4"),
     // Phase.
     num("control/phase/on_fraction", 4, "foot loaded above", "x m g", 0.01, 0.5, "Eq. 6.14"),
     num("control/phase/off_fraction", 4, "foot unloaded below", "x m g", 0.0, 0.4, "Eq. 6.14 (hysteresis, ours)"),

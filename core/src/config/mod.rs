@@ -36,6 +36,7 @@ use crate::trajectory::GaitParams;
 use crate::trajectory::dynamic::DynamicParams;
 use alloc::format;
 use alloc::string::{String, ToString};
+use alloc::vec::Vec;
 use serde_json::Value;
 use source::SceneSource;
 
@@ -202,6 +203,41 @@ impl Config {
             }
         }
         Ok(next)
+    }
+
+    /// This configuration with every one of `assignments` made ([`Config::set`]), each checked
+    /// as it is made, in an order that keeps every step valid: an assignment refused only
+    /// because another one is still to come (the phase thresholds' order: `on_fraction` 0.05
+    /// while `off_fraction` is still 0.05) is made again after the rest. So the order of
+    /// `aaubot --set` options does not matter. A key given twice keeps its last value. The
+    /// error is the first assignment that no order admits; `self` is untouched.
+    pub fn set_all(&self, assignments: &[(&str, &str)]) -> Result<Config, ConfigError> {
+        let mut pending: Vec<(&str, &str)> = assignments
+            .iter()
+            .enumerate()
+            .filter(|(i, (key, _))| !assignments[i + 1..].iter().any(|(k, _)| k == key))
+            .map(|(_, &a)| a)
+            .collect();
+        let mut next = self.clone();
+        loop {
+            let mut refused = Vec::new();
+            let mut first_error = None;
+            for &(key, value) in &pending {
+                match next.set(key, value) {
+                    Ok(c) => next = c,
+                    Err(e) => {
+                        first_error.get_or_insert(e);
+                        refused.push((key, value));
+                    }
+                }
+            }
+            match first_error {
+                None => return Ok(next),
+                // No assignment went through in this pass: none ever will.
+                Some(e) if refused.len() == pending.len() => return Err(e),
+                Some(_) => pending = refused,
+            }
+        }
     }
 
     /// This configuration with a preset merged in (see [`Preset`]): each section present

@@ -10,6 +10,47 @@ fn set_returns_a_new_configuration_and_leaves_the_old_one() {
 }
 
 #[test]
+fn set_all_makes_the_assignments_in_an_order_that_keeps_each_valid() {
+    let base = Config::default();
+    let lower = [
+        ("control/phase/on_fraction", "0.05"),
+        ("control/phase/off_fraction", "0.02"),
+    ];
+    // One at a time, this order is refused at its first step (0.05 is not above 0.05).
+    let e = base.set(lower[0].0, lower[0].1).unwrap_err();
+    assert!(e.message.contains("on_fraction"), "{}", e.message);
+    for order in [lower, [lower[1], lower[0]]] {
+        let c = base.set_all(&order).unwrap();
+        assert_eq!(c.control.phase.on_fraction, 0.05);
+        assert_eq!(c.control.phase.off_fraction, 0.02);
+    }
+    // A key given twice keeps its last value, also where the first one alone is refused.
+    let c = base
+        .set_all(&[
+            ("control/phase/on_fraction", "0.01"),
+            ("gait.step_length_m", "0.25"),
+            ("control/phase/on_fraction", "0.3"),
+        ])
+        .unwrap();
+    assert_eq!(c.control.phase.on_fraction, 0.3);
+    assert_eq!(c.gait.step_length_m, 0.25);
+    // No order admits an off threshold above the on one: the first refused key is named,
+    // and nothing of the rest is kept.
+    let e = base
+        .set_all(&[
+            ("gait.step_length_m", "0.25"),
+            ("control/phase/off_fraction", "0.4"),
+            ("control/phase/on_fraction", "0.3"),
+        ])
+        .unwrap_err();
+    assert_eq!(e.key, "control/phase/off_fraction");
+    assert_eq!(base.gait.step_length_m, GaitParams::default().step_length_m);
+    let e = base.set_all(&[("nonsense", "1")]).unwrap_err();
+    assert_eq!(e.key, "nonsense");
+    assert_eq!(base.set_all(&[]).unwrap(), base);
+}
+
+#[test]
 fn every_kind_of_key_reads_and_writes() {
     let c = Config::default()
         .set("control/phase/left_fts_defective", "true")

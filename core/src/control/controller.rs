@@ -17,6 +17,7 @@ use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
 };
 use crate::estimator::robot::RobotFilter;
+use crate::kinematics::JointVector;
 use crate::math::Vec6;
 use crate::model::{LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, RobotModel};
 use crate::readings::SensorReadings;
@@ -93,6 +94,11 @@ pub trait Controller: core::fmt::Debug + Send {
     fn as_any(&self) -> &dyn core::any::Any;
     /// A copy behind a new box (the closed loop is `Clone`).
     fn boxed_clone(&self) -> Box<dyn Controller>;
+    /// The plant's true joint angles and rates for the next [`Controller::step`], given by a
+    /// simulation only, and used only by a controller set to be evaluated without its
+    /// estimator in the loop (`control/filter/in_the_loop = false`, Section 8.4). Ignored by
+    /// default.
+    fn give_truth(&mut self, _q: &JointVector, _qd: &JointVector) {}
 }
 
 impl Clone for Box<dyn Controller> {
@@ -193,6 +199,8 @@ pub struct ThesisController {
     standing: Option<([f64; 2], f64)>,
     /// The DCM stabiliser of a dynamic walk, and the GCoM's sensitivity to the ankles.
     stabilizer: Option<(DcmStabilizer, [[f64; 2]; 2])>,
+    /// The true angles and rates for the next sample when the filter is out of the loop.
+    truth: Option<(Actuated, Actuated)>,
 }
 
 impl ThesisController {
@@ -278,6 +286,7 @@ impl ThesisController {
             last: LastSample::default(),
             standing: None,
             stabilizer,
+            truth: None,
         })
     }
 
@@ -461,10 +470,15 @@ impl Controller for ThesisController {
         }
         let q_est = self.filter.angles();
         let qd_est = self.filter.rates();
+        // What the controller acts on: the estimate, or in Section 8.4's evaluation the truth.
+        let (q_act, qd_act) = match self.truth.take() {
+            Some(truth) if !self.params.filter.in_the_loop => truth,
+            _ => (q_est, qd_est),
+        };
         // Balance (Section 6.4) on the balance point of Section 6.2.
         let gcom_ref = reference.sample.gcom;
         let (zmp, balance_ref, source) =
-            self.balance_point(&q_est, &wrenches, phase, &feet, weight, gcom_ref, zmp_ref);
+            self.balance_point(&q_act, &wrenches, phase, &feet, weight, gcom_ref, zmp_ref);
         // A dynamic walk's DCM stabiliser takes the waist loop's place: that loop's slow PI on
         // the GCoM is for a quasi-static gait (docs/dynamic.md).
         let comp = if self.stabilizer.is_some() {
@@ -480,8 +494,8 @@ impl Controller for ThesisController {
         q_ref[PITCH_SLOT] += comp[0];
         q_ref[ROLL_SLOT] += comp[1];
         if let Some((stabilizer, sensitivity)) = &mut self.stabilizer {
-            let right = self.zmp.model_gcom(&q_est, &feet, 1.0);
-            let left = self.zmp.model_gcom(&q_est, &feet, 0.0);
+            let right = self.zmp.model_gcom(&q_act, &feet, 1.0);
+            let left = self.zmp.model_gcom(&q_act, &feet, 0.0);
             let gcom = right * weight + left * (1.0 - weight);
             let turn = stabilizer.corrections(gcom, gcom_ref, weight, sensitivity, dt);
             for side in 0..2 {
@@ -497,7 +511,7 @@ impl Controller for ThesisController {
         self.last.qdd_ref = qdd_ref;
         let (current, demand) =
             self.posture
-                .currents([&q_ref, &qd_ref, &qdd_ref], &q_est, &qd_est, weight, dt);
+                .currents([&q_ref, &qd_ref, &qdd_ref], &q_act, &qd_act, weight, dt);
         self.current = current;
         self.tick += 1;
         ControlStep {
@@ -525,6 +539,10 @@ impl Controller for ThesisController {
 
     fn boxed_clone(&self) -> Box<dyn Controller> {
         Box::new(self.clone())
+    }
+
+    fn give_truth(&mut self, q: &JointVector, qd: &JointVector) {
+        self.truth = Some((actuated_of(q), actuated_of(qd)));
     }
 }
 

@@ -37,7 +37,7 @@ pub struct PhaseSettings {
     /// 19 %), and the balance point is the ground's CoP and force split
     /// ([`super::zmp::ZmpEstimator::with_foot_weight`]). The foot is taken as level and at
     /// rest: the static gait sets its feet down flat. Not in the thesis, which does not say how
-    /// its thresholds or Eq. (3.4)-(3.5) treat the foot's own weight.
+    /// its thresholds or its centre of pressure treat the foot's own weight.
     #[serde(default)]
     pub foot_weight_compensation: bool,
     /// Where double support's balance point comes from in y while the left sensor is

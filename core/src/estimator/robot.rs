@@ -62,10 +62,21 @@ pub struct FilterSettings {
     /// enough at 250-500 Hz. Not in the thesis.
     #[serde(default = "default_substeps")]
     pub substeps: u32,
+    /// The controller acts on this filter's estimate (the default). `false` is Section 8.4's
+    /// evaluation: the closed loop gives the controller the plant's true joint angles and
+    /// rates, and the filter runs beside it on the sensors alone, so its error (Figures
+    /// 8.5-8.7) is measured without the loop's feedback on it (a K_g / 10 plant falls in
+    /// closed loop before there is much to measure). Not a controller a robot could run.
+    #[serde(default = "in_the_loop_by_default")]
+    pub in_the_loop: bool,
 }
 
 fn default_substeps() -> u32 {
     2
+}
+
+fn in_the_loop_by_default() -> bool {
+    true
 }
 
 impl Default for FilterSettings {
@@ -78,6 +89,7 @@ impl Default for FilterSettings {
             dead_zone_rad_s: 1e-3,
             dt_s: 1.0 / 250.0,
             substeps: default_substeps(),
+            in_the_loop: true,
         }
     }
 }

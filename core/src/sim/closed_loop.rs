@@ -203,6 +203,9 @@ impl ClosedLoop {
         let dt = 1.0 / self.settings.control_rate_hz;
         let t = self.time_s();
         let reading = self.sensors.read(&self.plant, &self.state, &self.out);
+        if !self.settings.control.filter.in_the_loop {
+            self.controller.give_truth(&self.state.q, &self.state.qd);
+        }
         let decided = {
             let seen = self.link.read(t, dt, &reading);
             self.controller.step(&seen)

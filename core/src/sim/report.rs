@@ -41,6 +41,11 @@ pub struct Report {
     pub ukf_rms_angle_error_rad: Vec<f64>,
     /// The largest of them [rad].
     pub ukf_rms_angle_error_rad_all: f64,
+    /// Whether the controller acted on the filter's estimate. `false` is Section 8.4's
+    /// evaluation (`control/filter/in_the_loop`): the controller was given the plant's true
+    /// state, the filter ran beside it, and the UKF figures are the filter's alone.
+    #[serde(default = "estimated")]
+    pub estimator_in_the_loop: bool,
     /// Smallest signed distance of the actual GCoM to the actual support polygon [m].
     pub min_stability_margin_m: f64,
     /// Peak |current| / i_N per joint.
@@ -121,6 +126,10 @@ pub struct PhaseSeconds {
     pub right_support: f64,
 }
 
+fn estimated() -> bool {
+    true
+}
+
 impl Report {
     /// The figures of a run: its scenario `name`, the `telemetry` of its samples under
     /// `settings` on the nominal `model`, how it ended (`fell`), the samples its filter
@@ -177,6 +186,7 @@ impl Report {
             max_tracking_error_deg_all: max_tracking_error_deg.iter().copied().fold(0.0, f64::max),
             max_tracking_error_deg,
             ukf_rms_angle_error_rad_all: ukf.iter().copied().fold(0.0, f64::max),
+            estimator_in_the_loop: run.settings.control.filter.in_the_loop,
             ukf_rms_angle_error_rad: ukf,
             min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
             peak_current_over_nominal: duty.peak_over_nominal.to_vec(),

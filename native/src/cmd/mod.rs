@@ -471,7 +471,7 @@ const SET: OptSpec = OptSpec {
     name: "set",
     short: None,
     takes_value: true,
-    help: "KEY=VALUE on top of the preset, repeatable: gait.<field>, control/<pointer>, plant/<field>, model/<pointer>, scenario, frames",
+    help: "KEY=VALUE on top of the preset, repeatable, in any order: gait.<field>, control/<pointer>, plant/<field>, model/<pointer>, scenario, frames",
 };
 
 /// The configuration of the arguments: the defaults with scenario `default_scenario`, then
@@ -491,6 +491,7 @@ fn config_arg(a: &args::Args, default_scenario: &str) -> Result<Config, CliError
             .set("scenario", name)
             .map_err(|e| CliError::Usage(format!("--scenario: {e}")))?;
     }
+    let mut assignments = Vec::new();
     for assignment in a.values("set") {
         let (key, value) = assignment.split_once('=').ok_or_else(|| {
             CliError::Usage(format!(
@@ -498,11 +499,12 @@ fn config_arg(a: &args::Args, default_scenario: &str) -> Result<Config, CliError
                 aaubot_core::limits::echo_quoted(assignment)
             ))
         })?;
-        config = config
-            .set(key.trim(), value)
-            .map_err(|e| CliError::Usage(format!("--set {}: {e}", e.key)))?;
+        assignments.push((key.trim(), value));
     }
-    Ok(config)
+    // Together, in an order that keeps each valid: `--set` options may come in any order.
+    config
+        .set_all(&assignments)
+        .map_err(|e| CliError::Usage(format!("--set {}: {e}", e.key)))
 }
 
 /// The closed-loop scenario of `config` with the configuration's plant (its own unless a preset
