@@ -58,7 +58,8 @@ fn the_balance_step_in_y_goes_the_wrong_way_on_the_force_split_and_the_right_way
     // With the left FTS defective, double support's y is the right CoP and the left share at
     // its sole's centre (Section 6.2); standing on the gait's first posture the left foot
     // carries 50-115 N on its inner edge, 6 cm from there, so the split reads 5-11 mm too far
-    // left and the loop walks the GCoM the other way. On the model GCoM
+    // left (and 9 mm more at the defaults: the right foot's weight counted on the left,
+    // docs/control.md) and the loop walks the GCoM the other way. On the model GCoM
     // (`control/phase/double_support_y = model-gcom`) the step goes the right way. Seeds 1-3,
     // 250 Hz, share of the 5 mm step over the last 2 s of 20: -100, -92, -113 % on the split,
     // 69, 61, 90 % on the model GCoM (at 400 and 500 Hz 4-54 %: docs/control.md). Bounds

@@ -19,7 +19,7 @@ use crate::dynamics::control_model::{
 use crate::estimator::robot::RobotFilter;
 use crate::kinematics::JointVector;
 use crate::math::Vec6;
-use crate::model::{LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, RobotModel};
+use crate::model::RobotModel;
 use crate::readings::SensorReadings;
 use crate::support::double_support_weight;
 use crate::trajectory::track::ReferenceTrack;
@@ -254,16 +254,10 @@ impl ThesisController {
         };
         let balance = BalanceController::new(params.balance, torso_sensitivity(model, &q0));
         let weight_n = model.total_mass_kg * model.gravity();
-        let below_sensor = |foot: usize, toe: usize| {
-            (model.link_mass_kg[foot] + model.link_mass_kg[toe]) * model.gravity()
-        };
-        let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport)
-            .with_foot_weight([
-                below_sensor(LINK_RIGHT_FOOT, LINK_RIGHT_TOE),
-                below_sensor(LINK_LEFT_FOOT, LINK_LEFT_TOE),
-            ]);
         let zmp = ZmpEstimator::new(model, fts_zero, params.phase.left_fts_defective)
             .with_foot_weight(params.phase.foot_weight_compensation);
+        let phase = PhaseEstimator::new(params.phase, weight_n, SupportPhase::DoubleSupport)
+            .with_foot_weight(zmp.weight_below_sensors_n());
         let stabilizer = (params.stabilizer.enabled && !track.repeats()).then(|| {
             (
                 DcmStabilizer::new(params.stabilizer, com_height(model, &q0), model.gravity()),

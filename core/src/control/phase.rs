@@ -61,14 +61,6 @@ pub enum DoubleSupportY {
     ModelGcom,
 }
 
-impl DoubleSupportY {
-    /// Every choice with its name in presets (`"forces"`, `"model-gcom"`).
-    pub const ALL: [(DoubleSupportY, &'static str); 2] = [
-        (DoubleSupportY::Forces, "forces"),
-        (DoubleSupportY::ModelGcom, "model-gcom"),
-    ];
-}
-
 /// The double support weight w of the right model (Eq. 6.8-6.10 blend the two models with it).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -184,12 +176,6 @@ impl PhaseEstimator {
         &self.settings
     }
 
-    /// The left foot's vertical force [N]: measured, or what the right one leaves of the
-    /// weight when its sensor is defective.
-    pub fn left_force_n(&self, right_n: f64, left_n: f64) -> f64 {
-        self.ground_forces_n(right_n, left_n)[1]
-    }
-
     /// The phase for measured vertical forces (right, left) [N]; the left one is ignored when
     /// its sensor is defective. Non-finite forces keep the last phase.
     pub fn update(&mut self, right_n: f64, left_n: f64) -> SupportPhase {
@@ -276,7 +262,7 @@ mod tests {
         assert_eq!(force_weight(0.0, 0.0), 0.5);
         // With the left sensor defective, the left force is what the right leaves of m g.
         let p = PhaseEstimator::new(PhaseSettings::default(), 630.0, SupportPhase::DoubleSupport);
-        assert_eq!(p.left_force_n(200.0, 0.0), 430.0);
+        assert_eq!(p.ground_forces_n(200.0, 0.0)[1], 430.0);
     }
 
     #[test]

@@ -11,7 +11,7 @@ use crate::kinematics::{
     KinematicsData, Root, Wrench, center_of_mass, cop_from_wrench, forward_kinematics,
 };
 use crate::math::{Pose, Vec6};
-use crate::model::{LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, RobotModel};
+use crate::model::{BELOW_FTS, RobotModel};
 use crate::readings::SensorReadings;
 use crate::trajectory::SupportPhase;
 use glam::{DMat3, DVec2, DVec3};
@@ -62,6 +62,17 @@ impl ZmpEstimator {
     pub fn with_foot_weight(mut self, on: bool) -> Self {
         self.foot_weight = on;
         self
+    }
+
+    /// The weight of the parts below the right and the left sensor [N] (the model's masses).
+    pub fn weight_below_sensors_n(&self) -> [f64; 2] {
+        BELOW_FTS.map(|links| {
+            links
+                .iter()
+                .map(|&l| self.model.link_mass_kg[l])
+                .sum::<f64>()
+                * self.model.gravity()
+        })
     }
 
     /// The ground's part of a sensor's wrench `w` (sensor frame `rot`, centre `centre`): `w`
@@ -137,14 +148,13 @@ impl ZmpEstimator {
         let min = 0.02 * self.model.total_mass_kg * self.model.gravity();
         let mut sum = DVec2::ZERO;
         let mut fz = 0.0;
-        let right = (0, 1, [LINK_RIGHT_FOOT, LINK_RIGHT_TOE]);
-        let left = (1, 12, [LINK_LEFT_FOOT, LINK_LEFT_TOE]);
-        let sensors: &[(usize, usize, [usize; 2])] = if self.left_fts_defective {
-            &[right]
+        let sensors: &[(usize, usize)] = if self.left_fts_defective {
+            &[(0, 1)]
         } else {
-            &[right, left]
+            &[(0, 1), (1, 12)]
         };
-        for &(f, ankle, links) in sensors {
+        for &(f, ankle) in sensors {
+            let links = BELOW_FTS[f];
             let rot = self.kin.link_rotation[links[0]];
             let centre = self.kin.joint_origin[ankle]
                 - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
@@ -180,6 +190,7 @@ impl ZmpEstimator {
 mod tests {
     use super::*;
     use crate::dynamics::control_model::ACTUATED_COUNT;
+    use crate::model::{LINK_RIGHT_FOOT, LINK_RIGHT_TOE};
 
     /// What the right sensor reads when the ground pushes `ground_n` up at `cop` (world) under
     /// the right foot: the ground's force and the foot's and toe's weight about the sensor

@@ -396,6 +396,12 @@ pub const LINK_LEFT_FOOT: usize = 13;
 pub const LINK_LEFT_TOE: usize = 14;
 /// Link index of the torso.
 pub const LINK_TORSO: usize = 17;
+/// The links below each force-torque sensor (right, left): the foot and its toe. The sensor sits
+/// between the ankle and the foot, so it reads the ground's force on them plus their weight.
+pub const BELOW_FTS: [[usize; 2]; 2] = [
+    [LINK_RIGHT_FOOT, LINK_RIGHT_TOE],
+    [LINK_LEFT_FOOT, LINK_LEFT_TOE],
+];
 /// Joint index (0-based) of the waist yaw joint, whose origin is the pelvis centre.
 pub const JOINT_WAIST_YAW: usize = 14;
 

@@ -8,9 +8,7 @@
 use super::{CORNERS, PER_FOOT, Plant, PlantOutputs, PlantState};
 use crate::kinematics::{KinematicsData, Root, Wrench, forward_kinematics};
 use crate::math::{Mat6, Vec6, invert};
-use crate::model::{
-    LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, LINK_TORSO, NUM_JOINTS,
-};
+use crate::model::{BELOW_FTS, LINK_TORSO, NUM_JOINTS};
 pub use crate::readings::SensorReadings;
 use glam::{DMat3, DVec3};
 
@@ -119,14 +117,8 @@ impl Sensors {
         let mut kin = KinematicsData::default();
         forward_kinematics(model, model.tree(Root::Pelvis), &s.base, &s.q, &mut kin);
         let g = model.gravity();
-        for (f, (foot_link, toe_link, ankle)) in [
-            (LINK_RIGHT_FOOT, LINK_RIGHT_TOE, 1usize),
-            (LINK_LEFT_FOOT, LINK_LEFT_TOE, 12usize),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            let rf = kin.link_rotation[foot_link];
+        for (f, (below, ankle)) in BELOW_FTS.into_iter().zip([1usize, 12]).enumerate() {
+            let rf = kin.link_rotation[below[0]];
             let centre =
                 kin.joint_origin[ankle] - rf * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
             let mut force = DVec3::ZERO;
@@ -138,7 +130,7 @@ impl Sensors {
                 force += fc;
                 moment += (point - centre).cross(fc);
             }
-            for link in [foot_link, toe_link] {
+            for link in below {
                 let w = DVec3::new(0.0, 0.0, -model.link_mass_kg[link] * g);
                 force += w;
                 moment += (kin.link_com[link] - centre).cross(w);
