@@ -91,6 +91,14 @@ pub fn summary(r: &Report) -> String {
         r.wall_seconds,
         r.seconds / r.wall_seconds.max(1e-9),
     ) + &duty_line(r)
+        + &if r.filter_stiffness_scale != 1.0 {
+            format!(
+                "  the filter's gear stiffness adapted to the IMU: {:.3} x the model's\n",
+                r.filter_stiffness_scale
+            )
+        } else {
+            String::new()
+        }
         + if r.estimator_in_the_loop {
             ""
         } else {

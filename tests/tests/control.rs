@@ -186,3 +186,49 @@ fn adding_the_feet_weight_back_lets_the_phase_estimator_see_a_touch_down_at_once
         prompt.phase_detection_delay_s
     );
 }
+
+#[test]
+fn with_the_imu_adapting_the_filters_stiffness_the_soft_gear_walks_the_cycle() {
+    // `control/filter/imu_stiffness_time_s = 0.5` (not in the thesis): the filter's K_g
+    // follows the torso IMU's tilt. K_g / 10 then completes the cycle (the thesis's filter
+    // falls at about 7 s) with the filter's stiffness at 0.090 / 0.090 / 0.078 of the model's
+    // (seeds 1-3, 250 Hz, one cycle), while the nominal plant's stays at 1.000 / 0.923 / 1.000
+    // (inside the dead zone). Over seeds 1-3, 250-500 Hz and three cycles: docs/control.md.
+    // Bounds: seeds 1 and 2 at 250 Hz complete, the soft gear's scale ends within 0.06-0.14,
+    // the nominal one's within 0.85-1.1.
+    let adapted = |name: &'static str, seed: u64| {
+        let mut settings = LoopSettings::default();
+        settings.control.filter.imu_stiffness_time_s = 0.5;
+        settings.sensors.seed = seed;
+        let (run, report) = run(name, 30.0, &settings);
+        let scale = run.telemetry.last().unwrap().stiffness_scale;
+        assert_eq!(scale, report.filter_stiffness_scale);
+        (report, seed, scale)
+    };
+    let runs = std::thread::scope(|s| {
+        [
+            ("gear-stiff-div10", 1),
+            ("gear-stiff-div10", 2),
+            ("ideal", 1),
+        ]
+        .map(|(name, seed)| s.spawn(move || adapted(name, seed)))
+        .map(|h| h.join().unwrap())
+    });
+    for (r, seed, scale) in &runs {
+        assert!(
+            r.completed,
+            "{} seed {seed}: {:?}",
+            r.scenario, r.fall_reason
+        );
+        let expected = if r.scenario == "ideal" {
+            0.9..1.1
+        } else {
+            0.07..0.16
+        };
+        assert!(
+            expected.contains(scale),
+            "{} seed {seed}: scale {scale}",
+            r.scenario
+        );
+    }
+}

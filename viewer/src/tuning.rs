@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 76] = [
+pub const TUNABLES: [Tunable; 78] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -210,6 +210,8 @@ pub const TUNABLES: [Tunable; 76] = [
     log("control/filter/dead_zone_rad_s", 3, "dead zone", "rad/s", 1e-5, 1e-1, "Section 8.3.3"),
     switch("control/filter/ukf/redraw", 3, "redraw sigma points", "ours (docs/control.md)"),
     switch("control/filter/in_the_loop", 3, "UKF in the loop (off: the controller sees the truth)", "Section 8.4"),
+    num("control/filter/imu_stiffness_time_s", 3, "adapt K_g to the IMU's tilt (0: off)", "s", 0.0, 5.0, "ours (docs/control.md)"),
+    log("control/filter/imu_stiffness_deadband_rad", 3, "its dead zone", "rad", 1e-4, 1e-1, "ours (docs/control.md)"),
     // Phase.
     num("control/phase/on_fraction", 4, "foot loaded above", "x m g", 0.01, 0.5, "Eq. 6.14"),
     num("control/phase/off_fraction", 4, "foot unloaded below", "x m g", 0.0, 0.4, "Eq. 6.14 (hysteresis, ours)"),

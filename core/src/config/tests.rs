@@ -82,6 +82,21 @@ fn bad_keys_and_values_are_refused_naming_the_key() {
         ("control/balance/kp_rad_per_m/1", "-1", "kp_rad_per_m/1"),
         ("control/posture/legs/effort", "0", "posture.legs.effort"),
         ("control/phase/weight_mode", "sideways", "weight_mode"),
+        (
+            "control/filter/imu_stiffness_time_s",
+            "-1",
+            "imu_stiffness_time_s",
+        ),
+        (
+            "control/filter/imu_stiffness_limits/0",
+            "2",
+            "imu_stiffness_limits",
+        ),
+        (
+            "control/filter/imu_stiffness_deadband_rad",
+            "NaN",
+            "imu_stiffness_deadband_rad",
+        ),
         ("plant/gear_stiffness_factor", "0", "gear_stiffness_factor"),
         ("model/links/17/mass_kg", "-2", "mass_kg"),
         ("scenario", "fly", "fly"),

@@ -17,7 +17,8 @@ use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
 };
 use crate::estimator::robot::RobotFilter;
-use crate::kinematics::JointVector;
+use crate::estimator::tilt::{TiltObservation, measured_up};
+use crate::kinematics::{JointVector, Root};
 use crate::math::Vec6;
 use crate::model::RobotModel;
 use crate::readings::SensorReadings;
@@ -57,6 +58,9 @@ pub struct ControlStep {
     pub phase: SupportPhase,
     /// Right model weight w (Eq. 6.15).
     pub weight: f64,
+    /// The filter's gear stiffness over the model's (1 unless `control/filter/
+    /// imu_stiffness_time_s` adapts it).
+    pub stiffness_scale: f64,
 }
 
 /// A controller of the closed loop: one call per control period, from t = 0, with the readings
@@ -186,6 +190,8 @@ pub struct ThesisController {
     /// that runs it: megabytes at the control rate).
     track: Arc<ReferenceTrack>,
     filter: RobotFilter,
+    /// The IMU tilt observation, when the filter uses it (`control/filter/imu_tilt`).
+    tilt: Option<TiltObservation>,
     posture: PostureLaw,
     balance: BalanceController,
     phase: PhaseEstimator,
@@ -270,6 +276,7 @@ impl ThesisController {
             rate_hz,
             track,
             filter,
+            tilt: (params.filter.imu_stiffness_time_s > 0.0).then(|| TiltObservation::new(model)),
             posture,
             balance,
             phase,
@@ -349,6 +356,34 @@ impl ThesisController {
 
     /// Eq. (6.15): the right model's weight, 1 in SSP-R, 0 in SSP-L, and in double support
     /// from the model GCoM between the soles (or from the foot forces, or 1/2, by setting).
+    /// The filter's gear stiffness adapted to the torso IMU's tilt
+    /// (`control/filter/imu_stiffness_time_s`; not in the thesis), standing on the foot the
+    /// right model's weight `w` says carries the robot (the right one if w >= 0.5, as the
+    /// balance point's model GCoM), while that foot's sensor says it carries at least
+    /// `imu_stiffness_min_load` of the weight. Nothing when it is off.
+    fn adapt_stiffness(&mut self, readings: &SensorReadings, w: f64, fz: [f64; 2]) {
+        let Some(tilt) = self.tilt.as_mut() else {
+            return;
+        };
+        let [right, left] = self.phase.ground_forces_n(fz[0], fz[1]);
+        let (stance, stance_n) = if w >= 0.5 {
+            (Root::RightFoot, right)
+        } else {
+            (Root::LeftFoot, left)
+        };
+        let f = &self.params.filter;
+        let weight_n = self.model.total_mass_kg * self.model.gravity();
+        if !(stance_n >= f.imu_stiffness_min_load * weight_n) {
+            return;
+        }
+        let [roll, pitch, _] = readings.imu_euler_deg;
+        let measured = measured_up(roll.to_radians(), pitch.to_radians());
+        let gain = (1.0 / (self.rate_hz * f.imu_stiffness_time_s)).min(1.0);
+        let (deadband, limits) = (f.imu_stiffness_deadband_rad, f.imu_stiffness_limits);
+        self.filter
+            .adapt_stiffness(tilt, measured, stance, gain, deadband, limits);
+    }
+
     fn weight(&mut self, phase: SupportPhase, feet: &PlannedFeet<'_>, fz: [f64; 2]) -> f64 {
         match phase {
             SupportPhase::RightSupport => 1.0,
@@ -462,6 +497,9 @@ impl Controller for ThesisController {
         {
             self.faults += 1;
         }
+        if self.tick > 0 {
+            self.adapt_stiffness(readings, weight, fz);
+        }
         let q_est = self.filter.angles();
         let qd_est = self.filter.rates();
         // What the controller acts on: the estimate, or in Section 8.4's evaluation the truth.
@@ -520,6 +558,7 @@ impl Controller for ThesisController {
             zmp_source: source,
             phase,
             weight,
+            stiffness_scale: self.filter.stiffness_scale(),
         }
     }
 

@@ -14,6 +14,7 @@
 //!   and says so. NaN never enters the state.
 
 pub mod robot;
+pub mod tilt;
 
 use alloc::vec::Vec;
 use nalgebra::{DMatrix, DVector};

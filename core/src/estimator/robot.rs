@@ -17,10 +17,12 @@
 //! (M/h + D) theta_dot(k+1) = M/h theta_dot(k) + eta G (K_g theta_delta + c a) - load - friction,
 //! with one matrix for all sigma points, factorised once per sample (docs/control.md).
 
+use super::tilt::TiltObservation;
 use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams, row};
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
+use crate::kinematics::Root;
 use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
 use alloc::format;
@@ -69,6 +71,44 @@ pub struct FilterSettings {
     /// closed loop before there is much to measure). Not a controller a robot could run.
     #[serde(default = "in_the_loop_by_default")]
     pub in_the_loop: bool,
+    /// Time constant of adapting the filter's gear stiffness to the IMU's tilt
+    /// ([`RobotFilter::adapt_stiffness`]) [s]; 0 (the default, the thesis's filter) leaves K_g
+    /// at the model's. A gear softer than the model (Section 8.4's K_g / 10) shows in the tilt
+    /// as the static torsion the encoders cannot see. 0.5 s is what we measured to work
+    /// (with the load gate below: 26 of 27 points of ideal and both gear scenarios over seeds
+    /// 1-3, 250-500 Hz and three cycles); with 2 s K_g / 10 is still at 0.16 of the model's
+    /// when its SSP-R begins and falls (seed 1, 23 s; docs/control.md). Not in the thesis.
+    #[serde(default)]
+    pub imu_stiffness_time_s: f64,
+    /// The dead zone of that adaptation [rad]: innovations of the tilt up to this size are
+    /// taken as the tilt model's own error, not the gear's (the dead-zone modification of
+    /// robust adaptive control). The level-sole model misses by up to 12 mrad on the nominal
+    /// plant (ideal, seed 1, 250 Hz: median 3.8, 90 % 7.1, 99 % 10 mrad), while K_g / 10 gives
+    /// a median of 25 mrad before adapting; 10 mrad. Not in the thesis.
+    #[serde(default = "default_stiffness_deadband")]
+    pub imu_stiffness_deadband_rad: f64,
+    /// The adaptation runs only while the stance foot carries at least this share of the
+    /// robot's weight (its FTS, as the phase estimator reads it): then the sole is surely
+    /// level and the torsion large. In a weight transfer (and while the phase estimator is
+    /// behind a touch-down) the unloading sole starts to roll, and the tilt model with it.
+    /// Not in the thesis.
+    #[serde(default = "default_stiffness_min_load")]
+    pub imu_stiffness_min_load: f64,
+    /// The adapted stiffness stays within these factors of the model's.
+    #[serde(default = "default_stiffness_limits")]
+    pub imu_stiffness_limits: [f64; 2],
+}
+
+fn default_stiffness_deadband() -> f64 {
+    1e-2
+}
+
+fn default_stiffness_min_load() -> f64 {
+    0.9
+}
+
+fn default_stiffness_limits() -> [f64; 2] {
+    [0.02, 50.0]
 }
 
 fn default_substeps() -> u32 {
@@ -90,6 +130,10 @@ impl Default for FilterSettings {
             dt_s: 1.0 / 250.0,
             substeps: default_substeps(),
             in_the_loop: true,
+            imu_stiffness_time_s: 0.0,
+            imu_stiffness_deadband_rad: default_stiffness_deadband(),
+            imu_stiffness_min_load: default_stiffness_min_load(),
+            imu_stiffness_limits: default_stiffness_limits(),
         }
     }
 }
@@ -105,6 +149,20 @@ impl FilterSettings {
         }
         positive("initial_covariance", self.initial_covariance)?;
         non_negative("dead_zone_rad_s", self.dead_zone_rad_s)?;
+        non_negative("imu_stiffness_time_s", self.imu_stiffness_time_s)?;
+        non_negative(
+            "imu_stiffness_deadband_rad",
+            self.imu_stiffness_deadband_rad,
+        )?;
+        non_negative("imu_stiffness_min_load", self.imu_stiffness_min_load)?;
+        let [low, high] = self.imu_stiffness_limits;
+        positive("imu_stiffness_limits/0", low)?;
+        positive("imu_stiffness_limits/1", high)?;
+        if !(low <= 1.0 && 1.0 <= high) {
+            return Err(format!(
+                "imu_stiffness_limits = [{low}, {high}]: must hold the model's stiffness (1)"
+            ));
+        }
         if !(1..=64).contains(&self.substeps) {
             return Err(format!(
                 "substeps = {}: must be 1 to 64 (implicit steps per sample)",
@@ -176,6 +234,17 @@ impl Process {
             free: [0; N],
             free_count: 0,
             full_sigma: false,
+        }
+    }
+
+    /// Sets the gear stiffness K_g the model uses (and what depends on it).
+    fn set_gear_stiffness(&mut self, k_g: f64) {
+        self.cm.gear_stiffness = k_g;
+        let h = self.h;
+        for a in 0..N {
+            let d = &self.cm.drives[a];
+            self.c[a] = self.cm.gear_damping + h * k_g;
+            self.inertia[a] = d.motor_inertia / h + self.c[a] + d.motor_viscous;
         }
     }
 
@@ -504,6 +573,8 @@ pub struct RobotFilter {
     process: Process,
     encoders: Encoders,
     z: [f64; OBSERVATIONS],
+    /// The model's gear stiffness K_g, before any adaptation [Nm/rad].
+    nominal_stiffness: f64,
 }
 
 impl RobotFilter {
@@ -538,6 +609,7 @@ impl RobotFilter {
         }));
         let p0 = DMatrix::identity(STATES, STATES) * settings.initial_covariance;
         let encoders = Encoders::new(core::array::from_fn(|a| cm.drives[a].gear_ratio));
+        let nominal_stiffness = cm.gear_stiffness;
         let mut process = Process::new(cm, settings);
         process.weight = weight;
         Ok(Self {
@@ -545,6 +617,7 @@ impl RobotFilter {
             process,
             encoders,
             z: [0.0; OBSERVATIONS],
+            nominal_stiffness,
         })
     }
 
@@ -563,6 +636,57 @@ impl RobotFilter {
         let z = self.z;
         self.ukf
             .step(&mut self.process, &self.encoders, currents, &z)
+    }
+
+    /// The gear stiffness the filter's model uses over the model's nominal one.
+    pub fn stiffness_scale(&self) -> f64 {
+        self.process.cm.gear_stiffness / self.nominal_stiffness
+    }
+
+    /// Adapts the filter's gear stiffness to the IMU's tilt `measured` ([`super::tilt`],
+    /// standing on `stance`): normalised least mean squares on ln K_g, `gain` per sample in
+    /// (0, 1], with a dead zone of `deadband` [rad] on the innovation, the result kept within
+    /// `limits` of the nominal stiffness. A stiffer gear by the factor (1 + e) lowers each
+    /// static torsion theta_delta by e theta_delta, so the link angles theta = (theta_m -
+    /// theta_delta) / G rise by e theta_delta / G and the predicted tilt by g e, g = sum_a J_a
+    /// theta_delta_a / G_a. The step moves ln K_g by gain (g . nu') / (g . g + floor^2), nu'
+    /// the innovation shortened by the dead zone.
+    pub fn adapt_stiffness(
+        &mut self,
+        tilt: &mut TiltObservation,
+        measured: [f64; 2],
+        stance: Root,
+        gain: f64,
+        deadband: f64,
+        limits: [f64; 2],
+    ) {
+        let lin = tilt.linearise(&self.angles(), stance);
+        let x = self.ukf.state();
+        let mut g = [0.0; 2];
+        for (gk, row) in g.iter_mut().zip(&lin.rows) {
+            for &(a, c) in row {
+                *gk += c * x[TORSION + a] / self.process.cm.drives[a].gear_ratio;
+            }
+        }
+        let nu = [
+            measured[0] - lin.predicted[0],
+            measured[1] - lin.predicted[1],
+        ];
+        let size = libm::hypot(nu[0], nu[1]);
+        if !(size > deadband) {
+            return;
+        }
+        let nu = nu.map(|v| v * (1.0 - deadband / size));
+        // The floor keeps a sample with almost no load (torsions near zero) from a large step.
+        let floor = 1e-3;
+        let step =
+            gain * (g[0] * nu[0] + g[1] * nu[1]) / (g[0] * g[0] + g[1] * g[1] + floor * floor);
+        if !step.is_finite() {
+            return;
+        }
+        let scale = (self.stiffness_scale() * libm::exp(step)).clamp(limits[0], limits[1]);
+        self.process
+            .set_gear_stiffness(self.nominal_stiffness * scale);
     }
 
     /// Estimated joint angles theta [rad].

@@ -263,6 +263,7 @@ impl ClosedLoop {
                 self.track.phase(t)
             },
             weight: c.weight,
+            stiffness_scale: c.stiffness_scale,
             foot_force_n: self.out.foot_normal_n,
             margin_m: margin,
             pelvis_m: self.state.base.translation.to_array(),

@@ -46,6 +46,10 @@ pub struct Report {
     /// state, the filter ran beside it, and the UKF figures are the filter's alone.
     #[serde(default = "estimated")]
     pub estimator_in_the_loop: bool,
+    /// The filter's gear stiffness over the model's at the end: 1 unless the IMU adapts it
+    /// (`control/filter/imu_stiffness_time_s`).
+    #[serde(default = "unit_scale")]
+    pub filter_stiffness_scale: f64,
     /// Smallest signed distance of the actual GCoM to the actual support polygon [m].
     pub min_stability_margin_m: f64,
     /// Peak |current| / i_N per joint.
@@ -126,6 +130,10 @@ pub struct PhaseSeconds {
     pub right_support: f64,
 }
 
+fn unit_scale() -> f64 {
+    1.0
+}
+
 fn estimated() -> bool {
     true
 }
@@ -187,6 +195,7 @@ impl Report {
             max_tracking_error_deg,
             ukf_rms_angle_error_rad_all: ukf.iter().copied().fold(0.0, f64::max),
             estimator_in_the_loop: run.settings.control.filter.in_the_loop,
+            filter_stiffness_scale: run.telemetry.last().map_or(1.0, |t| t.stiffness_scale),
             ukf_rms_angle_error_rad: ukf,
             min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
             peak_current_over_nominal: duty.peak_over_nominal.to_vec(),
@@ -515,7 +524,7 @@ const JOINT_COLUMNS: [&str; 9] = [
 ];
 
 /// The columns after the joints'.
-const LOOP_COLUMNS: [&str; 14] = [
+const LOOP_COLUMNS: [&str; 15] = [
     "comp16_rad",
     "comp17_rad",
     "gcom_ref_x_m",
@@ -530,6 +539,7 @@ const LOOP_COLUMNS: [&str; 14] = [
     "force_right_n",
     "force_left_n",
     "margin_m",
+    "filter_stiffness_scale",
 ];
 
 /// The telemetry's column names, as the CSV's header and [`telemetry_columns`] give them:
@@ -596,6 +606,7 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
         t.foot_force_n[0],
         t.foot_force_n[1],
         t.margin_m,
+        t.stiffness_scale,
     ]);
     row
 }
@@ -624,7 +635,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             ));
         }
         s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5}\n",
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5}\n",
             t.compensation_rad[0],
             t.compensation_rad[1],
             t.gcom_ref[0],
@@ -638,7 +649,8 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.weight,
             t.foot_force_n[0],
             t.foot_force_n[1],
-            t.margin_m
+            t.margin_m,
+            t.stiffness_scale
         ));
     }
     s
@@ -741,6 +753,7 @@ mod work_and_landing_tests {
             phase: SupportPhase::DoubleSupport,
             phase_plan: SupportPhase::DoubleSupport,
             weight: 0.5,
+            stiffness_scale: 1.0,
             foot_force_n: forces,
             margin_m: 0.0,
             pelvis_m: [0.0; 3],

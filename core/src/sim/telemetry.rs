@@ -41,6 +41,8 @@ pub struct Telemetry {
     pub phase_plan: SupportPhase,
     /// Right model weight w.
     pub weight: f64,
+    /// The filter's gear stiffness over the model's (`control/filter/imu_stiffness_time_s`).
+    pub stiffness_scale: f64,
     /// Vertical foot forces of the plant (right, left) [N].
     pub foot_force_n: [f64; 2],
     /// Signed distance of the true GCoM to the true support polygon [m].

@@ -1,9 +1,43 @@
 use super::*;
 use crate::control::controller::encoders;
 use crate::dynamics::control_model::{ACTUATED, actuated_of};
+use crate::kinematics::JointVector;
 use crate::plant::sensors::{SensorSettings, Sensors};
-use crate::plant::{Plant, PlantSettings};
+use crate::plant::{Plant, PlantSettings, PlantState};
+use crate::readings::SensorReadings;
 use crate::trajectory::{GaitParams, GaitPlan};
+
+/// The plant, its sensors and the filter's model for one filter sample.
+struct Rig<'a> {
+    model: &'a RobotModel,
+    plant: &'a mut Plant,
+    sensors: &'a mut Sensors,
+    /// Plant steps per filter sample.
+    steps: usize,
+}
+
+impl Rig<'_> {
+    /// Holds `reference` with the drives' position loop for one filter sample, steps the
+    /// filter on the encoders and returns the sensors' reading and the motor angles [rad].
+    fn hold_one_sample(
+        self,
+        s: &mut PlantState,
+        filter: &mut RobotFilter,
+        reference: &JointVector,
+    ) -> (SensorReadings, Actuated) {
+        let current = self.plant.hold(s, reference);
+        let mut out = Default::default();
+        for _ in 0..self.steps {
+            out = self.plant.step(s, &current);
+        }
+        let reading = self.sensors.read(self.plant, s, &out);
+        let (angle, rate) = encoders(self.model, &reading);
+        filter
+            .step(&actuated_of(&current), &angle, &rate, 1.0)
+            .unwrap();
+        (reading, angle)
+    }
+}
 
 /// Runs the plant (its gears `gear_factor` times as stiff as the filter's) holding the gait's
 /// first posture with the drives' position loop, moving the waist and an arm, and returns the
@@ -44,16 +78,13 @@ fn hold_and_estimate_with(
         // Slow motions: the waist pitch and the right arm.
         reference[15] += 0.05 * libm::sin(1.5 * t);
         reference[17] += 0.2 * libm::sin(0.8 * t);
-        let current = plant.hold(&s, &reference);
-        let mut out = Default::default();
-        for _ in 0..steps {
-            out = plant.step(&mut s, &current);
-        }
-        let reading = sensors.read(&plant, &s, &out);
-        let (angle, rate) = encoders(&model, &reading);
-        filter
-            .step(&actuated_of(&current), &angle, &rate, 1.0)
-            .unwrap();
+        let rig = Rig {
+            model: &model,
+            plant: &mut plant,
+            sensors: &mut sensors,
+            steps,
+        };
+        let (_, angle) = rig.hold_one_sample(&mut s, &mut filter, &reference);
         let est = filter.angles();
         for a in 0..ACTUATED.len() {
             let e = est[a] - s.q[ACTUATED[a]];
@@ -164,4 +195,100 @@ fn the_process_model_across_points_gives_each_point_its_own_step_to_the_bit() {
             );
         }
     }
+}
+
+/// Stands the plant (its gears `gear_factor` times as stiff as the model's) on the right foot
+/// in the posture of the middle of the gait's SSP-R, holding it with the drives' position loop
+/// while the waist pitches, the filter adapting its stiffness to the IMU's tilt (time constant
+/// 0.25 s, dead zone `deadband`); returns the filter's stiffness scale at the end.
+fn adapted_scale(seconds: f64, gear_factor: f64, deadband: f64) -> f64 {
+    use crate::estimator::tilt::{TiltObservation, measured_up};
+    use crate::kinematics::Root;
+    let model = RobotModel::thesis();
+    let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+    let (_, middle) = GaitParams::default().phase_middles_s()[3];
+    assert_eq!(
+        plan.phase(middle),
+        crate::trajectory::SupportPhase::RightSupport
+    );
+    let q0 = plan_ik(&plan, &plan.target(middle));
+    let mut plant_params = model.params().clone();
+    plant_params.gear.stiffness_nm_per_rad *= gear_factor;
+    let plant_model = RobotModel::new(plant_params).unwrap();
+    let mut plant = Plant::new(&plant_model, PlantSettings::default()).unwrap();
+    let mut s = plant.standing(&q0);
+    let mut sensors = Sensors::new(&plant, SensorSettings::default());
+    let settings = FilterSettings::default();
+    let mut filter = RobotFilter::new(&model, &settings, &actuated_of(&q0), 1.0).unwrap();
+    let mut tilt = TiltObservation::new(&model);
+    let steps = libm::round(settings.dt_s / plant.settings().dt_s) as usize;
+    let gain = settings.dt_s / 0.25;
+    for k in 0..libm::round(seconds / settings.dt_s) as usize {
+        let mut reference = q0;
+        reference[15] += 0.05 * libm::sin(1.5 * k as f64 * settings.dt_s);
+        let rig = Rig {
+            model: &model,
+            plant: &mut plant,
+            sensors: &mut sensors,
+            steps,
+        };
+        let (reading, _) = rig.hold_one_sample(&mut s, &mut filter, &reference);
+        let [roll, pitch, _] = reading.imu_euler_deg;
+        let up = measured_up(roll.to_radians(), pitch.to_radians());
+        filter.adapt_stiffness(&mut tilt, up, Root::RightFoot, gain, deadband, [0.02, 50.0]);
+    }
+    filter.stiffness_scale()
+}
+
+#[test]
+fn the_filter_finds_the_plants_gear_stiffness_from_the_imu_on_one_foot() {
+    // Standing on the right foot the gears twist by the static load, the torso tilts with the
+    // sag, and the filter's stiffness follows the plant's. Measured after 3 s: without a dead
+    // zone 0.090 (K_g / 10), 8.7 (x 10), 1.64 (nominal: the tilt model's own few mrad);
+    // with 5 mrad 0.107, 1.007, 1.002; with 10 mrad (the walking default) 0.178, 1, 1: the dead
+    // zone trades the unobservable stiff side for staying put.
+    let [soft, stiff] = [0.1, 10.0].map(|factor| adapted_scale(3.0, factor, 0.0));
+    assert!(
+        (0.07..0.14).contains(&soft),
+        "K_g / 10, no dead zone: {soft}"
+    );
+    assert!(stiff > 4.0, "K_g x 10, no dead zone: {stiff}");
+    let [soft, nominal] = [0.1, 1.0].map(|factor| adapted_scale(3.0, factor, 5e-3));
+    assert!((0.07..0.15).contains(&soft), "K_g / 10, 5 mrad: {soft}");
+    assert!(
+        (0.95..1.05).contains(&nominal),
+        "nominal, 5 mrad: {nominal}"
+    );
+}
+
+#[test]
+fn the_stiffness_adaptation_ignores_a_non_finite_tilt_and_keeps_to_its_limits() {
+    use crate::estimator::tilt::TiltObservation;
+    use crate::kinematics::Root;
+    let model = RobotModel::thesis();
+    let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+    let q0 = actuated_of(&plan_ik(&plan, &plan.target(0.0)));
+    let mut filter = RobotFilter::new(&model, &FilterSettings::default(), &q0, 1.0).unwrap();
+    let mut tilt = TiltObservation::new(&model);
+    filter.adapt_stiffness(
+        &mut tilt,
+        [f64::NAN, 0.0],
+        Root::RightFoot,
+        1.0,
+        0.0,
+        [0.5, 2.0],
+    );
+    assert_eq!(filter.stiffness_scale(), 1.0);
+    // A tilt far off, again and again, in both directions: the scale ends at a limit.
+    let up = tilt.predict(&q0, Root::RightFoot);
+    let ends = [1.0, -1.0].map(|sign| {
+        for _ in 0..200 {
+            let far = [up[0] + sign * 0.2, up[1]];
+            filter.adapt_stiffness(&mut tilt, far, Root::RightFoot, 1.0, 0.0, [0.5, 2.0]);
+        }
+        filter.stiffness_scale()
+    });
+    let mut sorted = ends;
+    sorted.sort_by(f64::total_cmp);
+    assert_eq!(sorted, [0.5, 2.0], "{ends:?}");
 }
