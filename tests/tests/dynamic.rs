@@ -87,7 +87,8 @@ fn the_speed_search_brackets_its_answer() {
 #[test]
 fn bad_arguments_are_refused_by_name() {
     for (args, says) in [
-        (vec!["dynamic", "--param", "nope=1"], "no field"),
+        (vec!["dynamic", "--param", "nope=1"], "the fields: "),
+        (vec!["dynamic", "--set", "dynamic.nope=1"], "dynamic.nope"),
         (vec!["dynamic", "--param", "speed_mps=fast"], "not a number"),
         (vec!["dynamic", "--param", "steps"], "FIELD=VALUE"),
         (vec!["dynamic", "--speed", "5"], "--speed"),
@@ -106,6 +107,36 @@ fn bad_arguments_are_refused_by_name() {
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(says), "{args:?}: {err}");
     }
+}
+
+/// `aaubot dynamic` reads the configuration every front reads: `--set dynamic.FIELD=V`,
+/// `--param FIELD=V` (the same assignment) and a preset's `dynamic` section plan the same walk,
+/// and a different one from the defaults.
+#[test]
+fn the_plan_takes_its_parameters_from_the_shared_configuration() {
+    let dir = scratch_dir("dynamic-config");
+    let preset = dir.join("preset.json");
+    std::fs::write(&preset, r#"{"dynamic": {"swing_height_m": 0.05}}"#).unwrap();
+    let preset = preset.to_string_lossy().into_owned();
+    let plan = |extra: &[&str]| {
+        let mut args = vec!["dynamic", "--steps", "4", "--json"];
+        args.extend_from_slice(extra);
+        let (code, stdout, err) = aaubot(&args);
+        assert_eq!(code, 0, "{args:?}: {err}");
+        let mut s: Value = serde_json::from_str(&stdout).unwrap();
+        s.as_object_mut().unwrap().remove("plan_wall_s");
+        s
+    };
+    let by_set = plan(&["--set", "dynamic.swing_height_m=0.05"]);
+    assert_eq!(by_set, plan(&["--param", "swing_height_m=0.05"]));
+    assert_eq!(by_set, plan(&["--preset", &preset]));
+    assert_ne!(by_set, plan(&[]), "the swing height changes the plan");
+    // --speed wins over the configuration's speed, as documented.
+    let fast = plan(&["--set", "dynamic.speed_mps=0.25", "--speed", "0.15"]);
+    assert!(
+        (fast["speed_mps"].as_f64().unwrap() - 0.15).abs() < 1e-12,
+        "{fast}"
+    );
 }
 
 /// The `dynamic` scenario in closed loop (issue 21): the default walk (0.2 m/s, 20 steps)

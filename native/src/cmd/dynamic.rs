@@ -2,7 +2,7 @@
 //! it (the multibody ZMP against the support polygon, the joint limits) and writes its figures
 //! and frames; `--search` finds the fastest speed whose plan holds (docs/dynamic.md).
 
-use super::{JSON, integer, no_positionals, number, parse_opts};
+use super::{JSON, PARAMS, PRESET, SET, integer, no_positionals, number, parse_opts};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::files::SavePng;
@@ -18,7 +18,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "speed",
         short: None,
         takes_value: true,
-        help: "walking speed [m/s] (default 0.3)",
+        help: "walking speed [m/s] (as --set dynamic.speed_mps=V; default 0.2)",
     },
     OptSpec {
         name: "steps",
@@ -30,7 +30,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "param",
         short: None,
         takes_value: true,
-        help: "FIELD=VALUE of the dynamic gait's parameters (repeatable; docs/dynamic.md), e.g. pelvis_height_m=0.78",
+        help: "FIELD=VALUE of the dynamic gait's parameters, the same as --set dynamic.FIELD=VALUE (repeatable; docs/dynamic.md), e.g. pelvis_height_m=0.78",
     },
     OptSpec {
         name: "out",
@@ -50,46 +50,49 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "find the fastest speed in (0, 1.5] m/s whose plan holds (IK, the multibody ZMP inside, the joints within their limits)",
     },
+    PARAMS,
+    PRESET,
+    SET,
     JSON,
 ];
 
-/// The parameters from the options.
-fn params_of(a: &crate::args::Args) -> Result<DynamicParams, CliError> {
-    let mut value = serde_json::to_value(DynamicParams::default())
-        .map_err(|e| CliError::Failed(e.to_string()))?;
+/// The model and the dynamic gait's parameters of the options: the configuration every front
+/// reads (`--params`, `--preset`'s `dynamic` section, `--set dynamic.FIELD=VALUE`), then each
+/// `--param FIELD=VALUE` as the same `--set dynamic.FIELD=VALUE` after them, then `--speed`
+/// and `--steps`. One path parses and checks a dynamic parameter, [`Config::set`].
+fn params_of(a: &crate::args::Args) -> Result<(RobotModel, DynamicParams), CliError> {
+    let mut config = super::config_arg(a, "dynamic-walk")?;
     for p in a.values("param") {
         let (field, text) = p.split_once('=').ok_or_else(|| {
             CliError::Usage(format!(
-                "--param {}: give FIELD=VALUE",
+                "--param {}: give FIELD=VALUE (the same as --set dynamic.FIELD=VALUE)",
                 aaubot_core::limits::echo_quoted(p)
             ))
         })?;
-        let v: serde_json::Value = serde_json::from_str(text).map_err(|_| {
-            CliError::Usage(format!(
-                "--param {field}: {} is not a number",
-                aaubot_core::limits::echo_quoted(text)
-            ))
-        })?;
-        if value.get(field).is_none() {
-            return Err(CliError::Usage(format!(
-                "--param: no field {} (the fields: {})",
-                aaubot_core::limits::echo_quoted(field),
-                value
-                    .as_object()
-                    .map(|o| o.keys().cloned().collect::<Vec<_>>().join(", "))
-                    .unwrap_or_default()
-            )));
-        }
-        value[field] = v;
+        config = config
+            .set(&format!("dynamic.{}", field.trim()), text)
+            .map_err(|e| CliError::Usage(format!("--param {e}{}", fields_hint(field))))?;
     }
-    let mut params: DynamicParams =
-        serde_json::from_value(value).map_err(|e| CliError::Usage(format!("--param: {e}")))?;
+    let mut params = config.dynamic;
     params.speed_mps = number(a, "speed", params.speed_mps, 1e-3, 2.0)?;
     params.steps = integer(a, "steps", params.steps as u64, 2, 200)? as usize;
     params
         .validate()
         .map_err(|e| CliError::Usage(format!("{e}")))?;
-    Ok(params)
+    Ok((config.model, params))
+}
+
+/// The list of the dynamic gait's fields where `field` is not one of them, for the error.
+fn fields_hint(field: &str) -> String {
+    let fields = serde_json::to_value(DynamicParams::default())
+        .ok()
+        .and_then(|v| v.as_object().map(|o| o.keys().cloned().collect::<Vec<_>>()))
+        .unwrap_or_default();
+    if fields.iter().any(|f| f == field.trim()) {
+        String::new()
+    } else {
+        format!(" (the fields: {})", fields.join(", "))
+    }
 }
 
 /// Whether a plan holds: planned, the multibody ZMP inside, the joints `margin_rad` inside
@@ -147,9 +150,8 @@ fn summary(
 pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let a = parse_opts("dynamic", argv, OPTS)?;
     no_positionals("dynamic", &a, OPTS)?;
-    let params = params_of(&a)?;
+    let (model, params) = params_of(&a)?;
     let margin_rad = number(&a, "limit-margin-deg", 2.0, 0.0, 20.0)?.to_radians();
-    let model = RobotModel::thesis();
     if a.has("search") {
         return search(&model, &params, margin_rad, a.has("json"), out, err);
     }
