@@ -205,7 +205,7 @@ fn joint_grid(
 /// The figures of a run into `dir`: Figures 9.1-9.4 and 8.5-8.7.
 pub fn figures(run: &ClosedLoop, dir: &Path) -> std::io::Result<Vec<String>> {
     std::fs::create_dir_all(dir)?;
-    let name = run.spec().name;
+    let name = figure_tag(run);
     let mut written = Vec::new();
     let mut save = |file: &str, f: &dyn Fn(&Path) -> std::io::Result<()>| -> std::io::Result<()> {
         let p = dir.join(file);
@@ -282,6 +282,18 @@ pub fn figures(run: &ClosedLoop, dir: &Path) -> std::io::Result<Vec<String>> {
     Ok(written)
 }
 
+/// The run as the figures' titles name it: the scenario, and where the controller was given
+/// the plant's true state instead of the filter's (`control/filter/in_the_loop = false`,
+/// Section 8.4's evaluation) that too, so that a figure cannot pass for a closed-loop one.
+fn figure_tag(run: &ClosedLoop) -> String {
+    let name = run.spec().name;
+    if run.settings().control.filter.in_the_loop {
+        name.to_string()
+    } else {
+        format!("{name}, UKF out of the loop: the controller had the true state")
+    }
+}
+
 /// Figure 9.3: planned GCoM, actual GCoM and the controller's balance point per axis, with the
 /// compensation angles below.
 fn balance_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
@@ -289,7 +301,7 @@ fn balance_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
     let t: Vec<f64> = tel.iter().map(|s| s.time_s).collect();
     let t_end = t.last().copied().unwrap_or(1.0).max(1e-3);
     let mut c = Canvas::new(1000, 760);
-    c.text(20.0, 8.0, &format!("Figure 9.3 ({}): balance. GCoM planned (red), actual (blue), balance point used (green) [m]; compensation [deg]", run.spec().name), colors::BLACK, 1);
+    c.text(20.0, 8.0, &format!("Figure 9.3 ({}): balance. GCoM planned (red), actual (blue), balance point used (green) [m]; compensation [deg]", figure_tag(run)), colors::BLACK, 1);
     for k in 0..2 {
         let axis = ["x", "y"][k];
         let r = |s: &Telemetry| s.gcom_ref[k];
@@ -340,4 +352,22 @@ fn balance_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
         axes.series(&mut c, &t, &comp, colors::BLUE, 1.2);
     }
     c.save(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The figures of a run whose controller had the true state say so in their titles.
+    #[test]
+    fn figures_of_a_run_with_the_filter_out_of_the_loop_say_so() {
+        let model = aaubot_core::model::RobotModel::thesis();
+        let spec = aaubot_core::sim::scenario("ideal").unwrap();
+        let mut settings = aaubot_core::sim::LoopSettings::default();
+        let in_loop = ClosedLoop::new(&model, spec, &settings).unwrap();
+        assert_eq!(figure_tag(&in_loop), "ideal");
+        settings.control.filter.in_the_loop = false;
+        let beside = ClosedLoop::new(&model, spec, &settings).unwrap();
+        assert!(figure_tag(&beside).contains("UKF out of the loop"));
+    }
 }
