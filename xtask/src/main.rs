@@ -145,20 +145,20 @@ fn ensure_chromium() -> Result<(), String> {
 /// a free local port and runs the ignored browser test against it.
 fn browser_test() -> Result<(), String> {
     let site = web::build()?;
-    // The web crate is empty on the host: lint it for the browser too.
-    run(
-        "cargo",
-        &[
+    // The web crate is empty on the host: lint it for the browser too, as both builds of the
+    // site are built (the WebGPU one without default features).
+    for features in [&[][..], &["--no-default-features"][..]] {
+        let mut args = vec![
             "clippy",
             "-p",
             "aaubot-web",
             "--target",
             "wasm32-unknown-unknown",
-            "--",
-            "-D",
-            "warnings",
-        ],
-    )?;
+        ];
+        args.extend_from_slice(features);
+        args.extend_from_slice(&["--", "-D", "warnings"]);
+        run("cargo", &args)?;
+    }
     ensure_chromium()?;
     let url = web::serve_in_background(&site)?;
     // Absolute: the test runs in tests/, not here.
