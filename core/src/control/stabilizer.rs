@@ -165,6 +165,29 @@ pub fn com_height(model: &RobotModel, q: &JointVector) -> f64 {
     com_on_foot(model, Root::RightFoot, q, &mut KinematicsData::default()).z
 }
 
+/// The DCM xi = c + c_dot / omega along a sampled GCoM path `c` (x, y) [m] at times `t` [s]:
+/// the quantity the stabiliser feeds back, for plots of a run. c_dot by central differences
+/// (one-sided at the ends; zero where two samples share a time), so it is second-order
+/// accurate inside the path. `omega` = sqrt(g / z_c) [1/s]. The two slices are read to the
+/// shorter one's length.
+pub fn dcm_path(t: &[f64], c: &[[f64; 2]], omega: f64) -> alloc::vec::Vec<[f64; 2]> {
+    let n = t.len().min(c.len());
+    (0..n)
+        .map(|i| {
+            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
+            let dt = t[b] - t[a];
+            core::array::from_fn(|k| {
+                let rate = if dt > 0.0 {
+                    (c[b][k] - c[a][k]) / dt
+                } else {
+                    0.0
+                };
+                c[i][k] + rate / omega
+            })
+        })
+        .collect()
+}
+
 /// The ankle angles [rad] (pitch, roll per side) that move the GCoM by `shift` with the feet
 /// bearing `weight` (right) and `1 - weight` (left), each limited to `limit_rad`.
 pub fn ankle_corrections(
@@ -191,6 +214,8 @@ pub fn ankle_corrections(
 mod tests {
     use super::*;
     use crate::trajectory::{GaitParams, GaitPlan};
+    use alloc::vec;
+    use alloc::vec::Vec;
 
     #[test]
     fn the_ankle_corrections_move_the_gcom_by_the_shift_asked() {
@@ -223,6 +248,29 @@ mod tests {
         // Limited.
         let big = ankle_corrections(DVec2::new(1.0, -1.0), &s, 0.5, 0.05);
         assert!(big.iter().flatten().all(|a| a.abs() <= 0.05 + 1e-15));
+    }
+
+    #[test]
+    fn the_dcm_of_the_pendulums_two_modes() {
+        // On the linear inverted pendulum, c = e^(omega t) diverges with xi = 2 c, and
+        // c = e^(-omega t) converges with xi = 0: the DCM is the diverging part alone.
+        let omega = libm::sqrt(9.81 / 0.78);
+        let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.004).collect();
+        let up: Vec<[f64; 2]> = t.iter().map(|t| [libm::exp(omega * t), 0.0]).collect();
+        let down: Vec<[f64; 2]> = t
+            .iter()
+            .map(|t| [0.0, 0.02 * libm::exp(-omega * t)])
+            .collect();
+        let (xi_up, xi_down) = (dcm_path(&t, &up, omega), dcm_path(&t, &down, omega));
+        for i in 1..t.len() - 1 {
+            assert!((xi_up[i][0] / up[i][0] - 2.0).abs() < 1e-4, "{i}");
+            assert!(xi_down[i][1].abs() < 1e-4 * 0.02, "{i}");
+            assert_eq!(xi_up[i][1], 0.0);
+        }
+        // A still GCoM is its own DCM, and repeated times do not divide by zero.
+        let still = dcm_path(&[0.0, 0.0, 0.0], &[[0.1, 0.2]; 3], omega);
+        assert_eq!(still, vec![[0.1, 0.2]; 3]);
+        assert!(dcm_path(&[], &[], omega).is_empty());
     }
 
     #[test]

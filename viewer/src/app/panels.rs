@@ -521,7 +521,8 @@ pub(super) fn closed_loop_plots(
 }
 
 /// Top view: the support polygon now, with the paths of the planned and actual GCoM and of the
-/// ZMP estimate so far.
+/// ZMP estimate so far; in the dynamic walk also the planned and actual DCM (what its
+/// stabiliser feeds back, `stabilizer::dcm_path`, with z_c the GCoM's height now).
 fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
     let tel = &run.telemetry;
     let path = |f: &dyn Fn(&Telemetry) -> [f64; 2]| -> PlotPoints {
@@ -535,7 +536,12 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
                 .map(|p| [p.x, p.y])
                 .collect::<Vec<_>>()
         });
-    ui.label("top view [m]: support polygon now, planned and actual GCoM, ZMP estimate");
+    let dcm = (run.spec().task == aaubot_core::sim::Task::DynamicWalk).then(|| dcm_paths(run));
+    ui.label(if dcm.is_some() {
+        "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate, planned and actual DCM"
+    } else {
+        "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate"
+    });
     Plot::new("support")
         .height(180.0)
         .data_aspect(1.0)
@@ -547,7 +553,25 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
             p.line(Line::new("planned GCoM", path(&|s| s.gcom_ref)));
             p.line(Line::new("actual GCoM", path(&|s| s.gcom)));
             p.line(Line::new("ZMP estimate", path(&|s| s.zmp_est)));
+            if let Some([planned, actual]) = dcm {
+                p.line(Line::new("planned DCM", PlotPoints::from(planned)));
+                p.line(Line::new("actual DCM", PlotPoints::from(actual)));
+            }
         });
+}
+
+/// The planned and actual DCM along the telemetry (every 5th sample, as the other paths).
+fn dcm_paths(run: &ClosedLoop) -> [Vec<[f64; 2]>; 2] {
+    use aaubot_core::control::stabilizer::{com_height, dcm_path};
+    let model = run.plant().model();
+    let omega = (model.gravity() / com_height(model, &run.state().q).max(0.1)).sqrt();
+    let samples: Vec<&Telemetry> = run.telemetry.iter().step_by(5).collect();
+    let t: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
+    let of = |f: &dyn Fn(&Telemetry) -> [f64; 2]| {
+        let c: Vec<[f64; 2]> = samples.iter().map(|s| f(s)).collect();
+        dcm_path(&t, &c, omega)
+    };
+    [of(&|s| s.gcom_ref), of(&|s| s.gcom)]
 }
 
 /// Load of each CAN bus per control cycle: measured on the simulated buses when the loop runs
