@@ -212,6 +212,77 @@ fn robot_pixels_in(png_bytes: &[u8], x: (f64, f64), y: (f64, f64)) -> (usize, u3
     (n, info.width, info.height)
 }
 
+/// The right arm as the 3-D view draws it from the robot's right (the side camera; green, the
+/// renderer's right side, in front of the torso): of the green regions in the left `view`
+/// fraction of the screenshot (4-connected, at least a tenth of the largest one's pixels, so
+/// green text of the panel does not count) the one whose top is highest, as (its extent: the
+/// larger side of its bounding box; its thickness: twice its area over its boundary, the
+/// width of a long limb, half the side of a square) in pixels. The right leg is the other
+/// large green region, below the pelvis.
+fn right_arm_extent(png_bytes: &[u8], view: f64) -> Option<(usize, f64)> {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut r = decoder.read_info().ok()?;
+    let mut buf = vec![0; r.output_buffer_size()?];
+    let info = r.next_frame(&mut buf).ok()?;
+    let channels = info.color_type.samples();
+    let (w, h) = ((view * info.width as f64) as usize, info.height as usize);
+    let stride = info.width as usize;
+    let green = |p: usize| {
+        let i = channels * ((p / w) * stride + p % w);
+        let (r, g, b) = (
+            i32::from(buf[i]),
+            i32::from(buf[i + 1]),
+            i32::from(buf[i + 2]),
+        );
+        g > r + 40 && g > b + 20
+    };
+    // (top, pixels, boundary pixels, extent) of each region.
+    let mut regions: Vec<(usize, usize, usize, usize)> = Vec::new();
+    let mut seen = vec![false; w * h];
+    for start in 0..w * h {
+        if seen[start] || !green(start) {
+            continue;
+        }
+        seen[start] = true;
+        let mut stack = vec![start];
+        let (mut count, mut boundary) = (0usize, 0usize);
+        let (mut top, mut bottom, mut left, mut right) = (h, 0usize, w, 0usize);
+        while let Some(p) = stack.pop() {
+            let (x, y) = (p % w, p / w);
+            count += 1;
+            (top, bottom) = (top.min(y), bottom.max(y));
+            (left, right) = (left.min(x), right.max(x));
+            let neighbours = [
+                (x > 0).then(|| p - 1),
+                (x + 1 < w).then(|| p + 1),
+                (y > 0).then(|| p - w),
+                (y + 1 < h).then(|| p + w),
+            ];
+            let mut on_edge = false;
+            for q in neighbours {
+                match q {
+                    Some(q) if green(q) => {
+                        if !seen[q] {
+                            seen[q] = true;
+                            stack.push(q);
+                        }
+                    }
+                    _ => on_edge = true,
+                }
+            }
+            boundary += usize::from(on_edge);
+        }
+        let extent = (bottom - top + 1).max(right - left + 1);
+        regions.push((top, count, boundary, extent));
+    }
+    let largest = regions.iter().map(|r| r.1).max()?;
+    regions
+        .into_iter()
+        .filter(|r| r.1 >= 20 && 10 * r.1 >= largest)
+        .min_by_key(|r| r.0)
+        .map(|(_, count, boundary, extent)| (extent, 2.0 * count as f64 / boundary as f64))
+}
+
 /// A phone held upright (390x844): the controls fold into a drawer whose handle is at the
 /// bottom, the 3-D view above it shows the robot, and opening the drawer keeps the view.
 async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
@@ -661,6 +732,30 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "the 3-D view shows the robot: {pixels} leg-coloured pixels in {w}x{h}"
     );
 
+    // The arms are limbs, not Table 5.4's inertia plates (46 cm deep, 42 cm tall, 4.5 cm
+    // wide): seen from the side at the start, the right arm's thickness is a small part of its
+    // extent (a plate's is about half; from the front a plate is edge-on and reads as thin as
+    // a limb, so the check needs the side).
+    set_param(c, "playing", "false").await;
+    let at = js(c, "return aaubot.seek(0.0);").await;
+    assert!(
+        at.as_f64().is_some_and(|t| t < 0.05),
+        "seek to the start: {at}"
+    );
+    assert_eq!(set_param(c, "camera", "side").await, "ok");
+    assert_eq!(get_param(c, "camera").await, json!("side"));
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    let side = c.screenshot().await.expect("screenshot");
+    std::fs::write(out_dir.join("side.png"), &side).expect("screenshot written");
+    let (arm_extent_px, arm_thickness_px) =
+        right_arm_extent(&side, 0.5).expect("the right arm is drawn in the side view");
+    assert!(
+        arm_extent_px >= 20 && arm_thickness_px < 0.3 * arm_extent_px as f64,
+        "the right arm from the side: {arm_thickness_px:.1} px thick, {arm_extent_px} px in extent"
+    );
+    assert_eq!(set_param(c, "camera", "follow").await, "ok");
+    set_param(c, "playing", "true").await;
+
     // A real pointer drag on the Kp y slider changes the gain and the run.
     set_param(c, "playing", "false").await;
     let seek = |t: f64| format!("return aaubot.seek({t});");
@@ -838,5 +933,22 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "compensation_before": before,
         "compensation_after": after,
         "screenshot": format!("{}x{}, {} leg pixels", w, h, pixels),
+        "right_arm_side_px": {"extent": arm_extent_px, "thickness": arm_thickness_px},
     })
+}
+
+/// The arm check of the browser test, on the renderer's golden side frame (the same visual
+/// geometry, drawn natively): it finds the right arm and reads a limb. This runs without a
+/// browser, so a change of the analysis is checked on every test run.
+#[test]
+fn the_arm_check_finds_a_limb_in_the_golden_side_frame() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("golden/walk_12s_side.png");
+    let png = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (extent, thickness) = right_arm_extent(&png, 1.0).expect("the right arm is found");
+    eprintln!("right arm: {extent} px in extent, {thickness:.1} px thick");
+    assert!(extent >= 30, "{extent} px");
+    assert!(
+        thickness > 2.0 && thickness < 0.3 * extent as f64,
+        "{thickness} px thick, {extent} px in extent"
+    );
 }

@@ -713,9 +713,12 @@ impl App {
         }
     }
 
-    /// Draws the app into `ui` and handles its input; `wall_dt_s` is the time since the last
-    /// frame.
-    /// Chooses a camera preset and forgets the user's orbit.
+    /// The 3-D view's camera preset.
+    pub fn camera_preset(&self) -> CameraPreset {
+        self.view.preset
+    }
+
+    /// Chooses a camera preset and forgets the user's orbit and zoom.
     pub fn set_camera(&mut self, preset: CameraPreset) {
         self.view.preset = preset;
         self.view.d_azimuth_rad = 0.0;

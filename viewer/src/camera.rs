@@ -47,6 +47,16 @@ impl CameraPreset {
             _ => None,
         }
     }
+
+    /// The name [`CameraPreset::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Front => "front",
+            Self::Side => "side",
+            Self::Top => "top",
+            Self::Follow => "follow",
+        }
+    }
 }
 
 /// An orbit camera: azimuth and elevation around a target at a distance.

@@ -659,6 +659,21 @@ fn the_show_parameter_sets_the_layers_and_refuses_unknown_ones() {
 }
 
 #[test]
+fn the_camera_parameter_moves_the_view_and_refuses_unknown_ones() {
+    let mut app = App::default();
+    assert_eq!(app.get_param("camera").unwrap(), "follow");
+    app.set_param("camera", "front").unwrap();
+    assert_eq!(app.get_param("camera").unwrap(), "front");
+    let e = app.set_param("camera", "above").unwrap_err();
+    assert!(e.contains("camera") && e.contains("above"), "{e}");
+    assert_eq!(
+        app.get_param("camera").unwrap(),
+        "front",
+        "a refused value changes nothing"
+    );
+}
+
+#[test]
 fn the_app_draws_with_its_own_fonts() {
     // The harness starts with egui's default fonts; the app installs its subsets
     // (viewer::fonts) before any text of its first pass.

@@ -73,7 +73,8 @@ impl GaitVerdict {
 
 impl App {
     /// Sets a parameter by key: `scenario`, `speed` (0-8], `playing`, `show` (the view's layers,
-    /// as `aaubot render --show`), `gait.<field>`,
+    /// as `aaubot render --show`), `camera` (front, side, top, follow, as the view's buttons),
+    /// `gait.<field>`,
     /// `model/<JSON pointer>`, `control/<JSON pointer>`, `plant/<field>` (the keys of
     /// [`crate::tuning::TUNABLES`] and more). Values are text (numbers, true / false, a choice's
     /// name). A bad key or value is refused with the reason and nothing changes.
@@ -96,6 +97,16 @@ impl App {
                 let layers =
                     crate::renderer::Layers::parse(value).map_err(|e| format!("show {e}"))?;
                 self.set_layers(layers);
+                Ok(())
+            }
+            "camera" => {
+                let preset = crate::camera::CameraPreset::parse(value.trim()).ok_or_else(|| {
+                    format!(
+                        "camera {}: not front, side, top or follow",
+                        aaubot_core::limits::echo_quoted(value)
+                    )
+                })?;
+                self.set_camera(preset);
                 Ok(())
             }
             "playing" => {
@@ -130,6 +141,7 @@ impl App {
             "speed" => Ok(Value::from(self.speed)),
             "playing" => Ok(Value::from(self.playing)),
             "show" => Ok(Value::from(self.layers().names())),
+            "camera" => Ok(Value::from(self.camera_preset().name())),
             _ => self.config.get(key).map_err(|e| e.message),
         }
     }
