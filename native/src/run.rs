@@ -91,6 +91,7 @@ pub fn summary(r: &Report) -> String {
         r.wall_seconds,
         r.seconds / r.wall_seconds.max(1e-9),
     ) + &duty_line(r)
+        + &limit_line(r)
         + &if r.filter_stiffness_scale != 1.0 {
             format!(
                 "  the filter's gear stiffness adapted to the IMU: {:.3} x the model's\n",
@@ -104,6 +105,24 @@ pub fn summary(r: &Report) -> String {
         } else {
             "  estimator out of the loop (Section 8.4's evaluation): the controller was given the true state; the UKF figures are the filter's beside it\n"
         }
+}
+
+/// The joint nearest its Table 7.2 range in one line (past it where negative).
+fn limit_line(r: &Report) -> String {
+    let worst = r
+        .joint_limit_margin_rad
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1));
+    match worst {
+        Some((j, m)) if m.is_finite() => format!(
+            "  joint limits (Table 7.2): {:.2} deg to spare at worst ({}){}\n",
+            m.to_degrees(),
+            r.joints.get(j).cloned().unwrap_or_default(),
+            if *m < 0.0 { ": PAST THE LIMIT" } else { "" }
+        ),
+        _ => String::new(),
+    }
 }
 
 /// The drives' duty in one line: the joints longest over nominal, at the limit, and with the

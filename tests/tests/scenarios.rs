@@ -278,4 +278,14 @@ fn the_report_gives_the_drive_duty_per_joint() {
             || r.overload_duty[j] > r.allowed_overload_duty[j] + 1e-12;
         assert_eq!(r.thermal_ok[j], !hot, "{}", r.joints[j]);
     }
+    // The static walk keeps every joint inside Table 7.2 (1.9 deg to spare at worst, the
+    // right ankle roll, at seed 1); the smallest margin is the report's minimum.
+    assert_eq!(r.joint_limit_margin_rad.len(), n);
+    assert!(r.min_joint_limit_margin_rad > 0.0, "{r:?}");
+    let smallest = r
+        .joint_limit_margin_rad
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(r.min_joint_limit_margin_rad, smallest);
 }

@@ -50,6 +50,14 @@ pub struct Report {
     /// (`control/filter/imu_stiffness_time_s`).
     #[serde(default = "unit_scale")]
     pub filter_stiffness_scale: f64,
+    /// Per actuated joint, the smallest distance of the plant's joint angle to its Table 7.2
+    /// range over the run [rad]: negative where the joint went past a limit (the plant has no
+    /// joint stops, so a walk can; issue 21 asks for 2 deg to spare).
+    #[serde(default)]
+    pub joint_limit_margin_rad: Vec<f64>,
+    /// The smallest of them [rad] (0 in a report without telemetry).
+    #[serde(default)]
+    pub min_joint_limit_margin_rad: f64,
     /// Smallest signed distance of the actual GCoM to the actual support polygon [m].
     pub min_stability_margin_m: f64,
     /// Peak |current| / i_N per joint.
@@ -169,6 +177,7 @@ impl Report {
                 comp[k] = comp[k].max(libm::fabs(s.compensation_rad[k]).to_degrees());
             }
         }
+        let limit_margin = joint_limit_margins(tel, run.model);
         let n = tel.len().max(1) as f64;
         let max_tracking_error_deg: Vec<f64> = max_err.iter().map(|e| e.to_degrees()).collect();
         let ukf: Vec<f64> = ukf2.iter().map(|s| libm::sqrt(s / n)).collect();
@@ -197,6 +206,12 @@ impl Report {
             estimator_in_the_loop: run.settings.control.filter.in_the_loop,
             filter_stiffness_scale: run.telemetry.last().map_or(1.0, |t| t.stiffness_scale),
             ukf_rms_angle_error_rad: ukf,
+            min_joint_limit_margin_rad: if tel.is_empty() {
+                0.0
+            } else {
+                limit_margin.iter().copied().fold(f64::INFINITY, f64::min)
+            },
+            joint_limit_margin_rad: limit_margin.to_vec(),
             min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
             peak_current_over_nominal: duty.peak_over_nominal.to_vec(),
             seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
@@ -229,6 +244,20 @@ impl Report {
             wall_seconds,
         }
     }
+}
+
+/// Per actuated joint, the smallest distance of the true joint angle to the model's range
+/// (Table 7.2) over the telemetry [rad], negative past a limit; infinite without samples.
+fn joint_limit_margins(tel: &[Telemetry], model: &RobotModel) -> [f64; N] {
+    let mut margin = [f64::INFINITY; N];
+    for s in tel {
+        for (a, m) in margin.iter_mut().enumerate() {
+            let j = ACTUATED[a];
+            let d = (s.q[a] - model.lower_rad[j]).min(model.upper_rad[j] - s.q[a]);
+            *m = m.min(d);
+        }
+    }
+    margin
 }
 
 /// The motors' positive mechanical work over the telemetry [J]: per drive and sample
@@ -758,6 +787,30 @@ mod work_and_landing_tests {
             margin_m: 0.0,
             pelvis_m: [0.0; 3],
         }
+    }
+
+    #[test]
+    fn the_joint_limit_margin_is_the_closest_approach_and_negative_past_a_limit() {
+        let model = RobotModel::thesis();
+        let knee = 3; // an actuated index
+        let j = ACTUATED[knee];
+        let (lo, hi) = (model.lower_rad[j], model.upper_rad[j]);
+        let mut near = sample(0.0, 0.0, [0.0; 2]);
+        near.q[knee] = hi - 0.01;
+        let mut past = sample(0.0, 0.0, [0.0; 2]);
+        past.q[knee] = lo - 0.02;
+        let inside = sample(0.0, 0.0, [0.0; 2]);
+        let m = joint_limit_margins(&[inside.clone(), near.clone()], &model);
+        assert!((m[knee] - 0.01).abs() < 1e-12, "{}", m[knee]);
+        let m = joint_limit_margins(&[inside, near, past], &model);
+        assert!((m[knee] + 0.02).abs() < 1e-12, "{}", m[knee]);
+        // Every other joint stays at its distance from the zero posture.
+        for a in (0..N).filter(|&a| a != knee) {
+            let k = ACTUATED[a];
+            let d = (0.0 - model.lower_rad[k]).min(model.upper_rad[k]);
+            assert!((m[a] - d).abs() < 1e-12, "{a}");
+        }
+        assert!(joint_limit_margins(&[], &model)[0].is_infinite());
     }
 
     #[test]
