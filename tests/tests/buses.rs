@@ -118,8 +118,8 @@ fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
         // so outcomes are compared only where both paths complete. That the two paths are the
         // same loop is shown exactly by `the_frame_path_is_exact_up_to_the_devices_units`.
         if direct.completed && frames.completed {
-            // -1 m stands for a moment without any loaded contact point (the robot rocked onto a
-            // sole edge): a count of such moments, not a distance to compare.
+            // A robot rocked onto a sole edge has a segment for its support, and a margin of
+            // minus the GCoM's distance to it.
             // A margin below zero is a transient at a lift-off (the GCoM a few mm past the
             // unloading foot's edge for some samples, issue 16's heel points): its depth is as
             // chaotic as the outcome, and so is a dip that ends just inside the edge, and so is

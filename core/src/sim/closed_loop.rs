@@ -285,7 +285,10 @@ impl ClosedLoop {
         }
     }
 
-    /// Signed distance of the plant's GCoM to its support polygon [m].
+    /// Signed distance of the plant's GCoM to its support polygon [m]: the corners and toe
+    /// points carrying more than 1 N. One or two of them (a foot rolling on its heel or toe
+    /// edge, the other in the air) make a point or a segment, whose margin is minus the
+    /// GCoM's distance to it; -1 m stands for no loaded point at all.
     fn true_margin(&self) -> f64 {
         let kin = self.plant.kinematics(&self.state);
         let points = self.plant.contact_points(&kin);
@@ -295,7 +298,7 @@ impl ClosedLoop {
             .filter(|(_, f)| f.z > 1.0)
             .map(|(p, _)| p.truncate())
             .collect();
-        if touching.len() < 3 {
+        if touching.is_empty() {
             return -1.0;
         }
         let hull = crate::support::convex_hull(&touching);
