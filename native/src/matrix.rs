@@ -62,6 +62,8 @@ pub struct MatrixPoint {
     pub ukf_rms_angle_error_rad: f64,
     /// Longest time the phase estimator took to see double support after a touch-down [s].
     pub max_phase_detection_delay_s: f64,
+    /// The least any joint kept to its Table 7.2 range [deg]; negative past it.
+    pub min_joint_limit_margin_deg: f64,
     /// Why and when it fell, if it did.
     pub fall: Option<String>,
     /// Wall time of the run [s].
@@ -83,6 +85,7 @@ impl MatrixPoint {
             max_current_reversals: report.current_reversals.iter().copied().max().unwrap_or(0),
             ukf_rms_angle_error_rad: report.ukf_rms_angle_error_rad_all,
             max_phase_detection_delay_s: report.max_phase_detection_delay_s,
+            min_joint_limit_margin_deg: report.min_joint_limit_margin_rad.to_degrees(),
             fall: report.fall_reason.clone(),
             wall_s: report.wall_seconds,
         }
@@ -163,11 +166,19 @@ pub fn run_matrix(
 
 /// The summary table: one row per scenario and rate (pass count over the seeds, worst error,
 /// worst current, longest time at the limit, worst UKF error, longest phase detection delay,
-/// first fall).
+/// least joint-limit margin, first fall).
 pub fn table(points: &[MatrixPoint]) -> String {
     let mut s = format!(
-        "{:<18} {:>6} {:>6} {:>10} {:>9} {:>9} {:>8} {:>8}  first fall\n",
-        "scenario", "rate", "pass", "max err", "max i/iN", "at limit", "UKF rms", "DSP late"
+        "{:<18} {:>6} {:>6} {:>10} {:>9} {:>9} {:>8} {:>8} {:>10}  first fall\n",
+        "scenario",
+        "rate",
+        "pass",
+        "max err",
+        "max i/iN",
+        "at limit",
+        "UKF rms",
+        "DSP late",
+        "limit left"
     );
     let mut keys: Vec<(String, f64)> = Vec::new();
     for p in points {
@@ -182,13 +193,17 @@ pub fn table(points: &[MatrixPoint]) -> String {
             .collect();
         let passed = row.iter().filter(|p| p.pass).count();
         let max = |f: &dyn Fn(&MatrixPoint) -> f64| row.iter().map(|p| f(p)).fold(0.0, f64::max);
+        let least = row
+            .iter()
+            .map(|p| p.min_joint_limit_margin_deg)
+            .fold(f64::INFINITY, f64::min);
         let fall = row
             .iter()
             .filter_map(|p| p.fall.as_ref().map(|f| (p.seconds, p.seed, f)))
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map_or(String::new(), |(_, seed, f)| format!("seed {seed}: {f}"));
         s.push_str(&format!(
-            "{:<18} {:>4.0}Hz {:>3}/{:<2} {:>8.2}deg {:>9.2} {:>7.2}s {:>8.1e} {:>7.2}s  {}\n",
+            "{:<18} {:>4.0}Hz {:>3}/{:<2} {:>8.2}deg {:>9.2} {:>7.2}s {:>8.1e} {:>7.2}s {:>7.2}deg  {}\n",
             name,
             rate,
             passed,
@@ -198,6 +213,7 @@ pub fn table(points: &[MatrixPoint]) -> String {
             max(&|p| p.max_seconds_at_limit),
             max(&|p| p.ukf_rms_angle_error_rad),
             max(&|p| p.max_phase_detection_delay_s),
+            least,
             fall
         ));
     }

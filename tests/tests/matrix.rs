@@ -76,6 +76,15 @@ fn the_matrix_runs_every_point_and_agrees_with_run() {
             "{p}"
         );
         assert_eq!(r["seconds"], p["seconds"], "{p}");
+        let limit = r["min_joint_limit_margin_rad"]
+            .as_f64()
+            .unwrap()
+            .to_degrees();
+        assert_eq!(
+            p["min_joint_limit_margin_deg"].as_f64().unwrap(),
+            limit,
+            "{p}"
+        );
     }
 }
 
