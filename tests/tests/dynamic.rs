@@ -198,3 +198,75 @@ fn run_speed_is_the_dynamic_speed_setting() {
     assert_eq!(by_flag, hash(&["--set", "dynamic.speed_mps=0.1"]));
     assert_ne!(by_flag, hash(&[]));
 }
+
+/// Pushes on the dynamic walk (issue 21, with the Control issue's push test): `aaubot push
+/// --walk dynamic` (seed 1, 250 Hz) measured the smallest threshold sideways to the right in
+/// double support, 10.0 N s, and 20.6 N s forward in double support (docs/dynamic.md). Bounds:
+/// 20 % below the smallest survives to the end standing, three times the forward one fells it
+/// after the push.
+#[test]
+fn the_dynamic_walk_survives_pushes_below_its_measured_thresholds_and_not_far_above() {
+    use aaubot_core::model::RobotModel;
+    use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
+    let with = |name: &str, size: f64| {
+        let mut spec = *scenario(name).unwrap();
+        spec.task = spec.task.on_the_dynamic_walk().with_push_impulse(size);
+        let model = RobotModel::thesis();
+        let mut run = ClosedLoop::new(&model, &spec, &LoopSettings::default()).unwrap();
+        let seconds = run.walk_seconds(1);
+        run.run(seconds, &mut |_| {});
+        (run.fell().map(str::to_string), run.report(0.0))
+    };
+    let (soft, hard) = std::thread::scope(|s| {
+        let a = s.spawn(|| with("push-minus-y-dsp", 8.0));
+        let b = s.spawn(|| with("push-x-dsp", 62.0));
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert!(soft.0.is_none(), "8 N s to the right fell it: {:?}", soft.0);
+    assert!(soft.1.pelvis_advance_m > 2.5, "{}", soft.1.pelvis_advance_m);
+    let fall = hard
+        .0
+        .expect("62 N s forward should fell the walking robot");
+    // It falls after the push, which comes in the fifth step (about 7 s in at 0.2 m/s).
+    let at: f64 = fall
+        .rsplit("t = ")
+        .next()
+        .unwrap()
+        .trim_end_matches(" s")
+        .parse()
+        .unwrap();
+    assert!((6.0..12.0).contains(&at), "{fall}");
+}
+
+#[test]
+fn aaubot_push_names_a_bad_walk_and_reports_the_dynamic_one() {
+    let (code, _, err) = aaubot(&["push", "--walk", "sideways"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--walk") && err.contains("sideways"), "{err}");
+    // One bisection step of one push (its threshold is 17.5 N s): the 30 N s end fells it,
+    // then 15 N s is survived.
+    let (code, out, err) = aaubot(&[
+        "push",
+        "--walk",
+        "dynamic",
+        "--scenarios",
+        "push-y-ssp",
+        "--max",
+        "30",
+        "--steps",
+        "1",
+        "--json",
+        "-",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: Value = serde_json::from_str(&out).unwrap();
+    let p = &v[0];
+    assert_eq!(p["scenario"], "push-y-ssp");
+    assert_eq!(p["fell_ns"], 30.0);
+    assert_eq!(p["survived_ns"], 15.0);
+    // In the middle of the fifth step's single support.
+    let at = p["at_s"].as_f64().unwrap();
+    assert!((5.0..10.0).contains(&at), "{p}");
+    assert!(p["fall"].as_str().unwrap().contains("tilted"), "{p}");
+    assert!(err.contains("push 1/1"), "{err}");
+}

@@ -8,7 +8,7 @@
 
 use super::link::{FrameIo, Link};
 use super::report::{BusReport, Report, RunRecord};
-use super::scenarios::{PelvisPush, ScenarioSpec, Task, perturbed_model};
+use super::scenarios::{PelvisPush, ScenarioSpec, perturbed_model};
 use super::settings::LoopSettings;
 use super::telemetry::Telemetry;
 use crate::control::{ControlStep, Controller, ThesisController};
@@ -148,6 +148,11 @@ impl ClosedLoop {
         let state = plant.standing(&q0);
         let link =
             Link::new(&plant_model, rate, settings.bus, settings.device_units).map_err(setup)?;
+        let push = if spec.task.walks_dynamic() {
+            spec.task.scheduled_push_in_walk(&track.phase_runs())
+        } else {
+            spec.task.scheduled_push(&settings.gait)
+        };
         Ok(Self {
             spec: *spec,
             settings: settings.clone(),
@@ -164,7 +169,7 @@ impl ClosedLoop {
             tick: 0,
             telemetry: Vec::new(),
             fell: None,
-            push: spec.task.scheduled_push(&settings.gait),
+            push,
         })
     }
 
@@ -177,7 +182,7 @@ impl ClosedLoop {
         plan: &GaitPlan,
     ) -> Result<ReferenceTrack, LoopError> {
         let rate = settings.control_rate_hz;
-        if spec.task == Task::DynamicWalk {
+        if spec.task.walks_dynamic() {
             let params = crate::trajectory::dynamic::DynamicParams {
                 rate_hz: rate,
                 ..settings.dynamic.clone()
@@ -236,6 +241,11 @@ impl ClosedLoop {
         })?;
         self.push = Some(push);
         Ok(())
+    }
+
+    /// The push on the pelvis, scheduled by the task or asked for last, if any.
+    pub fn pelvis_push(&self) -> Option<PelvisPush> {
+        self.push
     }
 
     /// Telemetry of the sample at `t` (with the plant state at its end).

@@ -22,8 +22,8 @@ pub use report::{
     step_response, telemetry_column_names, telemetry_columns, telemetry_csv,
 };
 pub use scenarios::{
-    CONTROL_TESTS, MassPlacement, PelvisPush, Perturbation, PushPhase, SCENARIOS, ScenarioSpec,
-    Task, all_scenarios, perturbed_model, scenario,
+    CONTROL_TESTS, DYNAMIC_PUSH_STEP, MassPlacement, PelvisPush, Perturbation, PushPhase,
+    SCENARIOS, ScenarioSpec, Task, all_scenarios, perturbed_model, scenario,
 };
 pub use settings::LoopSettings;
 pub use telemetry::Telemetry;

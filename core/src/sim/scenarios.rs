@@ -59,7 +59,8 @@ pub enum Task {
     /// `LoopSettings::dynamic`).
     DynamicWalk,
     /// Walk and be pushed: a constant force on the pelvis of impulse `impulse_ns` (x, y)
-    /// [N s] for `duration_s`, starting in the middle of a phase of the first cycle.
+    /// [N s] for `duration_s`, starting in the middle of a phase of the first cycle (the
+    /// static gait) or of the [`DYNAMIC_PUSH_STEP`]th step (the dynamic walk).
     Push {
         /// The impulse (x, y) [N s].
         impulse_ns: [f64; 2],
@@ -67,6 +68,9 @@ pub enum Task {
         phase: PushPhase,
         /// How long it lasts [s].
         duration_s: f64,
+        /// Whether the robot walks the dynamic gait (`LoopSettings::dynamic`) instead of the
+        /// static one.
+        dynamic: bool,
     },
 }
 
@@ -113,7 +117,34 @@ pub enum PushPhase {
     Single,
 }
 
+/// Which step of the dynamic walk a push comes in (counted from 1, the first half step): the
+/// fifth, when the walk has reached its speed (the first step is a half step; at the default
+/// 0.2 m/s the fifth starts about 6 s in).
+pub const DYNAMIC_PUSH_STEP: usize = 5;
+
 impl PushPhase {
+    /// The start time in the dynamic walk whose planned phases are `runs` (each phase's
+    /// start and end [s], in order; [`crate::trajectory::track::ReferenceTrack::phase_runs`]):
+    /// the middle of the [`DYNAMIC_PUSH_STEP`]th single support, or of the double support
+    /// after it. `None` if the walk has fewer steps.
+    pub fn start_in_walk_s(
+        self,
+        runs: &[(crate::trajectory::SupportPhase, f64, f64)],
+    ) -> Option<f64> {
+        use crate::trajectory::SupportPhase::DoubleSupport;
+        let at = runs
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.0 != DoubleSupport)
+            .nth(DYNAMIC_PUSH_STEP - 1)?
+            .0;
+        let run = match self {
+            PushPhase::Single => runs[at],
+            PushPhase::Double => *runs.get(at + 1).filter(|r| r.0 == DoubleSupport)?,
+        };
+        Some(0.5 * (run.1 + run.2))
+    }
+
     /// The start time in the gait `g` [s].
     pub fn start_s(self, g: &crate::trajectory::GaitParams) -> f64 {
         let middles = g.phase_middles_s();
@@ -133,15 +164,57 @@ impl Task {
         }
     }
 
-    /// The push this task schedules in gait `g`, if any.
+    /// The push this task schedules in gait `g` (a static walk's), if any.
     pub fn scheduled_push(&self, g: &crate::trajectory::GaitParams) -> Option<PelvisPush> {
         match *self {
             Task::Push {
                 impulse_ns,
                 phase,
                 duration_s,
+                dynamic: false,
             } => PelvisPush::new(impulse_ns, phase.start_s(g), duration_s),
             _ => None,
+        }
+    }
+
+    /// The push this task schedules in the dynamic walk whose planned phases are `runs`
+    /// ([`PushPhase::start_in_walk_s`]), if any.
+    pub fn scheduled_push_in_walk(
+        &self,
+        runs: &[(crate::trajectory::SupportPhase, f64, f64)],
+    ) -> Option<PelvisPush> {
+        match *self {
+            Task::Push {
+                impulse_ns,
+                phase,
+                duration_s,
+                dynamic: true,
+            } => PelvisPush::new(impulse_ns, phase.start_in_walk_s(runs)?, duration_s),
+            _ => None,
+        }
+    }
+
+    /// Whether the robot walks the dynamic gait: [`Task::DynamicWalk`], or a push on it.
+    pub fn walks_dynamic(&self) -> bool {
+        matches!(*self, Task::DynamicWalk | Task::Push { dynamic: true, .. })
+    }
+
+    /// The same push on the dynamic walk (`aaubot push --walk dynamic`); other tasks
+    /// unchanged.
+    pub fn on_the_dynamic_walk(&self) -> Task {
+        match *self {
+            Task::Push {
+                impulse_ns,
+                phase,
+                duration_s,
+                ..
+            } => Task::Push {
+                impulse_ns,
+                phase,
+                duration_s,
+                dynamic: true,
+            },
+            t => t,
         }
     }
 
@@ -152,6 +225,7 @@ impl Task {
                 impulse_ns,
                 phase,
                 duration_s,
+                dynamic,
             } => {
                 let n = libm::hypot(impulse_ns[0], impulse_ns[1]);
                 let unit = if n > 0.0 {
@@ -163,6 +237,7 @@ impl Task {
                     impulse_ns: [unit[0] * size_ns, unit[1] * size_ns],
                     phase,
                     duration_s,
+                    dynamic,
                 }
             }
             t => t,
@@ -246,6 +321,7 @@ const fn push(
             impulse_ns: [dir[0] * PUSH_IMPULSE_NS, dir[1] * PUSH_IMPULSE_NS],
             phase,
             duration_s: PUSH_DURATION_S,
+            dynamic: false,
         },
     )
 }
@@ -455,4 +531,60 @@ pub fn perturbed_model(model: &RobotModel, p: &Perturbation) -> Result<RobotMode
     params.gear.stiffness_nm_per_rad *= p.gear_stiffness_factor;
     params.friction.coulomb_nm *= p.coulomb_factor;
     RobotModel::new(params).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::SupportPhase::{
+        DoubleSupport as D, LeftSupport as L, RightSupport as R,
+    };
+    use alloc::vec;
+    use alloc::vec::Vec;
+
+    /// A walk of `n` steps of 1 s: standing 2 s, then single supports of 0.7 s and double
+    /// supports of 0.3 s, alternating left and right.
+    fn walk(n: usize) -> Vec<(crate::trajectory::SupportPhase, f64, f64)> {
+        let mut runs = vec![(D, 0.0, 2.0)];
+        for k in 0..n {
+            let t = 2.0 + k as f64;
+            runs.push((if k % 2 == 0 { L } else { R }, t, t + 0.7));
+            runs.push((D, t + 0.7, t + 1.0));
+        }
+        runs
+    }
+
+    #[test]
+    fn a_push_on_the_dynamic_walk_comes_in_the_middle_of_its_fifth_step() {
+        let runs = walk(8);
+        // The fifth single support runs from 6.0 to 6.7 s, the double support after it to 7.0.
+        assert_eq!(PushPhase::Single.start_in_walk_s(&runs), Some(6.35));
+        let d = PushPhase::Double.start_in_walk_s(&runs).unwrap();
+        assert!((d - 6.85).abs() < 1e-12, "{d}");
+        // Too short a walk has no fifth step (or no double support after it).
+        assert_eq!(PushPhase::Single.start_in_walk_s(&walk(4)), None);
+        let mut cut = walk(5);
+        cut.pop();
+        assert_eq!(PushPhase::Double.start_in_walk_s(&cut), None);
+    }
+
+    #[test]
+    fn the_dynamic_push_keeps_its_direction_and_size_and_schedules_only_on_the_walk() {
+        let spec = scenario("push-minus-y-ssp").unwrap();
+        let on_walk = spec.task.on_the_dynamic_walk().with_push_impulse(4.0);
+        assert!(on_walk.walks_dynamic() && !spec.task.walks_dynamic());
+        assert!(Task::DynamicWalk.walks_dynamic() && !Task::Walk.walks_dynamic());
+        let push = on_walk.scheduled_push_in_walk(&walk(8)).unwrap();
+        assert!(
+            (push.force_n[1] + 4.0 / PUSH_DURATION_S).abs() < 1e-9,
+            "{push:?}"
+        );
+        assert_eq!(push.force_n[0], 0.0);
+        assert_eq!(push.from_s, 6.35);
+        // The static gait's schedule does not apply to it, nor the walk's to the static push.
+        let g = crate::trajectory::GaitParams::default();
+        assert!(on_walk.scheduled_push(&g).is_none());
+        assert!(spec.task.scheduled_push_in_walk(&walk(8)).is_none());
+        assert!(spec.task.scheduled_push(&g).is_some());
+    }
 }

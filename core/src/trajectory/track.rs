@@ -172,6 +172,21 @@ impl ReferenceTrack {
         self.at(k).reference.sample.phase
     }
 
+    /// Its planned phases in order, each with its start and end [s] (one cycle of a static
+    /// gait, the whole of a dynamic walk).
+    pub fn phase_runs(&self) -> Vec<(SupportPhase, f64, f64)> {
+        let mut runs: Vec<(SupportPhase, f64, f64)> = Vec::new();
+        for (k, s) in self.samples.iter().enumerate() {
+            let t = k as f64 / self.rate_hz;
+            let phase = s.reference.sample.phase;
+            match runs.last_mut() {
+                Some(last) if last.0 == phase => last.2 = t + 1.0 / self.rate_hz,
+                _ => runs.push((phase, t, t + 1.0 / self.rate_hz)),
+            }
+        }
+        runs
+    }
+
     /// The control rate of its samples [Hz].
     pub fn rate_hz(&self) -> f64 {
         self.rate_hz

@@ -34,6 +34,12 @@ pub const OPTS: &[OptSpec] = &[
     },
     THREADS,
     OptSpec {
+        name: "walk",
+        short: None,
+        takes_value: true,
+        help: "static (the gait's cycle, default) or dynamic (the dynamic walk, pushed in its fifth step)",
+    },
+    OptSpec {
         name: "json",
         short: None,
         takes_value: true,
@@ -73,6 +79,16 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     spec.max_impulse_ns = integer(&a, "max", 80, 1, 10_000)? as f64;
     spec.steps = integer(&a, "steps", 7, 1, 20)? as u32;
     spec.threads = integer(&a, "threads", spec.threads as u64, 1, 256)? as usize;
+    spec.dynamic = match a.value("walk") {
+        None | Some("static") => false,
+        Some("dynamic") => true,
+        Some(other) => {
+            return Err(CliError::Usage(format!(
+                "--walk: {} is neither static nor dynamic",
+                aaubot_core::limits::echo_quoted(other)
+            )));
+        }
+    };
     if let Some(p) = a.value("json").filter(|p| *p != "-") {
         files::check_output(p).map_err(|e| CliError::Usage(format!("--json: {e}")))?;
     }

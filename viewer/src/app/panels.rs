@@ -548,7 +548,7 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
                 .map(|p| [p.x, p.y])
                 .collect::<Vec<_>>()
         });
-    let dcm = (run.spec().task == aaubot_core::sim::Task::DynamicWalk).then(|| dcm_paths(run));
+    let dcm = run.spec().task.walks_dynamic().then(|| dcm_paths(run));
     ui.label(if dcm.is_some() {
         "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate, planned and actual DCM"
     } else {
