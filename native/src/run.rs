@@ -56,7 +56,7 @@ pub fn summary(r: &Report) -> String {
             |acc, (i, e)| if *e > acc.1 { (i, *e) } else { acc },
         );
     format!(
-        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m ({:.3} m/s, {} landings, cost of transport {:.2}); phase estimator up to {:.2} s behind a touch-down; phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
+        "{}: {} after {:.1} s{}\n  max tracking error {:.2} deg ({}), UKF RMS angle error up to {:.2e} rad\n  min stability margin {:.1} mm, peak current {:.2} x i_N, balance corrections up to {:.2} / {:.2} deg\n  pelvis advanced {:.3} m ({:.3} m/s, {} landings of which {} heel strikes, {} lift-offs of which {} toe offs, cost of transport {:.2}); phase estimator up to {:.2} s behind a touch-down; phases DS {:.1} s, SSP-L {:.1} s, SSP-R {:.1} s; {:.2} s wall ({:.0}x real time)\n",
         r.scenario,
         if r.completed {
             "COMPLETED"
@@ -83,6 +83,9 @@ pub fn summary(r: &Report) -> String {
         r.pelvis_advance_m,
         r.mean_speed_mps,
         r.landings,
+        r.heel_strikes,
+        r.lift_offs,
+        r.toe_offs,
         r.cost_of_transport,
         r.max_phase_detection_delay_s,
         r.phase_seconds.double_support,
@@ -298,7 +301,77 @@ pub fn figures(run: &ClosedLoop, dir: &Path) -> std::io::Result<Vec<String>> {
             p,
         )
     })?;
+    save("fig_foot_roll.png", &|p| foot_roll_figure(run, p))?;
     Ok(written)
+}
+
+/// The window of the foot-roll figure [s]: three steps of the dynamic walk from its fifth
+/// (when it has its speed), or the whole of a static run.
+fn foot_roll_window(run: &ClosedLoop) -> (f64, f64) {
+    let end = run.telemetry.last().map_or(1.0, |s| s.time_s).max(1e-3);
+    if !run.spec().task.walks_dynamic() {
+        return (0.0, end);
+    }
+    let singles: Vec<(f64, f64)> = run
+        .track()
+        .phase_runs()
+        .iter()
+        .filter(|r| r.0 != aaubot_core::trajectory::SupportPhase::DoubleSupport)
+        .map(|r| (r.1, r.2))
+        .collect();
+    match (singles.get(4), singles.get(7)) {
+        (Some(a), Some(b)) if a.0 < end => (a.0 - 0.2, b.0.min(end)),
+        _ => (0.0, end),
+    }
+}
+
+/// Heel strike and toe off in the contact forces: per foot the whole sole's vertical force,
+/// its heel's part and its front's (toe and ball), over [`foot_roll_window`]. A heel strike
+/// shows as the heel alone rising first, a toe off as the front alone carrying last.
+fn foot_roll_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
+    let (t0, t1) = foot_roll_window(run);
+    let tel: Vec<&Telemetry> = run
+        .telemetry
+        .iter()
+        .filter(|s| (t0..=t1).contains(&s.time_s))
+        .collect();
+    let t: Vec<f64> = tel.iter().map(|s| s.time_s).collect();
+    let top = tel.iter().flat_map(|s| s.foot_force_n).fold(10.0, f64::max);
+    let mut c = Canvas::new(1000, 620);
+    c.text(
+        20.0,
+        8.0,
+        &format!(
+            "Heel strike and toe off ({}): vertical force on the sole (black), its heel (red), its front: toe and ball (blue) [N]",
+            figure_tag(run)
+        ),
+        colors::BLACK,
+        1,
+    );
+    for foot in 0..2 {
+        let axes = Axes::new(
+            (70.0, 40.0 + foot as f64 * 290.0, 900.0, 230.0),
+            (t0, t1),
+            (-0.05 * top, 1.05 * top),
+        );
+        axes.draw_frame(&mut c, ["right foot", "left foot"][foot], "t [s]", "N");
+        let whole: Vec<f64> = tel.iter().map(|s| s.foot_force_n[foot]).collect();
+        let heel: Vec<f64> = tel.iter().map(|s| s.heel_force_n[foot]).collect();
+        let front: Vec<f64> = whole.iter().zip(&heel).map(|(a, h)| a - h).collect();
+        axes.series(&mut c, &t, &whole, colors::BLACK, 1.2);
+        axes.series(&mut c, &t, &heel, colors::RED, 1.2);
+        axes.series(&mut c, &t, &front, colors::BLUE, 1.2);
+        legend(
+            &mut c,
+            &axes,
+            &[
+                ("sole", colors::BLACK),
+                ("heel", colors::RED),
+                ("toe and ball", colors::BLUE),
+            ],
+        );
+    }
+    c.save(path)
 }
 
 /// The run as the figures' titles name it: the scenario, and where the controller was given

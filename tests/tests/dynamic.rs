@@ -147,6 +147,7 @@ fn the_plan_takes_its_parameters_from_the_shared_configuration() {
 fn the_dynamic_walk_walks_in_closed_loop() {
     use aaubot_core::model::RobotModel;
     use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
+    use aaubot_core::trajectory::dynamic::swing::Contact;
     let model = RobotModel::thesis();
     let settings = LoopSettings::default();
     let mut run = ClosedLoop::new(&model, scenario("dynamic").unwrap(), &settings).unwrap();
@@ -169,6 +170,36 @@ fn the_dynamic_walk_walks_in_closed_loop() {
     assert!(report.landings >= 20, "{} landings", report.landings);
     assert!(report.cost_of_transport > 0.0 && report.cost_of_transport.is_finite());
     assert!((report.mean_speed_mps * report.seconds - report.pelvis_advance_m).abs() < 1e-9);
+    // Heel strike and toe off in the plant's contact forces (`sim::foot_roll`), against the
+    // plan's: every foot leaves rolling on its toe; of the 18 heel strikes planned (the first
+    // and the closing step land flat) 8-17 land heel first, then flat (seeds 1-3 x 250/400/500
+    // Hz; here 13), the others flat because the heel arrives a few mm late (docs/dynamic.md).
+    let planned = |from: Contact, to: Contact| {
+        (0..2)
+            .map(|f| {
+                plan.samples()
+                    .windows(2)
+                    .filter(|w| w[0].feet[f].contact == from && w[1].feet[f].contact == to)
+                    .count()
+            })
+            .sum::<usize>()
+    };
+    let (strikes, offs) = (
+        planned(Contact::Air, Contact::Heel),
+        planned(Contact::Toe, Contact::Air),
+    );
+    assert_eq!((strikes, offs), (18, 20));
+    assert_eq!(report.lift_offs, report.landings);
+    assert!(
+        report.toe_offs >= offs - 2,
+        "{} toe offs of {offs}",
+        report.toe_offs
+    );
+    assert!(
+        (8..=strikes).contains(&report.heel_strikes),
+        "{} heel strikes of {strikes}",
+        report.heel_strikes
+    );
     // Both feet took their turns: single support on each side for seconds.
     assert!(
         report.phase_seconds.left_support > 3.0,

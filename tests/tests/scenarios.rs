@@ -108,6 +108,15 @@ fn ideal_completes_the_table_7_3_cycle_within_two_degrees() {
     );
     assert_tracking_below(&r, 2.0);
     assert_ukf_below(&r, 1e-3);
+    // The static gait sets its feet down flat and lifts them flat (Chapter 7: no heel strike,
+    // no toe off), which the contact forces show: every landing and lift-off is neither.
+    assert!(
+        r.landings >= 2 && r.lift_offs >= 2,
+        "{} / {}",
+        r.landings,
+        r.lift_offs
+    );
+    assert_eq!((r.heel_strikes, r.toe_offs), (0, 0));
 }
 
 #[test]

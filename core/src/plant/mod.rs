@@ -184,6 +184,20 @@ pub struct PlantOutputs {
     pub com: DVec3,
 }
 
+impl PlantOutputs {
+    /// Sum of the vertical contact forces on each foot's heel ([`HEEL_POINTS`]) [N] (right,
+    /// left): with [`PlantOutputs::foot_normal_n`], whether a foot stands on its heel, flat or
+    /// on its toe.
+    pub fn heel_normal_n(&self) -> [f64; 2] {
+        core::array::from_fn(|foot| {
+            HEEL_POINTS
+                .iter()
+                .map(|&c| self.corner_force_n[PER_FOOT * foot + c].z)
+                .sum()
+        })
+    }
+}
+
 /// Why the robot is considered fallen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Fall {
@@ -223,6 +237,9 @@ impl core::fmt::Display for Fall {
 /// Table 7.3 gait, 30 mm ahead of that outline at lift-off, rolled back over the corner
 /// (docs/control.md); with them the polygon is the outline within 4.6 mm.
 pub const PER_FOOT: usize = 9;
+/// Of a foot's contact points, those on its heel (behind the ball under the toe joint): the two
+/// 45 deg heel corners and the three on the heel's half circle.
+pub const HEEL_POINTS: [usize; 5] = [2, 3, 6, 7, 8];
 /// Contact points of both feet.
 pub const CORNERS: usize = 2 * PER_FOOT;
 

@@ -275,6 +275,7 @@ impl ClosedLoop {
             weight: c.weight,
             stiffness_scale: c.stiffness_scale,
             foot_force_n: self.out.foot_normal_n,
+            heel_force_n: self.out.heel_normal_n(),
             margin_m: margin,
             pelvis_m: self.state.base.translation.to_array(),
         });

@@ -7,6 +7,7 @@
 //! the nominal model, as in the thesis.
 
 pub mod closed_loop;
+pub mod foot_roll;
 pub mod gait_events;
 pub mod link;
 pub mod report;

@@ -2,6 +2,7 @@
 //! telemetry CSV and the plant state hash, each computed from the run's record rather than the
 //! loop.
 
+use super::foot_roll::foot_roll;
 use super::settings::LoopSettings;
 use super::telemetry::Telemetry;
 use crate::dynamics::control_model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel};
@@ -99,6 +100,17 @@ pub struct Report {
     /// that touches down twice in one step counts twice.
     #[serde(default)]
     pub landings: usize,
+    /// Of the landings, heel strikes: the heel alone carrying for the first 20 ms, then the
+    /// foot flat (`sim::foot_roll`, issue 21).
+    #[serde(default)]
+    pub heel_strikes: usize,
+    /// Lift-offs of both feet (the last sample above 1 % of the weight before 50 ms below).
+    #[serde(default)]
+    pub lift_offs: usize,
+    /// Of the lift-offs, toe offs: the front of the sole alone carrying for the last 20 ms,
+    /// the heel having carried before (`sim::foot_roll`).
+    #[serde(default)]
+    pub toe_offs: usize,
     /// Per landing, in the order of the touch-downs: the time from the plant's touch-down (the
     /// first sample of the landing above 1 % of the weight) to the phase estimator's first
     /// double support at or after it [s]; a landing the estimator never answered (the run
@@ -191,6 +203,12 @@ impl Report {
         let work = positive_work_j(tel, &cm, dt);
         let touchdowns = touchdowns(tel, weight_n, dt);
         let delays = phase_detection_delays(tel, &touchdowns, dt);
+        let roll = foot_roll(
+            &tel.iter().map(|s| s.foot_force_n).collect::<Vec<_>>(),
+            &tel.iter().map(|s| s.heel_force_n).collect::<Vec<_>>(),
+            weight_n,
+            dt,
+        );
         Self {
             scenario: run.name.to_string(),
             gait_pattern: crate::trajectory::pattern::to_text(&run.settings.gait.pattern),
@@ -230,6 +248,9 @@ impl Report {
                 0.0
             },
             landings: touchdowns.len(),
+            heel_strikes: roll.heel_strikes,
+            lift_offs: roll.lift_offs,
+            toe_offs: roll.toe_offs,
             max_phase_detection_delay_s: delays.iter().copied().fold(0.0, f64::max),
             phase_detection_delay_s: delays,
             positive_work_j: work,
@@ -553,7 +574,7 @@ const JOINT_COLUMNS: [&str; 9] = [
 ];
 
 /// The columns after the joints'.
-const LOOP_COLUMNS: [&str; 15] = [
+const LOOP_COLUMNS: [&str; 17] = [
     "comp16_rad",
     "comp17_rad",
     "gcom_ref_x_m",
@@ -569,6 +590,8 @@ const LOOP_COLUMNS: [&str; 15] = [
     "force_left_n",
     "margin_m",
     "filter_stiffness_scale",
+    "heel_force_right_n",
+    "heel_force_left_n",
 ];
 
 /// The telemetry's column names, as the CSV's header and [`telemetry_columns`] give them:
@@ -636,12 +659,15 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
         t.foot_force_n[1],
         t.margin_m,
         t.stiffness_scale,
+        t.heel_force_n[0],
+        t.heel_force_n[1],
     ]);
     row
 }
 
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
-/// then balance, GCoM, ZMP estimate, estimated and planned phase, weight and foot forces.
+/// then balance, GCoM, ZMP estimate, estimated and planned phase, weight, foot forces, the
+/// stability margin, the filter's stiffness scale and the heels' part of the foot forces.
 /// `model` names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let mut s = telemetry_column_names(model).join(",");
@@ -664,7 +690,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             ));
         }
         s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5}\n",
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2}\n",
             t.compensation_rad[0],
             t.compensation_rad[1],
             t.gcom_ref[0],
@@ -679,7 +705,9 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.foot_force_n[0],
             t.foot_force_n[1],
             t.margin_m,
-            t.stiffness_scale
+            t.stiffness_scale,
+            t.heel_force_n[0],
+            t.heel_force_n[1]
         ));
     }
     s
@@ -784,6 +812,7 @@ mod work_and_landing_tests {
             weight: 0.5,
             stiffness_scale: 1.0,
             foot_force_n: forces,
+            heel_force_n: [0.0; 2],
             margin_m: 0.0,
             pelvis_m: [0.0; 3],
         }

@@ -45,6 +45,8 @@ pub struct Telemetry {
     pub stiffness_scale: f64,
     /// Vertical foot forces of the plant (right, left) [N].
     pub foot_force_n: [f64; 2],
+    /// Their part on the heels (`PlantOutputs::heel_normal_n`) [N].
+    pub heel_force_n: [f64; 2],
     /// Signed distance of the true GCoM to the true support polygon [m].
     pub margin_m: f64,
     /// Pelvis position in the world [m].
