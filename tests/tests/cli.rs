@@ -491,6 +491,18 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 1 + 500, "a row per 250 Hz sample");
     assert!(text.starts_with("t_s,j02_right_ankle_roll_ref_rad"));
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(header.last(), Some(&"heel_force_left_n"));
+    // Standing on flat feet at the start, each heel carries part of its foot's force.
+    let row: Vec<f64> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    let (heel, foot) = (row[row.len() - 1], row[row.len() - 5]);
+    assert!(heel > 0.0 && heel < foot, "left heel {heel} N of {foot} N");
     for f in [
         "fig9_1_joint_angles.png",
         "fig9_2_tracking_error.png",
@@ -499,6 +511,7 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
         "fig8_5_ukf_angles.png",
         "fig8_6_ukf_rates.png",
         "fig8_7_ukf_error.png",
+        "fig_foot_roll.png",
     ] {
         let bytes = std::fs::read(plots.join(f)).unwrap();
         assert_eq!(&bytes[1..4], b"PNG", "{f}");
