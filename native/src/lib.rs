@@ -22,6 +22,7 @@ pub mod run;
 pub mod search;
 pub mod sketch;
 pub mod view;
+pub mod walk_search;
 
 // The gait lab lives in the viewer crate, which the page shares; its paths stay here.
 pub use aaubot_viewer::lab::{c3d, gait_lab, gait_report, plot};

@@ -301,3 +301,52 @@ fn aaubot_push_names_a_bad_walk_and_reports_the_dynamic_one() {
     assert!(p["fall"].as_str().unwrap().contains("tilted"), "{p}");
     assert!(err.contains("push 1/1"), "{err}");
 }
+
+/// The closed-loop speed search (issue 21): `aaubot dynamic --search --closed-loop` over seeds
+/// 1-3 at 250 Hz finds 0.3000 m/s (0.3063 does not; docs/dynamic.md). Here a short search:
+/// 0.3 m/s walks for seed 1, 0.35 and 0.325 m/s have no plan (the rear leg cannot reach), so
+/// the answer is 0.3 and the first failure 0.325.
+#[test]
+fn the_closed_loop_speed_search_finds_the_last_speed_that_walks() {
+    use aaubot_native::walk_search::{WalkSearch, fastest_walking};
+    let config = aaubot_core::config::Config::default();
+    let spec = WalkSearch {
+        seeds: vec![1],
+        scan_from_mps: 0.3,
+        scan_step_mps: 0.05,
+        scan_to_mps: 0.4,
+        bisections: 1,
+        ..WalkSearch::default()
+    };
+    let mut progress = Vec::new();
+    let r = fastest_walking(&config, &spec, &mut progress);
+    assert_eq!(r.fastest_walking_mps, Some(0.3));
+    assert_eq!(r.slowest_failing_mps, Some(0.325));
+    let speeds: Vec<f64> = r.tried.iter().map(|t| t.speed_mps).collect();
+    assert_eq!(speeds, [0.3, 0.35, 0.325]);
+    let walked = &r.tried[0];
+    assert!(walked.walks && walked.failures.is_empty(), "{walked:?}");
+    assert!(walked.landings >= 20 && walked.toe_offs >= 18, "{walked:?}");
+    assert!(
+        r.tried[1].failures[0].contains("cannot reach"),
+        "{:?}",
+        r.tried[1]
+    );
+    assert_eq!(String::from_utf8(progress).unwrap().lines().count(), 3);
+}
+
+#[test]
+fn the_closed_loop_options_go_with_the_search() {
+    let (code, _, err) = aaubot(&["dynamic", "--closed-loop"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--search"), "{err}");
+    let (code, _, err) = aaubot(&["dynamic", "--seeds", "1-3"]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--seeds is for --search --closed-loop"),
+        "{err}"
+    );
+    let (code, _, err) = aaubot(&["dynamic", "--search", "--closed-loop", "--seeds", "x"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--seeds"), "{err}");
+}

@@ -2,7 +2,9 @@
 //! it (the multibody ZMP against the support polygon, the joint limits) and writes its figures
 //! and frames; `--search` finds the fastest speed whose plan holds (docs/dynamic.md).
 
-use super::{JSON, PARAMS, PRESET, SET, integer, no_positionals, number, parse_opts};
+use super::{
+    JSON, PARAMS, PRESET, RATE, SET, THREADS, integer, no_positionals, number, parse_opts,
+};
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::files::SavePng;
@@ -50,6 +52,20 @@ pub const OPTS: &[OptSpec] = &[
         takes_value: false,
         help: "find the fastest speed in (0, 1.5] m/s whose plan holds (IK, the multibody ZMP inside, the joints within their limits)",
     },
+    OptSpec {
+        name: "closed-loop",
+        short: None,
+        takes_value: false,
+        help: "with --search: the fastest speed the closed loop walks (the dynamic scenario from standing to standing, no fall for any of --seeds; 0.05 m/s scan from 0.1, then bisection)",
+    },
+    OptSpec {
+        name: "seeds",
+        short: None,
+        takes_value: true,
+        help: "with --closed-loop: sensor seeds, a range A-B or a list (default 1-3)",
+    },
+    RATE,
+    THREADS,
     PARAMS,
     PRESET,
     SET,
@@ -60,7 +76,9 @@ pub const OPTS: &[OptSpec] = &[
 /// reads (`--params`, `--preset`'s `dynamic` section, `--set dynamic.FIELD=VALUE`), then each
 /// `--param FIELD=VALUE` as the same `--set dynamic.FIELD=VALUE` after them, then `--speed`
 /// and `--steps`. One path parses and checks a dynamic parameter, [`Config::set`].
-fn params_of(a: &crate::args::Args) -> Result<(RobotModel, DynamicParams), CliError> {
+fn params_of(
+    a: &crate::args::Args,
+) -> Result<(aaubot_core::config::Config, DynamicParams), CliError> {
     let mut config = super::config_arg(a, "dynamic-walk")?;
     for p in a.values("param") {
         let (field, text) = p.split_once('=').ok_or_else(|| {
@@ -79,7 +97,8 @@ fn params_of(a: &crate::args::Args) -> Result<(RobotModel, DynamicParams), CliEr
     params
         .validate()
         .map_err(|e| CliError::Usage(format!("{e}")))?;
-    Ok((config.model, params))
+    config.dynamic = params.clone();
+    Ok((config, params))
 }
 
 /// The list of the dynamic gait's fields where `field` is not one of them, for the error.
@@ -150,7 +169,18 @@ fn summary(
 pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result<(), CliError> {
     let a = parse_opts("dynamic", argv, OPTS)?;
     no_positionals("dynamic", &a, OPTS)?;
-    let (model, params) = params_of(&a)?;
+    let (config, params) = params_of(&a)?;
+    if a.has("closed-loop") {
+        return closed_loop_search(&a, &config, out, err);
+    }
+    for closed_only in ["seeds", "rate", "threads"] {
+        if a.value(closed_only).is_some() {
+            return Err(CliError::Usage(format!(
+                "--{closed_only} is for --search --closed-loop"
+            )));
+        }
+    }
+    let model = config.model.clone();
     let margin_rad = number(&a, "limit-margin-deg", 2.0, 0.0, 20.0)?.to_radians();
     if a.has("search") {
         return search(&model, &params, margin_rad, a.has("json"), out, err);
@@ -204,6 +234,44 @@ fn text(s: &serde_json::Value) -> String {
         f("limit_margin_required_rad").to_degrees(),
         f("plan_wall_s"),
     )
+}
+
+/// `--search --closed-loop`: the fastest speed the closed loop walks for every seed
+/// ([`crate::walk_search`]), as a table or JSON.
+fn closed_loop_search(
+    a: &crate::args::Args,
+    config: &aaubot_core::config::Config,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> Result<(), CliError> {
+    use crate::walk_search::{WalkSearch, fastest_walking, table};
+    if !a.has("search") {
+        return Err(CliError::Usage(
+            "--closed-loop goes with --search (the fastest speed the closed loop walks)".into(),
+        ));
+    }
+    let mut spec = WalkSearch::default();
+    if let Some(text) = a.value("seeds") {
+        spec.seeds = super::matrix::seeds(text)?;
+    }
+    if let Some(text) = a.value("rate") {
+        spec.rate_hz = super::matrix::rates(text)?
+            .first()
+            .copied()
+            .unwrap_or(250.0);
+    }
+    spec.threads = integer(a, "threads", spec.threads as u64, 1, 256)? as usize;
+    let result = fastest_walking(config, &spec, err);
+    if a.has("json") {
+        let _ = writeln!(
+            out,
+            "{}",
+            serde_json::to_string_pretty(&result).unwrap_or_default()
+        );
+    } else {
+        let _ = write!(out, "{}", table(&result, &spec));
+    }
+    Ok(())
 }
 
 /// The fastest speed in (0, 1.5] m/s whose plan holds, by bisection between a speed that

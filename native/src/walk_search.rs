@@ -1,0 +1,277 @@
+//! The fastest dynamic walk the closed loop completes (issue 21: "the fastest speed that
+//! completes 20 steps is found by search and reported"): at each speed the `dynamic` scenario
+//! over every seed, the plan's steps from standing to standing, and it walks when no seed
+//! falls and each one's pelvis ends within 10 % of the plan's advance. A scan in 0.05 m/s
+//! from 0.1 m/s up to the first speed that does not walk, then bisection between the last that
+//! walked and it. `aaubot dynamic --search --closed-loop`.
+
+use aaubot_core::config::Config;
+use aaubot_core::sim::{ClosedLoop, scenario};
+use aaubot_core::trajectory::dynamic::DynamicPlan;
+use std::io::Write;
+
+/// How the search runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WalkSearch {
+    /// Sensor seeds each speed must walk for.
+    pub seeds: Vec<u64>,
+    /// Control rate [Hz].
+    pub rate_hz: f64,
+    /// Worker threads (seeds run side by side).
+    pub threads: usize,
+    /// The scan's first speed and step [m/s].
+    pub scan_from_mps: f64,
+    /// The scan's step [m/s].
+    pub scan_step_mps: f64,
+    /// The scan's last speed [m/s].
+    pub scan_to_mps: f64,
+    /// Bisection steps after the scan (the answer to step / 2^n).
+    pub bisections: u32,
+}
+
+impl Default for WalkSearch {
+    fn default() -> Self {
+        Self {
+            seeds: vec![1, 2, 3],
+            rate_hz: 250.0,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            scan_from_mps: 0.1,
+            scan_step_mps: 0.05,
+            scan_to_mps: 0.6,
+            bisections: 3,
+        }
+    }
+}
+
+/// One speed tried.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SpeedTry {
+    /// The commanded speed [m/s].
+    pub speed_mps: f64,
+    /// Whether every seed walked.
+    pub walks: bool,
+    /// Seeds that walked, of `seeds`.
+    pub seeds_walked: usize,
+    /// Seeds run.
+    pub seeds: usize,
+    /// Why it did not walk, per failing seed (a fall, too short an advance, or no plan).
+    pub failures: Vec<String>,
+    /// The worst tracking error over the seeds [deg].
+    pub worst_tracking_error_deg: f64,
+    /// The least joint-limit margin over the seeds [deg] (negative past a Table 7.2 limit).
+    pub min_joint_limit_margin_deg: f64,
+    /// Heel strikes and landings over the seeds.
+    pub heel_strikes: usize,
+    /// Landings over the seeds.
+    pub landings: usize,
+    /// Toe offs over the seeds.
+    pub toe_offs: usize,
+    /// Mean cost of transport over the seeds.
+    pub cost_of_transport: f64,
+}
+
+/// The search's answer.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct WalkSearchResult {
+    /// The fastest speed that walked for every seed [m/s] (`None`: not even the first).
+    pub fastest_walking_mps: Option<f64>,
+    /// The slowest speed tried that did not walk [m/s].
+    pub slowest_failing_mps: Option<f64>,
+    /// Every speed tried, in the order tried.
+    pub tried: Vec<SpeedTry>,
+}
+
+/// One seed's walk at `config`'s dynamic gait: `Ok(report)` or why it could not run.
+fn one_walk(config: &Config, seed: u64, rate_hz: f64) -> Result<aaubot_core::sim::Report, String> {
+    let mut settings = config.loop_settings();
+    settings.control_rate_hz = rate_hz;
+    settings.sensors.seed = seed;
+    let spec = scenario("dynamic").expect("the dynamic scenario exists");
+    let mut run = ClosedLoop::new(&config.model, spec, &settings).map_err(|e| e.to_string())?;
+    let seconds = run.walk_seconds(1);
+    run.run(seconds, &mut |_| {});
+    Ok(run.report(0.0))
+}
+
+/// Tries speed `v` over the seeds, side by side.
+pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
+    let mut c = config.clone();
+    c.dynamic.speed_mps = v;
+    let planned = DynamicPlan::new(&c.model, &c.dynamic).map(|p| {
+        let s = p.samples();
+        s.last().map_or(0.0, |l| l.pelvis.translation.x) - s[0].pelvis.translation.x
+    });
+    let mut t = SpeedTry {
+        speed_mps: v,
+        walks: false,
+        seeds_walked: 0,
+        seeds: spec.seeds.len(),
+        failures: Vec::new(),
+        worst_tracking_error_deg: 0.0,
+        min_joint_limit_margin_deg: f64::INFINITY,
+        heel_strikes: 0,
+        landings: 0,
+        toe_offs: 0,
+        cost_of_transport: 0.0,
+    };
+    let planned = match planned {
+        Ok(d) => d,
+        Err(e) => {
+            t.failures.push(format!("no plan: {e}"));
+            t.min_joint_limit_margin_deg = 0.0;
+            return t;
+        }
+    };
+    let reports: Vec<(u64, Result<aaubot_core::sim::Report, String>)> = std::thread::scope(|s| {
+        let chunks: Vec<Vec<u64>> = spec
+            .seeds
+            .chunks(spec.seeds.len().div_ceil(spec.threads.max(1)))
+            .map(<[u64]>::to_vec)
+            .collect();
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|seeds| {
+                let c = &c;
+                s.spawn(move || {
+                    seeds
+                        .into_iter()
+                        .map(|seed| (seed, one_walk(c, seed, spec.rate_hz)))
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a walk's thread panicked"))
+            .collect()
+    });
+    for (seed, r) in reports {
+        let r = match r {
+            Ok(r) => r,
+            Err(e) => {
+                t.failures.push(format!("seed {seed}: {e}"));
+                continue;
+            }
+        };
+        t.worst_tracking_error_deg = t.worst_tracking_error_deg.max(r.max_tracking_error_deg_all);
+        t.min_joint_limit_margin_deg = t
+            .min_joint_limit_margin_deg
+            .min(r.min_joint_limit_margin_rad.to_degrees());
+        t.heel_strikes += r.heel_strikes;
+        t.landings += r.landings;
+        t.toe_offs += r.toe_offs;
+        t.cost_of_transport += r.cost_of_transport / spec.seeds.len() as f64;
+        if let Some(f) = &r.fall_reason {
+            t.failures.push(format!("seed {seed}: fell, {f}"));
+        } else if (r.pelvis_advance_m - planned).abs() > 0.1 * planned {
+            t.failures.push(format!(
+                "seed {seed}: advanced {:.2} m of the plan's {planned:.2} m",
+                r.pelvis_advance_m
+            ));
+        } else {
+            t.seeds_walked += 1;
+        }
+    }
+    if !t.min_joint_limit_margin_deg.is_finite() {
+        t.min_joint_limit_margin_deg = 0.0;
+    }
+    t.walks = t.seeds_walked == t.seeds && t.seeds > 0;
+    t
+}
+
+/// A speed as a person types it, to 0.1 mm/s: near its edge the walk's outcome changes with
+/// the last bit of the speed (0.3 m/s walks for seed 1, 0.1 + 4 x 0.05 = 0.30000000000000004
+/// m/s falls), so the speeds tried are the ones printed, and `aaubot run --set
+/// dynamic.speed_mps=V` repeats each.
+fn rounded(v: f64) -> f64 {
+    (v * 1e4).round() / 1e4
+}
+
+/// The scan and the bisection, a progress line per speed tried.
+pub fn fastest_walking(
+    config: &Config,
+    spec: &WalkSearch,
+    progress: &mut dyn Write,
+) -> WalkSearchResult {
+    let mut tried = Vec::new();
+    let mut attempt = |v: f64, tried: &mut Vec<SpeedTry>| -> bool {
+        let t = try_speed(config, v, spec);
+        let _ = writeln!(
+            progress,
+            "dynamic --search --closed-loop: {v:.4} m/s walks for {} of {} seeds{}",
+            t.seeds_walked,
+            t.seeds,
+            t.failures
+                .first()
+                .map(|f| format!(" ({f})"))
+                .unwrap_or_default()
+        );
+        let ok = t.walks;
+        tried.push(t);
+        ok
+    };
+    let (mut best, mut fail) = (None::<f64>, None::<f64>);
+    let n = ((spec.scan_to_mps - spec.scan_from_mps) / spec.scan_step_mps + 1e-9).floor() as u32;
+    for k in 0..=n {
+        let v = rounded(spec.scan_from_mps + f64::from(k) * spec.scan_step_mps);
+        if attempt(v, &mut tried) {
+            best = Some(v);
+        } else {
+            fail = Some(v);
+            break;
+        }
+    }
+    if let (Some(mut lo), Some(mut hi)) = (best, fail) {
+        for _ in 0..spec.bisections {
+            let mid = rounded(0.5 * (lo + hi));
+            if attempt(mid, &mut tried) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        best = Some(lo);
+        fail = Some(hi);
+    }
+    WalkSearchResult {
+        fastest_walking_mps: best,
+        slowest_failing_mps: fail,
+        tried,
+    }
+}
+
+/// The table of the speeds tried, sorted by speed.
+pub fn table(r: &WalkSearchResult, spec: &WalkSearch) -> String {
+    let mut s = format!(
+        "the dynamic walk in closed loop, seeds {:?}, {:.0} Hz: fastest walking {}\n",
+        spec.seeds,
+        spec.rate_hz,
+        match (r.fastest_walking_mps, r.slowest_failing_mps) {
+            (Some(v), Some(f)) => format!("{v:.4} m/s ({f:.4} m/s does not)"),
+            (Some(v), None) => format!("{v:.4} m/s (every speed tried walks)"),
+            (None, _) => "none".to_string(),
+        }
+    );
+    s.push_str(&format!(
+        "{:>10} {:>7} {:>9} {:>11} {:>14} {:>9} {:>5}  {}\n",
+        "speed", "walked", "max err", "limit left", "heel strikes", "toe offs", "CoT", "why not"
+    ));
+    let mut rows: Vec<&SpeedTry> = r.tried.iter().collect();
+    rows.sort_by(|a, b| a.speed_mps.total_cmp(&b.speed_mps));
+    for t in rows {
+        s.push_str(&format!(
+            "{:>6.4} m/s {:>4}/{:<2} {:>6.2}deg {:>8.2}deg {:>8}/{:<5} {:>9} {:>5.2}  {}\n",
+            t.speed_mps,
+            t.seeds_walked,
+            t.seeds,
+            t.worst_tracking_error_deg,
+            t.min_joint_limit_margin_deg,
+            t.heel_strikes,
+            t.landings,
+            t.toe_offs,
+            t.cost_of_transport,
+            t.failures.first().map(String::as_str).unwrap_or("")
+        ));
+    }
+    s
+}
