@@ -64,6 +64,15 @@ pub struct MatrixPoint {
     pub max_phase_detection_delay_s: f64,
     /// The least any joint kept to its Table 7.2 range [deg]; negative past it.
     pub min_joint_limit_margin_deg: f64,
+    /// Foot landings in the plant's contact forces, both feet (the run report's).
+    pub landings: usize,
+    /// Of them, heel strikes (`sim::foot_roll`; the dynamic walk plans them, the static gait
+    /// does not).
+    pub heel_strikes: usize,
+    /// Lift-offs, both feet.
+    pub lift_offs: usize,
+    /// Of them, toe offs.
+    pub toe_offs: usize,
     /// Why and when it fell, if it did.
     pub fall: Option<String>,
     /// Wall time of the run [s].
@@ -86,6 +95,10 @@ impl MatrixPoint {
             ukf_rms_angle_error_rad: report.ukf_rms_angle_error_rad_all,
             max_phase_detection_delay_s: report.max_phase_detection_delay_s,
             min_joint_limit_margin_deg: report.min_joint_limit_margin_rad.to_degrees(),
+            landings: report.landings,
+            heel_strikes: report.heel_strikes,
+            lift_offs: report.lift_offs,
+            toe_offs: report.toe_offs,
             fall: report.fall_reason.clone(),
             wall_s: report.wall_seconds,
         }

@@ -85,6 +85,9 @@ fn the_matrix_runs_every_point_and_agrees_with_run() {
             limit,
             "{p}"
         );
+        for key in ["landings", "heel_strikes", "lift_offs", "toe_offs"] {
+            assert_eq!(r[key], p[key], "{key}: {p}");
+        }
     }
 }
 
