@@ -113,6 +113,20 @@ pub fn run_point(
     rate_hz: f64,
     cycles: u32,
 ) -> Result<MatrixPoint, String> {
+    Ok(MatrixPoint::of(
+        &run_report(config, spec, seed, rate_hz, cycles)?,
+        seed,
+    ))
+}
+
+/// The report of one point ([`run_point`]'s run; also the closed-loop speed search's).
+pub fn run_report(
+    config: &Config,
+    spec: &ScenarioSpec,
+    seed: u64,
+    rate_hz: f64,
+    cycles: u32,
+) -> Result<Report, String> {
     let started = std::time::Instant::now();
     let mut settings = config.loop_settings();
     settings.control_rate_hz = rate_hz;
@@ -121,10 +135,7 @@ pub fn run_point(
     let mut run = ClosedLoop::new(&config.model, &spec, &settings).map_err(|e| e.to_string())?;
     let seconds = run.walk_seconds(cycles);
     run.run(seconds, &mut |_| {});
-    Ok(MatrixPoint::of(
-        &run.report(started.elapsed().as_secs_f64()),
-        seed,
-    ))
+    Ok(run.report(started.elapsed().as_secs_f64()))
 }
 
 /// The plant `spec` runs on: the configuration's (`--set plant/...`) for a scenario on the

@@ -83,12 +83,10 @@ pub fn survives(
         ..*spec
     };
     let mut run = ClosedLoop::new(&config.model, &pushed, &settings).map_err(|e| e.to_string())?;
-    if pushed.task.walks_dynamic() && run.track().phase_runs().len() < 2 * DYNAMIC_PUSH_STEP + 1 {
-        return Err(format!(
-            "the dynamic walk has too few steps for a push in step {DYNAMIC_PUSH_STEP}"
-        ));
-    }
-    let at_s = run.pelvis_push().map_or(f64::NAN, |p| p.from_s);
+    // Only a dynamic walk too short for the push's step leaves it unscheduled.
+    let at_s = run.pelvis_push().map(|p| p.from_s).ok_or_else(|| {
+        format!("the dynamic walk has too few steps for a push in step {DYNAMIC_PUSH_STEP}")
+    })?;
     let seconds = run.walk_seconds(1);
     run.run(seconds, &mut |_| {});
     let report = run.report(0.0);

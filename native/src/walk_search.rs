@@ -6,7 +6,7 @@
 //! walked and it. `aaubot dynamic --search --closed-loop`.
 
 use aaubot_core::config::Config;
-use aaubot_core::sim::{ClosedLoop, scenario};
+use aaubot_core::sim::scenario;
 use aaubot_core::trajectory::dynamic::DynamicPlan;
 use std::io::Write;
 
@@ -60,7 +60,7 @@ pub struct SpeedTry {
     pub worst_tracking_error_deg: f64,
     /// The least joint-limit margin over the seeds [deg] (negative past a Table 7.2 limit).
     pub min_joint_limit_margin_deg: f64,
-    /// Heel strikes and landings over the seeds.
+    /// Heel strikes over the seeds (of `landings`).
     pub heel_strikes: usize,
     /// Landings over the seeds.
     pub landings: usize,
@@ -79,18 +79,6 @@ pub struct WalkSearchResult {
     pub slowest_failing_mps: Option<f64>,
     /// Every speed tried, in the order tried.
     pub tried: Vec<SpeedTry>,
-}
-
-/// One seed's walk at `config`'s dynamic gait: `Ok(report)` or why it could not run.
-fn one_walk(config: &Config, seed: u64, rate_hz: f64) -> Result<aaubot_core::sim::Report, String> {
-    let mut settings = config.loop_settings();
-    settings.control_rate_hz = rate_hz;
-    settings.sensors.seed = seed;
-    let spec = scenario("dynamic").expect("the dynamic scenario exists");
-    let mut run = ClosedLoop::new(&config.model, spec, &settings).map_err(|e| e.to_string())?;
-    let seconds = run.walk_seconds(1);
-    run.run(seconds, &mut |_| {});
-    Ok(run.report(0.0))
 }
 
 /// Tries speed `v` over the seeds, side by side.
@@ -122,30 +110,17 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
             return t;
         }
     };
-    let reports: Vec<(u64, Result<aaubot_core::sim::Report, String>)> = std::thread::scope(|s| {
-        let chunks: Vec<Vec<u64>> = spec
-            .seeds
-            .chunks(spec.seeds.len().div_ceil(spec.threads.max(1)))
-            .map(<[u64]>::to_vec)
-            .collect();
-        let handles: Vec<_> = chunks
-            .into_iter()
-            .map(|seeds| {
-                let c = &c;
-                s.spawn(move || {
-                    seeds
-                        .into_iter()
-                        .map(|seed| (seed, one_walk(c, seed, spec.rate_hz)))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("a walk's thread panicked"))
-            .collect()
-    });
-    for (seed, r) in reports {
+    let walk = scenario("dynamic").expect("the dynamic scenario exists");
+    let reports = crate::pool::run_jobs(
+        &spec.seeds,
+        spec.threads,
+        "walk",
+        |&seed| crate::matrix::run_report(&c, walk, seed, spec.rate_hz, 1),
+        |_, _| String::new(),
+        &mut std::io::sink(),
+    )
+    .unwrap_or_else(|e| spec.seeds.iter().map(|_| Err(e.clone())).collect());
+    for (seed, r) in spec.seeds.iter().zip(reports) {
         let r = match r {
             Ok(r) => r,
             Err(e) => {

@@ -148,11 +148,9 @@ impl ClosedLoop {
         let state = plant.standing(&q0);
         let link =
             Link::new(&plant_model, rate, settings.bus, settings.device_units).map_err(setup)?;
-        let push = if spec.task.walks_dynamic() {
-            spec.task.scheduled_push_in_walk(&track.phase_runs())
-        } else {
-            spec.task.scheduled_push(&settings.gait)
-        };
+        let push = spec
+            .task
+            .scheduled_push(&settings.gait, &track.phase_runs());
         Ok(Self {
             spec: *spec,
             settings: settings.clone(),

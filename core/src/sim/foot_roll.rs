@@ -3,9 +3,11 @@
 //! ball: the two 45 deg heel corners and the three on the heel's half circle,
 //! [`crate::plant::HEEL_POINTS`]) against the whole foot's.
 //!
-//! - A **landing** is found as the run report finds it (a foot that has carried is off the
-//!   ground once its force stays below 1 % of the weight for 50 ms, and lands when it rises
-//!   above 5 % again; the touch-down is the first sample of that rise above 1 %).
+//! - A **landing** ([`touchdowns`], the run report's `landings`): a foot that has carried is
+//!   off the ground once its force stays below 1 % of the weight for 50 ms, and lands when it
+//!   rises above 5 % again (the hysteresis and the wait keep a bouncing contact from counting
+//!   twice; "having carried" keeps the first samples, before the plant's first contact forces,
+//!   out); the touch-down is the first sample of that rise above 1 %.
 //! - It is a **heel strike** when the heel carries at least [`HEEL_SHARE`] of the foot's force
 //!   for the first [`HOLD_S`] of the landing (heel first), and later less than that before the
 //!   foot leaves (the front loaded: foot flat). A
@@ -88,8 +90,23 @@ pub fn foot_roll(total: &[[f64; 2]], heel: &[[f64; 2]], weight_n: f64, dt: f64) 
     out
 }
 
-/// One foot's stances in its force `f`, with the run report's landing rule (`touchdowns` in
-/// [`crate::sim::report`]).
+/// Landings of both feet in the vertical forces `total` (right, left) [N] sampled every `dt`
+/// [s], as the sample index of each touch-down, in time order.
+pub fn touchdowns(total: &[[f64; 2]], weight_n: f64, dt: f64) -> Vec<usize> {
+    let mut found: Vec<usize> = (0..2)
+        .flat_map(|foot| {
+            let f: Vec<f64> = total.iter().map(|s| s[foot]).collect();
+            stances(&f, weight_n, dt)
+                .into_iter()
+                .filter(|s| s.landed)
+                .map(|s| s.from)
+        })
+        .collect();
+    found.sort_unstable();
+    found
+}
+
+/// One foot's stances in its force `f`, by the landing rule of the module's opening.
 fn stances(f: &[f64], weight_n: f64, dt: f64) -> Vec<Stance> {
     let wait = libm::ceil(0.05 / dt) as usize;
     let (lo, hi) = (0.01 * weight_n, 0.05 * weight_n);

@@ -204,7 +204,7 @@ impl Report {
         let touchdowns = touchdowns(tel, weight_n, dt);
         let delays = phase_detection_delays(tel, &touchdowns, dt);
         let roll = foot_roll(
-            &tel.iter().map(|s| s.foot_force_n).collect::<Vec<_>>(),
+            &foot_forces(tel),
             &tel.iter().map(|s| s.heel_force_n).collect::<Vec<_>>(),
             weight_n,
             dt,
@@ -299,37 +299,15 @@ fn positive_work_j(tel: &[Telemetry], cm: &ControlModel, dt: f64) -> f64 {
 }
 
 /// Foot landings in the plant's foot forces, both feet, as the sample index where each
-/// touched down, in time order: a foot that has carried is off the ground once its force stays
-/// below 1 % of `weight_n` for 50 ms, and lands when it rises above 5 % again (the hysteresis
-/// and the wait keep a bouncing contact from counting twice; "having carried" keeps the first
-/// samples, before the plant's first contact forces, out). The touch-down is the first sample of
-/// that rise above 1 %.
+/// touched down, in time order ([`super::foot_roll::touchdowns`]: the rule lives there, with
+/// the heel strikes and toe offs it classifies).
 fn touchdowns(tel: &[Telemetry], weight_n: f64, dt: f64) -> Vec<usize> {
-    let wait = libm::ceil(0.05 / dt) as usize;
-    let mut found = Vec::new();
-    for foot in 0..2 {
-        let (mut below, mut airborne, mut carried) = (0usize, false, false);
-        let mut rise = 0;
-        for (k, s) in tel.iter().enumerate() {
-            let f = s.foot_force_n[foot];
-            if f < 0.01 * weight_n {
-                below += 1;
-                airborne |= carried && below >= wait;
-            } else {
-                if below > 0 {
-                    rise = k;
-                }
-                carried |= f > 0.05 * weight_n;
-                below = 0;
-                if airborne && f > 0.05 * weight_n {
-                    found.push(rise);
-                    airborne = false;
-                }
-            }
-        }
-    }
-    found.sort_unstable();
-    found
+    super::foot_roll::touchdowns(&foot_forces(tel), weight_n, dt)
+}
+
+/// The plant's vertical foot forces (right, left) of each sample [N].
+fn foot_forces(tel: &[Telemetry]) -> Vec<[f64; 2]> {
+    tel.iter().map(|s| s.foot_force_n).collect()
 }
 
 /// The phase estimator's delay behind each touch-down (sample indices into `tel`): the time to

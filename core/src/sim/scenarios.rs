@@ -164,32 +164,28 @@ impl Task {
         }
     }
 
-    /// The push this task schedules in gait `g` (a static walk's), if any.
-    pub fn scheduled_push(&self, g: &crate::trajectory::GaitParams) -> Option<PelvisPush> {
-        match *self {
-            Task::Push {
-                impulse_ns,
-                phase,
-                duration_s,
-                dynamic: false,
-            } => PelvisPush::new(impulse_ns, phase.start_s(g), duration_s),
-            _ => None,
-        }
-    }
-
-    /// The push this task schedules in the dynamic walk whose planned phases are `runs`
-    /// ([`PushPhase::start_in_walk_s`]), if any.
-    pub fn scheduled_push_in_walk(
+    /// The push this task schedules, if any: in gait `g` for the static walk, or in the
+    /// dynamic walk whose planned phases are `walk_runs`
+    /// ([`crate::trajectory::track::ReferenceTrack::phase_runs`], [`PushPhase::start_in_walk_s`]).
+    pub fn scheduled_push(
         &self,
-        runs: &[(crate::trajectory::SupportPhase, f64, f64)],
+        g: &crate::trajectory::GaitParams,
+        walk_runs: &[(crate::trajectory::SupportPhase, f64, f64)],
     ) -> Option<PelvisPush> {
         match *self {
             Task::Push {
                 impulse_ns,
                 phase,
                 duration_s,
-                dynamic: true,
-            } => PelvisPush::new(impulse_ns, phase.start_in_walk_s(runs)?, duration_s),
+                dynamic,
+            } => {
+                let start = if dynamic {
+                    phase.start_in_walk_s(walk_runs)?
+                } else {
+                    phase.start_s(g)
+                };
+                PelvisPush::new(impulse_ns, start, duration_s)
+            }
             _ => None,
         }
     }
@@ -574,7 +570,8 @@ mod tests {
         let on_walk = spec.task.on_the_dynamic_walk().with_push_impulse(4.0);
         assert!(on_walk.walks_dynamic() && !spec.task.walks_dynamic());
         assert!(Task::DynamicWalk.walks_dynamic() && !Task::Walk.walks_dynamic());
-        let push = on_walk.scheduled_push_in_walk(&walk(8)).unwrap();
+        let g = crate::trajectory::GaitParams::default();
+        let push = on_walk.scheduled_push(&g, &walk(8)).unwrap();
         assert!(
             (push.force_n[1] + 4.0 / PUSH_DURATION_S).abs() < 1e-9,
             "{push:?}"
@@ -582,9 +579,9 @@ mod tests {
         assert_eq!(push.force_n[0], 0.0);
         assert_eq!(push.from_s, 6.35);
         // The static gait's schedule does not apply to it, nor the walk's to the static push.
-        let g = crate::trajectory::GaitParams::default();
-        assert!(on_walk.scheduled_push(&g).is_none());
-        assert!(spec.task.scheduled_push_in_walk(&walk(8)).is_none());
-        assert!(spec.task.scheduled_push(&g).is_some());
+        assert!(on_walk.scheduled_push(&g, &[]).is_none());
+        let static_push = spec.task.scheduled_push(&g, &walk(8)).unwrap();
+        assert_eq!(static_push, spec.task.scheduled_push(&g, &[]).unwrap());
+        assert_eq!(static_push.from_s, PushPhase::Single.start_s(&g));
     }
 }

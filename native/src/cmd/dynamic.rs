@@ -197,11 +197,7 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
         );
     }
     if a.has("json") {
-        let _ = writeln!(
-            out,
-            "{}",
-            serde_json::to_string_pretty(&s).unwrap_or_default()
-        );
+        print_json(out, &s);
     } else {
         let _ = write!(out, "{}", text(&s));
     }
@@ -236,6 +232,15 @@ fn text(s: &serde_json::Value) -> String {
     )
 }
 
+/// `--json`: `value` pretty-printed on `out`.
+fn print_json(out: &mut dyn Write, value: &impl serde::Serialize) {
+    let _ = writeln!(
+        out,
+        "{}",
+        serde_json::to_string_pretty(value).unwrap_or_default()
+    );
+}
+
 /// `--search --closed-loop`: the fastest speed the closed loop walks for every seed
 /// ([`crate::walk_search`]), as a table or JSON.
 fn closed_loop_search(
@@ -263,11 +268,7 @@ fn closed_loop_search(
     spec.threads = integer(a, "threads", spec.threads as u64, 1, 256)? as usize;
     let result = fastest_walking(config, &spec, err);
     if a.has("json") {
-        let _ = writeln!(
-            out,
-            "{}",
-            serde_json::to_string_pretty(&result).unwrap_or_default()
-        );
+        print_json(out, &result);
     } else {
         let _ = write!(out, "{}", table(&result, &spec));
     }
@@ -334,11 +335,7 @@ fn search(
     }
     let result = serde_json::json!({"fastest_holding_mps": best, "tried": rows});
     if json {
-        let _ = writeln!(
-            out,
-            "{}",
-            serde_json::to_string_pretty(&result).unwrap_or_default()
-        );
+        print_json(out, &result);
     } else {
         match best {
             Some(v) => {
