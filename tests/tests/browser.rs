@@ -497,6 +497,18 @@ fn native_hash_of(args: &[&str]) -> String {
         .to_string()
 }
 
+/// Bytes of `path` through `gzip -9` (what a static host serves compressed; the same figure
+/// `cargo xtask web` prints).
+fn gzip_bytes(path: &std::path::Path) -> u64 {
+    let out = std::process::Command::new("gzip")
+        .args(["-9", "-c"])
+        .arg(path)
+        .output()
+        .expect("gzip runs");
+    assert!(out.status.success(), "gzip -9 {}", path.display());
+    out.stdout.len() as u64
+}
+
 #[test]
 #[ignore = "needs the built site and Chromium: `cargo xtask test` runs it"]
 fn the_page_runs_the_app_in_headless_chromium() {
@@ -547,6 +559,18 @@ fn the_page_runs_the_app_in_headless_chromium() {
         assert!(
             webgpu > 0 && webgpu + 1_000_000 < full,
             "the WebGPU build carries no WebGL2: {webgpu} B against the full {full} B"
+        );
+        // Issue 18's size targets for what a browser with WebGPU loads (docs/web.md, Size):
+        // the core built for size, the fonts without hinting and wasm-opt -Oz got it there.
+        let webgpu_gzip = gzip_bytes(&site.join("pkg/webgpu/aaubot_web_bg.wasm"));
+        println!("wasm gzip -9: WebGPU build {webgpu_gzip} B");
+        assert!(
+            webgpu <= 4_000_000,
+            "the WebGPU build is {webgpu} B raw, over the 4 000 000 B target"
+        );
+        assert!(
+            webgpu_gzip <= 1_500_000,
+            "the WebGPU build is {webgpu_gzip} B gzip -9, over the 1 500 000 B target"
         );
     }
     let out_dir = std::env::var_os("AAUBOT_BROWSER_OUT")

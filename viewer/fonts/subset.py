@@ -18,8 +18,10 @@ HACK = "U+0020-007E,U+00A0-00FF,U+0370-03FF,U+2010-205E,U+20AC,U+2190-21FF,U+220
 
 
 def cut(src, dst, unicodes, extra=()):
+    # No hinting: the TrueType instructions are 40 % of these files, and egui's rasteriser
+    # (skrifa) hints an instructionless font with its own autohinter instead.
     subset.main([str(src), f"--output-file={dst}", f"--unicodes={unicodes}",
-                 "--layout-features=*", "--name-IDs=*", *extra])
+                 "--layout-features=*", "--name-IDs=*", "--no-hinting", *extra])
 
 
 def rename_as_derivative(path):

@@ -2,8 +2,9 @@
 //! monospace) cut down to the characters an engineering UI shows, and egui's five icons.
 //!
 //! egui's `default_fonts` feature embeds the whole fonts, 0.67 MB of the page's wasm; the subsets
-//! in `viewer/fonts/` are 0.26 MB (`viewer/fonts/README.md` says how they were made and what
-//! they cover). A character outside them draws as a hollow box (egui's tofu), never a panic.
+//! in `viewer/fonts/` are 0.14 MB, without hinting (egui's rasteriser autohints them;
+//! `viewer/fonts/README.md` says how they were made and what they cover). A character outside
+//! them draws as a hollow box (egui's tofu), never a panic.
 
 use egui::{FontData, FontDefinitions, FontFamily, FontTweak};
 use std::sync::Arc;

@@ -1,5 +1,6 @@
 //! `cargo xtask web [--build-only] [--port N]`: builds the browser page (the shared app in
-//! wasm32, release, wasm-opt when installed; a full build and a WebGPU-only one, [`BUILDS`]),
+//! wasm32, release; a full build and a WebGPU-only one, [`BUILDS`], the latter through
+//! wasm-opt, installing binaryen.js with npm when no recent native one is there),
 //! reports their sizes, and writes them into `target/site/`, the site alone (cargo's own
 //! outputs of the `web` profile stay in `target/web/`), and serves it on 127.0.0.1 (a
 //! secure context, as WebGPU requires). Installs the rustup target and wasm-bindgen-cli
@@ -93,6 +94,10 @@ struct WasmBuild {
     dir: &'static str,
     /// Arguments to `cargo build` beyond the profile, package and target.
     features: &'static [&'static str],
+    /// Run through `wasm-opt -Oz` (docs/web.md, Size): 19 % smaller raw, 2 % larger gzip,
+    /// about a minute per build with binaryen.js. Only the WebGPU build, which the size
+    /// targets are for: the full build's gzip would only grow.
+    shrink: bool,
 }
 
 /// The page's builds. `index.html` loads the WebGPU one where the browser hands out a WebGPU
@@ -103,15 +108,17 @@ const BUILDS: [WasmBuild; 2] = [
         name: "full",
         dir: "pkg",
         features: &[],
+        shrink: false,
     },
     WasmBuild {
         name: "webgpu",
         dir: "pkg/webgpu",
         features: &["--no-default-features"],
+        shrink: true,
     },
 ];
 
-/// Builds `build` (the `web` profile: size-optimised, the core itself at full speed), puts its
+/// Builds `build` (the `web` profile: size-optimised), puts its
 /// JS and wasm into the site, and reports its size; returns its `wasm-size.json` entry.
 fn build_one(build: &WasmBuild, target: &Path, site: &Path) -> Result<String, String> {
     let mut args = vec![
@@ -145,7 +152,10 @@ fn build_one(build: &WasmBuild, target: &Path, site: &Path) -> Result<String, St
     if fresh {
         eprintln!("xtask: {} build: the site is up to date", build.name);
     } else {
-        bindgen_and_shrink(&kept, &pkg, &bg)?;
+        bindgen(&kept, &pkg)?;
+        if build.shrink {
+            shrink(&bg, target)?;
+        }
     }
     report_size(build.name, &bytes, &bg)
 }
@@ -239,8 +249,8 @@ fn remove_strays(site: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// wasm-bindgen's JS glue into `pkg`, then wasm-opt on `bg` when it is installed.
-fn bindgen_and_shrink(wasm: &Path, pkg: &Path, bg: &Path) -> Result<(), String> {
+/// wasm-bindgen's JS glue and the module into `pkg`.
+fn bindgen(wasm: &Path, pkg: &Path) -> Result<(), String> {
     run(
         "wasm-bindgen",
         &[
@@ -257,41 +267,104 @@ fn bindgen_and_shrink(wasm: &Path, pkg: &Path, bg: &Path) -> Result<(), String> 
             &pkg.to_string_lossy(),
             &wasm.to_string_lossy(),
         ],
-    )?;
-    // Debian 12's binaryen (108) breaks wasm-bindgen's externref table even when told about
-    // reference types (the browser then refuses the module): only newer versions are used.
-    let version = output("wasm-opt", &["--version"])
-        .and_then(|v| v.split_whitespace().find_map(|w| w.parse::<u32>().ok()));
-    if version.is_some_and(|v| v < 116) {
+    )
+}
+
+/// The binaryen release `cargo xtask web` installs when no usable native wasm-opt is there:
+/// binaryen.js from npm (binaryen compiled to wasm, run by node; the registry is reachable
+/// where GitHub's release binaries are not).
+const BINARYEN_NPM: &str = "binaryen@132.0.0";
+
+/// Debian 12's binaryen (108) breaks wasm-bindgen's externref table even when told about
+/// reference types (the browser then refuses the module): only 116 and later are used.
+const WASM_OPT_MIN_VERSION: u32 = 116;
+
+/// How to call wasm-opt: the program and the arguments before wasm-opt's own.
+struct WasmOpt {
+    program: String,
+    prefix: Vec<String>,
+    version: u32,
+}
+
+/// A native wasm-opt of [`WASM_OPT_MIN_VERSION`] or later on the PATH, else binaryen.js
+/// (installed under `target/tools/binaryen` with npm, once, about 2 s and 104 MB).
+fn wasm_opt(target: &Path) -> Result<WasmOpt, String> {
+    let version_of = |v: String| {
+        v.split_whitespace()
+            .find_map(|w| w.parse::<u32>().ok())
+            .unwrap_or(0)
+    };
+    if let Some(v) = output("wasm-opt", &["--version"]).map(version_of) {
+        if v >= WASM_OPT_MIN_VERSION {
+            return Ok(WasmOpt {
+                program: "wasm-opt".into(),
+                prefix: Vec::new(),
+                version: v,
+            });
+        }
         eprintln!(
-            "xtask: wasm-opt {} is too old to shrink this module safely (needs 116+): skipped",
-            version.unwrap_or(0)
+            "xtask: the native wasm-opt {v} is too old (needs {WASM_OPT_MIN_VERSION}+): using {BINARYEN_NPM}"
         );
-    } else if version.is_some() {
-        let bg_s = bg.to_string_lossy().into_owned();
-        // Rust's wasm32 target emits reference types and bulk memory: wasm-opt must be told,
-        // or it rewrites the function table into something the browser refuses.
+    }
+    let dir = target.join("tools").join("binaryen");
+    let script = dir.join("node_modules/binaryen/bin/wasm-opt");
+    let script_s = script.to_string_lossy().into_owned();
+    if !script.is_file() {
+        if output("npm", &["--version"]).is_none() {
+            crate::apt_install(&["npm"])
+                .map_err(|e| format!("wasm-opt needs npm to install {BINARYEN_NPM}: {e}"))?;
+        }
+        eprintln!(
+            "xtask: installing {BINARYEN_NPM} into {} (once)",
+            dir.display()
+        );
+        std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let dir_s = dir.to_string_lossy().into_owned();
         run(
-            "wasm-opt",
+            "npm",
             &[
-                "-Oz",
-                "--enable-reference-types",
-                "--enable-bulk-memory",
-                "--enable-nontrapping-float-to-int",
-                "--enable-sign-ext",
-                "--enable-mutable-globals",
-                "--enable-multivalue",
-                // .cargo/config.toml builds the page with simd128.
-                "--enable-simd",
-                "-o",
-                &bg_s,
-                &bg_s,
+                "install",
+                "--no-audit",
+                "--no-fund",
+                "--prefix",
+                &dir_s,
+                BINARYEN_NPM,
             ],
         )?;
-    } else {
-        eprintln!("xtask: wasm-opt not found (Debian package binaryen): the wasm is not shrunk");
     }
-    Ok(())
+    let version = output("node", &[&script_s, "--version"])
+        .map(version_of)
+        .ok_or_else(|| format!("{script_s} does not run (node missing?)"))?;
+    Ok(WasmOpt {
+        program: "node".into(),
+        prefix: vec![script_s],
+        version,
+    })
+}
+
+/// `wasm-opt -Oz` on the site's module `bg`, in place.
+fn shrink(bg: &Path, target: &Path) -> Result<(), String> {
+    let opt = wasm_opt(target)?;
+    let bg_s = bg.to_string_lossy().into_owned();
+    let mut args: Vec<&str> = opt.prefix.iter().map(String::as_str).collect();
+    // Rust's wasm32 target emits reference types and bulk memory: wasm-opt must be told, or
+    // it rewrites the function table into something the browser refuses.
+    args.extend_from_slice(&[
+        "-Oz",
+        "--enable-reference-types",
+        "--enable-bulk-memory",
+        "--enable-nontrapping-float-to-int",
+        "--enable-sign-ext",
+        "--enable-mutable-globals",
+        "--enable-multivalue",
+        // .cargo/config.toml builds the page with simd128.
+        "--enable-simd",
+        "-o",
+        &bg_s,
+        &bg_s,
+    ]);
+    eprintln!("xtask: wasm-opt {} (about a minute)", opt.version);
+    run(&opt.program, &args)
 }
 
 /// Serves `site` on 127.0.0.1:`port` until interrupted.
