@@ -61,8 +61,10 @@ pub struct DynamicParams {
     pub stop_s: f64,
     /// Distance between the feet's centre lines [m] (Table 7.3's 0.234 m).
     pub feet_distance_m: f64,
-    /// Pelvis centre height [m] (0.76: below the static gait's 0.78-0.81 m, so the rear leg
-    /// reaches a step of 0.35 m at 0.5 m/s; the ankle-hip distance is at most 0.68 m).
+    /// Pelvis centre height [m] (0.80, within the static gait's 0.78-0.81 m: lower, the knees
+    /// bend more and the stance ankle's dorsiflexion passes Table 7.2's limit sooner; higher,
+    /// the rear leg cannot reach a 0.23 m step, the ankle-hip distance being at most 0.68 m:
+    /// docs/dynamic.md).
     pub pelvis_height_m: f64,
     /// Swing foot lift above its straight path [m] (4 cm: with the 0.1 rad toe-down it keeps
     /// the passive toe off the ground in closed loop; each centimetre more folds the knee and
