@@ -44,7 +44,8 @@ fn two_implicit_filter_steps_cut_the_250_hz_current_reversals() {
 #[test]
 fn the_balance_step_in_x_reaches_two_thirds_within_seven_seconds() {
     // Figure 6.9: 2/3 after about 3 s, all after about 10 s. Ours, 5 mm at 2 s, seed 1, 250 Hz:
-    // 2/3 after 4.7 s, 90 % after 8.6 s, 97 % at the end; bound: 7 s and 80 %.
+    // 2/3 after 4.7 s, 90 % after 8.6 s, 97 % at the end when the bound was set (7 s and 80 %);
+    // at stop 33 2/3 after 6.7 s and 86 % at 14 s (docs/control.md: re-measured).
     let (run, report) = run("balance-step-x", 14.0, &LoopSettings::default());
     assert!(report.completed, "{:?}", report.fall_reason);
     let r = step_response(&run.telemetry, 0, 2.0, 0.005);
