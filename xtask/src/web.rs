@@ -154,7 +154,10 @@ fn build_one(build: &WasmBuild, target: &Path, site: &Path) -> Result<String, St
     } else {
         bindgen(&kept, &pkg)?;
         if build.shrink {
-            shrink(&bg, target)?;
+            // The page works unshrunk: a missing wasm-opt (no npm) costs size, not the site.
+            if let Err(e) = shrink(&bg, target) {
+                eprintln!("xtask: {} build not shrunk: {e}", build.name);
+            }
         }
     }
     report_size(build.name, &bytes, &bg)
@@ -342,10 +345,13 @@ fn wasm_opt(target: &Path) -> Result<WasmOpt, String> {
     })
 }
 
-/// `wasm-opt -Oz` on the site's module `bg`, in place.
+/// `wasm-opt -Oz` on the site's module `bg`, through a temporary file renamed over it (a
+/// failed run leaves the module as it was, never half written).
 fn shrink(bg: &Path, target: &Path) -> Result<(), String> {
     let opt = wasm_opt(target)?;
     let bg_s = bg.to_string_lossy().into_owned();
+    let out = bg.with_extension("opt.wasm");
+    let out_s = out.to_string_lossy().into_owned();
     let mut args: Vec<&str> = opt.prefix.iter().map(String::as_str).collect();
     // Rust's wasm32 target emits reference types and bulk memory: wasm-opt must be told, or
     // it rewrites the function table into something the browser refuses.
@@ -360,11 +366,14 @@ fn shrink(bg: &Path, target: &Path) -> Result<(), String> {
         // .cargo/config.toml builds the page with simd128.
         "--enable-simd",
         "-o",
-        &bg_s,
+        &out_s,
         &bg_s,
     ]);
     eprintln!("xtask: wasm-opt {} (about a minute)", opt.version);
-    run(&opt.program, &args)
+    let result = run(&opt.program, &args)
+        .and_then(|()| std::fs::rename(&out, bg).map_err(|e| format!("{out_s}: {e}")));
+    let _ = std::fs::remove_file(&out);
+    result
 }
 
 /// Serves `site` on 127.0.0.1:`port` until interrupted.
