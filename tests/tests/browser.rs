@@ -735,8 +735,18 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
     let frame_rate_8x = played["frame_rate_hz"].as_f64().unwrap_or(0.0);
     // The frame rate at 1x (rendering and UI, little simulation per frame).
     set_param(c, "speed", "1").await;
+    let (t0, wall0) = (
+        state(c).await["time_s"].as_f64().unwrap_or(0.0),
+        Instant::now(),
+    );
     tokio::time::sleep(Duration::from_secs(3)).await;
-    let frame_rate_1x = state(c).await["frame_rate_hz"].as_f64().unwrap_or(0.0);
+    let at_1x = state(c).await;
+    let frame_rate_1x = at_1x["frame_rate_hz"].as_f64().unwrap_or(0.0);
+    // Simulated over wall time at 1x: 1 while the page draws at least 4 frames/s (a frame
+    // advances the run by at most 0.25 s of wall time). A figure, not a bound: a slow day
+    // draws fewer frames.
+    let played_at_1x =
+        (at_1x["time_s"].as_f64().unwrap_or(0.0) - t0) / wall0.elapsed().as_secs_f64();
     // What each layer of the 3-D view costs: the frame rate at 1x with each set alone.
     let mut per_layers = serde_json::Map::new();
     for show in ["inertia", "robot", "robot,shadow"] {
@@ -949,6 +959,7 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "first_frame_ms": first["first_frame_ms"],
         "frame_rate_hz_playing_8x": frame_rate_8x,
         "frame_rate_hz_playing_1x": frame_rate_1x,
+        "simulated_per_wall_s_at_1x": played_at_1x,
         "frame_rate_hz_1x_by_layers": per_layers,
         "playing_wall_s": play_wall_s,
         "ideal_30s_wall_ms": wall_ms,

@@ -93,6 +93,12 @@ pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
             .any(|s| name.contains(s))
 }
 
+/// The longest wall time one frame advances the run by [s]. Playback keeps its speed down to
+/// 1 / this frames per second (4: software WebGL2 draws the page at about 7 frames/s, where the
+/// earlier 0.1 s played the closed loop at 0.7x instead of 1x); a longer gap (a hidden tab, a
+/// breakpoint) does not make the next frame compute seconds of simulation.
+const MAX_FRAME_WALL_S: f64 = 0.25;
+
 impl eframe::App for EframeApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         // A window asked to close may still be asked for a frame: it draws nothing more.
@@ -101,7 +107,9 @@ impl eframe::App for EframeApp {
             return;
         }
         let now = ui.input(|i| i.time);
-        let dt = self.last_s.map_or(0.0, |t| (now - t).clamp(0.0, 0.1));
+        let dt = self
+            .last_s
+            .map_or(0.0, |t| (now - t).clamp(0.0, MAX_FRAME_WALL_S));
         self.last_s = Some(now);
         if let Some(hook) = self.hook.as_mut() {
             hook(frame, now);
