@@ -56,18 +56,19 @@ pub struct SpeedTry {
     pub seeds: usize,
     /// Why it did not walk, per failing seed (a fall, too short an advance, or no plan).
     pub failures: Vec<String>,
-    /// The worst tracking error over the seeds [deg].
-    pub worst_tracking_error_deg: f64,
-    /// The least joint-limit margin over the seeds [deg] (negative past a Table 7.2 limit).
-    pub min_joint_limit_margin_deg: f64,
+    /// The worst tracking error over the seeds that ran [deg] (`None`: none ran, e.g. no plan).
+    pub worst_tracking_error_deg: Option<f64>,
+    /// The least joint-limit margin over the seeds that ran [deg] (negative past a Table 7.2
+    /// limit; `None`: none ran).
+    pub min_joint_limit_margin_deg: Option<f64>,
     /// Heel strikes over the seeds (of `landings`).
     pub heel_strikes: usize,
     /// Landings over the seeds.
     pub landings: usize,
     /// Toe offs over the seeds.
     pub toe_offs: usize,
-    /// Mean cost of transport over the seeds.
-    pub cost_of_transport: f64,
+    /// Mean cost of transport over the seeds that ran (`None`: none ran).
+    pub cost_of_transport: Option<f64>,
 }
 
 /// The search's answer.
@@ -95,18 +96,17 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
         seeds_walked: 0,
         seeds: spec.seeds.len(),
         failures: Vec::new(),
-        worst_tracking_error_deg: 0.0,
-        min_joint_limit_margin_deg: f64::INFINITY,
+        worst_tracking_error_deg: None,
+        min_joint_limit_margin_deg: None,
         heel_strikes: 0,
         landings: 0,
         toe_offs: 0,
-        cost_of_transport: 0.0,
+        cost_of_transport: None,
     };
     let planned = match planned {
         Ok(d) => d,
         Err(e) => {
             t.failures.push(format!("no plan: {e}"));
-            t.min_joint_limit_margin_deg = 0.0;
             return t;
         }
     };
@@ -120,6 +120,7 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
         &mut std::io::sink(),
     )
     .unwrap_or_else(|e| spec.seeds.iter().map(|_| Err(e.clone())).collect());
+    let mut costs = Vec::new();
     for (seed, r) in spec.seeds.iter().zip(reports) {
         let r = match r {
             Ok(r) => r,
@@ -128,14 +129,22 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
                 continue;
             }
         };
-        t.worst_tracking_error_deg = t.worst_tracking_error_deg.max(r.max_tracking_error_deg_all);
-        t.min_joint_limit_margin_deg = t
-            .min_joint_limit_margin_deg
-            .min(r.min_joint_limit_margin_rad.to_degrees());
+        let worst =
+            |a: Option<f64>, b: f64, pick: fn(f64, f64) -> f64| Some(a.map_or(b, |a| pick(a, b)));
+        t.worst_tracking_error_deg = worst(
+            t.worst_tracking_error_deg,
+            r.max_tracking_error_deg_all,
+            f64::max,
+        );
+        t.min_joint_limit_margin_deg = worst(
+            t.min_joint_limit_margin_deg,
+            r.min_joint_limit_margin_rad.to_degrees(),
+            f64::min,
+        );
         t.heel_strikes += r.heel_strikes;
         t.landings += r.landings;
         t.toe_offs += r.toe_offs;
-        t.cost_of_transport += r.cost_of_transport / spec.seeds.len() as f64;
+        costs.push(r.cost_of_transport);
         if let Some(f) = &r.fall_reason {
             t.failures.push(format!("seed {seed}: fell, {f}"));
         } else if (r.pelvis_advance_m - planned).abs() > 0.1 * planned {
@@ -147,9 +156,8 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
             t.seeds_walked += 1;
         }
     }
-    if !t.min_joint_limit_margin_deg.is_finite() {
-        t.min_joint_limit_margin_deg = 0.0;
-    }
+    t.cost_of_transport =
+        (!costs.is_empty()).then(|| costs.iter().sum::<f64>() / costs.len() as f64);
     t.walks = t.seeds_walked == t.seeds && t.seeds > 0;
     t
 }
@@ -233,18 +241,23 @@ pub fn table(r: &WalkSearchResult, spec: &WalkSearch) -> String {
     ));
     let mut rows: Vec<&SpeedTry> = r.tried.iter().collect();
     rows.sort_by(|a, b| a.speed_mps.total_cmp(&b.speed_mps));
+    // A speed no seed ran (no plan) has no figures: a dash, not a zero.
+    let figure = |v: Option<f64>, width: usize, unit: &str| match v {
+        Some(v) => format!("{v:>width$.2}{unit}"),
+        None => format!("{:>w$}", "-", w = width + unit.len()),
+    };
     for t in rows {
         s.push_str(&format!(
-            "{:>6.4} m/s {:>4}/{:<2} {:>6.2}deg {:>8.2}deg {:>8}/{:<5} {:>9} {:>5.2}  {}\n",
+            "{:>6.4} m/s {:>4}/{:<2} {} {} {:>8}/{:<5} {:>9} {}  {}\n",
             t.speed_mps,
             t.seeds_walked,
             t.seeds,
-            t.worst_tracking_error_deg,
-            t.min_joint_limit_margin_deg,
+            figure(t.worst_tracking_error_deg, 6, "deg"),
+            figure(t.min_joint_limit_margin_deg, 8, "deg"),
             t.heel_strikes,
             t.landings,
             t.toe_offs,
-            t.cost_of_transport,
+            figure(t.cost_of_transport, 5, ""),
             t.failures.first().map(String::as_str).unwrap_or("")
         ));
     }

@@ -494,14 +494,12 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert_eq!(header.last(), Some(&"heel_force_left_n"));
     // Standing on flat feet at the start, each heel carries part of its foot's force.
-    let row: Vec<f64> = text
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .filter_map(|x| x.parse().ok())
-        .collect();
-    let (heel, foot) = (row[row.len() - 1], row[row.len() - 5]);
+    let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let column = |name: &str| -> f64 {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        row[k].parse().unwrap()
+    };
+    let (heel, foot) = (column("heel_force_left_n"), column("force_left_n"));
     assert!(heel > 0.0 && heel < foot, "left heel {heel} N of {foot} N");
     for f in [
         "fig9_1_joint_angles.png",

@@ -201,14 +201,11 @@ impl Report {
         };
         let weight_n = run.model.total_mass_kg * run.model.gravity();
         let work = positive_work_j(tel, &cm, dt);
-        let touchdowns = touchdowns(tel, weight_n, dt);
+        let forces: Vec<[f64; 2]> = tel.iter().map(|s| s.foot_force_n).collect();
+        let heels: Vec<[f64; 2]> = tel.iter().map(|s| s.heel_force_n).collect();
+        let touchdowns = super::foot_roll::touchdowns(&forces, weight_n, dt);
         let delays = phase_detection_delays(tel, &touchdowns, dt);
-        let roll = foot_roll(
-            &foot_forces(tel),
-            &tel.iter().map(|s| s.heel_force_n).collect::<Vec<_>>(),
-            weight_n,
-            dt,
-        );
+        let roll = foot_roll(&forces, &heels, weight_n, dt);
         Self {
             scenario: run.name.to_string(),
             gait_pattern: crate::trajectory::pattern::to_text(&run.settings.gait.pattern),
@@ -296,18 +293,6 @@ fn positive_work_j(tel: &[Telemetry], cm: &ControlModel, dt: f64) -> f64 {
                 .sum::<f64>()
         })
         .sum()
-}
-
-/// Foot landings in the plant's foot forces, both feet, as the sample index where each
-/// touched down, in time order ([`super::foot_roll::touchdowns`]: the rule lives there, with
-/// the heel strikes and toe offs it classifies).
-fn touchdowns(tel: &[Telemetry], weight_n: f64, dt: f64) -> Vec<usize> {
-    super::foot_roll::touchdowns(&foot_forces(tel), weight_n, dt)
-}
-
-/// The plant's vertical foot forces (right, left) of each sample [N].
-fn foot_forces(tel: &[Telemetry]) -> Vec<[f64; 2]> {
-    tel.iter().map(|s| s.foot_force_n).collect()
 }
 
 /// The phase estimator's delay behind each touch-down (sample indices into `tel`): the time to
@@ -765,6 +750,12 @@ mod work_and_landing_tests {
     use super::*;
     use crate::control::phase::ZmpSource;
     use crate::model::RobotModel;
+
+    /// The report's landings of `tel` (`sim::foot_roll::touchdowns`).
+    fn touchdowns(tel: &[Telemetry], weight_n: f64, dt: f64) -> Vec<usize> {
+        let forces: Vec<[f64; 2]> = tel.iter().map(|s| s.foot_force_n).collect();
+        crate::sim::foot_roll::touchdowns(&forces, weight_n, dt)
+    }
 
     fn sample(current: f64, rate: f64, forces: [f64; 2]) -> Telemetry {
         let mut i = [0.0; N];

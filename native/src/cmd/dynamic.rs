@@ -259,12 +259,7 @@ fn closed_loop_search(
     if let Some(text) = a.value("seeds") {
         spec.seeds = super::matrix::seeds(text)?;
     }
-    if let Some(text) = a.value("rate") {
-        spec.rate_hz = super::matrix::rates(text)?
-            .first()
-            .copied()
-            .unwrap_or(250.0);
-    }
+    spec.rate_hz = super::control_rate(a, err)?;
     spec.threads = integer(a, "threads", spec.threads as u64, 1, 256)? as usize;
     let result = fastest_walking(config, &spec, err);
     if a.has("json") {
