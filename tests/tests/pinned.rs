@@ -16,7 +16,8 @@ use aaubot_core::trajectory::{GaitParams, GaitPlan};
 /// at its fall: its hash is the state there. Re-pinned by issue 16 (the UKF's two implicit steps
 /// per sample, three more heel contact points, friction per drive), then by the UKF's layout for
 /// speed (its covariance sums and Cholesky factors summed in another order; the same filter to
-/// rounding, docs/control.md).
+/// rounding, docs/control.md). `independent-joint` re-pinned when Appendix E got its designs per
+/// phase and its feedforward (it now walks the cycle instead of falling at 6.7 s).
 const PINNED: [(&str, u64, u64); 8] = [
     ("ideal", 0xce344e19ca14f4e8, 0x1919a380a7216687),
     ("mass-to-torso", 0xb4ca0c310b37ec14, 0xb7b85cf154f2ffb8),
@@ -25,7 +26,7 @@ const PINNED: [(&str, u64, u64); 8] = [
     ("gear-stiff-div10", 0xb07a0ffbfcbcbfc4, 0xb14e94034a2fa894),
     ("coulomb-plus10", 0x9b723c305ac159a3, 0x00f5a5866a78385c),
     ("coulomb-minus10", 0xeb5aa6043aaa8b8a, 0xd2122ee5267d8252),
-    ("independent-joint", 0x949fc6c31b5709dd, 0x718b2c848cb5e866),
+    ("independent-joint", 0x85ff9fb88dd4e730, 0x3992f787511c0eaa),
 ];
 
 /// FNV-1a over the bits of the walk replay's link positions, 10 samples a second.

@@ -192,16 +192,56 @@ fn stiff_gears_and_more_friction_stay_inside_the_polygon_with_every_phase_seen()
     }
 }
 
+/// The Appendix E scenario with its controller's settings changed and sensor seed `seed`.
+fn run_independent(
+    seed: u64,
+    change: impl Fn(&mut aaubot_core::control::independent::IndependentSettings),
+) -> Report {
+    let model = RobotModel::thesis();
+    let spec = scenario("independent-joint").unwrap();
+    let mut settings = LoopSettings::default();
+    settings.sensors.seed = seed;
+    change(&mut settings.control.independent);
+    let mut run = ClosedLoop::new(&model, spec, &settings).expect("sets up");
+    run.run(30.0, &mut |_| {});
+    run.report(0.0)
+}
+
 #[test]
-fn the_independent_joint_controller_fails_where_computed_torque_walks() {
-    // Appendix E / Section 6.3: without decoupling the robot does not finish the cycle.
-    let r = run("independent-joint", 30.0);
-    assert!(r.fell && !r.completed, "{r:?}");
-    assert!(
-        r.seconds > 5.0,
-        "it stands and starts walking: {} s",
-        r.seconds
-    );
+fn appendix_e_as_printed_falls_at_the_first_lift_off() {
+    use aaubot_core::control::independent::GainSchedule;
+    // One design in the SSP-R, no feedforward, the weights of before the per-phase designs
+    // (Appendix E; Section 6.3 rejects it): it stands and shifts its weight, then falls when
+    // the right foot lifts (6 s) for seeds 1-2.
+    for seed in [1, 2] {
+        let r = run_independent(seed, |s| {
+            s.schedule = GainSchedule::Single;
+            s.feedforward = 0.0;
+            s.integral = 1e5;
+        });
+        assert!(r.fell && !r.completed, "seed {seed}: {r:?}");
+        assert!(
+            r.seconds > 5.0 && r.seconds < 9.0,
+            "seed {seed}: it falls at the first lift-off, not at {} s",
+            r.seconds
+        );
+    }
+}
+
+#[test]
+fn appendix_e_with_gains_per_phase_and_feedforward_walks_the_cycle() {
+    // The thesis's suggestion (line ~1868: independent joints need a controller per phase)
+    // with the holding-current feedforward of Figure E.4: the cycle completes for seeds 1-3
+    // (docs/control.md: 3 cycles, seeds 1-10 x 250/400/500 Hz in the matrix).
+    for seed in [1, 2, 3] {
+        let r = run_independent(seed, |_| {});
+        assert_completed(&r);
+        assert!(
+            r.max_tracking_error_deg.iter().all(|e| *e < 3.0),
+            "seed {seed}: {:?}",
+            r.max_tracking_error_deg
+        );
+    }
 }
 
 #[test]

@@ -8,7 +8,7 @@
 
 use super::ControlParams;
 use super::balance::{BalanceController, torso_sensitivity};
-use super::independent::IndependentController;
+use super::independent::{DesignPostures, IndependentController};
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
 use super::posture::{CurrentDemand, PostureController};
 use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity, com_height};
@@ -129,7 +129,7 @@ impl PostureLaw {
         reference: [&Actuated; 3],
         q_est: &Actuated,
         qd_est: &Actuated,
-        weight: f64,
+        (phase, weight): (SupportPhase, f64),
         dt: f64,
     ) -> (Actuated, CurrentDemand) {
         let [q_ref, qd_ref, qdd_ref] = reference;
@@ -139,12 +139,14 @@ impl PostureLaw {
                 (out.current_a, out.demand)
             }
             PostureLaw::Independent(c) => {
-                let (current, _, demand_a) = c.step(q_ref, qd_ref, q_est, qd_est, dt);
+                let out = c.step(q_ref, qd_ref, q_est, qd_est, phase, weight, dt);
+                // Its feedforward is the joint's gravity hold: the load part.
                 let demand = CurrentDemand {
-                    demand_a,
+                    demand_a: out.demand_a,
+                    load_a: out.feedforward_a,
                     ..CurrentDemand::default()
                 };
-                (current, demand)
+                (out.current_a, demand)
             }
         }
     }
@@ -246,15 +248,17 @@ impl ThesisController {
                 PostureController::new(model, params.posture).map_err(|e| e.to_string())?,
             )),
             ControllerKind::IndependentJoint => {
-                // Designed in the single-support posture of the middle of the SSP-R.
-                let k = track.design_tick();
+                // Designed in the middles of the phases (Appendix E: of the SSP-R only).
+                let ticks = track.design_ticks();
+                let posture = |k: usize| actuated_of(&track.at(k).reference.sample.q);
+                let postures = DesignPostures {
+                    right: posture(ticks.right),
+                    double: posture(ticks.double),
+                    left: posture(ticks.left),
+                };
                 PostureLaw::Independent(Box::new(
-                    IndependentController::new(
-                        model,
-                        params.independent,
-                        &actuated_of(&track.at(k).reference.sample.q),
-                    )
-                    .map_err(|e| e.to_string())?,
+                    IndependentController::new(model, params.independent, &postures)
+                        .map_err(|e| e.to_string())?,
                 ))
             }
         };
@@ -541,9 +545,13 @@ impl Controller for ThesisController {
         self.last.q_ref = q_ref;
         self.last.qd_ref = qd_ref;
         self.last.qdd_ref = qdd_ref;
-        let (current, demand) =
-            self.posture
-                .currents([&q_ref, &qd_ref, &qdd_ref], &q_act, &qd_act, weight, dt);
+        let (current, demand) = self.posture.currents(
+            [&q_ref, &qd_ref, &qdd_ref],
+            &q_act,
+            &qd_act,
+            (phase, weight),
+            dt,
+        );
         self.current = current;
         self.tick += 1;
         ControlStep {

@@ -45,9 +45,57 @@ pub struct ReferenceTrack {
     after: After,
     /// A foot's sole outline relative to its toe joint (x, y), flat and facing forward.
     sole: ConvexPolygon,
-    /// The sample in the middle of the first right single support (Appendix E's design
-    /// posture).
-    design_tick: usize,
+    /// Appendix E's design postures: the middles of the first right and left single supports
+    /// and of the double support between them.
+    design_ticks: DesignTicks,
+}
+
+/// The ticks of a track's Appendix E design postures, one per support phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DesignTicks {
+    /// The middle of the first right single support.
+    pub right: usize,
+    /// The middle of the first left single support.
+    pub left: usize,
+    /// The middle of the first double support that follows a single support (the robot
+    /// handing its weight over from one foot to the other, not the start from standing).
+    pub double: usize,
+}
+
+impl DesignTicks {
+    /// The tick of `phase`'s design posture.
+    pub fn of(&self, phase: SupportPhase) -> usize {
+        match phase {
+            SupportPhase::RightSupport => self.right,
+            SupportPhase::LeftSupport => self.left,
+            SupportPhase::DoubleSupport => self.double,
+        }
+    }
+
+    /// The middles of the first runs of each phase in `phases` (a double support only after
+    /// a single support); a phase that never occurs takes the right support's tick, or 0.
+    fn of_phases(phases: &[SupportPhase]) -> Self {
+        let middle = |wanted: SupportPhase, from: usize| {
+            let start = from + phases[from..].iter().position(|p| *p == wanted)?;
+            let len = phases[start..]
+                .iter()
+                .position(|p| *p != wanted)
+                .unwrap_or(phases.len() - start);
+            Some(start + len / 2)
+        };
+        let right = middle(SupportPhase::RightSupport, 0).unwrap_or(0);
+        let left = middle(SupportPhase::LeftSupport, 0).unwrap_or(right);
+        let first_single = phases
+            .iter()
+            .position(|p| *p != SupportPhase::DoubleSupport)
+            .unwrap_or(0);
+        let double = middle(SupportPhase::DoubleSupport, first_single).unwrap_or(right);
+        Self {
+            right,
+            left,
+            double,
+        }
+    }
 }
 
 impl ReferenceTrack {
@@ -56,8 +104,14 @@ impl ReferenceTrack {
     pub fn of_gait(plan: &GaitPlan, rate_hz: f64) -> Result<Self, Invalid> {
         let refs = plan.reference(rate_hz)?;
         let zmp = plan.planned_zmp(&refs, rate_hz);
-        let t_design = plan.params().phase_middles_s()[3].1;
-        let design_tick = ((t_design * rate_hz) as usize).min(refs.len() - 1);
+        let tick = |t_s: f64| ((t_s * rate_hz) as usize).min(refs.len() - 1);
+        let middles = plan.params().phase_middles_s();
+        // [DSP from standing, SSP-L, DSP, SSP-R] (a limp moves them, not their order).
+        let design_ticks = DesignTicks {
+            right: tick(middles[3].1),
+            left: tick(middles[1].1),
+            double: tick(middles[2].1),
+        };
         let samples = refs
             .into_iter()
             .zip(zmp)
@@ -77,7 +131,7 @@ impl ReferenceTrack {
                 stride_m: plan.params().step_length_m,
             },
             sole: sole_outline(plan.model()),
-            design_tick,
+            design_ticks,
         })
     }
 
@@ -93,15 +147,11 @@ impl ReferenceTrack {
         let q: Vec<JointVector> = s.iter().map(|x| x.q).collect();
         let (qd, qdd) = differences(&q, rate_hz);
         let sole = sole_outline(model);
-        let mut design_tick = None;
         let samples: Vec<TrackSample> = s
             .iter()
             .enumerate()
             .map(|(k, x)| {
                 let phase = phase_of(x.feet[0].contact, x.feet[1].contact);
-                if phase == SupportPhase::RightSupport && design_tick.is_none() {
-                    design_tick = Some(k);
-                }
                 let gcom = x.com.truncate();
                 let feet = [x.feet[0].pose.translation, x.feet[1].pose.translation];
                 TrackSample {
@@ -121,14 +171,9 @@ impl ReferenceTrack {
                 }
             })
             .collect();
-        // The middle of the first right single support.
-        let first = design_tick.unwrap_or(0);
-        let end = samples[first..]
-            .iter()
-            .position(|x| x.reference.sample.phase != SupportPhase::RightSupport)
-            .map_or(samples.len(), |n| first + n);
+        let phases: Vec<SupportPhase> = samples.iter().map(|x| x.reference.sample.phase).collect();
         Self {
-            design_tick: (first + end) / 2,
+            design_ticks: DesignTicks::of_phases(&phases),
             samples,
             rate_hz,
             after: After::Hold,
@@ -202,9 +247,10 @@ impl ReferenceTrack {
         matches!(self.after, After::Repeat { .. })
     }
 
-    /// The tick of the middle of the first right single support (Appendix E's design posture).
-    pub fn design_tick(&self) -> usize {
-        self.design_tick
+    /// The ticks of Appendix E's design postures (the middles of the first single supports
+    /// and of the double support between them).
+    pub fn design_ticks(&self) -> DesignTicks {
+        self.design_ticks
     }
 
     /// A foot's sole outline (x, y) with its toe joint at `toe`, flat and facing forward (a
@@ -294,6 +340,21 @@ mod tests {
             assert!((b.feet[0] - r).length() < 1e-9 && (b.feet[1] - l).length() < 1e-9);
             assert_eq!(track.phase(t), plan.phase(t));
         }
+        assert_design_postures_in_their_phases(&track);
+    }
+
+    /// Each of Appendix E's design ticks lies in its phase, the double support's after a
+    /// single support (the hand-over between steps, not the start from standing).
+    fn assert_design_postures_in_their_phases(track: &ReferenceTrack) {
+        let d = track.design_ticks();
+        for phase in [
+            SupportPhase::RightSupport,
+            SupportPhase::LeftSupport,
+            SupportPhase::DoubleSupport,
+        ] {
+            assert_eq!(track.at(d.of(phase)).reference.sample.phase, phase);
+        }
+        assert!(d.double > d.left.min(d.right), "{d:?}");
     }
 
     #[test]
@@ -342,10 +403,6 @@ mod tests {
                 .chain(&end.reference.qdd)
                 .all(|v| *v == 0.0)
         );
-        let d = track.design_tick();
-        assert_eq!(
-            track.at(d).reference.sample.phase,
-            SupportPhase::RightSupport
-        );
+        assert_design_postures_in_their_phases(&track);
     }
 }
