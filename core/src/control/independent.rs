@@ -26,6 +26,7 @@
 //! stance joints into the current limit while the weight shifts (docs/control.md).
 
 use super::lqr::{LqrError, lqr};
+use super::sampled::JointPlant;
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::limits::{non_negative, positive};
@@ -207,26 +208,20 @@ fn design_at(
     q: &Actuated,
     w: f64,
 ) -> Result<[JointDesign; N], LqrError> {
-    let zero = [0.0; N];
+    // The locked joint's inertia and gravity stiffness, as the sampled-loop analysis has them.
+    let plants = JointPlant::at_posture(cm, q, w);
     let mut m = DofMatrix::zeros(N);
     let mut load = [0.0; N];
-    cm.blended(q, &zero, w, &mut m, &mut load);
-    let h = 1e-4;
+    cm.blended(q, &[0.0; N], w, &mut m, &mut load);
     let mut out = [None; N];
     for a in 0..N {
-        let d = cm.drives[a];
-        let eta = cm.gear_efficiency;
-        let (mut qp, mut qm) = (*q, *q);
-        qp[a] += h;
-        qm[a] -= h;
-        let (mut lp, mut lm) = ([0.0; N], [0.0; N]);
-        let mut scratch = DofMatrix::zeros(N);
-        cm.blended(&qp, &zero, w, &mut scratch, &mut lp);
-        cm.blended(&qm, &zero, w, &mut scratch, &mut lm);
-        let inertia = m.a[a][a] + eta * d.gear_ratio * d.gear_ratio * d.motor_inertia;
-        let gravity_stiffness = -(lp[a] - lm[a]) / (2.0 * h);
+        let p = &plants[a];
+        let d = p.drive;
+        let inertia = p.link_inertia + p.efficiency * d.gear_ratio * d.gear_ratio * d.motor_inertia;
+        let gravity_stiffness = p.gravity_stiffness;
+        // E.1's mu: the whole drive's viscous friction (the plant's joint-side share is less).
         let viscous = model.drive_friction(ACTUATED[a]).viscous_nms_per_rad;
-        let torque_per_amp = eta * d.gear_ratio * d.motors * d.torque_constant;
+        let torque_per_amp = p.efficiency * d.gear_ratio * d.motors * d.torque_constant;
         out[a] = Some(JointDesign {
             inertia,
             gravity_stiffness,
