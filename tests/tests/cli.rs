@@ -492,7 +492,9 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
     assert_eq!(text.lines().count(), 1 + 500, "a row per 250 Hz sample");
     assert!(text.starts_with("t_s,j02_right_ankle_roll_ref_rad"));
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert_eq!(header.last(), Some(&"heel_force_left_n"));
+    assert_eq!(header.last(), Some(&"ken_phase"));
+    // Standing on both flat feet at the start: the Ken method's DSP, by its name.
+    assert_eq!(text.lines().nth(1).unwrap().rsplit(',').next(), Some("DSP"));
     // Standing on flat feet at the start, each heel carries part of its foot's force.
     let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
     let column = |name: &str| -> f64 {

@@ -350,3 +350,59 @@ fn the_closed_loop_options_go_with_the_search() {
     assert_eq!(code, 2);
     assert!(err.contains("--seeds"), "{err}");
 }
+
+/// The Ken method's phases (Section 6.5.1, Figure 6.11; `control::ken`) the sensors show over
+/// a run of `scenario` with sensor seed `seed`, `left_sensor` working or not: seconds per phase.
+fn ken_seconds(
+    scenario_name: &str,
+    seed: u64,
+    left_sensor: bool,
+) -> std::collections::BTreeMap<String, f64> {
+    use aaubot_core::model::RobotModel;
+    use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
+    let model = RobotModel::thesis();
+    let mut settings = LoopSettings::default();
+    settings.sensors.seed = seed;
+    settings.control.phase.left_fts_defective = !left_sensor;
+    let mut run = ClosedLoop::new(&model, scenario(scenario_name).unwrap(), &settings).unwrap();
+    let span = run.cycle_s();
+    run.run(span, &mut |_| {});
+    assert!(run.fell().is_none(), "{scenario_name} seed {seed} fell");
+    run.report(0.0).ken_phase_seconds
+}
+
+#[test]
+fn the_dynamic_walk_shows_all_eight_ken_phases_and_the_static_gait_three() {
+    const EIGHT: [&str; 8] = [
+        "SSP-L",
+        "SSP-LT",
+        "DSP-LT-RH",
+        "DSP-LT",
+        "SSP-R",
+        "SSP-RT",
+        "DSP-RT-LH",
+        "DSP-RT",
+    ];
+    for seed in [1, 2] {
+        // With both foot sensors, every phase of Figure 6.11 for at least 0.1 s (each of the
+        // ten toe offs and heel strikes a side lasts some tens of ms; docs/control.md).
+        let dynamic = ken_seconds("dynamic", seed, true);
+        for phase in EIGHT {
+            assert!(dynamic[phase] > 0.1, "seed {seed}: {phase} {dynamic:?}");
+        }
+        // With the left sensor defective (the thesis's robot) its heel cannot be seen.
+        let defective = ken_seconds("dynamic", seed, false);
+        assert_eq!(defective["DSP-RT-LH"], 0.0, "seed {seed}: {defective:?}");
+        assert!(defective["DSP-LT-RH"] > 0.1, "seed {seed}: {defective:?}");
+        // The static gait: "for static gait the robot only attains three different phases"
+        // (Section 6.5.1): both feet flat, and each single support. Any other phase at most
+        // for a few samples (seed 2: 4 and 8 ms on a toe, the stance CoP touching the toe
+        // joint's line).
+        let ideal = ken_seconds("ideal", seed, false);
+        for (phase, s) in &ideal {
+            let three = ["DSP", "SSP-L", "SSP-R"].contains(&phase.as_str());
+            assert!(three == (*s > 1.0), "seed {seed}: {phase} {s} s: {ideal:?}");
+            assert!(three || *s < 0.02, "seed {seed}: {phase} {s} s: {ideal:?}");
+        }
+    }
+}

@@ -9,6 +9,7 @@
 use super::ControlParams;
 use super::balance::{BalanceController, torso_sensitivity};
 use super::independent::{DesignPostures, IndependentController};
+use super::ken::{FootReading, KenEstimator, KenPhase, potentiometer_rad};
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
 use super::posture::{CurrentDemand, PostureController};
 use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity, com_height};
@@ -18,7 +19,7 @@ use crate::dynamics::control_model::{
 };
 use crate::estimator::robot::RobotFilter;
 use crate::estimator::tilt::{TiltObservation, measured_up};
-use crate::kinematics::{JointVector, Root};
+use crate::kinematics::{JointVector, Root, Wrench};
 use crate::math::Vec6;
 use crate::model::RobotModel;
 use crate::readings::SensorReadings;
@@ -56,6 +57,8 @@ pub struct ControlStep {
     pub zmp_source: ZmpSource,
     /// Estimated phase.
     pub phase: SupportPhase,
+    /// The Ken method's phase the sensors show (an observer, [`super::ken`]).
+    pub ken_phase: KenPhase,
     /// Right model weight w (Eq. 6.15).
     pub weight: f64,
     /// The filter's gear stiffness over the model's (1 unless `control/filter/
@@ -197,6 +200,7 @@ pub struct ThesisController {
     posture: PostureLaw,
     balance: BalanceController,
     phase: PhaseEstimator,
+    ken: KenEstimator,
     zmp: ZmpEstimator,
     tick: usize,
     /// Currents commanded at the last sample (the filter's input at the next one).
@@ -283,6 +287,7 @@ impl ThesisController {
             tilt: (params.filter.imu_stiffness_time_s > 0.0).then(|| TiltObservation::new(model)),
             posture,
             balance,
+            ken: KenEstimator::new(model, params.phase.ken),
             phase,
             zmp,
             tick: 0,
@@ -388,6 +393,31 @@ impl ThesisController {
             .adapt_stiffness(tilt, measured, stance, gain, deadband, limits);
     }
 
+    /// The Ken method's phase from the loads, the toe potentiometers and the CoPs, the CoPs
+    /// placed on the soles by the previous estimate's angles.
+    fn ken_phase(
+        &mut self,
+        readings: &SensorReadings,
+        wrenches: &[Wrench; 2],
+        feet: &PlannedFeet<'_>,
+    ) -> KenPhase {
+        let q_prev = self.filter.angles();
+        let cops = self.zmp.sole_cop_x(&q_prev, wrenches, feet);
+        let s = &self.model.params().sensors;
+        let loaded = self.phase.loaded();
+        let reading = |f: usize, toe_joint: usize| FootReading {
+            loaded: loaded[f],
+            toe_rad: potentiometer_rad(
+                readings.potentiometer[toe_joint],
+                u32::from(s.potentiometer_bits),
+                s.potentiometer_span_rad,
+            ),
+            cop_x_m: cops[f],
+        };
+        let feet = [reading(0, 0), reading(1, 13)];
+        self.ken.update(&feet, 1.0 / self.rate_hz)
+    }
+
     fn weight(&mut self, phase: SupportPhase, feet: &PlannedFeet<'_>, fz: [f64; 2]) -> f64 {
         match phase {
             SupportPhase::RightSupport => 1.0,
@@ -488,6 +518,7 @@ impl Controller for ThesisController {
             left_outline: &left_outline,
         };
         let weight = self.weight(phase, &feet, fz);
+        let ken_phase = self.ken_phase(readings, &wrenches, &feet);
         // Estimation (Chapter 8), with the currents applied during the last period.
         self.last.filter_current_a = self.current;
         self.last.motor_angle_rad = motor_angle;
@@ -565,6 +596,7 @@ impl Controller for ThesisController {
             zmp_est: [zmp.x, zmp.y],
             zmp_source: source,
             phase,
+            ken_phase,
             weight,
             stiffness_scale: self.filter.stiffness_scale(),
         }

@@ -6,6 +6,7 @@
 pub mod balance;
 pub mod controller;
 pub mod independent;
+pub mod ken;
 pub mod lqr;
 pub mod phase;
 pub mod posture;

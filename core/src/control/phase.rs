@@ -13,6 +13,7 @@
 //! weight is on the unmeasured foot), but the split of the weight between the feet is measured
 //! (docs/control.md).
 
+use super::ken::KenSettings;
 use crate::trajectory::SupportPhase;
 use alloc::format;
 use alloc::string::String;
@@ -44,6 +45,10 @@ pub struct PhaseSettings {
     /// defective ([`zmp_source`]).
     #[serde(default)]
     pub double_support_y: DoubleSupportY,
+    /// The Ken method's contact thresholds ([`super::ken`]; an observer: the control law uses
+    /// the three phases of Eq. 6.14).
+    #[serde(default)]
+    pub ken: KenSettings,
 }
 
 /// The balance point's y in double support with the left FTS defective.
@@ -100,6 +105,7 @@ impl Default for PhaseSettings {
             weight_mode: WeightMode::Gcom,
             foot_weight_compensation: false,
             double_support_y: DoubleSupportY::Forces,
+            ken: KenSettings::default(),
         }
     }
 }
@@ -116,6 +122,7 @@ impl PhaseSettings {
                 self.off_fraction, self.on_fraction
             ));
         }
+        self.ken.validate().map_err(|e| format!("ken/{e}"))?;
         Ok(())
     }
 }
@@ -195,6 +202,11 @@ impl PhaseEstimator {
             }
         }
         self.phase()
+    }
+
+    /// Whether each foot (right, left) counts as loaded now.
+    pub fn loaded(&self) -> [bool; 2] {
+        self.loaded
     }
 
     /// The current phase (both unloaded, e.g. a fall, reads as double support).

@@ -128,6 +128,42 @@ impl ZmpEstimator {
         );
     }
 
+    /// Each sensor's CoP along its sole: x in the foot frame from the toe joint [m] (negative
+    /// behind it), `None` for an unloaded or defective sensor. Independent of where the feet
+    /// stand: what [`super::ken`] reads heel and toe support from.
+    pub fn sole_cop_x(
+        &mut self,
+        q: &Actuated,
+        w: &[Wrench; 2],
+        feet: &PlannedFeet<'_>,
+    ) -> [Option<f64>; 2] {
+        self.place(q, feet, 1.0);
+        let p = self.model.params();
+        let min = 0.02 * self.model.total_mass_kg * self.model.gravity();
+        let mut out = [None; 2];
+        // (sensor, ankle roll joint, toe joint), 0-based.
+        for (f, ankle, toe) in [(0usize, 1usize, 0usize), (1, 12, 13)] {
+            if f == 1 && self.left_fts_defective {
+                continue;
+            }
+            let links = BELOW_FTS[f];
+            let rot = self.kin.link_rotation[links[0]];
+            let centre = self.kin.joint_origin[ankle]
+                - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
+            let wrench = if self.foot_weight {
+                self.ground_part(&w[f], rot, centre, links)
+            } else {
+                w[f]
+            };
+            // The sensor centre from the toe joint in the foot frame; the sole lies at the toe
+            // joint's z + sole_z_m.
+            let from_toe = rot.transpose() * (centre - self.kin.joint_origin[toe]);
+            let height = from_toe.z - p.foot.sole_z_m;
+            out[f] = cop_from_wrench(&wrench, height, min).map(|(x, _)| from_toe.x + x);
+        }
+        out
+    }
+
     /// The CoP the sensors can see, in the world (Eq. 2.3 over the feet, 3.4-3.5 per sensor):
     /// both feet with both sensors, the right foot alone in SSP-R. `None` when the loaded
     /// sensors read no vertical force.

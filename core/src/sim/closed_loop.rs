@@ -270,6 +270,7 @@ impl ClosedLoop {
             } else {
                 self.track.phase(t)
             },
+            ken_phase: c.ken_phase,
             weight: c.weight,
             stiffness_scale: c.stiffness_scale,
             foot_force_n: self.out.foot_normal_n,

@@ -5,11 +5,13 @@
 use super::foot_roll::foot_roll;
 use super::settings::LoopSettings;
 use super::telemetry::Telemetry;
+use crate::control::ken::KenPhase;
 use crate::dynamics::control_model::{ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel};
 use crate::model::{NUM_JOINTS, RobotModel};
 use crate::plant::PlantState;
 use crate::rig::BusStats;
 use crate::trajectory::SupportPhase;
+use alloc::collections::BTreeMap;
 use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec;
@@ -88,6 +90,10 @@ pub struct Report {
     pub thermal_ok: Vec<bool>,
     /// Time spent in each estimated phase [s].
     pub phase_seconds: PhaseSeconds,
+    /// Time in each of the Ken method's phases the sensors showed (`control::ken`), by the
+    /// names of Figure 6.11 [s].
+    #[serde(default)]
+    pub ken_phase_seconds: BTreeMap<String, f64>,
     /// Largest balance corrections of theta_16 and theta_17 [deg].
     pub max_compensation_deg: [f64; 2],
     /// How far the pelvis moved forward [m].
@@ -168,6 +174,7 @@ impl Report {
         let mut max_err = [0.0f64; N];
         let mut ukf2 = [0.0f64; N];
         let mut phases = PhaseSeconds::default();
+        let mut ken = [0.0f64; KenPhase::ALL.len()];
         let mut margin = f64::INFINITY;
         let mut comp = [0.0f64; 2];
         let cm = ControlModel::new(run.model);
@@ -184,6 +191,7 @@ impl Report {
                 SupportPhase::LeftSupport => phases.left_support += dt,
                 SupportPhase::RightSupport => phases.right_support += dt,
             }
+            ken[s.ken_phase.code()] += dt;
             margin = margin.min(s.margin_m);
             for k in 0..2 {
                 comp[k] = comp[k].max(libm::fabs(s.compensation_rad[k]).to_degrees());
@@ -237,6 +245,11 @@ impl Report {
             allowed_overload_duty: duty.allowed_overload_duty().to_vec(),
             thermal_ok: duty.thermal_ok().to_vec(),
             phase_seconds: phases,
+            ken_phase_seconds: KenPhase::ALL
+                .iter()
+                .zip(ken)
+                .map(|((_, name), s)| (String::from(*name), s))
+                .collect(),
             max_compensation_deg: comp,
             pelvis_advance_m: advance,
             mean_speed_mps: if run.seconds > 0.0 {
@@ -537,7 +550,7 @@ const JOINT_COLUMNS: [&str; 9] = [
 ];
 
 /// The columns after the joints'.
-const LOOP_COLUMNS: [&str; 17] = [
+const LOOP_COLUMNS: [&str; 18] = [
     "comp16_rad",
     "comp17_rad",
     "gcom_ref_x_m",
@@ -555,6 +568,7 @@ const LOOP_COLUMNS: [&str; 17] = [
     "filter_stiffness_scale",
     "heel_force_right_n",
     "heel_force_left_n",
+    "ken_phase",
 ];
 
 /// The telemetry's column names, as the CSV's header and [`telemetry_columns`] give them:
@@ -624,6 +638,7 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
         t.stiffness_scale,
         t.heel_force_n[0],
         t.heel_force_n[1],
+        t.ken_phase.code() as f64,
     ]);
     row
 }
@@ -653,7 +668,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             ));
         }
         s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2}\n",
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2},{}\n",
             t.compensation_rad[0],
             t.compensation_rad[1],
             t.gcom_ref[0],
@@ -670,7 +685,8 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.margin_m,
             t.stiffness_scale,
             t.heel_force_n[0],
-            t.heel_force_n[1]
+            t.heel_force_n[1],
+            KenPhase::ALL[t.ken_phase.code()].1
         ));
     }
     s
@@ -778,6 +794,7 @@ mod work_and_landing_tests {
             zmp_source: ZmpSource::ModelGcom,
             phase: SupportPhase::DoubleSupport,
             phase_plan: SupportPhase::DoubleSupport,
+            ken_phase: KenPhase::Dsp,
             weight: 0.5,
             stiffness_scale: 1.0,
             foot_force_n: forces,

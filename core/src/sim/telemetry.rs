@@ -1,6 +1,7 @@
 //! One control sample as the closed loop records it: what the controller decided and the
 //! plant's true state at the end of the sample (for the report, the plots and the CSV).
 
+use crate::control::ken::KenPhase;
 use crate::control::phase::ZmpSource;
 use crate::control::posture::CurrentDemand;
 use crate::dynamics::control_model::Actuated;
@@ -39,6 +40,8 @@ pub struct Telemetry {
     pub phase: SupportPhase,
     /// Planned phase.
     pub phase_plan: SupportPhase,
+    /// The Ken method's phase the sensors show (`control::ken`).
+    pub ken_phase: KenPhase,
     /// Right model weight w.
     pub weight: f64,
     /// The filter's gear stiffness over the model's (`control/filter/imu_stiffness_time_s`).
