@@ -396,8 +396,8 @@ fn the_dynamic_walk_shows_all_eight_ken_phases_and_the_static_gait_three() {
         assert!(defective["DSP-LT-RH"] > 0.1, "seed {seed}: {defective:?}");
         // The static gait: "for static gait the robot only attains three different phases"
         // (Section 6.5.1): both feet flat, and each single support. Any other phase at most
-        // for a few samples (seed 2: 4 and 8 ms on a toe, the stance CoP touching the toe
-        // joint's line).
+        // for a few samples (none with the 20 ms hold; without it seed 2 showed 4 and 8 ms on
+        // a toe, the stance CoP touching the toe joint's line).
         let ideal = ken_seconds("ideal", seed, false);
         for (phase, s) in &ideal {
             let three = ["DSP", "SSP-L", "SSP-R"].contains(&phase.as_str());

@@ -132,6 +132,15 @@ pub struct KenSettings {
     /// 0.25 s: heel strike to foot flat takes about a tenth of a human gait cycle (0.1 s of
     /// 1 s); our dynamic steps at 0.3 m/s are slower (docs/dynamic.md).
     pub heel_strike_s: f64,
+    /// A new phase is reported once it has held this long [s] (0: at once). 20 ms, five samples
+    /// at 250 Hz: without it the phase flickers where a CoP crosses a threshold (the dynamic
+    /// walk entered SSP-LT 24-31 times for its 10 or so left toe offs).
+    #[serde(default = "default_hold_s")]
+    pub hold_s: f64,
+}
+
+fn default_hold_s() -> f64 {
+    0.02
 }
 
 impl Default for KenSettings {
@@ -140,6 +149,7 @@ impl Default for KenSettings {
             toe_bend_rad: 3f64.to_radians(),
             heel_share: 0.25,
             heel_strike_s: 0.25,
+            hold_s: default_hold_s(),
         }
     }
 }
@@ -149,6 +159,7 @@ impl KenSettings {
     pub fn validate(&self) -> Result<(), String> {
         positive("toe_bend_rad", self.toe_bend_rad)?;
         positive("heel_strike_s", self.heel_strike_s)?;
+        crate::limits::non_negative("hold_s", self.hold_s)?;
         if !(self.heel_share > 0.0 && self.heel_share < 1.0) {
             return Err(alloc::format!(
                 "heel_share = {}: must be in (0, 1)",
@@ -178,6 +189,9 @@ pub struct KenEstimator {
     heel_back_x_m: f64,
     /// How long each foot (right, left) has been loaded [s] (infinite: from the start).
     loaded_s: [f64; 2],
+    /// The phase reported, and a different one the contacts show with how long they have.
+    reported: KenPhase,
+    candidate: (KenPhase, f64),
 }
 
 impl KenEstimator {
@@ -189,6 +203,8 @@ impl KenEstimator {
             heel_back_x_m: f.heel_centre_x_m - f.half_width_m,
             // A robot starts standing: no landing to see.
             loaded_s: [f64::INFINITY; 2],
+            reported: KenPhase::Dsp,
+            candidate: (KenPhase::Dsp, 0.0),
         }
     }
 
@@ -207,15 +223,31 @@ impl KenEstimator {
         }
     }
 
-    /// The phase of the feet (right, left) one sample of `dt` on.
+    /// The phase of the feet (right, left) one sample of `dt` on: the contacts' phase once it
+    /// has held for [`KenSettings::hold_s`].
     pub fn update(&mut self, feet: &[FootReading; 2], dt: f64) -> KenPhase {
         for (t, r) in self.loaded_s.iter_mut().zip(feet) {
             *t = if r.loaded { *t + dt } else { 0.0 };
         }
-        KenPhase::of(
+        let seen = KenPhase::of(
             self.contact(&feet[0], self.loaded_s[0]),
             self.contact(&feet[1], self.loaded_s[1]),
-        )
+        );
+        if seen == self.reported {
+            self.candidate = (seen, 0.0);
+        } else {
+            let held = if seen == self.candidate.0 {
+                self.candidate.1 + dt
+            } else {
+                dt
+            };
+            self.candidate = (seen, held);
+            // Half a sample's slack: held is a sum of dt's.
+            if held >= self.settings.hold_s - 0.5 * dt {
+                self.reported = seen;
+            }
+        }
+        self.reported
     }
 }
 
@@ -260,7 +292,13 @@ mod tests {
 
     #[test]
     fn a_heel_strike_is_seen_only_while_the_foot_lands() {
-        let mut k = KenEstimator::new(&RobotModel::thesis(), KenSettings::default());
+        let mut k = KenEstimator::new(
+            &RobotModel::thesis(),
+            KenSettings {
+                hold_s: 0.0,
+                ..KenSettings::default()
+            },
+        );
         let dt = 0.004;
         let stance = foot(true, 0.0, Some(-0.1));
         // Standing on the left, the right foot in the air, then landing on its heel.
@@ -309,6 +347,26 @@ mod tests {
         ] {
             assert_eq!(KenPhase::of(r, l), KenPhase::Other);
         }
+    }
+
+    #[test]
+    fn a_new_phase_is_reported_once_it_has_held() {
+        let mut k = KenEstimator::new(&RobotModel::thesis(), KenSettings::default());
+        let dt = 0.004;
+        let flat = foot(true, 0.0, Some(-0.1));
+        let toe = foot(true, 10.0, Some(-0.1));
+        assert_eq!(k.update(&[flat, flat], dt), KenPhase::Dsp);
+        // A blip of two samples on the right toe is not reported ...
+        for _ in 0..2 {
+            assert_eq!(k.update(&[toe, flat], dt), KenPhase::Dsp);
+        }
+        assert_eq!(k.update(&[flat, flat], dt), KenPhase::Dsp);
+        // ... five samples (20 ms) are, from the fifth.
+        let phases: alloc::vec::Vec<KenPhase> =
+            (0..6).map(|_| k.update(&[toe, flat], dt)).collect();
+        assert_eq!(phases[3], KenPhase::Dsp);
+        assert_eq!(phases[4], KenPhase::DspRt);
+        assert_eq!(phases[5], KenPhase::DspRt);
     }
 
     #[test]
