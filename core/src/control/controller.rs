@@ -21,7 +21,7 @@ use crate::estimator::robot::RobotFilter;
 use crate::estimator::tilt::{TiltObservation, measured_up};
 use crate::kinematics::{JointVector, Root, Wrench};
 use crate::math::Vec6;
-use crate::model::RobotModel;
+use crate::model::{RobotModel, TOE_JOINTS};
 use crate::readings::SensorReadings;
 use crate::support::double_support_weight;
 use crate::trajectory::track::ReferenceTrack;
@@ -393,8 +393,8 @@ impl ThesisController {
             .adapt_stiffness(tilt, measured, stance, gain, deadband, limits);
     }
 
-    /// The Ken method's phase from the loads, the toe potentiometers and the CoPs, the CoPs
-    /// placed on the soles by the previous estimate's angles.
+    /// The Ken method's phase from the loads, the toe potentiometers and the CoPs along the
+    /// soles (the previous estimate's angles only place the feet's weight, when compensated).
     fn ken_phase(
         &mut self,
         readings: &SensorReadings,
@@ -414,7 +414,7 @@ impl ThesisController {
             ),
             cop_x_m: cops[f],
         };
-        let feet = [reading(0, 0), reading(1, 13)];
+        let feet = [0, 1].map(|f| reading(f, TOE_JOINTS[f]));
         self.ken.update(&feet, 1.0 / self.rate_hz)
     }
 

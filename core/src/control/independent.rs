@@ -469,16 +469,12 @@ mod tests {
         let d = c.design(SupportPhase::RightSupport)[a];
         let mut q = [0.0; N];
         q[a] = 0.01;
-        let i = c.step(
-            &q,
-            &[0.0; N],
-            &q,
-            &[0.0; N],
-            SupportPhase::RightSupport,
-            1.0,
-            0.004,
-        );
-        let torque = i.current_a[a] * d.torque_per_amp;
+        // One sample standing still on the right foot at the reference q.
+        let at_rest = |c: &mut IndependentController| {
+            let zero = [0.0; N];
+            c.step(&q, &zero, &q, &zero, SupportPhase::RightSupport, 1.0, 0.004)
+        };
+        let torque = at_rest(&mut c).current_a[a] * d.torque_per_amp;
         let expected = d.design_load - d.gravity_stiffness * 0.01;
         assert!(
             (torque - expected).abs() < 1e-9,
@@ -491,16 +487,7 @@ mod tests {
             feedforward: 0.0,
             ..IndependentSettings::default()
         });
-        let i0 = c0.step(
-            &q,
-            &[0.0; N],
-            &q,
-            &[0.0; N],
-            SupportPhase::RightSupport,
-            1.0,
-            0.004,
-        );
-        assert_eq!(i0.current_a[a], 0.0);
+        assert_eq!(at_rest(&mut c0).current_a[a], 0.0);
     }
 
     #[test]

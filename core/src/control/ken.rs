@@ -97,6 +97,11 @@ impl KenPhase {
             .expect("every phase is listed")
     }
 
+    /// Its name in Figure 6.11's notation.
+    pub fn name(self) -> &'static str {
+        Self::ALL[self.code()].1
+    }
+
     /// The phase of the contacts of the right and the left foot.
     pub fn of(right: FootContact, left: FootContact) -> Self {
         use FootContact::{Air, Flat, Heel, Toe};

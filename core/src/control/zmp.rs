@@ -5,13 +5,13 @@
 //! Which of them a phase uses is [`super::phase::zmp_source`]; this module computes them, with
 //! every input passed in: the sensors' wrenches, the estimated angles and the planned feet.
 
-use crate::dynamics::control_model::{Actuated, to_joints};
+use crate::dynamics::control_model::{ACTUATED_COUNT, Actuated, to_joints};
 use crate::fts::wrench_from_strain;
 use crate::kinematics::{
     KinematicsData, Root, Wrench, center_of_mass, cop_from_wrench, forward_kinematics,
 };
 use crate::math::{Pose, Vec6};
-use crate::model::{BELOW_FTS, RobotModel};
+use crate::model::{BELOW_FTS, RobotModel, TOE_JOINTS};
 use crate::readings::SensorReadings;
 use crate::trajectory::SupportPhase;
 use glam::{DMat3, DVec2, DVec3};
@@ -25,7 +25,13 @@ pub struct ZmpEstimator {
     left_fts_defective: bool,
     foot_weight: bool,
     kin: KinematicsData,
+    /// Each sensor's centre from its toe joint in the foot frame [m]: constant, the foot and
+    /// the sensor being one rigid link.
+    centre_from_toe: [DVec3; 2],
 }
+
+/// The ankle roll joint each sensor sits under (right, left), 0-based.
+const SENSOR_ANKLES: [usize; 2] = [1, 12];
 
 /// Where the planned feet stand: the toe joints (right, left) and the left sole's outline (for
 /// the left foot's share when its sensor is defective).
@@ -43,12 +49,43 @@ impl ZmpEstimator {
     /// An estimator on the nominal `model` with the sensors' start-up zero points `fts_zero`
     /// (Section A.2); `left_fts_defective` drops the left sensor (Section 9.1).
     pub fn new(model: &RobotModel, fts_zero: [Vec6; 2], left_fts_defective: bool) -> Self {
-        Self {
+        let mut z = Self {
             model: model.clone(),
             fts_zero,
             left_fts_defective,
             foot_weight: false,
             kin: KinematicsData::default(),
+            centre_from_toe: [DVec3::ZERO; 2],
+        };
+        let feet = PlannedFeet {
+            right_toe: DVec3::ZERO,
+            left_toe: DVec3::ZERO,
+            left_outline: &[],
+        };
+        z.place(&[0.0; ACTUATED_COUNT], &feet, 1.0);
+        z.centre_from_toe = core::array::from_fn(|f| {
+            let (rot, centre) = z.sensor_frame(f);
+            rot.transpose() * (centre - z.kin.joint_origin[TOE_JOINTS[f]])
+        });
+        z
+    }
+
+    /// Sensor `f`'s frame (its foot's rotation) and centre in the world, from the kinematics
+    /// last placed.
+    fn sensor_frame(&self, f: usize) -> (DMat3, DVec3) {
+        let rot = self.kin.link_rotation[BELOW_FTS[f][0]];
+        let centre = self.kin.joint_origin[SENSOR_ANKLES[f]]
+            - rot * DVec3::new(0.0, 0.0, self.model.params().fts.centre_below_ankle_m);
+        (rot, centre)
+    }
+
+    /// Sensor `f`'s wrench `w` as the CoP is formed from it: the ground's part when the
+    /// foot's weight is compensated, by the kinematics last placed.
+    fn cop_wrench(&self, f: usize, w: &Wrench, rot: DMat3, centre: DVec3) -> Wrench {
+        if self.foot_weight {
+            self.ground_part(w, rot, centre, BELOW_FTS[f])
+        } else {
+            *w
         }
     }
 
@@ -130,38 +167,34 @@ impl ZmpEstimator {
 
     /// Each sensor's CoP along its sole: x in the foot frame from the toe joint [m] (negative
     /// behind it), `None` for an unloaded or defective sensor. Independent of where the feet
-    /// stand: what [`super::ken`] reads heel and toe support from.
+    /// stand: what [`super::ken`] reads heel and toe support from. The kinematics of `q` are
+    /// placed only to take the foot's weight out (its direction in the foot frame depends on
+    /// the posture); otherwise the foot's own geometry is enough.
     pub fn sole_cop_x(
         &mut self,
         q: &Actuated,
         w: &[Wrench; 2],
         feet: &PlannedFeet<'_>,
     ) -> [Option<f64>; 2] {
-        self.place(q, feet, 1.0);
-        let p = self.model.params();
+        if self.foot_weight {
+            self.place(q, feet, 1.0);
+        }
         let min = 0.02 * self.model.total_mass_kg * self.model.gravity();
-        let mut out = [None; 2];
-        // (sensor, ankle roll joint, toe joint), 0-based.
-        for (f, ankle, toe) in [(0usize, 1usize, 0usize), (1, 12, 13)] {
+        let sole_z = self.model.params().foot.sole_z_m;
+        core::array::from_fn(|f| {
             if f == 1 && self.left_fts_defective {
-                continue;
+                return None;
             }
-            let links = BELOW_FTS[f];
-            let rot = self.kin.link_rotation[links[0]];
-            let centre = self.kin.joint_origin[ankle]
-                - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
             let wrench = if self.foot_weight {
-                self.ground_part(&w[f], rot, centre, links)
+                let (rot, centre) = self.sensor_frame(f);
+                self.ground_part(&w[f], rot, centre, BELOW_FTS[f])
             } else {
                 w[f]
             };
-            // The sensor centre from the toe joint in the foot frame; the sole lies at the toe
-            // joint's z + sole_z_m.
-            let from_toe = rot.transpose() * (centre - self.kin.joint_origin[toe]);
-            let height = from_toe.z - p.foot.sole_z_m;
-            out[f] = cop_from_wrench(&wrench, height, min).map(|(x, _)| from_toe.x + x);
-        }
-        out
+            // The sole lies at the toe joint's z + sole_z_m.
+            let from_toe = self.centre_from_toe[f];
+            cop_from_wrench(&wrench, from_toe.z - sole_z, min).map(|(x, _)| from_toe.x + x)
+        })
     }
 
     /// The CoP the sensors can see, in the world (Eq. 2.3 over the feet, 3.4-3.5 per sensor):
@@ -180,25 +213,13 @@ impl ZmpEstimator {
             1.0
         };
         self.place(q, feet, weight);
-        let p = self.model.params();
         let min = 0.02 * self.model.total_mass_kg * self.model.gravity();
         let mut sum = DVec2::ZERO;
         let mut fz = 0.0;
-        let sensors: &[(usize, usize)] = if self.left_fts_defective {
-            &[(0, 1)]
-        } else {
-            &[(0, 1), (1, 12)]
-        };
-        for &(f, ankle) in sensors {
-            let links = BELOW_FTS[f];
-            let rot = self.kin.link_rotation[links[0]];
-            let centre = self.kin.joint_origin[ankle]
-                - rot * DVec3::new(0.0, 0.0, p.fts.centre_below_ankle_m);
-            let wrench = if self.foot_weight {
-                self.ground_part(&w[f], rot, centre, links)
-            } else {
-                w[f]
-            };
+        let sensors = if self.left_fts_defective { 1 } else { 2 };
+        for f in 0..sensors {
+            let (rot, centre) = self.sensor_frame(f);
+            let wrench = self.cop_wrench(f, &w[f], rot, centre);
             // The gait world's ground is z = 0 (toe joints on the ground, Appendix D).
             if let Some((x, y)) = cop_from_wrench(&wrench, centre.z, min) {
                 let at = centre + rot * DVec3::new(x, y, 0.0);
@@ -253,6 +274,34 @@ mod tests {
             force_n: rot.transpose() * force,
             moment_nm: rot.transpose() * moment,
         }
+    }
+
+    #[test]
+    fn the_sensor_sits_where_the_foot_s_geometry_says_at_any_posture() {
+        // The constant offset sole_cop_x uses without kinematics equals the one the placed
+        // kinematics give at a bent posture, standing on either foot.
+        let model = RobotModel::thesis();
+        let mut z = ZmpEstimator::new(&model, [[0.0; 6]; 2], false);
+        let q: Actuated = core::array::from_fn(|a| 0.05 * (a as f64 + 1.0).sin());
+        let feet = PlannedFeet {
+            right_toe: DVec3::new(0.3, -0.1, 0.0),
+            left_toe: DVec3::new(0.1, 0.2, 0.0),
+            left_outline: &[],
+        };
+        for w in [1.0, 0.0] {
+            z.place(&q, &feet, w);
+            for f in 0..2 {
+                let (rot, centre) = z.sensor_frame(f);
+                let here = rot.transpose() * (centre - z.kin.joint_origin[TOE_JOINTS[f]]);
+                assert!(
+                    (here - z.centre_from_toe[f]).length() < 1e-12,
+                    "{f}: {here}"
+                );
+            }
+        }
+        // About 0.1 m behind the toe joint, above the sole.
+        let c = z.centre_from_toe[0];
+        assert!(c.x < -0.05 && c.z > 0.0, "{c}");
     }
 
     #[test]

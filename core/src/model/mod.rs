@@ -31,6 +31,9 @@ pub const ACTUATED_COUNT: usize = 17;
 /// The actuated joints (0-based thesis numbers): all but the passive toes 1 and 14.
 pub const ACTUATED: [usize; ACTUATED_COUNT] =
     [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 14, 15, 16, 17, 18];
+
+/// The passive toe joints (right, left), 0-based: the thesis's joints 1 and 14.
+pub const TOE_JOINTS: [usize; 2] = [0, 13];
 /// Number of links (Table 5.4).
 pub const NUM_LINKS: usize = 20;
 

@@ -686,7 +686,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.stiffness_scale,
             t.heel_force_n[0],
             t.heel_force_n[1],
-            KenPhase::ALL[t.ken_phase.code()].1
+            t.ken_phase.name()
         ));
     }
     s

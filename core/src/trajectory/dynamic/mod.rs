@@ -30,7 +30,7 @@ use crate::kinematics::{JointVector, KinematicsData, Root, center_of_mass, forwa
 use crate::math::{Axis, Pose, rotation};
 use crate::model::{
     LINK_LEFT_FOOT, LINK_LEFT_TOE, LINK_RIGHT_FOOT, LINK_RIGHT_TOE, NUM_JOINTS, NUM_LINKS,
-    RobotModel,
+    RobotModel, TOE_JOINTS,
 };
 use crate::support::ConvexPolygon;
 use alloc::vec::Vec;
@@ -285,9 +285,6 @@ pub struct DynamicPlan {
 
 /// Fixed-point passes of the pelvis placement at most.
 const OFFSET_PASSES: usize = 8;
-
-/// Toe joints (right, left): indices into the joint vector.
-const TOE_JOINTS: [usize; 2] = [0, 13];
 
 impl DynamicPlan {
     /// Plans the walk of `params` on `model`.
