@@ -435,8 +435,9 @@ impl ControlStep {
         }
     }
 
-    /// One UKF step (68 states, 137 sigma points) from the filter's state at 8 s of the ideal
-    /// run, on a fresh copy each time (the copy, about 40 kB, is in the time). Stepping one
+    /// One UKF step (68 states; the covariance mapped, F P F^T, the default) from the filter's
+    /// state at 8 s of the ideal run, on a fresh copy each time (the copy, about 90 kB: P, Q,
+    /// R and the model's matrices, is in the time). Stepping one
     /// filter again and again on the same sample would drive it away from any state the loop
     /// reaches, into covariances that need regularising (extra factorisations).
     pub fn ukf(&mut self) -> f64 {

@@ -17,16 +17,18 @@ use aaubot_core::trajectory::{GaitParams, GaitPlan};
 /// per sample, three more heel contact points, friction per drive), then by the UKF's layout for
 /// speed (its covariance sums and Cholesky factors summed in another order; the same filter to
 /// rounding, docs/control.md). `independent-joint` re-pinned when Appendix E got its designs per
-/// phase and its feedforward (it now walks the cycle instead of falling at 6.7 s).
+/// phase and its feedforward (it now walks the cycle instead of falling at 6.7 s). All
+/// re-pinned when the UKF's predicted covariance came from the process model's structure
+/// (F P F^T instead of sigma points: the same matrix to 1e-9 of its largest entry).
 const PINNED: [(&str, u64, u64); 8] = [
-    ("ideal", 0xce344e19ca14f4e8, 0x1919a380a7216687),
-    ("mass-to-torso", 0xb4ca0c310b37ec14, 0xb7b85cf154f2ffb8),
-    ("mass-to-legs", 0x7044635cb6df8e4b, 0x73ca7d858fcf3e96),
-    ("gear-stiff-x10", 0xad4ea4dbbd085394, 0x0a090198dc31cd83),
-    ("gear-stiff-div10", 0xb07a0ffbfcbcbfc4, 0xb14e94034a2fa894),
-    ("coulomb-plus10", 0x9b723c305ac159a3, 0x00f5a5866a78385c),
-    ("coulomb-minus10", 0xeb5aa6043aaa8b8a, 0xd2122ee5267d8252),
-    ("independent-joint", 0x85ff9fb88dd4e730, 0x3992f787511c0eaa),
+    ("ideal", 0x414177b75fe357a2, 0x8e206bcbe7429208),
+    ("mass-to-torso", 0x6a37dec6183a05d9, 0x4dffeac97147d1b9),
+    ("mass-to-legs", 0x7cce49bee8c6412b, 0xbc195dc2a7b47b5a),
+    ("gear-stiff-x10", 0xe3d204e43548e766, 0x68d2cc6052d5ec63),
+    ("gear-stiff-div10", 0x7a1ba673cd2e2e5d, 0xb055f931446ee36d),
+    ("coulomb-plus10", 0x0bac0273175456ef, 0xb77966c1638a8131),
+    ("coulomb-minus10", 0x6c7dfeef20e61cd7, 0xacc49e8d008ab54f),
+    ("independent-joint", 0x96f749fadd05170b, 0x3992f787511c0eaa),
 ];
 
 /// FNV-1a over the bits of the walk replay's link positions, 10 samples a second.
@@ -79,6 +81,20 @@ fn every_chapter_9_scenario_keeps_its_state_hash_direct_and_through_frames() {
             "{name}: the frame-routed run's state hash changed"
         );
     }
+}
+
+/// The filter's covariance through its n + 1 sigma points (`affine-points`, the default until
+/// stop 35) still gives the ideal run of before, to the bit: only the prediction's path changed.
+#[test]
+fn the_sigma_point_prediction_keeps_the_ideal_runs_hash_of_before_the_structured_map() {
+    use aaubot_core::estimator::robot::Prediction;
+    let model = RobotModel::thesis();
+    let spec = SCENARIOS.iter().find(|s| s.name == "ideal").unwrap();
+    let mut settings = LoopSettings::default();
+    settings.control.filter.prediction = Prediction::AffinePoints;
+    let mut run = ClosedLoop::new(&model, spec, &settings).unwrap();
+    run.run(30.0, &mut |_| {});
+    assert_eq!(state_hash(run.state()), 0xce34_4e19_ca14_f4e8);
 }
 
 /// The `walk` replay is the plan sampled at the scene times: its hash pins the gait (Table

@@ -55,6 +55,15 @@ pub trait ProcessModel {
     fn affine(&self) -> bool {
         false
     }
+    /// For an affine model (x -> F x + c once prepared), F P F^T from the model's own
+    /// structure, or `None` (the default) to let the filter form it from propagated sigma
+    /// points. The two are the same matrix to rounding: the unscented transform of an affine
+    /// map is exact, 2 w_1 (n + lambda) sum_i (F L e_i)(F L e_i)^T = F P F^T (Eq. 8.6, 8.9).
+    /// With it (and redrawn points) the filter propagates only the mean, and P needs no
+    /// Cholesky factor in the prediction.
+    fn covariance_map(&self, _p: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        None
+    }
 }
 
 /// The observation model z = h(x, u) (Eq. 8.7).
@@ -239,9 +248,10 @@ pub struct Ukf {
     pub r: DMatrix<f64>,
     params: UkfParams,
     weights: Weights,
-    /// Sigma points, one per column (n x 2n+1).
+    /// Sigma points, one per column (n x 2n+1), allocated on first use: a filter whose
+    /// covariance the process model maps and whose observations are linear never forms them.
     sigma: DMatrix<f64>,
-    /// Their observations (m x 2n+1).
+    /// Their observations (m x 2n+1), allocated with them.
     zs: DMatrix<f64>,
 }
 
@@ -275,8 +285,8 @@ impl Ukf {
         }
         let weights = Weights::new(n, &params)?;
         Ok(Self {
-            sigma: DMatrix::zeros(n, 2 * n + 1),
-            zs: DMatrix::zeros(m, 2 * n + 1),
+            sigma: DMatrix::zeros(0, 0),
+            zs: DMatrix::zeros(0, 0),
             x: x0,
             p: p0,
             q,
@@ -325,7 +335,7 @@ impl Ukf {
 
     /// Number of sigma points, 2n + 1.
     pub fn sigma_points(&self) -> usize {
-        self.sigma.ncols()
+        2 * self.x.len() + 1
     }
 
     /// One prediction and update with input `u(k-1)` and observation `z(k)`. On an error the
@@ -346,18 +356,32 @@ impl Ukf {
                 got: z.len(),
             });
         }
-        if !z.iter().chain(u).all(|v| v.is_finite()) {
+        if !(all_finite(z) && all_finite(u)) {
             return Err(UkfError::NonFinite("the observation or input"));
         }
         let mut info = StepInfo::default();
-        // 1. Sigma points, Eq. (8.2): x +- columns of sqrt((n + lambda) P).
-        let l = cholesky_regularised(&self.p, &mut info, "P_xx")?;
         // 2. Propagation, Eq. (8.4), with the shared work done once at the mean; 3. the
-        // predicted mean, Eq. (8.5), and covariance, Eq. (8.9).
+        // predicted mean, Eq. (8.5), and covariance, Eq. (8.9). An affine model that maps the
+        // covariance itself needs neither sigma points nor the factor of P.
         f.prepare(self.x.as_slice(), u);
-        let (x_pred, spread) = if f.affine() {
+        let mapped = if f.affine() && self.params.redraw {
+            f.covariance_map(&self.p)
+        } else {
+            None
+        };
+        let (x_pred, spread) = if let Some(spread) = mapped {
+            let mut x_pred = self.x.clone();
+            f.propagate(x_pred.as_mut_slice(), u);
+            if !(all_finite(x_pred.as_slice()) && all_finite(spread.as_slice())) {
+                return Err(UkfError::NonFinite("the predicted mean or covariance"));
+            }
+            (x_pred, spread)
+        } else if f.affine() {
+            // 1. Sigma points, Eq. (8.2): x +- columns of sqrt((n + lambda) P).
+            let l = cholesky_regularised(&self.p, &mut info, "P_xx")?;
             self.predict_affine(f, u, &l, h.linear_rows().is_some() && self.params.redraw)?
         } else {
+            let l = cholesky_regularised(&self.p, &mut info, "P_xx")?;
             let mean = self.x.clone();
             self.spread_sigma_points(&mean, &l);
             for i in 0..2 * n + 1 {
@@ -443,7 +467,7 @@ impl Ukf {
         // exactly symmetric, so the result is too.
         let ones = Vec::from_iter(core::iter::repeat_n(1.0, m));
         let p_new = p_pred - sum_of_outer_products(&y, n, &ones);
-        if !(x_new.iter().chain(p_new.iter()).all(|v| v.is_finite())) {
+        if !(all_finite(x_new.as_slice()) && all_finite(p_new.as_slice())) {
             return Err(UkfError::NonFinite("the estimate"));
         }
         self.x = x_new;
@@ -500,11 +524,12 @@ impl Ukf {
             }
         }
         f.propagate_rows(&mut rows, count, u);
-        if !rows.iter().all(|v| v.is_finite()) {
+        if !all_finite(&rows) {
             return Err(UkfError::NonFinite("a propagated sigma point"));
         }
         let x_pred = DVector::from_fn(n, |r, _| rows[r * count]);
         if !points_unused {
+            self.allocate_points();
             for r in 0..n {
                 let row = &rows[r * count..(r + 1) * count];
                 self.sigma[(r, 0)] = row[0];
@@ -527,8 +552,18 @@ impl Ukf {
         Ok((x_pred, spread))
     }
 
+    /// The sigma points' storage, on first use.
+    fn allocate_points(&mut self) {
+        let (n, m) = (self.x.len(), self.r.nrows());
+        if self.sigma.ncols() != 2 * n + 1 {
+            self.sigma = DMatrix::zeros(n, 2 * n + 1);
+            self.zs = DMatrix::zeros(m, 2 * n + 1);
+        }
+    }
+
     /// Eq. (8.2): the mean, and the mean +- the columns of sqrt(n + lambda) L (L L^T = P).
     fn spread_sigma_points(&mut self, mean: &DVector<f64>, l: &DMatrix<f64>) {
+        self.allocate_points();
         let n = mean.len();
         let scale = libm::sqrt(n as f64 + self.weights.lambda);
         for i in 0..2 * n + 1 {
@@ -606,6 +641,20 @@ fn sum_of_outer_products(vectors: &[f64], n: usize, weights: &[f64]) -> DMatrix<
         }
     }
     DMatrix::from_vec(n, n, p)
+}
+
+/// Whether every value is finite: x * 0 is 0 for a finite x and NaN for an infinite or NaN
+/// one, summed in four lanes (no branch per value, so the loop vectorises).
+fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0; 4];
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for (l, v) in lanes.iter_mut().zip(c) {
+            *l += v * 0.0;
+        }
+    }
+    let tail: f64 = chunks.remainder().iter().map(|v| v * 0.0).sum();
+    lanes[0] + lanes[1] + lanes[2] + lanes[3] + tail == 0.0
 }
 
 /// y += a x.

@@ -16,6 +16,11 @@
 //! mu_g theta_delta_dot(k+1), is eliminated through the motor equation, leaving
 //! (M/h + D) theta_dot(k+1) = M/h theta_dot(k) + eta G (K_g theta_delta + c a) - load - friction,
 //! with one matrix for all sigma points, factorised once per sample (docs/control.md).
+//!
+//! With M, the load and the regimes fixed, the step is affine in the state, and the unscented
+//! transform of an affine map is exact: by default the filter propagates the mean alone and
+//! maps the covariance, F P F^T, from the step's structure ([`covariance`];
+//! [`FilterSettings::prediction`] keeps the sigma-point paths).
 
 use super::tilt::TiltObservation;
 use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams, row};
@@ -97,6 +102,12 @@ pub struct FilterSettings {
     /// The adapted stiffness stays within these factors of the model's.
     #[serde(default = "default_stiffness_limits")]
     pub imu_stiffness_limits: [f64; 2],
+    /// How the predicted covariance is formed: `structured` (F P F^T from the model, the
+    /// default), `affine-points` (n + 1 sigma points, the filter before December 2026) or
+    /// `all-points` (2n + 1, Eq. 8.4 literally). The same filter to rounding; the cost differs
+    /// (docs/control.md). Not in the thesis.
+    #[serde(default)]
+    pub prediction: Prediction,
 }
 
 fn default_stiffness_deadband() -> f64 {
@@ -134,6 +145,7 @@ impl Default for FilterSettings {
             imu_stiffness_deadband_rad: default_stiffness_deadband(),
             imu_stiffness_min_load: default_stiffness_min_load(),
             imu_stiffness_limits: default_stiffness_limits(),
+            prediction: Prediction::default(),
         }
     }
 }
@@ -203,9 +215,22 @@ struct Process {
     factor: DofMatrix,
     free: [usize; N],
     free_count: usize,
-    /// Propagate all 2n + 1 points even though the model is affine (for the test that the
-    /// shortcut changes nothing).
-    full_sigma: bool,
+    /// How the filter predicts the covariance (the shortcuts change nothing but the cost).
+    prediction: Prediction,
+}
+
+/// How the filter forms the predicted covariance of Eq. (8.9). All three give the same matrix
+/// to rounding (the process model is affine once prepared); they differ in cost only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Prediction {
+    /// F P F^T from the model's structure ([`covariance`]; the default, the cheapest).
+    #[default]
+    Structured,
+    /// The mean and the n plus sigma points propagated, the minus points mirrored.
+    AffinePoints,
+    /// All 2n + 1 sigma points propagated (Eq. 8.4 literally).
+    AllPoints,
 }
 
 impl Process {
@@ -233,7 +258,7 @@ impl Process {
             factor: DofMatrix::zeros(N),
             free: [0; N],
             free_count: 0,
-            full_sigma: false,
+            prediction: settings.prediction,
         }
     }
 
@@ -357,7 +382,11 @@ impl ProcessModel for Process {
     }
 
     fn affine(&self) -> bool {
-        !self.full_sigma
+        self.prediction != Prediction::AllPoints
+    }
+
+    fn covariance_map(&self, p: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        (self.prediction == Prediction::Structured).then(|| self.structured_covariance(p))
     }
 
     fn propagate(&self, x: &mut [f64], u: &[f64]) {
@@ -719,10 +748,10 @@ impl RobotFilter {
         &self.ukf
     }
 
-    /// Propagate every sigma point instead of using the affine shortcut (same numbers, twice
-    /// the work; for tests and comparisons).
-    pub fn set_full_sigma_points(&mut self, full: bool) {
-        self.process.full_sigma = full;
+    /// How the covariance is predicted (the same numbers to rounding; for tests and
+    /// comparisons of cost).
+    pub fn set_prediction(&mut self, prediction: Prediction) {
+        self.process.prediction = prediction;
     }
 
     /// Sigma points per step (2 x 68 + 1 = 137).
@@ -730,6 +759,8 @@ impl RobotFilter {
         self.ukf.sigma_points()
     }
 }
+
+mod covariance;
 
 #[cfg(test)]
 mod tests;

@@ -381,3 +381,18 @@ fn the_cholesky_factor_matches_nalgebras_and_refuses_what_is_not_positive_defini
         assert!(cholesky_lower(&nan).is_none(), "n {n}: NaN");
     }
 }
+
+#[test]
+fn the_finite_check_finds_any_infinite_or_nan_value_at_any_place() {
+    for len in [0usize, 1, 3, 4, 5, 9, 68] {
+        let values: Vec<f64> = (0..len).map(|k| 1e300 * (k as f64 - 3.0)).collect();
+        assert!(super::all_finite(&values), "{len} finite values");
+        for at in 0..len {
+            for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+                let mut v = values.clone();
+                v[at] = bad;
+                assert!(!super::all_finite(&v), "{bad} at {at} of {len}");
+            }
+        }
+    }
+}

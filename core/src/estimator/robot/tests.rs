@@ -43,16 +43,16 @@ impl Rig<'_> {
 /// first posture with the drives' position loop, moving the waist and an arm, and returns the
 /// filter's worst and RMS angle errors and the RMS error of the naive estimate theta_m / G [rad].
 fn hold_and_estimate(seconds: f64, gear_factor: f64) -> (f64, f64, f64) {
-    hold_and_estimate_with(seconds, gear_factor, false).0
+    hold_and_estimate_with(seconds, gear_factor, Prediction::default()).0
 }
 
-/// [`hold_and_estimate`], optionally with every sigma point propagated; also the final
-/// estimate.
+/// [`hold_and_estimate`] with the covariance predicted the way `prediction` says; also the
+/// final estimate and covariance.
 fn hold_and_estimate_with(
     seconds: f64,
     gear_factor: f64,
-    full_sigma: bool,
-) -> ((f64, f64, f64), Actuated) {
+    prediction: Prediction,
+) -> ((f64, f64, f64), Actuated, DMatrix<f64>) {
     let model = RobotModel::thesis();
     let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
     let q0 = plan.target(0.0);
@@ -65,7 +65,7 @@ fn hold_and_estimate_with(
     let mut sensors = Sensors::new(&plant, SensorSettings::default());
     let settings = FilterSettings::default();
     let mut filter = RobotFilter::new(&model, &settings, &actuated_of(&q0), 1.0).unwrap();
-    filter.set_full_sigma_points(full_sigma);
+    filter.set_prediction(prediction);
     let steps = libm::round(settings.dt_s / plant.settings().dt_s) as usize;
     let mut worst: f64 = 0.0;
     let mut sum2 = 0.0;
@@ -98,6 +98,7 @@ fn hold_and_estimate_with(
     (
         (worst, libm::sqrt(sum2 / count), libm::sqrt(naive2 / count)),
         filter.angles(),
+        filter.ukf().covariance().clone(),
     )
 }
 
@@ -135,29 +136,89 @@ fn the_filter_copes_with_gears_ten_times_stiffer_or_softer() {
 }
 
 #[test]
-fn the_affine_shortcut_gives_the_full_unscented_filter() {
+fn every_prediction_of_the_covariance_gives_the_full_unscented_filter() {
     // Once M, the load and the friction regimes are fixed at the mean the process model is
-    // affine: n + 1 propagated points must give what 2n + 1 give.
-    let (_, short) = hold_and_estimate_with(0.5, 1.0, false);
-    let (_, full) = hold_and_estimate_with(0.5, 1.0, true);
-    for a in 0..short.len() {
+    // affine: n + 1 propagated points, and F P F^T from the model's structure, must give what
+    // 2n + 1 points give, over 125 samples of a moving robot.
+    let (_, full, p_full) = hold_and_estimate_with(0.5, 1.0, Prediction::AllPoints);
+    let scale = p_full.amax();
+    for prediction in [Prediction::AffinePoints, Prediction::Structured] {
+        let (_, short, p) = hold_and_estimate_with(0.5, 1.0, prediction);
+        for a in 0..short.len() {
+            assert!(
+                (short[a] - full[a]).abs() < 1e-9,
+                "{prediction:?}, joint {a}: {} vs {}",
+                short[a],
+                full[a]
+            );
+        }
+        let d = (&p - &p_full).amax();
         assert!(
-            (short[a] - full[a]).abs() < 1e-9,
-            "joint {a}: {} vs {}",
-            short[a],
-            full[a]
+            d < 1e-6 * scale,
+            "{prediction:?}: covariance differs by {d:e} (largest entry {scale:e})"
         );
     }
 }
 
 #[test]
-fn the_process_model_across_points_gives_each_point_its_own_step_to_the_bit() {
-    // The filter propagates its points state by state (lanes); the scalar step per point is
-    // the reference. A mean with moving and resting joints, so that some are held by friction.
+fn the_structured_covariance_map_is_the_unscented_transform_of_one_sample() {
+    // One prediction from a full covariance (correlated states) at a mean with moving and
+    // resting joints: F P F^T from the model's structure against the propagated sigma points.
     let model = RobotModel::thesis();
-    let plan = GaitPlan::new(&model, &GaitParams::default()).unwrap();
+    let (process, mean, currents) = prepared_process_with_held_joints(&model);
+    let p = DMatrix::from_fn(STATES, STATES, |r, c| {
+        let (i, j) = (r as f64, c as f64);
+        1e-6 * libm::exp(-0.05 * libm::fabs(i - j)) * (1.0 + 0.1 * libm::cos(i + j))
+    });
+    let p = &p * p.transpose() / STATES as f64 + DMatrix::identity(STATES, STATES) * 1e-9;
+    let mapped = process.structured_covariance(&p);
+    let settings = FilterSettings::default();
+    let mut ukf = Ukf::new(
+        DVector::from_column_slice(&mean),
+        p.clone(),
+        DMatrix::zeros(STATES, STATES),
+        DMatrix::identity(OBSERVATIONS, OBSERVATIONS),
+        settings.ukf,
+    )
+    .unwrap();
+    // A second method: F column by column from unit steps of the (exactly affine) prepared
+    // model, then the dense product.
+    let mut f = DMatrix::zeros(STATES, STATES);
+    let mut base = mean;
+    process.propagate(&mut base, &currents);
+    for k in 0..STATES {
+        let mut x = mean;
+        x[k] += 1.0;
+        process.propagate(&mut x, &currents);
+        for r in 0..STATES {
+            f[(r, k)] = x[r] - base[r];
+        }
+    }
+    let dense = &f * &p * f.transpose();
+    let scale = dense.amax();
+    let d = (&mapped - &dense).amax();
+    assert!(
+        d < 1e-12 * scale,
+        "F P F^T differs from the dense product by {d:e} (largest entry {scale:e})"
+    );
+    // And the filter's own sigma points (n + 1 of them, alpha = 1e-2): these lose digits to
+    // the small spread (deviations of 1e-4 from states of order 1 to 100), hence the wider bound.
+    let l = super::super::cholesky_lower(&p).unwrap();
+    let (_, points) = ukf.predict_affine(&process, &currents, &l, true).unwrap();
+    let d_points = (&points - &dense).amax();
+    assert!(
+        d_points < 1e-7 * scale,
+        "the sigma points differ from the dense product by {d_points:e}"
+    );
+    assert_eq!(mapped, mapped.transpose(), "the map is exactly symmetric");
+}
+
+/// The process model prepared at the gait's first posture with some joints moving and every
+/// third at rest (held by friction), the mean and the currents.
+fn prepared_process_with_held_joints(model: &RobotModel) -> (Process, [f64; STATES], Actuated) {
+    let plan = GaitPlan::new(model, &GaitParams::default()).unwrap();
     let q0 = actuated_of(&plan_ik(&plan, &plan.target(0.0)));
-    let mut process = Process::new(ControlModel::new(&model), &FilterSettings::default());
+    let mut process = Process::new(ControlModel::new(model), &FilterSettings::default());
     let mut mean = [0.0; STATES];
     for a in 0..N {
         mean[ANGLE + a] = q0[a];
@@ -176,6 +237,15 @@ fn the_process_model_across_points_gives_each_point_its_own_step_to_the_bit() {
         "the test wants held and free joints: {} free",
         process.free_count
     );
+    (process, mean, currents)
+}
+
+#[test]
+fn the_process_model_across_points_gives_each_point_its_own_step_to_the_bit() {
+    // The filter propagates its points state by state (lanes); the scalar step per point is
+    // the reference. A mean with moving and resting joints, so that some are held by friction.
+    let model = RobotModel::thesis();
+    let (process, mean, currents) = prepared_process_with_held_joints(&model);
     let count = 9;
     let point = |i: usize, r: usize| mean[r] + 1e-4 * libm::sin((i * STATES + r) as f64);
     let mut rows: Vec<f64> = (0..STATES * count)
