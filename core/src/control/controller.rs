@@ -245,8 +245,9 @@ impl ThesisController {
         let q0 = track.first().reference.sample.q;
         let mut filter_settings = params.filter;
         filter_settings.dt_s = 1.0 / rate_hz;
-        let filter = RobotFilter::new(model, &filter_settings, &actuated_of(&q0), 1.0)
+        let mut filter = RobotFilter::new(model, &filter_settings, &actuated_of(&q0), 1.0)
             .map_err(|e| e.to_string())?;
+        filter.set_double_support_load(params.posture.double_support_load);
         let posture = match kind {
             ControllerKind::ComputedTorque => PostureLaw::ComputedTorque(Box::new(
                 PostureController::new(model, params.posture).map_err(|e| e.to_string())?,

@@ -6,7 +6,7 @@
 use super::lqr::{JointGains, JointWeights, LqrError, joint_gains};
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{
-    ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DriveConsts,
+    ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DoubleSupportLoad, DriveConsts,
 };
 use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
@@ -76,6 +76,11 @@ pub struct PostureSettings {
     /// Add the reflected motor-shaft inertia G I_m v to the current (the control model has no
     /// motors; at G = 300 it is several kg m^2 per joint).
     pub motor_inertia: bool,
+    /// What carries the weight in double support's computed torque (Eq. 6.10 as printed, or
+    /// Appendix D.2.1's split; the filter's process model follows it). Not given a value in
+    /// Chapter 6 for the control model: docs/control.md.
+    #[serde(default)]
+    pub double_support_load: DoubleSupportLoad,
 }
 
 impl Default for PostureSettings {
@@ -94,6 +99,7 @@ impl Default for PostureSettings {
             friction: FrictionCompensation::default(),
             current_limit_factor: 2.0,
             motor_inertia: true,
+            double_support_load: DoubleSupportLoad::default(),
         }
     }
 }
@@ -182,7 +188,7 @@ impl PostureController {
             _ => legs,
         });
         Ok(Self {
-            cm: ControlModel::new(model),
+            cm: ControlModel::new(model).with_double_support_load(settings.double_support_load),
             settings,
             gains,
             integral: [0.0; N],

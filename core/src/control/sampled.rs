@@ -314,9 +314,23 @@ pub fn closed_loop_eigenvalues(
     filter: &FilterSettings,
     delay: usize,
 ) -> Option<Vec<Complex<f64>>> {
+    mismatched_loop_eigenvalues(plant, plant, law, h, filter, delay)
+}
+
+/// As [`closed_loop_eigenvalues`] with the filter's process model `model` other than the
+/// `plant` it observes (the controller designed on `model` too, through `law`): e.g. the
+/// single-support joint the control model assumes against the joint the plant has.
+pub fn mismatched_loop_eigenvalues(
+    plant: &JointPlant,
+    model: &JointPlant,
+    law: &JointLaw,
+    h: f64,
+    filter: &FilterSettings,
+    delay: usize,
+) -> Option<Vec<Complex<f64>>> {
     let (process_noise, observation_noise) = (filter.process_noise, filter.observation_noise);
     let (ap, bp) = plant.zoh(h);
-    let (af, bf) = plant.filter_steps(h, filter.substeps.max(1) as usize);
+    let (af, bf) = model.filter_steps(h, filter.substeps.max(1) as usize);
     let c = plant.observation();
     // The UKF's Q per group is ordered motor rate, torsion, angle, rate.
     let qf = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(alloc::vec![
@@ -578,6 +592,48 @@ mod tests {
         let mut cm = ControlModel::new(&model);
         let a = ACTUATED.iter().position(|&j| j == 1).unwrap();
         JointPlant::at_posture(&mut cm, &[0.0; N], 1.0)[a]
+    }
+
+    #[test]
+    fn a_stance_ankle_locked_by_the_closed_chain_stays_stable() {
+        // In double support the other leg holds the pelvis: the stance ankle roll's link meets
+        // a stiffness k_c and more inertia than the single-support model says, while the
+        // filter and the law keep that model. Linearly this stays stable at every rate for
+        // k_c from 1e3 to 1e7 Nm/rad and three times the inertia (radius 0.993-1 - 1e-7: the
+        // locked link slows the integral's pole only), so the double support's full-scale
+        // current reversals at 250 Hz are the saturation's relay, not a sampled-loop
+        // instability (docs/control.md).
+        let model = RobotModel::thesis();
+        let plan = crate::trajectory::GaitPlan::new(&model, &Default::default()).unwrap();
+        let mut cm = ControlModel::new(&model);
+        let q = stance_posture(&plan, StancePosture::RightSupport).unwrap();
+        let p = JointPlant::at_posture(&mut cm, &q, 1.0)[0];
+        let gains = crate::control::posture::PostureController::new(&model, Default::default())
+            .unwrap()
+            .gains()[0];
+        let law = continuous_law(&p, gains.kp, gains.kd, gains.ki);
+        for k_c in [1e3, 1e5, 1e7] {
+            for inertia in [1.0, 3.0] {
+                let locked = JointPlant {
+                    gravity_stiffness: p.gravity_stiffness - k_c,
+                    link_inertia: p.link_inertia * inertia,
+                    ..p
+                };
+                for rate in [250.0, 400.0, 500.0] {
+                    let e = mismatched_loop_eigenvalues(
+                        &locked,
+                        &p,
+                        &law,
+                        1.0 / rate,
+                        &FilterSettings::default(),
+                        0,
+                    )
+                    .unwrap();
+                    let r = spectral_radius(&e);
+                    assert!(r < 1.0, "k_c {k_c}, inertia x{inertia}, {rate} Hz: {r}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,13 +1,15 @@
 //! What the control system knows of the robot (Section 5.3.4): the 17-joint control models
-//! standing on the right and on the left foot, their blend in double support (Eq. 6.10), and
-//! each joint's drive train. It is built from the *nominal* model: the plant may differ
+//! standing on the right and on the left foot, their blend in double support (Eq. 6.10, with
+//! the free foot's share of the weight of Appendix D.2.1 when asked for), and each joint's
+//! drive train. It is built from the *nominal* model: the plant may differ
 //! (Chapter 9's scenarios change the plant only).
 
 use crate::dynamics::friction::JointFriction;
-use crate::dynamics::{DofMatrix, DynData, DynKind, DynModel, toes_flat};
+use crate::dynamics::spatial::Force;
+use crate::dynamics::{DofMatrix, DynData, DynKind, DynModel, MAX_DOF, toes_flat};
 use crate::kinematics::JointVector;
-use crate::model::{NUM_JOINTS, RobotModel};
-use glam::DMat3;
+use crate::model::{LINK_LEFT_FOOT, LINK_RIGHT_FOOT, NUM_JOINTS, NUM_LINKS, RobotModel};
+use glam::{DMat3, DVec3};
 
 pub use crate::model::{ACTUATED, ACTUATED_COUNT};
 
@@ -54,12 +56,43 @@ pub struct DriveConsts {
     pub friction_scale: f64,
 }
 
+/// What carries the robot's weight in each single-support model of a double support.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DoubleSupportLoad {
+    /// Eq. (6.10) as printed: each model stands on its own foot alone, so the right model
+    /// (weight w) puts the whole robot's moment on the right ankle and the left model on the
+    /// left one; blended, each foot carries its share of the weight with its centre of
+    /// pressure under the GCoM, between the feet: off either sole, which the ground can only
+    /// give as an internal force of the closed chain (docs/control.md).
+    #[default]
+    Blend,
+    /// Appendix D.2.1 (where the thesis writes it for its simulation model): the weight is
+    /// first split between the feet by the model weight, and each model's free foot is
+    /// pushed up by its share, (1 - w) m g on the left foot in the right model and w m g on
+    /// the right foot in the left one, acting under the free foot's ankle. Each foot's share
+    /// then acts near its own ankle and the hips carry the lateral moment.
+    Distributed,
+}
+
+impl DoubleSupportLoad {
+    /// Every mode with its name in presets.
+    pub const ALL: [(DoubleSupportLoad, &'static str); 2] = [
+        (DoubleSupportLoad::Blend, "blend"),
+        (DoubleSupportLoad::Distributed, "distributed"),
+    ];
+}
+
 /// The nominal control model.
 #[derive(Clone, Debug)]
 pub struct ControlModel {
     model: RobotModel,
     right: DynModel,
     left: DynModel,
+    /// Body of the free foot in the right and in the left model.
+    free_foot: [usize; 2],
+    /// How double support shares the weight.
+    double_support_load: DoubleSupportLoad,
     /// Coordinate of each actuated joint in the right and left models.
     coord: [[usize; ACTUATED_COUNT]; 2],
     /// Drive trains, in [`ACTUATED`] order.
@@ -112,6 +145,11 @@ impl ControlModel {
         });
         Self {
             coord: [coord_of(&right), coord_of(&left)],
+            free_foot: [
+                right.body_of_link(LINK_LEFT_FOOT),
+                left.body_of_link(LINK_RIGHT_FOOT),
+            ],
+            double_support_load: DoubleSupportLoad::default(),
             right,
             left,
             model: model.clone(),
@@ -133,9 +171,27 @@ impl ControlModel {
         &self.model
     }
 
+    /// The same model with double support's weight shared by `load`.
+    pub fn with_double_support_load(mut self, load: DoubleSupportLoad) -> Self {
+        self.set_double_support_load(load);
+        self
+    }
+
+    /// Shares double support's weight by `load` from now on.
+    pub fn set_double_support_load(&mut self, load: DoubleSupportLoad) {
+        self.double_support_load = load;
+    }
+
+    /// How double support shares the weight.
+    pub fn double_support_load(&self) -> DoubleSupportLoad {
+        self.double_support_load
+    }
+
     /// M and the load V + G of the control model at (`q`, `qd`), Eq. (6.8)-(6.10): the right
     /// model weighted by `w`, the left by 1 - w, in [`ACTUATED`] order. The stance foot is
-    /// assumed flat on the ground and the toes flat (Section 5.3.4).
+    /// assumed flat on the ground and the toes flat (Section 5.3.4). With
+    /// [`DoubleSupportLoad::Distributed`] each model's load is less J^T F of its free foot's
+    /// share of the weight (Appendix D.2.1).
     pub fn blended(
         &mut self,
         q: &Actuated,
@@ -158,13 +214,13 @@ impl ControlModel {
             }
             let dm = if side == 0 { &self.right } else { &self.left };
             let coord = &self.coord[side];
-            let mut rates = [0.0; crate::dynamics::MAX_DOF];
+            let mut rates = [0.0; MAX_DOF];
             for a in 0..ACTUATED_COUNT {
                 rates[coord[a]] = qd[a];
             }
             let n = dm.dof();
             let mut ms = DofMatrix::zeros(n);
-            let mut bias = [0.0; crate::dynamics::MAX_DOF];
+            let mut bias = [0.0; MAX_DOF];
             dm.mass_and_bias(
                 &DMat3::IDENTITY,
                 &full,
@@ -173,6 +229,20 @@ impl ControlModel {
                 &mut ms,
                 &mut bias[..n],
             );
+            if self.double_support_load == DoubleSupportLoad::Distributed && weight < 1.0 {
+                let share = (1.0 - weight) * self.model.total_mass_kg * self.model.gravity();
+                let mut pushed = [0.0; MAX_DOF];
+                free_foot_push(
+                    dm,
+                    &self.data,
+                    self.free_foot[side],
+                    share,
+                    &mut pushed[..n],
+                );
+                for (b, p) in bias[..n].iter_mut().zip(&pushed[..n]) {
+                    *b -= p;
+                }
+            }
             for a in 0..ACTUATED_COUNT {
                 load[a] += weight * bias[coord[a]];
                 for b in 0..ACTUATED_COUNT {
@@ -181,6 +251,21 @@ impl ControlModel {
             }
         }
     }
+}
+
+/// The generalised forces J^T F (length `dm.dof()`) of an upward force `share` [N] on body
+/// `foot` along the vertical through its own joint (the ankle's), so that it has no moment
+/// about that joint: Appendix D.2.1's reaction on the free foot. Uses the placement of the
+/// last `mass_and_bias`; the root is the stance foot, level, so its z is the world's.
+fn free_foot_push(dm: &DynModel, data: &DynData, foot: usize, share: f64, tau: &mut [f64]) {
+    let (axes, _) = dm.body_placement(data, foot);
+    let f = axes.transpose() * DVec3::new(0.0, 0.0, share);
+    let mut f_ext = [Force::default(); NUM_LINKS];
+    f_ext[foot] = Force {
+        n: dm.joint_point_in_body(foot).cross(f),
+        f,
+    };
+    dm.external_generalized(data, &f_ext, tau);
 }
 
 /// The actuated joints' values of a full joint vector.
@@ -195,4 +280,162 @@ pub fn to_joints(q: &Actuated) -> JointVector {
         out[ACTUATED[a]] = q[a];
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{KinematicsData, Root, center_of_mass, forward_kinematics};
+    use crate::math::Pose;
+    use crate::test_rng::Lcg;
+
+    /// Right ankle roll (thesis joint 2) and left ankle roll (joint 13), in [`ACTUATED`] order.
+    const ANKLE_ROLLS: [usize; 2] = [0, 11];
+
+    fn random_posture(m: &RobotModel, rng: &mut Lcg) -> Actuated {
+        core::array::from_fn(|a| {
+            let j = ACTUATED[a];
+            rng.range(m.lower_rad[j].max(-0.5), m.upper_rad[j].min(0.5))
+        })
+    }
+
+    fn kinematics(m: &RobotModel, root: Root, q: &Actuated) -> KinematicsData {
+        let mut kd = KinematicsData::default();
+        forward_kinematics(
+            m,
+            m.tree(root),
+            &Pose::IDENTITY,
+            &toes_flat(&to_joints(q)),
+            &mut kd,
+        );
+        kd
+    }
+
+    #[test]
+    fn the_free_foot_is_placed_where_the_forward_kinematics_puts_it() {
+        // The chain of the dynamic model's transforms against Tables 5.2-5.3's kinematics:
+        // the free foot's axes and anchor, and its ankle roll joint's origin.
+        let m = RobotModel::thesis();
+        let mut rng = Lcg(21);
+        for (kind, root, foot, ankle) in [
+            (DynKind::RightFoot, Root::RightFoot, LINK_LEFT_FOOT, 12),
+            (DynKind::LeftFoot, Root::LeftFoot, LINK_RIGHT_FOOT, 1),
+        ] {
+            let dm = DynModel::new(&m, kind);
+            let b = dm.body_of_link(foot);
+            for _ in 0..10 {
+                let q = random_posture(&m, &mut rng);
+                let mut data = DynData::default();
+                let mut mm = DofMatrix::zeros(ACTUATED_COUNT);
+                dm.crba(&toes_flat(&to_joints(&q)), &mut data, &mut mm);
+                let (axes, origin) = dm.body_placement(&data, b);
+                let kd = kinematics(&m, root, &q);
+                assert!(axes.abs_diff_eq(kd.link_rotation[foot], 1e-12));
+                assert!((origin - kd.link_anchor[foot]).length() < 1e-12);
+                let joint = origin + axes * dm.joint_point_in_body(b);
+                assert!(
+                    (joint - kd.joint_origin[ankle]).length() < 1e-12,
+                    "{kind:?}: {joint} vs {}",
+                    kd.joint_origin[ankle]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_distributed_load_is_the_gradient_of_appendix_d_potential_energy() {
+        // Eq. (D.7)-(D.8): the reaction force on the free foot enters each model as the
+        // potential F z of the point it acts at (here the free ankle), so at rest the load of
+        // each model is the gradient of m g z_com - F z_ankle, the free foot's F its share
+        // of the weight; the blend weights them by w and 1 - w as Eq. (6.10) does.
+        let m = RobotModel::thesis();
+        let weight = m.total_mass_kg * m.gravity();
+        let mut cm = ControlModel::new(&m).with_double_support_load(DoubleSupportLoad::Distributed);
+        let potential = |root: Root, ankle: usize, share: f64, q: &Actuated| {
+            let kd = kinematics(&m, root, q);
+            weight * center_of_mass(&m, &kd).z - share * weight * kd.joint_origin[ankle].z
+        };
+        let mut rng = Lcg(22);
+        for _ in 0..6 {
+            let q = random_posture(&m, &mut rng);
+            let w = rng.range(0.0, 1.0);
+            let (mut mm, mut load) = (DofMatrix::zeros(ACTUATED_COUNT), [0.0; ACTUATED_COUNT]);
+            cm.blended(&q, &[0.0; ACTUATED_COUNT], w, &mut mm, &mut load);
+            for a in 0..ACTUATED_COUNT {
+                let h = 1e-6;
+                let (mut qp, mut qm) = (q, q);
+                qp[a] += h;
+                qm[a] -= h;
+                let gradient = |root, ankle, share| {
+                    (potential(root, ankle, share, &qp) - potential(root, ankle, share, &qm))
+                        / (2.0 * h)
+                };
+                let expected = w * gradient(Root::RightFoot, 12, 1.0 - w)
+                    + (1.0 - w) * gradient(Root::LeftFoot, 1, w);
+                assert!(
+                    (load[a] - expected).abs() < 1e-5 * (1.0 + expected.abs()),
+                    "joint {}, w = {w}: {} vs {expected}",
+                    ACTUATED[a] + 1,
+                    load[a]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn distributing_the_weight_takes_the_lateral_moment_off_the_ankles() {
+        // Standing straight on both feet (the zero posture) with the weight split evenly: as
+        // printed, each model hangs half the robot's lateral moment on its own ankle roll
+        // (half the weight at the feet's half distance); distributed, the two ankles' roll
+        // moments nearly cancel, what is left being the GCoM's offset from the feet's middle.
+        let m = RobotModel::thesis();
+        let q = [0.0; ACTUATED_COUNT];
+        let load_of = |mode| {
+            let mut cm = ControlModel::new(&m).with_double_support_load(mode);
+            let (mut mm, mut load) = (DofMatrix::zeros(ACTUATED_COUNT), [0.0; ACTUATED_COUNT]);
+            cm.blended(&q, &[0.0; ACTUATED_COUNT], 0.5, &mut mm, &mut load);
+            load
+        };
+        let (blend, distributed) = (
+            load_of(DoubleSupportLoad::Blend),
+            load_of(DoubleSupportLoad::Distributed),
+        );
+        let kd = kinematics(&m, Root::RightFoot, &q);
+        let half_span = 0.5 * (kd.joint_origin[12].y - kd.joint_origin[1].y).abs();
+        let half_moment = 0.5 * m.total_mass_kg * m.gravity() * half_span;
+        for a in ANKLE_ROLLS {
+            assert!(
+                (blend[a].abs() - half_moment).abs() < 0.2 * half_moment,
+                "as printed, joint {}: {} Nm against {half_moment}",
+                ACTUATED[a] + 1,
+                blend[a]
+            );
+            assert!(
+                distributed[a].abs() < 0.1 * half_moment,
+                "distributed, joint {}: {} Nm",
+                ACTUATED[a] + 1,
+                distributed[a]
+            );
+        }
+    }
+
+    #[test]
+    fn a_single_support_is_the_same_in_both_modes() {
+        let m = RobotModel::thesis();
+        let mut rng = Lcg(23);
+        let q = random_posture(&m, &mut rng);
+        let qd: Actuated = core::array::from_fn(|_| rng.range(-0.3, 0.3));
+        for w in [0.0, 1.0] {
+            let mut out = [[0.0; ACTUATED_COUNT]; 2];
+            for (mode, load) in [DoubleSupportLoad::Blend, DoubleSupportLoad::Distributed]
+                .into_iter()
+                .zip(out.iter_mut())
+            {
+                let mut cm = ControlModel::new(&m).with_double_support_load(mode);
+                let mut mm = DofMatrix::zeros(ACTUATED_COUNT);
+                cm.blended(&q, &qd, w, &mut mm, load);
+            }
+            assert_eq!(out[0], out[1], "w = {w}");
+        }
+    }
 }

@@ -413,6 +413,27 @@ impl DynModel {
         self.body_link.get(k).copied().unwrap_or(0)
     }
 
+    /// Body `b`'s axes and origin in root coordinates, from the joint transforms of the last
+    /// `mass_and_bias` / `crba` / `rnea` call (the chain of parent-to-child transforms).
+    pub fn body_placement(&self, data: &DynData, b: usize) -> (DMat3, DVec3) {
+        match self.bodies.get(b).and_then(|body| body.parent) {
+            None => (DMat3::IDENTITY, DVec3::ZERO),
+            Some(p) => {
+                let (e_p, r_p) = self.body_placement(data, p);
+                let x = &data.x[b];
+                (e_p * x.e, r_p + e_p * x.r)
+            }
+        }
+    }
+
+    /// The point of body `b`'s own joint (the joint to its parent) in the body's coordinates:
+    /// the child origin lies at the joint plus the turned anchor, so the joint is at -anchor.
+    pub fn joint_point_in_body(&self, b: usize) -> DVec3 {
+        self.bodies
+            .get(b)
+            .map_or(DVec3::ZERO, |body| -body.child_anchor_from_joint)
+    }
+
     /// Spatial velocity of body `b` in its own frame, from the last RNEA / `mass_and_bias`.
     pub fn body_velocity(data: &DynData, b: usize) -> Motion {
         data.v[b]

@@ -25,7 +25,9 @@
 use super::tilt::TiltObservation;
 use super::{ObservationModel, ProcessModel, StepInfo, Ukf, UkfError, UkfParams, row};
 use crate::dynamics::DofMatrix;
-use crate::dynamics::control_model::{ACTUATED_COUNT as N, Actuated, ControlModel};
+use crate::dynamics::control_model::{
+    ACTUATED_COUNT as N, Actuated, ControlModel, DoubleSupportLoad,
+};
 use crate::dynamics::friction::{JointFriction, coupled_friction_with_mass};
 use crate::kinematics::Root;
 use crate::limits::{non_negative, positive};
@@ -752,6 +754,13 @@ impl RobotFilter {
     /// comparisons of cost).
     pub fn set_prediction(&mut self, prediction: Prediction) {
         self.process.prediction = prediction;
+    }
+
+    /// Shares double support's weight as the posture controller does
+    /// (`control/posture/double_support_load`), so that the process model predicts what the
+    /// commanded torques do.
+    pub fn set_double_support_load(&mut self, load: DoubleSupportLoad) {
+        self.process.cm.set_double_support_load(load);
     }
 
     /// Sigma points per step (2 x 68 + 1 = 137).
