@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 81] = [
+pub const TUNABLES: [Tunable; 85] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -222,6 +222,10 @@ pub const TUNABLES: [Tunable; 81] = [
     choice("control/phase/weight_mode", 4, "double support weight", &["gcom", "forces", "half"], "Eq. 6.15 (gcom)"),
     switch("control/phase/foot_weight_compensation", 4, "add the feet's weight back", "ours (docs/control.md)"),
     choice("control/phase/double_support_y", 4, "double support y from", &["forces", "model-gcom"], "Section 6.2 (forces)"),
+    num("control/phase/ken/toe_bend_rad", 4, "Ken: toe support above", "rad", 0.005, 0.2, "Eq. 6.12-6.13 (ours: 3 deg)"),
+    num("control/phase/ken/heel_share", 4, "Ken: heel = CoP in rear share", "", 0.05, 0.95, "Eq. 6.12-6.13 (ours: 1/4)"),
+    num("control/phase/ken/heel_strike_s", 4, "Ken: heel window after loading", "s", 0.02, 1.0, "Eq. 6.12-6.13 (ours: 0.25 s)"),
+    num("control/phase/ken/hold_s", 4, "Ken: phase must hold", "s", 0.0, 0.2, "ours (20 ms, docs/control.md)"),
     // Trajectory.
     num("gait.average_speed_mps", 5, "average speed v_avg", "m/s", 0.002, 0.05, "Table 7.1"),
     num("gait.step_length_m", 5, "step length l_step", "m", 0.1, 0.5, "Table 7.1"),
