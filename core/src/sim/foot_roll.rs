@@ -106,6 +106,26 @@ pub fn touchdowns(total: &[[f64; 2]], weight_n: f64, dt: f64) -> Vec<usize> {
     found
 }
 
+/// The landings of [`touchdowns`] after which the foot goes on to carry at least `loaded` of
+/// the weight before it leaves (Eq. 6.14's "loaded", e.g. the phase estimator's
+/// `on_fraction`): the touch-downs a phase estimator should answer with a double support. A
+/// swing foot's scuff, touching the ground for a moment at a few per cent of the weight, is a
+/// landing by the rule of the module's opening but not one of these.
+pub fn loaded_touchdowns(total: &[[f64; 2]], weight_n: f64, dt: f64, loaded: f64) -> Vec<usize> {
+    let mut found: Vec<usize> = (0..2)
+        .flat_map(|foot| {
+            let f: Vec<f64> = total.iter().map(|s| s[foot]).collect();
+            stances(&f, weight_n, dt)
+                .into_iter()
+                .filter(|s| s.landed && f[s.from..=s.to].iter().any(|&x| x >= loaded * weight_n))
+                .map(|s| s.from)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    found.sort_unstable();
+    found
+}
+
 /// One foot's stances in its force `f`, by the landing rule of the module's opening.
 fn stances(f: &[f64], weight_n: f64, dt: f64) -> Vec<Stance> {
     let wait = libm::ceil(0.05 / dt) as usize;
@@ -224,6 +244,21 @@ mod tests {
             _ => (300.0, 300.0),
         });
         assert_eq!(foot_roll(&t, &h, W, DT).heel_strikes, 0);
+    }
+
+    #[test]
+    fn a_swing_foots_scuff_is_a_landing_but_not_a_loaded_one() {
+        // Lifted at 100; a scuff at 150-175 (6 % of the weight, 0.1 s), off again; the real
+        // landing at 300 carries half the weight.
+        let (t, _) = foot(500, |k| match k {
+            100..150 | 175..300 => (0.0, 0.0),
+            150..175 => (36.0, 36.0),
+            _ => (300.0, 150.0),
+        });
+        assert_eq!(touchdowns(&t, W, DT), vec![150, 300]);
+        assert_eq!(loaded_touchdowns(&t, W, DT, 0.15), vec![300]);
+        // At a threshold below the scuff's load both count.
+        assert_eq!(loaded_touchdowns(&t, W, DT, 0.05), vec![150, 300]);
     }
 
     #[test]

@@ -117,10 +117,12 @@ pub struct Report {
     /// the heel having carried before (`sim::foot_roll`).
     #[serde(default)]
     pub toe_offs: usize,
-    /// Per landing, in the order of the touch-downs: the time from the plant's touch-down (the
-    /// first sample of the landing above 1 % of the weight) to the phase estimator's first
-    /// double support at or after it [s]; a landing the estimator never answered (the run
-    /// ended first) is left out. Issue 16 asks for at most 0.2 s.
+    /// Per landing that goes on to carry the phase estimator's `on_fraction` of the weight
+    /// (Eq. 6.14's "loaded"; a swing foot's scuff is left out), in the order of the
+    /// touch-downs: the time from the plant's touch-down (the first sample of the landing above
+    /// 1 % of the weight) to the phase estimator's first double support at or after it [s]; a
+    /// landing the estimator never answered (the run ended first) is left out. Issue 16 asks
+    /// for at most 0.2 s.
     #[serde(default)]
     pub phase_detection_delay_s: Vec<f64>,
     /// The largest of them (0 without landings) [s].
@@ -212,7 +214,9 @@ impl Report {
         let forces: Vec<[f64; 2]> = tel.iter().map(|s| s.foot_force_n).collect();
         let heels: Vec<[f64; 2]> = tel.iter().map(|s| s.heel_force_n).collect();
         let touchdowns = super::foot_roll::touchdowns(&forces, weight_n, dt);
-        let delays = phase_detection_delays(tel, &touchdowns, dt);
+        let loaded = run.settings.control.phase.on_fraction;
+        let answerable = super::foot_roll::loaded_touchdowns(&forces, weight_n, dt, loaded);
+        let delays = phase_detection_delays(tel, &answerable, dt);
         let roll = foot_roll(&forces, &heels, weight_n, dt);
         Self {
             scenario: run.name.to_string(),
