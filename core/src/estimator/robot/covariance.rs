@@ -22,6 +22,7 @@
 //! two against each other.
 
 use super::{ANGLE, Actuated, MOTOR_RATE, N, Process, RATE, STATES, TORSION};
+use crate::estimator::axpy;
 use alloc::vec::Vec;
 use nalgebra::DMatrix;
 
@@ -230,13 +231,6 @@ fn apply_d(v: &[f64], out: &mut [f64], t: &StepTerms, h: f64) {
 
 fn zeros(len: usize) -> Vec<f64> {
     Vec::from_iter(core::iter::repeat_n(0.0, len))
-}
-
-/// y += a x.
-fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
-    for (v, u) in y.iter_mut().zip(x) {
-        *v += a * u;
-    }
 }
 
 /// Copies the lower triangle of a column-major square matrix onto its upper one.
