@@ -82,6 +82,18 @@ fn bad_keys_and_values_are_refused_naming_the_key() {
         ("control/balance/kp_rad_per_m/1", "-1", "kp_rad_per_m/1"),
         ("control/posture/legs/effort", "0", "posture.legs.effort"),
         ("control/phase/weight_mode", "sideways", "weight_mode"),
+        ("control/posture/chain_prior", "-1", "chain_prior"),
+        ("control/posture/chain_prior", "1e9", "chain_prior"),
+        (
+            "control/posture/chain_contact_fraction",
+            "2",
+            "chain_contact_fraction",
+        ),
+        (
+            "control/posture/double_support_load",
+            "sideways",
+            "double_support_load",
+        ),
         (
             "control/filter/imu_stiffness_time_s",
             "-1",

@@ -11,7 +11,7 @@ use super::balance::{BalanceController, torso_sensitivity};
 use super::independent::{DesignPostures, IndependentController};
 use super::ken::{FootReading, KenEstimator, KenPhase, potentiometer_rad};
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
-use super::posture::{CurrentDemand, PostureController};
+use super::posture::{CurrentDemand, PostureController, Support};
 use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity, com_height};
 use super::zmp::{PlannedFeet, ZmpEstimator};
 use crate::dynamics::control_model::{
@@ -132,13 +132,18 @@ impl PostureLaw {
         reference: [&Actuated; 3],
         q_est: &Actuated,
         qd_est: &Actuated,
-        (phase, weight): (SupportPhase, f64),
+        (phase, weight, ground_n): (SupportPhase, f64, [f64; 2]),
         dt: f64,
     ) -> (Actuated, CurrentDemand) {
         let [q_ref, qd_ref, qdd_ref] = reference;
         match self {
             PostureLaw::ComputedTorque(c) => {
-                let out = c.step(q_ref, qd_ref, qdd_ref, q_est, qd_est, weight, dt);
+                let support = Support {
+                    weight,
+                    ground_n: Some(ground_n),
+                    both_feet: phase == SupportPhase::DoubleSupport,
+                };
+                let out = c.step_on(q_ref, qd_ref, qdd_ref, q_est, qd_est, support, dt);
                 (out.current_a, out.demand)
             }
             PostureLaw::Independent(c) => {
@@ -581,7 +586,11 @@ impl Controller for ThesisController {
             [&q_ref, &qd_ref, &qdd_ref],
             &q_act,
             &qd_act,
-            (phase, weight),
+            (
+                phase,
+                weight,
+                self.phase.ground_forces_with_feet_n(fz[0], fz[1]),
+            ),
             dt,
         );
         self.current = current;

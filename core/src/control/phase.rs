@@ -178,6 +178,18 @@ impl PhaseEstimator {
         [right, left]
     }
 
+    /// [`Self::ground_forces_n`] with the feet's weight always added back, whatever
+    /// `foot_weight_compensation` says (for the posture law's closed chain).
+    pub fn ground_forces_with_feet_n(&self, right_n: f64, left_n: f64) -> [f64; 2] {
+        let right = right_n + self.foot_weight_n[0];
+        let left = if self.settings.left_fts_defective {
+            self.weight_n - right
+        } else {
+            left_n + self.foot_weight_n[1]
+        };
+        [right, left]
+    }
+
     /// The settings.
     pub fn settings(&self) -> &PhaseSettings {
         &self.settings

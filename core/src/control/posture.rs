@@ -76,11 +76,30 @@ pub struct PostureSettings {
     /// Add the reflected motor-shaft inertia G I_m v to the current (the control model has no
     /// motors; at G = 300 it is several kg m^2 per joint).
     pub motor_inertia: bool,
-    /// What carries the weight in double support's computed torque (Eq. 6.10 as printed, or
-    /// Appendix D.2.1's split; the filter's process model follows it). Not given a value in
-    /// Chapter 6 for the control model: docs/control.md.
+    /// What carries the weight in double support's computed torque (Eq. 6.10 as printed,
+    /// Appendix D.2.1's split, or the closed chain; the filter's process model follows the
+    /// first two). Not given a value in Chapter 6 for the control model: docs/control.md.
     #[serde(default)]
     pub double_support_load: DoubleSupportLoad,
+    /// With `double_support_load = constrained`: how strongly the free foot's ground wrench is
+    /// kept near Appendix D.2.1's share (0: the least torque alone; ours, docs/control.md).
+    #[serde(default = "default_chain_prior")]
+    pub chain_prior: f64,
+    /// With `double_support_load = constrained`: the chain counts as closed in the phase
+    /// estimator's double support and while each foot's measured ground force (its own weight
+    /// added back) exceeds this fraction of the weight (ours: the 15 % of Eq. 6.14 sees a
+    /// landing 1.5-3 s late, and much of the ankle rolls' saturation is in that time;
+    /// docs/control.md). 1 leaves it to the phase estimator.
+    #[serde(default = "default_chain_contact_fraction")]
+    pub chain_contact_fraction: f64,
+}
+
+fn default_chain_contact_fraction() -> f64 {
+    0.03
+}
+
+fn default_chain_prior() -> f64 {
+    crate::dynamics::control_model::DEFAULT_CHAIN_PRIOR
 }
 
 impl Default for PostureSettings {
@@ -100,6 +119,8 @@ impl Default for PostureSettings {
             current_limit_factor: 2.0,
             motor_inertia: true,
             double_support_load: DoubleSupportLoad::default(),
+            chain_prior: default_chain_prior(),
+            chain_contact_fraction: default_chain_contact_fraction(),
         }
     }
 }
@@ -118,6 +139,19 @@ impl PostureSettings {
             positive(&format!("{group}.effort"), w.effort)?;
         }
         non_negative("feedforward", self.feedforward)?;
+        non_negative("chain_prior", self.chain_prior)?;
+        if !(0.0..=1.0).contains(&self.chain_contact_fraction) {
+            return Err(format!(
+                "chain_contact_fraction = {}: must be in [0, 1] (a share of the weight)",
+                self.chain_contact_fraction
+            ));
+        }
+        if self.chain_prior > 1e6 {
+            return Err(format!(
+                "chain_prior = {}: must be at most 1e6 (above, the distributed load alone)",
+                self.chain_prior
+            ));
+        }
         let f = &self.friction;
         non_negative("friction.coulomb_nm", f.coulomb_nm)?;
         non_negative("friction.viscous_nms_per_rad", f.viscous_nms_per_rad)?;
@@ -164,6 +198,19 @@ pub struct PostureOutput {
     pub demand: CurrentDemand,
 }
 
+/// What carries the robot in one sample, as the posture law needs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Support {
+    /// The right model's weight (Eq. 6.15).
+    pub weight: f64,
+    /// The ground's vertical force on each foot (right, left) [N], as measured with the feet's
+    /// own weight added back, when known: [`DoubleSupportLoad::Constrained`] closes the chain
+    /// while both exceed `chain_contact_fraction` of the weight.
+    pub ground_n: Option<[f64; 2]>,
+    /// The phase estimator says double support.
+    pub both_feet: bool,
+}
+
 /// The computed-torque posture controller.
 #[derive(Clone, Debug)]
 pub struct PostureController {
@@ -188,7 +235,9 @@ impl PostureController {
             _ => legs,
         });
         Ok(Self {
-            cm: ControlModel::new(model).with_double_support_load(settings.double_support_load),
+            cm: ControlModel::new(model)
+                .with_double_support_load(settings.double_support_load)
+                .with_chain_prior(settings.chain_prior),
             settings,
             gains,
             integral: [0.0; N],
@@ -212,7 +261,8 @@ impl PostureController {
     }
 
     /// One sample of period `dt`: references (angle, rate, acceleration), the estimated angles
-    /// and rates, and the right model's weight `w`.
+    /// and rates, and the right model's weight `w` (one foot on the ground, or Eq. 6.10's
+    /// double support).
     pub fn step(
         &mut self,
         q_ref: &Actuated,
@@ -223,6 +273,27 @@ impl PostureController {
         w: f64,
         dt: f64,
     ) -> PostureOutput {
+        let support = Support {
+            weight: w,
+            ground_n: None,
+            both_feet: false,
+        };
+        self.step_on(q_ref, qd_ref, qdd_ref, q, qd, support, dt)
+    }
+
+    /// [`Self::step`] told what the feet carry, for [`DoubleSupportLoad::Constrained`].
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_on(
+        &mut self,
+        q_ref: &Actuated,
+        qd_ref: &Actuated,
+        qdd_ref: &Actuated,
+        q: &Actuated,
+        qd: &Actuated,
+        support: Support,
+        dt: f64,
+    ) -> PostureOutput {
+        let w = support.weight;
         let mut out = PostureOutput::default();
         // The LQR on the decoupled double integrators, Eq. (6.4), with feedforward.
         for a in 0..N {
@@ -235,8 +306,29 @@ impl PostureController {
         }
         // Computed torque, Eq. (6.1) and (6.10).
         let mut load = [0.0; N];
-        self.cm.blended(q, qd, w, &mut self.m, &mut load);
         let eta = self.cm.gear_efficiency;
+        let weight_n = self.cm.model().total_mass_kg * self.cm.model().gravity();
+        let least = self.settings.chain_contact_fraction * weight_n;
+        let both_carry = support
+            .ground_n
+            .is_some_and(|g| g[0] > least && g[1] > least);
+        if self.settings.double_support_load == DoubleSupportLoad::Constrained
+            && (support.both_feet || both_carry)
+        {
+            let limit = self.settings.current_limit_factor;
+            let scale = core::array::from_fn(|a| {
+                let d = &self.cm.drives[a];
+                1.0 / current_to_torque(d, eta, limit * d.nominal_current_a)
+            });
+            let v = out.acceleration;
+            // The prior is Appendix D.2.1's share by the weight factor: the measured forces
+            // would feed the law's own torques back (ideal, 250 Hz: it fell within 7 s).
+            let prior = [w * weight_n, (1.0 - w) * weight_n];
+            self.cm
+                .constrained(q, qd, w, &v, &scale, prior, &mut self.m, &mut load);
+        } else {
+            self.cm.blended(q, qd, w, &mut self.m, &mut load);
+        }
         for a in 0..N {
             let d = &self.cm.drives[a];
             let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * out.acceleration[b]).sum();
@@ -371,5 +463,53 @@ mod tests {
             assert!((out.torque_nm[a] - load[a]).abs() < 1e-9, "{a}");
         }
         assert!(load.iter().any(|t| t.abs() > 1.0), "the legs carry weight");
+    }
+
+    #[test]
+    fn the_closed_chain_acts_only_with_both_feet_down() {
+        // Constrained changes the torques only while both feet carry; with one foot it is the
+        // printed law bit for bit, and with both it asks the drives less.
+        let model = RobotModel::thesis();
+        let constrained = PostureSettings {
+            double_support_load: DoubleSupportLoad::Constrained,
+            ..Default::default()
+        };
+        let mut q = [0.0; N];
+        q[1] = 0.05; // right ankle pitch: something to correct
+        let q_ref = [0.0; N];
+        let zero = [0.0; N];
+        let weight_n = model.total_mass_kg * model.gravity();
+        let run = |settings: PostureSettings, left_share: f64| {
+            let mut c = PostureController::new(&model, settings).unwrap();
+            let support = Support {
+                weight: 1.0,
+                ground_n: Some([(1.0 - left_share) * weight_n, left_share * weight_n]),
+                both_feet: false,
+            };
+            c.step_on(&q_ref, &zero, &zero, &q, &zero, support, 0.004)
+        };
+        let printed = run(PostureSettings::default(), 0.3);
+        // The left foot below 3 % of the weight: the chain is open, the law as printed.
+        assert_eq!(
+            run(constrained, 0.02),
+            run(PostureSettings::default(), 0.02)
+        );
+        let closed = run(constrained, 0.3);
+        let relative = |out: &PostureOutput| -> f64 {
+            let cm = ControlModel::new(&model);
+            (0..N)
+                .map(|a| {
+                    let d = &cm.drives[a];
+                    let limit = current_to_torque(d, cm.gear_efficiency, 2.0 * d.nominal_current_a);
+                    (out.torque_nm[a] / limit).powi(2)
+                })
+                .sum()
+        };
+        assert!(
+            relative(&closed) < 0.9 * relative(&printed),
+            "{} vs {}",
+            relative(&closed),
+            relative(&printed)
+        );
     }
 }

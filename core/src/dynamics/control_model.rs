@@ -73,13 +73,23 @@ pub enum DoubleSupportLoad {
     /// the right foot in the left one, acting under the free foot's ankle. Each foot's share
     /// then acts near its own ankle and the hips carry the lateral moment.
     Distributed,
+    /// The chain closed (ours, not in the thesis): while both feet carry, each model's free
+    /// foot takes a ground wrench lambda (6 components, at its ankle), tau = M v + V + G -
+    /// J^T lambda, with lambda = argmin |S tau|^2 + rho |lambda - lambda_0|^2, S = diag(1 /
+    /// tau_max), lambda_0 Appendix D.2.1's share of the weight at the free ankle
+    /// ([`ControlModel::constrained`]). The lateral moment then goes where the drives have
+    /// room for it, also while Eq. (6.15)'s w is already 1 or 0 with the other foot still
+    /// carrying, where the printed law saturates the stance ankle roll (docs/control.md). The
+    /// filter keeps Eq. (6.10)'s blend: it has no acceleration demand to close the chain with.
+    Constrained,
 }
 
 impl DoubleSupportLoad {
     /// Every mode with its name in presets.
-    pub const ALL: [(DoubleSupportLoad, &'static str); 2] = [
+    pub const ALL: [(DoubleSupportLoad, &'static str); 3] = [
         (DoubleSupportLoad::Blend, "blend"),
         (DoubleSupportLoad::Distributed, "distributed"),
+        (DoubleSupportLoad::Constrained, "constrained"),
     ];
 }
 
@@ -93,6 +103,9 @@ pub struct ControlModel {
     free_foot: [usize; 2],
     /// How double support shares the weight.
     double_support_load: DoubleSupportLoad,
+    /// How strongly [`DoubleSupportLoad::Constrained`] keeps the free foot's wrench near its
+    /// prior force (a ridge relative to the normal equations' mean diagonal).
+    chain_prior: f64,
     /// Coordinate of each actuated joint in the right and left models.
     coord: [[usize; ACTUATED_COUNT]; 2],
     /// Drive trains, in [`ACTUATED`] order.
@@ -150,6 +163,7 @@ impl ControlModel {
                 left.body_of_link(LINK_RIGHT_FOOT),
             ],
             double_support_load: DoubleSupportLoad::default(),
+            chain_prior: DEFAULT_CHAIN_PRIOR,
             right,
             left,
             model: model.clone(),
@@ -187,6 +201,13 @@ impl ControlModel {
         self.double_support_load
     }
 
+    /// [`DoubleSupportLoad::Constrained`]'s pull towards the free foot's prior force (0: the
+    /// least torque alone; large: that force alone, e.g. Appendix D.2.1's distributed load).
+    pub fn with_chain_prior(mut self, prior: f64) -> Self {
+        self.chain_prior = prior;
+        self
+    }
+
     /// M and the load V + G of the control model at (`q`, `qd`), Eq. (6.8)-(6.10): the right
     /// model weighted by `w`, the left by 1 - w, in [`ACTUATED`] order. The stance foot is
     /// assumed flat on the ground and the toes flat (Section 5.3.4). With
@@ -200,11 +221,7 @@ impl ControlModel {
         m: &mut DofMatrix,
         load: &mut Actuated,
     ) {
-        let w = if w.is_finite() {
-            w.clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
+        let w = unit_weight(w);
         *m = DofMatrix::zeros(ACTUATED_COUNT);
         *load = [0.0; ACTUATED_COUNT];
         let full = toes_flat(&to_joints(q));
@@ -212,23 +229,10 @@ impl ControlModel {
             if weight == 0.0 {
                 continue;
             }
+            let (ms, mut bias) = self.side_dynamics(side, &full, qd);
             let dm = if side == 0 { &self.right } else { &self.left };
             let coord = &self.coord[side];
-            let mut rates = [0.0; MAX_DOF];
-            for a in 0..ACTUATED_COUNT {
-                rates[coord[a]] = qd[a];
-            }
             let n = dm.dof();
-            let mut ms = DofMatrix::zeros(n);
-            let mut bias = [0.0; MAX_DOF];
-            dm.mass_and_bias(
-                &DMat3::IDENTITY,
-                &full,
-                &rates[..n],
-                &mut self.data,
-                &mut ms,
-                &mut bias[..n],
-            );
             if self.double_support_load == DoubleSupportLoad::Distributed && weight < 1.0 {
                 let share = (1.0 - weight) * self.model.total_mass_kg * self.model.gravity();
                 let mut pushed = [0.0; MAX_DOF];
@@ -251,6 +255,209 @@ impl ControlModel {
             }
         }
     }
+}
+
+impl ControlModel {
+    /// M and V + G of the model standing on `side`'s foot (0 right, 1 left) at the full joint
+    /// vector `full` and the actuated rates `qd`, in that model's coordinates; leaves the
+    /// model's data at that state (for J^T of its free foot).
+    fn side_dynamics(
+        &mut self,
+        side: usize,
+        full: &JointVector,
+        qd: &Actuated,
+    ) -> (DofMatrix, [f64; MAX_DOF]) {
+        let dm = if side == 0 { &self.right } else { &self.left };
+        let coord = &self.coord[side];
+        let mut rates = [0.0; MAX_DOF];
+        for a in 0..ACTUATED_COUNT {
+            rates[coord[a]] = qd[a];
+        }
+        let n = dm.dof();
+        let mut ms = DofMatrix::zeros(n);
+        let mut bias = [0.0; MAX_DOF];
+        dm.mass_and_bias(
+            &DMat3::IDENTITY,
+            full,
+            &rates[..n],
+            &mut self.data,
+            &mut ms,
+            &mut bias[..n],
+        );
+        (ms, bias)
+    }
+}
+
+/// The right model's weight in [0, 1] (1 when it is not a number).
+fn unit_weight(w: f64) -> f64 {
+    if w.is_finite() {
+        w.clamp(0.0, 1.0)
+    } else {
+        1.0
+    }
+}
+
+/// Unknowns of the closed chain: the free foot's ground wrench (force and moment, 3 + 3).
+const WRENCH: usize = 6;
+
+/// [`DoubleSupportLoad::Constrained`]'s default pull towards the free foot's prior force
+/// (docs/control.md, stop 37: 1 saturates least and tracks worst, 10 the other way round).
+pub const DEFAULT_CHAIN_PRIOR: f64 = 3.0;
+
+impl ControlModel {
+    /// Eq. (6.1) with both feet on the ground and the chain closed
+    /// ([`DoubleSupportLoad::Constrained`]): per model (weighted by `w` as Eq. 6.10), the joint
+    /// torques M v + V + G less J^T lambda of the free foot's ground wrench lambda chosen to
+    /// make |S tau| smallest, `scale` being S's diagonal (1 / each drive's torque limit, in
+    /// [`ACTUATED`] order). Gives the blended M and the load (`tau - M v`: V + G less the
+    /// ground's share), as [`Self::blended`] does.
+    ///
+    /// `ground_n` (right, left) are the vertical forces the ground is taken to put on the feet
+    /// [N]: each model's prior for its free foot's force (the other foot's entry), pulled
+    /// towards by `chain_prior`. The posture law gives Appendix D.2.1's w m g and (1 - w) m g
+    /// (the measured forces instead feed the law's own torques back: docs/control.md).
+    #[allow(clippy::too_many_arguments)]
+    pub fn constrained(
+        &mut self,
+        q: &Actuated,
+        qd: &Actuated,
+        w: f64,
+        v: &Actuated,
+        scale: &Actuated,
+        ground_n: [f64; 2],
+        m: &mut DofMatrix,
+        load: &mut Actuated,
+    ) {
+        let w = unit_weight(w);
+        *m = DofMatrix::zeros(ACTUATED_COUNT);
+        *load = [0.0; ACTUATED_COUNT];
+        let full = toes_flat(&to_joints(q));
+        for (side, weight) in [(0usize, w), (1usize, 1.0 - w)] {
+            if weight == 0.0 {
+                continue;
+            }
+            let (ms, bias) = self.side_dynamics(side, &full, qd);
+            let dm = if side == 0 { &self.right } else { &self.left };
+            let coord = &self.coord[side];
+            // tau0 = M v + V + G over the actuated joints.
+            let mut tau0 = [0.0; ACTUATED_COUNT];
+            for a in 0..ACTUATED_COUNT {
+                let inertial: f64 = (0..ACTUATED_COUNT)
+                    .map(|b| ms.a[coord[a]][coord[b]] * v[b])
+                    .sum();
+                tau0[a] = inertial + bias[coord[a]];
+            }
+            let foot = self.free_foot[side];
+            let jt = free_foot_wrench_columns(dm, &self.data, foot, coord);
+            // The prior: the free foot's vertical force, upward at its ankle.
+            let share = ground_n[1 - side];
+            let (axes, _) = dm.body_placement(&self.data, foot);
+            let up = axes.transpose() * DVec3::new(0.0, 0.0, share);
+            let prior = [up.x, up.y, up.z, 0.0, 0.0, 0.0];
+            let lambda = least_torque_wrench(&jt, &tau0, scale, &prior, self.chain_prior);
+            for a in 0..ACTUATED_COUNT {
+                let ground: f64 = (0..WRENCH).map(|k| jt[a][k] * lambda[k]).sum();
+                let inertial = tau0[a] - bias[coord[a]];
+                load[a] += weight * (tau0[a] - ground - inertial);
+                for b in 0..ACTUATED_COUNT {
+                    m.a[a][b] += weight * ms.a[coord[a]][coord[b]];
+                }
+            }
+        }
+    }
+}
+
+/// The columns of J^T of the free foot's ground wrench (force along, then moment about, the
+/// foot body's own axes at its joint point) over the actuated joints: row a, column k is the
+/// generalised force on joint a of a unit k-th component. Uses the last `mass_and_bias`.
+fn free_foot_wrench_columns(
+    dm: &DynModel,
+    data: &DynData,
+    foot: usize,
+    coord: &[usize; ACTUATED_COUNT],
+) -> [[f64; WRENCH]; ACTUATED_COUNT] {
+    let point = dm.joint_point_in_body(foot);
+    let mut jt = [[0.0; WRENCH]; ACTUATED_COUNT];
+    for k in 0..WRENCH {
+        let mut unit = DVec3::ZERO;
+        unit[k % 3] = 1.0;
+        let wrench = if k < 3 {
+            Force {
+                n: point.cross(unit),
+                f: unit,
+            }
+        } else {
+            Force {
+                n: unit,
+                f: DVec3::ZERO,
+            }
+        };
+        let mut f_ext = [Force::default(); NUM_LINKS];
+        f_ext[foot] = wrench;
+        let mut tau = [0.0; MAX_DOF];
+        dm.external_generalized(data, &f_ext, &mut tau[..dm.dof()]);
+        for a in 0..ACTUATED_COUNT {
+            jt[a][k] = tau[coord[a]];
+        }
+    }
+    jt
+}
+
+/// lambda = argmin |S (tau0 - J^T lambda)|^2 by the normal equations (6 x 6, a relative
+/// 1e-9 ridge for a chain at a singular posture).
+fn least_torque_wrench(
+    jt: &[[f64; WRENCH]; ACTUATED_COUNT],
+    tau0: &Actuated,
+    scale: &Actuated,
+    prior: &[f64; WRENCH],
+    prior_weight: f64,
+) -> [f64; WRENCH] {
+    let mut a = [[0.0; WRENCH]; WRENCH];
+    let mut b = [0.0; WRENCH];
+    for j in 0..ACTUATED_COUNT {
+        let s2 = scale[j] * scale[j];
+        for r in 0..WRENCH {
+            b[r] += s2 * jt[j][r] * tau0[j];
+            for c in 0..WRENCH {
+                a[r][c] += s2 * jt[j][r] * jt[j][c];
+            }
+        }
+    }
+    let trace: f64 = (0..WRENCH).map(|i| a[i][i]).sum();
+    let ridge = (1e-9 + prior_weight) * trace / WRENCH as f64;
+    for (i, row) in a.iter_mut().enumerate() {
+        row[i] += ridge;
+        b[i] += ridge * prior[i];
+    }
+    solve_small(a, b)
+}
+
+/// Gaussian elimination with partial pivoting of a small dense system (zero where singular).
+fn solve_small(mut a: [[f64; WRENCH]; WRENCH], mut b: [f64; WRENCH]) -> [f64; WRENCH] {
+    for col in 0..WRENCH {
+        let pivot = (col..WRENCH)
+            .max_by(|&i, &j| libm::fabs(a[i][col]).total_cmp(&libm::fabs(a[j][col])))
+            .unwrap_or(col);
+        a.swap(col, pivot);
+        b.swap(col, pivot);
+        let d = a[col][col];
+        if !(libm::fabs(d) > 0.0) {
+            return [0.0; WRENCH];
+        }
+        for r in col + 1..WRENCH {
+            let f = a[r][col] / d;
+            for c in col..WRENCH {
+                a[r][c] -= f * a[col][c];
+            }
+            b[r] -= f * b[col];
+        }
+    }
+    let mut x = [0.0; WRENCH];
+    for r in (0..WRENCH).rev() {
+        let tail: f64 = (r + 1..WRENCH).map(|c| a[r][c] * x[c]).sum();
+        x[r] = (b[r] - tail) / a[r][r];
+    }
+    x
 }
 
 /// The generalised forces J^T F (length `dm.dof()`) of an upward force `share` [N] on body
@@ -436,6 +643,153 @@ mod tests {
                 cm.blended(&q, &qd, w, &mut mm, load);
             }
             assert_eq!(out[0], out[1], "w = {w}");
+        }
+    }
+
+    /// The torque limit's reciprocal per joint at twice the nominal current (Eq. 6.17).
+    fn torque_scale(cm: &ControlModel) -> Actuated {
+        core::array::from_fn(|a| {
+            let d = &cm.drives[a];
+            1.0 / (cm.gear_efficiency
+                * d.gear_ratio
+                * d.motors
+                * d.torque_constant
+                * 2.0
+                * d.nominal_current_a)
+        })
+    }
+
+    fn constrained_load(
+        m: &RobotModel,
+        prior: f64,
+        q: &Actuated,
+        qd: &Actuated,
+        w: f64,
+        v: &Actuated,
+    ) -> (DofMatrix, Actuated) {
+        let weight = m.total_mass_kg * m.gravity();
+        let ground = [w * weight, (1.0 - w) * weight];
+        let mut cm = ControlModel::new(m)
+            .with_double_support_load(DoubleSupportLoad::Constrained)
+            .with_chain_prior(prior);
+        let scale = torque_scale(&cm);
+        let (mut mm, mut load) = (DofMatrix::zeros(ACTUATED_COUNT), [0.0; ACTUATED_COUNT]);
+        cm.constrained(q, qd, w, v, &scale, ground, &mut mm, &mut load);
+        (mm, load)
+    }
+
+    #[test]
+    fn the_chain_wrench_columns_agree_with_the_distributed_push() {
+        // The closed chain's J^T of a unit upward force at the free ankle, built from its six
+        // unit wrenches, is Appendix D.2.1's push of 1 N (two constructions of one J^T F).
+        let m = RobotModel::thesis();
+        let mut rng = Lcg(41);
+        for _ in 0..5 {
+            let q = random_posture(&m, &mut rng);
+            let mut cm = ControlModel::new(&m);
+            for side in 0..2 {
+                let dm = if side == 0 { &cm.right } else { &cm.left };
+                let n = dm.dof();
+                let (mut ms, mut bias) = (DofMatrix::zeros(n), [0.0; MAX_DOF]);
+                dm.mass_and_bias(
+                    &DMat3::IDENTITY,
+                    &toes_flat(&to_joints(&q)),
+                    &[0.0; MAX_DOF][..n],
+                    &mut cm.data,
+                    &mut ms,
+                    &mut bias[..n],
+                );
+                let foot = cm.free_foot[side];
+                let jt = free_foot_wrench_columns(dm, &cm.data, foot, &cm.coord[side]);
+                let (axes, _) = dm.body_placement(&cm.data, foot);
+                let up = axes.transpose() * DVec3::Z;
+                let mut push = [0.0; MAX_DOF];
+                free_foot_push(dm, &cm.data, foot, 1.0, &mut push[..n]);
+                for a in 0..ACTUATED_COUNT {
+                    let from_columns = jt[a][0] * up.x + jt[a][1] * up.y + jt[a][2] * up.z;
+                    let direct = push[cm.coord[side][a]];
+                    assert!(
+                        (from_columns - direct).abs() < 1e-12 * (1.0 + direct.abs()),
+                        "side {side}, joint {}: {from_columns} vs {direct}",
+                        ACTUATED[a] + 1
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_strong_prior_closes_the_chain_at_the_distributed_load() {
+        // With the pull towards the prior far above the torques' own weight, and Appendix
+        // D.2.1's shares as the prior, the load is the distributed one.
+        let m = RobotModel::thesis();
+        let mut rng = Lcg(43);
+        let zero = [0.0; ACTUATED_COUNT];
+        for _ in 0..3 {
+            let q = random_posture(&m, &mut rng);
+            let w = rng.range(0.1, 0.9);
+            let (_, chain) = constrained_load(&m, 1e6, &q, &zero, w, &zero);
+            let mut cm =
+                ControlModel::new(&m).with_double_support_load(DoubleSupportLoad::Distributed);
+            let (mut mm, mut distributed) = (DofMatrix::zeros(ACTUATED_COUNT), zero);
+            cm.blended(&q, &zero, w, &mut mm, &mut distributed);
+            let largest = distributed.iter().fold(0.0f64, |s, t| s.max(t.abs()));
+            for a in 0..ACTUATED_COUNT {
+                assert!(
+                    (chain[a] - distributed[a]).abs() < 1e-3 * largest,
+                    "w {w:.2}, joint {}: {} vs {} Nm",
+                    ACTUATED[a] + 1,
+                    chain[a],
+                    distributed[a]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_closed_chain_asks_the_drives_least() {
+        // Without the prior the ground wrench minimises |S tau|: Eq. (6.10) as printed (no
+        // wrench on the free foot) asks the drives at least as much, and so does every wrench
+        // near the chosen one.
+        let m = RobotModel::thesis();
+        let mut rng = Lcg(47);
+        let zero = [0.0; ACTUATED_COUNT];
+        for _ in 0..4 {
+            let q = random_posture(&m, &mut rng);
+            let qd: Actuated = core::array::from_fn(|_| rng.range(-0.2, 0.2));
+            let v: Actuated = core::array::from_fn(|_| rng.range(-2.0, 2.0));
+            for (side, w) in [(0usize, 1.0), (1usize, 0.0)] {
+                let (mm, chain) = constrained_load(&m, 0.0, &q, &qd, w, &v);
+                let mut cm = ControlModel::new(&m);
+                let scale = torque_scale(&cm);
+                let cost = |load: &Actuated| -> f64 {
+                    (0..ACTUATED_COUNT)
+                        .map(|a| {
+                            let inertial: f64 =
+                                (0..ACTUATED_COUNT).map(|b| mm.a[a][b] * v[b]).sum();
+                            let t = scale[a] * (inertial + load[a]);
+                            t * t
+                        })
+                        .sum()
+                };
+                let (mut m2, mut printed) = (DofMatrix::zeros(ACTUATED_COUNT), zero);
+                cm.blended(&q, &qd, w, &mut m2, &mut printed);
+                let best = cost(&chain);
+                assert!(best < cost(&printed), "w {w}: {best} vs {}", cost(&printed));
+                // The free foot's J^T at this posture (blended left the model's data there).
+                let dm = if side == 0 { &cm.right } else { &cm.left };
+                let jt =
+                    free_foot_wrench_columns(dm, &cm.data, cm.free_foot[side], &cm.coord[side]);
+                for _ in 0..20 {
+                    let d: [f64; WRENCH] = core::array::from_fn(|k| {
+                        rng.range(-1.0, 1.0) * if k < 3 { 20.0 } else { 2.0 }
+                    });
+                    let moved: Actuated = core::array::from_fn(|a| {
+                        chain[a] - (0..WRENCH).map(|k| jt[a][k] * d[k]).sum::<f64>()
+                    });
+                    assert!(cost(&moved) >= best * (1.0 - 1e-9), "w {w}, {d:?}");
+                }
+            }
         }
     }
 }
