@@ -151,9 +151,10 @@ fn duty_line(r: &Report) -> String {
         .map(|&j| format!("{} {}", r.joints[j], r.current_reversals[j]))
         .collect();
     format!(
-        "  over i_N: {}; at the limit: {}; full-scale reversals: {}\n",
+        "  over i_N: {}; at the limit: {} (in true single support: {}); full-scale reversals: {}\n",
         or_none(top(&r.seconds_over_nominal)),
         or_none(top(&r.seconds_at_limit)),
+        or_none(top(&r.seconds_at_limit_single_support)),
         or_none(rev.join(", "))
     )
 }

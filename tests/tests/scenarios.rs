@@ -359,6 +359,7 @@ fn the_report_gives_the_drive_duty_per_joint() {
     assert_eq!(r.seconds_over_nominal.len(), n);
     assert_eq!(r.seconds_at_limit.len(), n);
     assert_eq!(r.current_reversals.len(), n);
+    assert_eq!(r.seconds_at_limit_single_support.len(), n);
     assert_eq!(r.rms_current_over_nominal.len(), n);
     assert_eq!(r.overload_duty.len(), n);
     assert_eq!(r.allowed_overload_duty.len(), n);
@@ -369,6 +370,7 @@ fn the_report_gives_the_drive_duty_per_joint() {
             "{}",
             r.joints[j]
         );
+        assert!(r.seconds_at_limit_single_support[j] <= r.seconds_at_limit[j] + 1e-9);
         assert!(r.seconds_over_nominal[j] <= r.seconds + 1e-9);
         assert!((r.overload_duty[j] * r.seconds - r.seconds_over_nominal[j]).abs() < 1e-6);
         let hot = r.rms_current_over_nominal[j] > 1.0

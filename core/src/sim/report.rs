@@ -70,6 +70,12 @@ pub struct Report {
     pub seconds_over_nominal: Vec<f64>,
     /// Time each joint's current spent at the controller's limit (Eq. 6.17) [s].
     pub seconds_at_limit: Vec<f64>,
+    /// [`Self::seconds_at_limit`] counted only in true single support: one foot carrying more
+    /// than [`SINGLE_SUPPORT_FRACTION`] of the weight (the plant's ground forces), the other
+    /// less. Separates the saturation of the stance loops from that of the closed chain of
+    /// double support (docs/control.md, "Where the 250 Hz saturation happens").
+    #[serde(default)]
+    pub seconds_at_limit_single_support: Vec<f64>,
     /// Full-scale reversals of each joint's current: from at least 90 % of the limit one way to
     /// at least 90 % the other way between consecutive control samples (the 250 Hz limit cycle).
     pub current_reversals: Vec<usize>,
@@ -183,6 +189,15 @@ impl Report {
         let nominal: [f64; N] = core::array::from_fn(|a| cm.drives[a].nominal_current_a);
         let limit_factor = run.settings.control.posture.current_limit_factor;
         let duty = CurrentDuty::of(tel.iter().map(|s| &s.current_a), &nominal, limit_factor, dt);
+        let weight_n = run.model.total_mass_kg * run.model.gravity();
+        let single = CurrentDuty::of(
+            tel.iter()
+                .filter(|s| in_single_support(s.foot_force_n, weight_n))
+                .map(|s| &s.current_a),
+            &nominal,
+            limit_factor,
+            dt,
+        );
         for s in tel {
             for a in 0..N {
                 max_err[a] = max_err[a].max(libm::fabs(s.q_ref[a] - s.q[a]));
@@ -209,7 +224,6 @@ impl Report {
             (Some(a), Some(b)) => b.pelvis_m[0] - a.pelvis_m[0],
             _ => 0.0,
         };
-        let weight_n = run.model.total_mass_kg * run.model.gravity();
         let work = positive_work_j(tel, &cm, dt);
         let forces: Vec<[f64; 2]> = tel.iter().map(|s| s.foot_force_n).collect();
         let heels: Vec<[f64; 2]> = tel.iter().map(|s| s.heel_force_n).collect();
@@ -243,6 +257,7 @@ impl Report {
             peak_current_over_nominal: duty.peak_over_nominal.to_vec(),
             seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
             seconds_at_limit: duty.seconds_at_limit.to_vec(),
+            seconds_at_limit_single_support: single.seconds_at_limit.to_vec(),
             current_reversals: duty.reversals.to_vec(),
             rms_current_over_nominal: duty.rms_over_nominal.to_vec(),
             overload_duty: duty.overload_duty().to_vec(),
@@ -347,6 +362,18 @@ pub struct RunRecord<'a> {
     pub filter_faults: usize,
     /// Bus figures of a frame-routed run.
     pub bus: Option<BusReport>,
+}
+
+/// A foot carries in true single support above this share of the weight, the other below it
+/// (3 %, 19 N on the thesis robot: above the sensors' noise, below the 15 % of Eq. 6.14 that
+/// the phase estimator needs).
+pub const SINGLE_SUPPORT_FRACTION: f64 = 0.03;
+
+/// Exactly one foot carries more than [`SINGLE_SUPPORT_FRACTION`] of `weight_n`, by the
+/// ground's vertical forces (right, left) [N].
+pub fn in_single_support(foot_force_n: [f64; 2], weight_n: f64) -> bool {
+    let least = SINGLE_SUPPORT_FRACTION * weight_n;
+    (foot_force_n[0] > least) != (foot_force_n[1] > least)
 }
 
 /// How each drive's current used its rating over a run: time over nominal, time at the limit and
@@ -919,5 +946,51 @@ mod work_and_landing_tests {
             })
             .collect();
         assert!(phase_detection_delays(&never, &touch, dt).is_empty());
+    }
+}
+
+#[cfg(test)]
+mod single_support_tests {
+    use super::*;
+
+    #[test]
+    fn single_support_is_one_foot_carrying_and_the_other_not() {
+        let weight = 628.0;
+        let least = SINGLE_SUPPORT_FRACTION * weight;
+        assert!(in_single_support([weight, 0.0], weight));
+        assert!(in_single_support([0.0, weight], weight));
+        assert!(in_single_support(
+            [weight - 0.5 * least, 0.5 * least],
+            weight
+        ));
+        // The other foot pressing with more than the fraction: the chain is closed.
+        assert!(!in_single_support(
+            [weight - 2.0 * least, 2.0 * least],
+            weight
+        ));
+        assert!(!in_single_support([0.5 * weight, 0.5 * weight], weight));
+        // Neither carrying (in the air, or between two samples of a bounce).
+        assert!(!in_single_support([0.0, 0.0], weight));
+    }
+
+    #[test]
+    fn the_single_support_duty_counts_only_those_samples() {
+        // Two samples at the limit, one of them with both feet carrying: only one counts.
+        let nominal = [1.0; N];
+        let at_limit = [2.0; N];
+        let forces = [[628.0, 0.0], [400.0, 228.0]];
+        let weight = 628.0;
+        let samples = [at_limit, at_limit];
+        let single = CurrentDuty::of(
+            samples
+                .iter()
+                .zip(forces)
+                .filter(|(_, f)| in_single_support(*f, weight))
+                .map(|(i, _)| i),
+            &nominal,
+            2.0,
+            0.004,
+        );
+        assert_eq!(single.seconds_at_limit, [0.004; N]);
     }
 }
