@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 87] = [
+pub const TUNABLES: [Tunable; 88] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -193,6 +193,7 @@ pub const TUNABLES: [Tunable; 87] = [
     choice("control/posture/double_support_load", 1, "DSP weight on the feet", &["blend", "distributed", "constrained"], "Eq. 6.10 / App. D.2.1 / ours"),
     log("control/posture/chain_prior", 1, "closed chain: pull to D.2.1's share", "", 0.01, 100.0, "ours (docs/control.md)"),
     num("control/posture/chain_contact_fraction", 1, "closed chain: both feet carry above", "x m g", 0.0, 1.0, "ours (docs/control.md)"),
+    switch("control/posture/chain_sole_limits", 1, "closed chain: wrench within the sole", "ours (docs/control.md)"),
     choice("control/independent/schedule", 1, "App. E gains per phase", &["single", "switched", "blended"], "App. E / Section 6.3 (ours: blended)"),
     num("control/independent/feedforward", 1, "App. E feedforward share", "", 0.0, 2.0, "Figure E.4 (ours: holding current)"),
     // Friction compensation.

@@ -92,6 +92,11 @@ pub struct PostureSettings {
     /// docs/control.md). 1 leaves it to the phase estimator.
     #[serde(default = "default_chain_contact_fraction")]
     pub chain_contact_fraction: f64,
+    /// With `double_support_load = constrained`: cut the free foot's wrench to what its sole
+    /// can take (the ground pushes, the centre of pressure on the sole). Off by default: the
+    /// relief the option gives comes largely from moments beyond that (docs/control.md).
+    #[serde(default)]
+    pub chain_sole_limits: bool,
 }
 
 fn default_chain_contact_fraction() -> f64 {
@@ -121,6 +126,7 @@ impl Default for PostureSettings {
             double_support_load: DoubleSupportLoad::default(),
             chain_prior: default_chain_prior(),
             chain_contact_fraction: default_chain_contact_fraction(),
+            chain_sole_limits: false,
         }
     }
 }
@@ -237,7 +243,8 @@ impl PostureController {
         Ok(Self {
             cm: ControlModel::new(model)
                 .with_double_support_load(settings.double_support_load)
-                .with_chain_prior(settings.chain_prior),
+                .with_chain_prior(settings.chain_prior)
+                .with_chain_sole_limits(settings.chain_sole_limits),
             settings,
             gains,
             integral: [0.0; N],

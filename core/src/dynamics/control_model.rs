@@ -101,11 +101,15 @@ pub struct ControlModel {
     left: DynModel,
     /// Body of the free foot in the right and in the left model.
     free_foot: [usize; 2],
+    /// The free foot's sole about its ankle, in the right and in the left model.
+    free_sole: [SoleBounds; 2],
     /// How double support shares the weight.
     double_support_load: DoubleSupportLoad,
     /// How strongly [`DoubleSupportLoad::Constrained`] keeps the free foot's wrench near its
     /// prior force (a ridge relative to the normal equations' mean diagonal).
     chain_prior: f64,
+    /// Cut the free foot's wrench to what its sole can take ([`SoleBounds::clip`]).
+    chain_sole_limits: bool,
     /// Coordinate of each actuated joint in the right and left models.
     coord: [[usize; ACTUATED_COUNT]; 2],
     /// Drive trains, in [`ACTUATED`] order.
@@ -162,8 +166,10 @@ impl ControlModel {
                 right.body_of_link(LINK_LEFT_FOOT),
                 left.body_of_link(LINK_RIGHT_FOOT),
             ],
+            free_sole: [SoleBounds::of(model, 1), SoleBounds::of(model, 0)],
             double_support_load: DoubleSupportLoad::default(),
             chain_prior: DEFAULT_CHAIN_PRIOR,
+            chain_sole_limits: false,
             right,
             left,
             model: model.clone(),
@@ -205,6 +211,13 @@ impl ControlModel {
     /// least torque alone; large: that force alone, e.g. Appendix D.2.1's distributed load).
     pub fn with_chain_prior(mut self, prior: f64) -> Self {
         self.chain_prior = prior;
+        self
+    }
+
+    /// [`DoubleSupportLoad::Constrained`] with the free foot's wrench cut to its sole (no pull,
+    /// the centre of pressure on the sole).
+    pub fn with_chain_sole_limits(mut self, on: bool) -> Self {
+        self.chain_sole_limits = on;
         self
     }
 
@@ -355,6 +368,11 @@ impl ControlModel {
             let up = axes.transpose() * DVec3::new(0.0, 0.0, share);
             let prior = [up.x, up.y, up.z, 0.0, 0.0, 0.0];
             let lambda = least_torque_wrench(&jt, &tau0, scale, &prior, self.chain_prior);
+            let lambda = if self.chain_sole_limits {
+                self.free_sole[side].clip(lambda)
+            } else {
+                lambda
+            };
             for a in 0..ACTUATED_COUNT {
                 let ground: f64 = (0..WRENCH).map(|k| jt[a][k] * lambda[k]).sum();
                 let inertial = tau0[a] - bias[coord[a]];
@@ -364,6 +382,50 @@ impl ControlModel {
                 }
             }
         }
+    }
+}
+
+/// Where a foot's sole lies about its ankle roll joint, in the foot's level frame: what the
+/// ground's wrench on it can be (it pushes, with its centre of pressure on the sole).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SoleBounds {
+    /// x of the toe's front edge ahead of the ankle [m].
+    front: f64,
+    /// x of the heel's back edge (negative: behind the ankle) [m].
+    back: f64,
+    /// Half the sole's width [m].
+    half_width: f64,
+}
+
+impl SoleBounds {
+    /// Foot `side` (0 right, 1 left) of `model`, from the zero posture's joint positions and the
+    /// sole outline (`FootGeometry`).
+    fn of(model: &RobotModel, side: usize) -> Self {
+        let (toe, ankle) = if side == 0 { (0, 1) } else { (13, 12) };
+        let f = &model.params().foot;
+        let ahead = model.joint_zero_m[toe].x - model.joint_zero_m[ankle].x;
+        Self {
+            front: ahead + f.toe_front_x_m,
+            back: ahead + f.heel_centre_x_m - f.half_width_m,
+            half_width: f.half_width_m,
+        }
+    }
+
+    /// The wrench `lambda` (force, then moment at the ankle, in the foot body's own frame:
+    /// level, x along the sole, while the foot stands flat) made one the sole can take: no
+    /// pull, and the moments that put the centre of pressure off the sole cut back to its edge
+    /// (the moment of the horizontal force about the sole below the ankle is left out: the
+    /// horizontal forces are small).
+    fn clip(&self, lambda: [f64; WRENCH]) -> [f64; WRENCH] {
+        let fz = lambda[2];
+        if !(fz > 0.0) {
+            return [0.0; WRENCH];
+        }
+        // n_x = y_c F_z, n_y = -x_c F_z for a centre of pressure (x_c, y_c).
+        let mut out = lambda;
+        out[3] = lambda[3].clamp(-self.half_width * fz, self.half_width * fz);
+        out[4] = lambda[4].clamp(-self.front * fz, -self.back * fz);
+        out
     }
 }
 
@@ -791,5 +853,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_sole_takes_pushes_with_their_centre_of_pressure_on_it() {
+        let m = RobotModel::thesis();
+        let sole = SoleBounds::of(&m, 1);
+        // The sole runs from the heel 0.102 m behind the ankle to the toe 0.178 m ahead
+        // (Appendix D's outline about the zero posture's joints), 0.12 m wide.
+        assert!((sole.front - 0.178).abs() < 1e-9 && (sole.back + 0.102).abs() < 1e-9);
+        // A pull is not a contact.
+        assert_eq!(sole.clip([0.0, 0.0, -10.0, 1.0, 0.0, 0.0]), [0.0; WRENCH]);
+        // 100 N with its centre of pressure 3 cm to the side and 5 cm ahead: on the sole.
+        let inside = [1.0, 2.0, 100.0, 3.0, -5.0, 0.2];
+        assert_eq!(sole.clip(inside), inside);
+        // 10 cm to the side and 30 cm ahead: cut to the edge and the toe; 20 cm behind: the heel.
+        let off = sole.clip([0.0, 0.0, 100.0, 10.0, -30.0, 0.0]);
+        assert!(
+            (off[3] - 6.0).abs() < 1e-12 && (off[4] + 17.8).abs() < 1e-12,
+            "{off:?}"
+        );
+        let behind = sole.clip([0.0, 0.0, 100.0, -10.0, 20.0, 0.0]);
+        assert!((behind[3] + 6.0).abs() < 1e-12 && (behind[4] - 10.2).abs() < 1e-12);
     }
 }
