@@ -289,7 +289,6 @@ impl PostureController {
     }
 
     /// [`Self::step`] told what the feet carry, for [`DoubleSupportLoad::Constrained`].
-    #[allow(clippy::too_many_arguments)]
     pub fn step_on(
         &mut self,
         q_ref: &Actuated,
