@@ -169,23 +169,23 @@ impl PhaseEstimator {
         } else {
             [0.0; 2]
         };
-        let right = right_n + below[0];
-        let left = if self.settings.left_fts_defective {
-            self.weight_n - right
-        } else {
-            left_n + below[1]
-        };
-        [right, left]
+        self.ground_forces_below(right_n, left_n, below)
     }
 
     /// [`Self::ground_forces_n`] with the feet's weight always added back, whatever
     /// `foot_weight_compensation` says (for the posture law's closed chain).
     pub fn ground_forces_with_feet_n(&self, right_n: f64, left_n: f64) -> [f64; 2] {
-        let right = right_n + self.foot_weight_n[0];
+        self.ground_forces_below(right_n, left_n, self.foot_weight_n)
+    }
+
+    /// The measured forces with `below` (right, left) [N] added back, the left one inferred
+    /// from the weight when its sensor is defective.
+    fn ground_forces_below(&self, right_n: f64, left_n: f64, below: [f64; 2]) -> [f64; 2] {
+        let right = right_n + below[0];
         let left = if self.settings.left_fts_defective {
             self.weight_n - right
         } else {
-            left_n + self.foot_weight_n[1]
+            left_n + below[1]
         };
         [right, left]
     }

@@ -260,12 +260,26 @@ impl ControlModel {
                     *b -= p;
                 }
             }
-            for a in 0..ACTUATED_COUNT {
-                load[a] += weight * bias[coord[a]];
-                for b in 0..ACTUATED_COUNT {
-                    m.a[a][b] += weight * ms.a[coord[a]][coord[b]];
-                }
-            }
+            let side_load = core::array::from_fn(|a| bias[coord[a]]);
+            add_weighted(coord, weight, &ms, &side_load, m, load);
+        }
+    }
+}
+
+/// Adds one model's M (in its own coordinates, `coord` mapping the actuated joints there) and
+/// its load (in [`ACTUATED`] order), both times `weight`, to the blend of Eq. (6.10).
+fn add_weighted(
+    coord: &[usize; ACTUATED_COUNT],
+    weight: f64,
+    ms: &DofMatrix,
+    side_load: &Actuated,
+    m: &mut DofMatrix,
+    load: &mut Actuated,
+) {
+    for a in 0..ACTUATED_COUNT {
+        load[a] += weight * side_load[a];
+        for b in 0..ACTUATED_COUNT {
+            m.a[a][b] += weight * ms.a[coord[a]][coord[b]];
         }
     }
 }
@@ -373,14 +387,11 @@ impl ControlModel {
             } else {
                 lambda
             };
-            for a in 0..ACTUATED_COUNT {
-                let ground: f64 = (0..WRENCH).map(|k| jt[a][k] * lambda[k]).sum();
-                let inertial = tau0[a] - bias[coord[a]];
-                load[a] += weight * (tau0[a] - ground - inertial);
-                for b in 0..ACTUATED_COUNT {
-                    m.a[a][b] += weight * ms.a[coord[a]][coord[b]];
-                }
-            }
+            // The load is what the torques hold beyond M v: V + G less the ground's share.
+            let side_load = core::array::from_fn(|a| {
+                bias[coord[a]] - (0..WRENCH).map(|k| jt[a][k] * lambda[k]).sum::<f64>()
+            });
+            add_weighted(coord, weight, &ms, &side_load, m, load);
         }
     }
 }
@@ -465,8 +476,9 @@ fn free_foot_wrench_columns(
     jt
 }
 
-/// lambda = argmin |S (tau0 - J^T lambda)|^2 by the normal equations (6 x 6, a relative
-/// 1e-9 ridge for a chain at a singular posture).
+/// lambda = argmin |S (tau0 - J^T lambda)|^2 + rho m |lambda - prior|^2 by the normal
+/// equations (6 x 6, symmetric positive definite with the ridge; a relative 1e-9 of it stays for
+/// a chain at a singular posture), solved by [`DofMatrix::solve_spd`]; zero if they are not.
 fn least_torque_wrench(
     jt: &[[f64; WRENCH]; ACTUATED_COUNT],
     tau0: &Actuated,
@@ -474,52 +486,28 @@ fn least_torque_wrench(
     prior: &[f64; WRENCH],
     prior_weight: f64,
 ) -> [f64; WRENCH] {
-    let mut a = [[0.0; WRENCH]; WRENCH];
+    let mut a = DofMatrix::zeros(WRENCH);
     let mut b = [0.0; WRENCH];
     for j in 0..ACTUATED_COUNT {
         let s2 = scale[j] * scale[j];
         for r in 0..WRENCH {
             b[r] += s2 * jt[j][r] * tau0[j];
             for c in 0..WRENCH {
-                a[r][c] += s2 * jt[j][r] * jt[j][c];
+                a.a[r][c] += s2 * jt[j][r] * jt[j][c];
             }
         }
     }
-    let trace: f64 = (0..WRENCH).map(|i| a[i][i]).sum();
+    let trace: f64 = (0..WRENCH).map(|i| a.a[i][i]).sum();
     let ridge = (1e-9 + prior_weight) * trace / WRENCH as f64;
-    for (i, row) in a.iter_mut().enumerate() {
-        row[i] += ridge;
+    for i in 0..WRENCH {
+        a.a[i][i] += ridge;
         b[i] += ridge * prior[i];
     }
-    solve_small(a, b)
-}
-
-/// Gaussian elimination with partial pivoting of a small dense system (zero where singular).
-fn solve_small(mut a: [[f64; WRENCH]; WRENCH], mut b: [f64; WRENCH]) -> [f64; WRENCH] {
-    for col in 0..WRENCH {
-        let pivot = (col..WRENCH)
-            .max_by(|&i, &j| libm::fabs(a[i][col]).total_cmp(&libm::fabs(a[j][col])))
-            .unwrap_or(col);
-        a.swap(col, pivot);
-        b.swap(col, pivot);
-        let d = a[col][col];
-        if !(libm::fabs(d) > 0.0) {
-            return [0.0; WRENCH];
-        }
-        for r in col + 1..WRENCH {
-            let f = a[r][col] / d;
-            for c in col..WRENCH {
-                a[r][c] -= f * a[col][c];
-            }
-            b[r] -= f * b[col];
-        }
-    }
     let mut x = [0.0; WRENCH];
-    for r in (0..WRENCH).rev() {
-        let tail: f64 = (r + 1..WRENCH).map(|c| a[r][c] * x[c]).sum();
-        x[r] = (b[r] - tail) / a[r][r];
+    match a.solve_spd(&b, &mut x) {
+        Some(()) => x,
+        None => [0.0; WRENCH],
     }
-    x
 }
 
 /// The generalised forces J^T F (length `dm.dof()`) of an upward force `share` [N] on body
