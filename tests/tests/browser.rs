@@ -283,6 +283,30 @@ fn right_arm_extent(png_bytes: &[u8], view: f64) -> Option<(usize, f64)> {
         .map(|(_, count, boundary, extent)| (extent, 2.0 * count as f64 / boundary as f64))
 }
 
+/// The page's frame rate over 3 s with the page itself `width` x `height` CSS pixels (the
+/// window grown by what the browser draws around it), and the viewport it got; the window's
+/// size is restored after.
+async fn frame_rate_at(c: &Client, width: u32, height: u32) -> (f64, Value) {
+    let (w0, h0) = c.get_window_size().await.expect("window size");
+    c.set_window_size(width, height).await.expect("window");
+    let inner = js(c, "return [innerWidth, innerHeight];").await;
+    let extra = |i: usize, want: u32| (f64::from(want) - inner[i].as_f64().unwrap_or(0.0)).max(0.0);
+    c.set_window_size(
+        width + extra(0, width) as u32,
+        height + extra(1, height) as u32,
+    )
+    .await
+    .expect("window");
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    let viewport = js(c, "return [innerWidth, innerHeight];").await;
+    let rate = state(c).await["frame_rate_hz"].as_f64().unwrap_or(0.0);
+    c.set_window_size(w0 as u32, h0 as u32)
+        .await
+        .expect("window restored");
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    (rate, viewport)
+}
+
 /// A phone held upright (390x844): the controls fold into a drawer whose handle is at the
 /// bottom, the 3-D view above it shows the robot, and opening the drawer keeps the view.
 async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
@@ -548,30 +572,66 @@ fn the_page_runs_the_app_in_headless_chromium() {
             site.display()
         );
         let size = |rel: &str| std::fs::metadata(site.join(rel)).map_or(0, |m| m.len());
-        let full = size("pkg/aaubot_web_bg.wasm");
-        let webgpu = size("pkg/webgpu/aaubot_web_bg.wasm");
-        println!(
-            "wasm raw: full build {full} B, WebGPU build {webgpu} B (target for what loads \
-             first: 4 000 000 B; gzip sizes: `cargo xtask web` and target/wasm-size.json)"
-        );
-        // WebGL2's path (naga's GLSL writer, wgpu-core, wgpu-hal) is 1.9 MB of the full build;
-        // a feature that leaked `wgpu/webgl` into the WebGPU build would bring it back.
+        // Issue 18's size targets for what a browser loads first (docs/web.md, Size), for both
+        // builds: WebGL2 through glow (no wgpu: naga, wgpu-core and wgpu-hal were 2.4 MB of the
+        // earlier WebGPU-and-WebGL2 build) and WebGPU through wgpu.
+        for (name, rel) in [
+            ("WebGL2", "pkg/aaubot_web_bg.wasm"),
+            ("WebGPU", "pkg/webgpu/aaubot_web_bg.wasm"),
+        ] {
+            let raw = size(rel);
+            let gzip = gzip_bytes(&site.join(rel));
+            println!(
+                "wasm: {name} build {raw} B raw, {gzip} B gzip -9 (targets 4 000 000 / 1 500 000 B)"
+            );
+            assert!(
+                raw > 1_000_000,
+                "the {name} build is {raw} B: not a whole app"
+            );
+            assert!(
+                raw <= 4_000_000,
+                "the {name} build is {raw} B raw, over the 4 000 000 B target"
+            );
+            assert!(
+                gzip <= 1_500_000,
+                "the {name} build is {gzip} B gzip -9, over the 1 500 000 B target"
+            );
+        }
+        // Each build carries its own renderer only (cargo's code by crate, from the name
+        // section, in the breakdown `cargo xtask web` writes): a feature leaking `wgpu/webgl`
+        // or glow into the other build would bring the other back.
+        let breakdown: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(site.join("../wasm-size.json"))
+                .expect("target/wasm-size.json"),
+        )
+        .expect("wasm-size.json is JSON");
+        let crates_of = |build: &str| -> Vec<String> {
+            breakdown[build]["code_by_crate"]
+                .as_object()
+                .map(|o| o.keys().cloned().collect())
+                .unwrap_or_default()
+        };
+        let (webgl, webgpu) = (crates_of("webgl"), crates_of("webgpu"));
         assert!(
-            webgpu > 0 && webgpu + 1_000_000 < full,
-            "the WebGPU build carries no WebGL2: {webgpu} B against the full {full} B"
+            webgl.iter().any(|c| c == "glow"),
+            "the WebGL2 build draws with glow: {webgl:?}"
         );
-        // Issue 18's size targets for what a browser with WebGPU loads (docs/web.md, Size):
-        // the core built for size, the fonts without hinting and wasm-opt -Oz got it there.
-        let webgpu_gzip = gzip_bytes(&site.join("pkg/webgpu/aaubot_web_bg.wasm"));
-        println!("wasm gzip -9: WebGPU build {webgpu_gzip} B");
+        for absent in ["wgpu", "wgpu_core", "wgpu_hal", "naga"] {
+            assert!(
+                !webgl.iter().any(|c| c == absent),
+                "no {absent} in the WebGL2 build: {webgl:?}"
+            );
+        }
         assert!(
-            webgpu <= 4_000_000,
-            "the WebGPU build is {webgpu} B raw, over the 4 000 000 B target"
+            webgpu.iter().any(|c| c == "wgpu"),
+            "the WebGPU build draws with wgpu: {webgpu:?}"
         );
-        assert!(
-            webgpu_gzip <= 1_500_000,
-            "the WebGPU build is {webgpu_gzip} B gzip -9, over the 1 500 000 B target"
-        );
+        for absent in ["glow", "egui_glow", "naga", "wgpu_core", "wgpu_hal"] {
+            assert!(
+                !webgpu.iter().any(|c| c == absent),
+                "no {absent} in the WebGPU build: {webgpu:?}"
+            );
+        }
     }
     let out_dir = std::env::var_os("AAUBOT_BROWSER_OUT")
         .map(std::path::PathBuf::from)
@@ -684,16 +744,20 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
                 .collect()
         })
         .unwrap_or_default();
-    // Without a WebGPU adapter (these flags) the page loads the full build, WebGPU and WebGL2.
+    // Without a WebGPU adapter (these flags) the page loads the WebGL2 build, drawn by glow.
     assert!(
         names.iter().any(|n| n.ends_with("/pkg/aaubot_web_bg.wasm")),
-        "the full build's wasm was loaded: {names:?}"
+        "the WebGL2 build's wasm was loaded: {names:?}"
+    );
+    assert!(
+        backend.starts_with("Gl (glow"),
+        "the WebGL2 build draws with glow: {backend}"
     );
     assert!(
         !names.iter().any(|n| n.contains("/pkg/webgpu/")),
         "not the WebGPU build: {names:?}"
     );
-    assert_eq!(js(c, "return window.aaubotBuild;").await, json!("full"));
+    assert_eq!(js(c, "return window.aaubotBuild;").await, json!("webgl"));
     let foreign: Vec<&String> = names
         .iter()
         .filter(|n| !n.starts_with(&origin) && !n.starts_with("data:"))
@@ -747,6 +811,9 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
     // draws fewer frames.
     let played_at_1x =
         (at_1x["time_s"].as_f64().unwrap_or(0.0) - t0) / wall0.elapsed().as_secs_f64();
+    // Issue 18's figure: the page itself at 1280x720, still playing at 1x with the 3-D view and
+    // the plots shown (the window above is 1280x800 with 657 pixels of page).
+    let (frame_rate_720p, viewport_720p) = frame_rate_at(c, 1280, 720).await;
     // What each layer of the 3-D view costs: the frame rate at 1x with each set alone.
     let mut per_layers = serde_json::Map::new();
     for show in ["inertia", "robot", "robot,shadow"] {
@@ -959,6 +1026,8 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "first_frame_ms": first["first_frame_ms"],
         "frame_rate_hz_playing_8x": frame_rate_8x,
         "frame_rate_hz_playing_1x": frame_rate_1x,
+        "frame_rate_hz_playing_1x_720p": frame_rate_720p,
+        "viewport_720p": viewport_720p,
         "simulated_per_wall_s_at_1x": played_at_1x,
         "frame_rate_hz_1x_by_layers": per_layers,
         "playing_wall_s": play_wall_s,

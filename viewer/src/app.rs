@@ -10,7 +10,7 @@
 //! a drawer below the view; one finger orbits, two fingers pinch to zoom.
 
 use crate::camera::{CameraPreset, CameraView, OrbitCamera};
-use crate::renderer::Layers;
+use crate::draw_list::Layers;
 use aaubot_core::config::Config;
 use aaubot_core::config::source::{SceneSource, scenarios};
 use aaubot_core::model::RobotModel;
@@ -122,6 +122,10 @@ mod operator;
 mod panels;
 pub use panels::GaitVerdict;
 
+/// A paint callback for the 3-D view ([`App::set_view_callback`]): what
+/// [`egui::PaintCallback::callback`] holds for the host's renderer.
+pub type ViewCallback = std::sync::Arc<dyn std::any::Any + Send + Sync>;
+
 /// The 3-D view's camera (a preset plus the user's orbit on top of it) and its texture.
 #[derive(Clone, Debug)]
 struct View3d {
@@ -133,6 +137,9 @@ struct View3d {
     zoom: f32,
     /// The texture the host renders the view into, once it has one.
     texture: Option<egui::TextureId>,
+    /// Or a paint callback that draws the view itself (the WebGL2 renderer's: an
+    /// `egui_glow::CallbackFn`, drawn into egui's own pass).
+    callback: Option<ViewCallback>,
     /// Pixel size the view occupied in the last frame.
     wanted_px: [u32; 2],
     /// What the view draws (the "show" toggles).
@@ -197,6 +204,7 @@ impl App {
                 d_elevation_rad: 0.0,
                 zoom: 1.0,
                 texture: None,
+                callback: None,
                 wanted_px: [960, 720],
                 layers: Layers::default(),
             },
@@ -782,6 +790,14 @@ impl App {
     /// view says so instead).
     pub fn set_view_texture(&mut self, texture: Option<egui::TextureId>) {
         self.view.texture = texture;
+        self.view.callback = None;
+    }
+
+    /// Hands the app a paint callback that draws the 3-D view over the rectangle it is given
+    /// (a host whose renderer draws inside egui's pass; it replaces a texture).
+    pub fn set_view_callback(&mut self, callback: ViewCallback) {
+        self.view.callback = Some(callback);
+        self.view.texture = None;
     }
 
     /// The whole window (`root`, from `Context::run_ui`): controls on the right, the 3-D view
@@ -888,12 +904,19 @@ impl App {
             (size.y * ppp).round().max(1.0) as u32,
         ];
         let rect = ui.max_rect();
-        let response = match self.view.texture {
-            Some(id) => ui.put(
+        let response = match (self.view.texture, &self.view.callback) {
+            (_, Some(callback)) => {
+                ui.painter().add(egui::PaintCallback {
+                    rect,
+                    callback: callback.clone(),
+                });
+                ui.allocate_rect(rect, egui::Sense::click_and_drag())
+            }
+            (Some(id), None) => ui.put(
                 rect,
                 egui::Image::new((id, size)).sense(egui::Sense::click_and_drag()),
             ),
-            None => ui.put(
+            (None, None) => ui.put(
                 rect,
                 egui::Label::new("3-D view: no graphics renderer in this host")
                     .sense(egui::Sense::click_and_drag()),

@@ -4,6 +4,9 @@
 //! place for both hosts; `aaubot render` paints it offscreen with the same viewport.
 
 use crate::app::App;
+#[cfg(feature = "glow")]
+use crate::gl_renderer::GlSceneRenderer;
+#[cfg(feature = "wgpu")]
 use crate::viewport::Viewport3d;
 use std::cell::{Cell, RefCell};
 use std::rc::Rc;
@@ -15,7 +18,10 @@ pub type FrameHook = Box<dyn FnMut(&eframe::Frame, f64)>;
 /// The shared app as an eframe app.
 pub struct EframeApp {
     app: Rc<RefCell<App>>,
+    #[cfg(feature = "wgpu")]
     viewport: Option<Viewport3d>,
+    #[cfg(feature = "glow")]
+    gl_view: Option<Result<GlView, String>>,
     last_s: Option<f64>,
     hook: Option<FrameHook>,
     frames: Rc<Cell<u64>>,
@@ -28,7 +34,10 @@ impl EframeApp {
     pub fn new(app: Rc<RefCell<App>>) -> Self {
         Self {
             app,
+            #[cfg(feature = "wgpu")]
             viewport: None,
+            #[cfg(feature = "glow")]
+            gl_view: None,
             last_s: None,
             hook: None,
             frames: Rc::new(Cell::new(0)),
@@ -49,24 +58,35 @@ impl EframeApp {
         self
     }
 
-    /// Renders the 3-D view for the app's current scene and camera (before egui paints).
+    /// Renders the 3-D view for the app's current scene and camera (before egui paints), with
+    /// whichever renderer eframe runs: wgpu (the desktop, the WebGPU page) or glow (the WebGL2
+    /// page).
+    fn paint_view(&mut self, frame: &eframe::Frame) {
+        #[cfg(feature = "wgpu")]
+        if let Some(rs) = frame.wgpu_render_state() {
+            self.paint_view_wgpu(rs);
+            return;
+        }
+        #[cfg(feature = "glow")]
+        if let Some(gl) = frame.gl() {
+            self.paint_view_glow(gl);
+            return;
+        }
+        let _ = frame;
+        self.app.borrow_mut().set_view_texture(None);
+    }
+
     /// Software rasterisers (SwiftShader, llvmpipe, lavapipe) spend most of a frame on 4x MSAA
     /// and on the view's pixels: there one sample at half the resolution, a quarter the cost; a
     /// GPU keeps full quality.
-    fn paint_view(&mut self, frame: &eframe::Frame) {
-        let Some(rs) = frame.wgpu_render_state() else {
-            self.app.borrow_mut().set_view_texture(None);
-            return;
-        };
+    #[cfg(feature = "wgpu")]
+    fn paint_view_wgpu(&mut self, rs: &egui_wgpu::RenderState) {
         let software = is_software(&rs.adapter.get_info());
         let viewport = self.viewport.get_or_insert_with(|| {
             Viewport3d::with_samples(&rs.device, if software { 1 } else { 4 })
         });
-        let scale = if software { 0.5 } else { 1.0 };
         let mut app = self.app.borrow_mut();
-        let size = app
-            .view_request()
-            .map(|s| ((s as f32 * scale) as u32).max(1));
+        let size = view_size(app.view_request(), software);
         if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
             let mut renderer = rs.renderer.write();
             let layers = app.layers();
@@ -82,15 +102,82 @@ impl EframeApp {
             app.set_view_texture(Some(id));
         }
     }
+
+    /// The WebGL2 page: the frame's draw list goes into a paint callback that egui_glow calls
+    /// in its pass ([`GlSceneRenderer::paint`]). A renderer that cannot be made (a shader the
+    /// browser refuses) leaves the view's label and says why once.
+    #[cfg(feature = "glow")]
+    fn paint_view_glow(&mut self, gl: &std::sync::Arc<glow::Context>) {
+        let state = self.gl_view.get_or_insert_with(|| GlView::new(gl));
+        let mut app = self.app.borrow_mut();
+        let view = match state {
+            Ok(view) => view,
+            Err(e) => {
+                if app.message.is_none() {
+                    app.message = Some(format!("the 3-D view cannot be drawn: {e}"));
+                }
+                app.set_view_texture(None);
+                return;
+            }
+        };
+        if let Some(e) = view.error.lock().ok().and_then(|mut e| e.take()) {
+            app.message = Some(format!("the 3-D view: {e}"));
+        }
+        let size = view_size(app.view_request(), view.software);
+        if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
+            let aspect = size[0] as f32 / size[1] as f32;
+            let list = crate::draw_list::DrawList::of(scene, &camera, aspect, app.layers());
+            let renderer = view.renderer.clone();
+            let error = view.error.clone();
+            let callback = egui_glow::CallbackFn::new(move |_info, painter| {
+                let Ok(mut renderer) = renderer.lock() else {
+                    return;
+                };
+                if let Err(e) =
+                    renderer.paint(painter.gl(), &list, size, painter.intermediate_fbo())
+                    && let Ok(mut slot) = error.lock()
+                {
+                    *slot = Some(e);
+                }
+            });
+            app.set_view_callback(std::sync::Arc::new(callback));
+        }
+    }
+}
+
+/// The WebGL2 renderer, shared with the paint callbacks, and what it found.
+#[cfg(feature = "glow")]
+struct GlView {
+    renderer: std::sync::Arc<std::sync::Mutex<GlSceneRenderer>>,
+    software: bool,
+    /// The last paint's failure, for the app to show.
+    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+#[cfg(feature = "glow")]
+impl GlView {
+    fn new(gl: &glow::Context) -> Result<Self, String> {
+        let software = crate::gl_renderer::is_software_gl(gl);
+        Ok(Self {
+            renderer: std::sync::Arc::new(std::sync::Mutex::new(GlSceneRenderer::new(
+                gl, software,
+            )?)),
+            software,
+            error: Default::default(),
+        })
+    }
+}
+
+/// The 3-D view's picture size for the view's `wanted` pixels: half on a software rasteriser.
+fn view_size(wanted: [u32; 2], software: bool) -> [u32; 2] {
+    let scale = if software { 0.5 } else { 1.0 };
+    wanted.map(|s| ((s as f32 * scale) as u32).max(1))
 }
 
 /// Whether the adapter is a software rasteriser.
+#[cfg(feature = "wgpu")]
 pub fn is_software(info: &wgpu::AdapterInfo) -> bool {
-    let name = info.name.to_lowercase();
-    info.device_type == wgpu::DeviceType::Cpu
-        || ["swiftshader", "llvmpipe", "lavapipe", "software"]
-            .iter()
-            .any(|s| name.contains(s))
+    info.device_type == wgpu::DeviceType::Cpu || crate::draw_list::is_software_name(&info.name)
 }
 
 /// The longest wall time one frame advances the run by [s]. Playback keeps its speed down to
@@ -126,7 +213,7 @@ impl eframe::App for EframeApp {
 
 /// Opens the desktop window on `app` and runs until it is closed (or after `close_after`
 /// frames, for smoke tests). Returns the number of frames drawn.
-#[cfg(not(target_arch = "wasm32"))]
+#[cfg(all(not(target_arch = "wasm32"), feature = "wgpu"))]
 pub fn run_native(app: App, close_after: Option<u64>) -> Result<u64, String> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()

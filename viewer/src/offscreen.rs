@@ -164,7 +164,7 @@ impl Offscreen {
     }
 
     /// What [`Offscreen::render`] draws of a scene (the visual robot and its shadow unless set).
-    pub fn set_layers(&mut self, layers: crate::renderer::Layers) {
+    pub fn set_layers(&mut self, layers: crate::draw_list::Layers) {
         self.renderer.set_layers(layers);
     }
 

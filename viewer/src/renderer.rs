@@ -3,10 +3,12 @@
 //! `render(view, device, queue)`.
 
 use crate::camera::CameraView;
-use aaubot_core::DVec3;
-use aaubot_core::scene::{MarkerKind, SUPPORT_RGB, Scene, ShapeKind};
-use bytemuck::{Pod, Zeroable};
-use glam::{Mat4, Vec3};
+pub use crate::draw_list::Layers;
+use crate::draw_list::{
+    CameraUniform, CubeVertex, DrawList, GroundUniform, Instance, LineVertex, MeshRange, PerMesh,
+    SKY_RGBA, meshes,
+};
+use aaubot_core::scene::Scene;
 use wgpu::util::DeviceExt;
 
 /// Colour format of the frames the renderer draws into (offscreen and in the app's 3-D view) (sRGB-encoded 8-bit RGBA, what PNG files hold).
@@ -19,267 +21,13 @@ pub const SAMPLES: u32 = 4;
 /// darkened once.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth24PlusStencil8;
 
-/// What the renderer draws of a scene: the "show ..." toggles of the app.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Layers {
-    /// The visual geometry (what the robot looks like).
-    pub robot: bool,
-    /// The inertia boxes of Table 5.4 (with the link vectors).
-    pub inertia_boxes: bool,
-    /// Every link's frame as red, green and blue axes.
-    pub frames: bool,
-    /// The robot's shadow on the ground.
-    pub shadow: bool,
-}
-
-impl Default for Layers {
-    fn default() -> Self {
-        Self {
-            robot: true,
-            inertia_boxes: false,
-            frames: false,
-            shadow: true,
-        }
-    }
-}
-
-impl Layers {
-    /// The layers named in a comma-separated `list` of `robot`, `inertia`, `frames`,
-    /// `shadow` (the others off); an unknown word is an error naming it.
-    pub fn parse(list: &str) -> Result<Layers, String> {
-        let mut l = Layers {
-            robot: false,
-            inertia_boxes: false,
-            frames: false,
-            shadow: false,
-        };
-        for word in list.split(',').map(str::trim).filter(|w| !w.is_empty()) {
-            match word {
-                "robot" => l.robot = true,
-                "inertia" => l.inertia_boxes = true,
-                "frames" => l.frames = true,
-                "shadow" => l.shadow = true,
-                other => {
-                    return Err(format!(
-                        "{:?} is not one of robot, inertia, frames, shadow",
-                        other.chars().take(40).collect::<String>()
-                    ));
-                }
-            }
-        }
-        Ok(l)
-    }
-
-    /// The layers on, as [`Layers::parse`] reads them.
-    pub fn names(&self) -> String {
-        [
-            (self.robot, "robot"),
-            (self.inertia_boxes, "inertia"),
-            (self.frames, "frames"),
-            (self.shadow, "shadow"),
-        ]
-        .iter()
-        .filter(|(on, _)| *on)
-        .map(|(_, n)| *n)
-        .collect::<Vec<_>>()
-        .join(",")
-    }
-}
-
-/// Length of a drawn link-frame axis [m] (longer than the limbs are thick, so it shows).
-const FRAME_AXIS_M: f64 = 0.15;
-
-/// Background colour (a light sky), linear RGB.
+/// Background colour (a light sky), linear RGB ([`SKY_RGBA`]).
 pub const SKY: wgpu::Color = wgpu::Color {
-    r: 0.78,
-    g: 0.84,
-    b: 0.92,
-    a: 1.0,
+    r: SKY_RGBA[0],
+    g: SKY_RGBA[1],
+    b: SKY_RGBA[2],
+    a: SKY_RGBA[3],
 };
-
-/// Half size of a marker cube [m].
-const MARKER_HALF_M: f32 = 0.018;
-/// Half size of the ground quad [m].
-const GROUND_HALF_M: f32 = 6.0;
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct CameraUniform {
-    view_proj: [[f32; 4]; 4],
-    eye: [f32; 4],
-    light_dir: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct GroundUniform {
-    placement: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct CubeVertex {
-    position: [f32; 3],
-    normal: [f32; 3],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct Instance {
-    model: [[f32; 4]; 4],
-    color: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, Pod, Zeroable)]
-struct LineVertex {
-    position: [f32; 3],
-    color: [f32; 4],
-}
-
-fn v3(p: DVec3) -> [f32; 3] {
-    [p.x as f32, p.y as f32, p.z as f32]
-}
-
-fn rgba(c: [f32; 3]) -> [f32; 4] {
-    [c[0], c[1], c[2], 1.0]
-}
-
-/// The unit cube (corners at +-1): 24 vertices (flat normals per face), 36 indices.
-fn cube() -> (Vec<CubeVertex>, Vec<u16>) {
-    let mut v = Vec::with_capacity(24);
-    let mut idx = Vec::with_capacity(36);
-    for axis in 0..3 {
-        for sign in [-1.0f32, 1.0] {
-            let mut n = [0.0; 3];
-            n[axis] = sign;
-            let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
-            let base = v.len() as u16;
-            for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                let mut p = [0.0; 3];
-                p[axis] = sign;
-                p[u] = a;
-                p[w] = b;
-                v.push(CubeVertex {
-                    position: p,
-                    normal: n,
-                });
-            }
-            // Counter-clockwise seen from outside.
-            if sign > 0.0 {
-                idx.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
-            } else {
-                idx.extend_from_slice(&[base, base + 2, base + 1, base, base + 3, base + 2]);
-            }
-        }
-    }
-    (v, idx)
-}
-
-/// Segments around the sphere's and the cylinder's axis.
-const ROUND_SEGMENTS: u16 = 16;
-/// Rings of the sphere from pole to pole.
-const SPHERE_RINGS: u16 = 8;
-
-/// The unit sphere (radius 1), normals = positions; triangles counter-clockwise from outside.
-fn sphere() -> (Vec<CubeVertex>, Vec<u16>) {
-    let (n, m) = (ROUND_SEGMENTS, SPHERE_RINGS);
-    let mut v = Vec::new();
-    for i in 0..=m {
-        let polar = std::f32::consts::PI * f32::from(i) / f32::from(m);
-        for j in 0..=n {
-            let az = std::f32::consts::TAU * f32::from(j) / f32::from(n);
-            let p = [polar.sin() * az.cos(), polar.sin() * az.sin(), -polar.cos()];
-            v.push(CubeVertex {
-                position: p,
-                normal: p,
-            });
-        }
-    }
-    let mut idx = Vec::new();
-    for i in 0..m {
-        for j in 0..n {
-            let (a, b) = (i * (n + 1) + j, (i + 1) * (n + 1) + j);
-            idx.extend_from_slice(&[a, a + 1, b + 1, a, b + 1, b]);
-        }
-    }
-    let idx = outward(&v, idx);
-    (v, idx)
-}
-
-/// The unit cylinder's side (radius 1, z from -1 to 1), radial normals; the capsule's end
-/// spheres close it.
-fn cylinder() -> (Vec<CubeVertex>, Vec<u16>) {
-    let n = ROUND_SEGMENTS;
-    let mut v = Vec::new();
-    for j in 0..=n {
-        let az = std::f32::consts::TAU * f32::from(j) / f32::from(n);
-        let (c, s) = (az.cos(), az.sin());
-        for z in [-1.0, 1.0] {
-            v.push(CubeVertex {
-                position: [c, s, z],
-                normal: [c, s, 0.0],
-            });
-        }
-    }
-    let mut idx = Vec::new();
-    for j in 0..n {
-        let (a, b) = (2 * j, 2 * j + 2);
-        idx.extend_from_slice(&[a, b, b + 1, a, b + 1, a + 1]);
-    }
-    let idx = outward(&v, idx);
-    (v, idx)
-}
-
-/// `idx` with every triangle turned counter-clockwise seen from outside (its face normal along
-/// its vertices' normals), so back-face culling keeps the outside.
-fn outward(v: &[CubeVertex], mut idx: Vec<u16>) -> Vec<u16> {
-    let at = |i: u16| Vec3::from(v[usize::from(i)].position);
-    let normal = |i: u16| Vec3::from(v[usize::from(i)].normal);
-    for t in idx.chunks_mut(3) {
-        let face = (at(t[1]) - at(t[0])).cross(at(t[2]) - at(t[0]));
-        if face.dot(normal(t[0]) + normal(t[1]) + normal(t[2])) < 0.0 {
-            t.swap(1, 2);
-        }
-    }
-    idx
-}
-
-/// Where one mesh lies in the shared index buffer (its indices are absolute: WebGL2 has no
-/// base vertex).
-#[derive(Clone, Copy, Debug)]
-struct MeshRange {
-    first_index: u32,
-    index_count: u32,
-}
-
-/// Instance ranges (start, end) of each mesh, indexed by [`Mesh`].
-type PerMesh = [(u32, u32); 3];
-
-/// The meshes every instance draws with; the discriminant is the index into [`meshes`]'s
-/// ranges and [`Batches`]'s lists.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Mesh {
-    Cube,
-    Sphere,
-    Cylinder,
-}
-
-/// The three meshes in one vertex and one index list, in [`Mesh`] order.
-fn meshes() -> (Vec<CubeVertex>, Vec<u16>, [MeshRange; 3]) {
-    let (mut vertices, mut indices) = (Vec::new(), Vec::new());
-    let ranges = [cube(), sphere(), cylinder()].map(|(v, i)| {
-        let range = MeshRange {
-            first_index: indices.len() as u32,
-            index_count: i.len() as u32,
-        };
-        let base = vertices.len() as u16;
-        vertices.extend(v);
-        indices.extend(i.into_iter().map(|k| k + base));
-        range
-    });
-    (vertices, indices, ranges)
-}
 
 /// GPU resources for drawing scenes; create once per device and colour format.
 pub struct SceneRenderer {
@@ -295,6 +43,8 @@ pub struct SceneRenderer {
     /// Instances that cast a shadow: the robot's shapes, not the markers.
     shadow_ranges: PerMesh,
     layers: Layers,
+    /// Whether the last prepared frame draws its shadows.
+    draw_shadows: bool,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     ground_buffer: wgpu::Buffer,
@@ -532,6 +282,7 @@ impl SceneRenderer {
             instance_ranges: [(0, 0); 3],
             shadow_ranges: [(0, 0); 3],
             layers: Layers::default(),
+            draw_shadows: false,
             camera_buffer,
             camera_group,
             ground_buffer,
@@ -571,29 +322,13 @@ impl SceneRenderer {
         camera: &CameraView,
         aspect: f32,
     ) {
-        let eye = camera.eye;
-        let view_proj = camera.view_projection(aspect);
-        let light = Vec3::new(0.45, -0.35, 0.82).normalize();
-        let cam = CameraUniform {
-            view_proj: view_proj.to_cols_array_2d(),
-            eye: [eye.x, eye.y, eye.z, 1.0],
-            light_dir: [light.x, light.y, light.z, 0.0],
-        };
-        queue.write_buffer(&self.camera_buffer, 0, bytemuck::bytes_of(&cam));
-        let ground = GroundUniform {
-            placement: [
-                scene.pelvis_m.x as f32,
-                scene.pelvis_m.y as f32,
-                scene.ground_z_m as f32,
-                GROUND_HALF_M,
-            ],
-        };
-        queue.write_buffer(&self.ground_buffer, 0, bytemuck::bytes_of(&ground));
-
-        let batches = Batches::of(scene, self.layers);
-        let (instances, ranges, shadow_ranges) = batches.flatten();
-        self.instance_ranges = ranges;
-        self.shadow_ranges = shadow_ranges;
+        let frame = DrawList::of(scene, camera, aspect, self.layers);
+        queue.write_buffer(&self.camera_buffer, 0, bytemuck::bytes_of(&frame.camera));
+        queue.write_buffer(&self.ground_buffer, 0, bytemuck::bytes_of(&frame.ground));
+        let instances = frame.instances;
+        self.instance_ranges = frame.ranges;
+        self.shadow_ranges = frame.shadow_ranges;
+        self.draw_shadows = frame.shadow;
         if instances.len() > self.instance_capacity {
             self.instance_capacity = instances.len().next_power_of_two();
             self.instances = vertex_buffer(
@@ -604,7 +339,7 @@ impl SceneRenderer {
         }
         queue.write_buffer(&self.instances, 0, bytemuck::cast_slice(&instances));
 
-        let lines = lines_of(scene, self.layers);
+        let lines = frame.lines;
         if lines.len() > self.line_capacity {
             self.line_capacity = lines.len().next_power_of_two();
             self.line_vertices = vertex_buffer(
@@ -627,7 +362,7 @@ impl SceneRenderer {
         pass.draw(0..6, 0..1);
         pass.set_vertex_buffer(0, self.mesh_vertices.slice(..));
         pass.set_index_buffer(self.mesh_indices.slice(..), wgpu::IndexFormat::Uint16);
-        if self.layers.shadow {
+        if self.draw_shadows {
             pass.set_pipeline(&self.shadow);
             pass.set_stencil_reference(0);
             self.draw_meshes(pass, &self.shadow_ranges);
@@ -701,168 +436,6 @@ fn vertex_buffer(device: &wgpu::Device, label: &str, size: usize) -> wgpu::Buffe
         mapped_at_creation: false,
     })
 }
-
-/// The model matrix of a unit mesh turned by `rotation`, scaled by `half` along its own axes
-/// and moved to `center`.
-fn placed(rotation: aaubot_core::DMat3, half: DVec3, center: DVec3) -> [[f32; 4]; 4] {
-    let col = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
-    let c = v3(center);
-    [
-        col(rotation.x_axis * half.x),
-        col(rotation.y_axis * half.y),
-        col(rotation.z_axis * half.z),
-        [c[0], c[1], c[2], 1.0],
-    ]
-}
-
-/// The instances of a scene sorted by mesh; `casting` of them cast shadows (they come first
-/// in each mesh's list).
-#[derive(Default)]
-struct Batches {
-    lists: [Vec<Instance>; 3],
-    casting: [usize; 3],
-}
-
-impl Batches {
-    fn push(&mut self, mesh: Mesh, model: [[f32; 4]; 4], rgb: [f32; 3]) {
-        self.lists[mesh as usize].push(Instance {
-            model,
-            color: rgba(rgb),
-        });
-    }
-
-    /// From here on, what is pushed casts no shadow.
-    fn end_casting(&mut self) {
-        self.casting = [0, 1, 2].map(|i| self.lists[i].len());
-    }
-
-    fn sphere(&mut self, center: DVec3, radii: DVec3, rotation: aaubot_core::DMat3, rgb: [f32; 3]) {
-        self.push(Mesh::Sphere, placed(rotation, radii, center), rgb);
-    }
-
-    /// A capsule: the cylinder between the ends and a sphere on each.
-    fn capsule(&mut self, a: DVec3, b: DVec3, r: f64, rgb: [f32; 3]) {
-        let round = aaubot_core::DMat3::IDENTITY;
-        self.sphere(a, DVec3::splat(r), round, rgb);
-        self.sphere(b, DVec3::splat(r), round, rgb);
-        let axis = b - a;
-        let half = 0.5 * axis.length();
-        if half > 1e-9 {
-            let z = axis / (2.0 * half);
-            let (x, y) = z.any_orthonormal_pair();
-            let frame = aaubot_core::DMat3::from_cols(x, y, z);
-            self.push(
-                Mesh::Cylinder,
-                placed(frame, DVec3::new(r, r, half), 0.5 * (a + b)),
-                rgb,
-            );
-        }
-    }
-
-    /// The visual shapes and inertia boxes of `layers` (casting shadows), then the markers.
-    fn of(scene: &Scene, layers: Layers) -> Batches {
-        let mut b = Batches::default();
-        if layers.robot {
-            for s in &scene.visuals {
-                let rgb = s.part.rgb();
-                match s.kind {
-                    ShapeKind::Capsule { a_m, b_m, radius_m } => b.capsule(a_m, b_m, radius_m, rgb),
-                    ShapeKind::Ellipsoid {
-                        center_m,
-                        rotation,
-                        radii_m,
-                    } => b.sphere(center_m, radii_m, rotation, rgb),
-                    ShapeKind::Slab {
-                        center_m,
-                        rotation,
-                        half_extent_m: h,
-                    } => b.push(Mesh::Cube, placed(rotation, h, center_m), rgb),
-                }
-            }
-        }
-        if layers.inertia_boxes {
-            for l in &scene.links {
-                let model = placed(l.rotation, l.half_extent_m, l.center_m);
-                b.push(Mesh::Cube, model, l.part.rgb());
-            }
-        }
-        b.end_casting();
-        for m in &scene.markers {
-            let model = Mat4::from_translation(Vec3::from(v3(m.position_m)))
-                * Mat4::from_scale(Vec3::splat(MARKER_HALF_M));
-            b.push(Mesh::Cube, model.to_cols_array_2d(), m.kind.rgb());
-        }
-        b
-    }
-
-    /// One instance list, each mesh's range in it, and the shadow casters' ranges.
-    fn flatten(self) -> (Vec<Instance>, PerMesh, PerMesh) {
-        let mut all = Vec::new();
-        let mut ranges = [(0, 0); 3];
-        let mut casting = [(0, 0); 3];
-        for (i, list) in self.lists.into_iter().enumerate() {
-            let start = all.len() as u32;
-            all.extend(list);
-            ranges[i] = (start, all.len() as u32);
-            casting[i] = (start, start + self.casting[i] as u32);
-        }
-        (all, ranges, casting)
-    }
-}
-
-/// Bones (with the inertia boxes or without the robot), link frames (when asked), soles,
-/// support polygon, force arrows and trails as a line list.
-fn lines_of(scene: &Scene, layers: Layers) -> Vec<LineVertex> {
-    let mut out = Vec::new();
-    let mut seg = |a: DVec3, b: DVec3, color: [f32; 4]| {
-        out.push(LineVertex {
-            position: v3(a),
-            color,
-        });
-        out.push(LineVertex {
-            position: v3(b),
-            color,
-        });
-    };
-    let black = [0.08, 0.08, 0.08, 1.0];
-    if layers.inertia_boxes || !layers.robot {
-        for s in &scene.bones {
-            seg(s.from_m, s.to_m, black);
-        }
-    }
-    if layers.frames {
-        let axis_rgb = [
-            [0.9, 0.1, 0.1, 1.0],
-            [0.1, 0.75, 0.1, 1.0],
-            [0.1, 0.2, 0.95, 1.0],
-        ];
-        for f in &scene.frames {
-            let r = f.rotation;
-            for (axis, rgb) in [r.x_axis, r.y_axis, r.z_axis].into_iter().zip(axis_rgb) {
-                seg(f.origin_m, f.origin_m + axis * FRAME_AXIS_M, rgb);
-            }
-        }
-    }
-    let loop_of = |pts: &[DVec3], color: [f32; 4], seg: &mut dyn FnMut(DVec3, DVec3, [f32; 4])| {
-        for i in 0..pts.len() {
-            seg(pts[i], pts[(i + 1) % pts.len()], color);
-        }
-    };
-    for f in &scene.footprints {
-        loop_of(&f.outline_m, [0.25, 0.25, 0.25, 1.0], &mut seg);
-    }
-    loop_of(&scene.support_polygon_m, rgba(SUPPORT_RGB), &mut seg);
-    for a in &scene.contact_forces {
-        seg(a.origin_m, a.tip_m(), rgba(MarkerKind::Cop.rgb()));
-    }
-    for t in &scene.trails {
-        for w in t.points_m.windows(2) {
-            seg(w[0], w[1], rgba(t.kind.rgb()));
-        }
-    }
-    out
-}
-
 /// A 2-D render target of `size` pixels (colour or depth, `samples` per pixel).
 pub fn target_texture(
     device: &wgpu::Device,

@@ -1,9 +1,8 @@
 //! aaubot-web: the shared egui app ([`aaubot_viewer::app::App`]) in the browser. eframe's web
-//! runner drives it on the page's canvas; wgpu uses WebGPU where the browser has it and WebGL2
-//! otherwise (eframe tries them in that order), and the page logs which. Two builds: with the
-//! default `webgl` feature both backends (the full build), without it WebGPU alone, 1.9 MB
-//! smaller; `index.html` loads the second where the browser hands out a WebGPU adapter
-//! (docs/web.md). The app it starts is
+//! runner drives it on the page's canvas, and the page logs which renderer it has. Two builds:
+//! the default `webgl` feature draws with glow on WebGL2 (the viewer's
+//! `gl_renderer`), the `webgpu` feature with wgpu on WebGPU; `index.html` loads the second where
+//! the browser hands out a WebGPU adapter, the first otherwise (docs/web.md). The app it starts is
 //! the desktop window's ([`aaubot_viewer::eframe_app::EframeApp`]), so the 3-D view is painted
 //! in one place for both; this crate adds the page's JS API and its frame statistics.
 //!
@@ -277,10 +276,8 @@ mod browser {
     fn frame_hook() -> FrameHook {
         let mut logged_backend = false;
         Box::new(move |frame: &eframe::Frame, now: f64| {
-            if !logged_backend && let Some(rs) = frame.wgpu_render_state() {
-                let info = rs.adapter.get_info();
-                let text = format!("{:?} ({})", info.backend, info.name);
-                log(&format!("aaubot: wgpu backend {text}"));
+            if !logged_backend && let Some(text) = backend_of(frame) {
+                log(&format!("aaubot: backend {text}"));
                 BACKEND.with(|b| *b.borrow_mut() = text);
                 logged_backend = true;
             }
@@ -299,6 +296,26 @@ mod browser {
                 }
             });
         })
+    }
+
+    /// The renderer the page draws with: wgpu's backend and adapter (`BrowserWebGpu (...)`) or
+    /// `Gl (glow: <renderer>)` on the WebGL2 build.
+    #[cfg_attr(
+        not(any(feature = "webgpu", feature = "webgl")),
+        allow(unused_variables)
+    )]
+    fn backend_of(frame: &eframe::Frame) -> Option<String> {
+        #[cfg(feature = "webgpu")]
+        if let Some(rs) = frame.wgpu_render_state() {
+            let info = rs.adapter.get_info();
+            return Some(format!("{:?} ({})", info.backend, info.name));
+        }
+        #[cfg(feature = "webgl")]
+        if let Some(gl) = frame.gl() {
+            let name = aaubot_viewer::gl_renderer::renderer_name(gl);
+            return Some(format!("Gl (glow: {name})"));
+        }
+        None
     }
 
     #[wasm_bindgen]
@@ -328,6 +345,28 @@ mod browser {
         Ok(format!("{:016x}", state_hash(run.state())))
     }
 
+    /// Makes the canvas's WebGL2 context before eframe asks for one (the first request's
+    /// attributes hold): without the browser's default 4x multisampling of the whole canvas
+    /// and without its depth buffer. egui smooths its own edges and the 3-D view draws into
+    /// its own multisampled target, so neither is needed; on a software rasteriser
+    /// (SwiftShader) resolving the canvas every frame costs more than the rest of egui's
+    /// drawing (docs/web.md, Fast).
+    #[cfg(feature = "webgl")]
+    fn plain_webgl2_canvas(canvas: &web_sys::HtmlCanvasElement) {
+        let attributes = js_sys::Object::new();
+        for (key, value) in [("antialias", false), ("depth", false), ("stencil", false)] {
+            let _ = js_sys::Reflect::set(&attributes, &key.into(), &value.into());
+        }
+        if canvas
+            .get_context_with_context_options("webgl2", &attributes)
+            .ok()
+            .flatten()
+            .is_none()
+        {
+            log("aaubot: no WebGL2 context with the page's attributes; eframe chooses");
+        }
+    }
+
     /// Starts the app on the canvas with id `aaubot` (called by `index.html`).
     #[wasm_bindgen(start)]
     pub fn start() {
@@ -342,6 +381,8 @@ mod browser {
             else {
                 return;
             };
+            #[cfg(feature = "webgl")]
+            plain_webgl2_canvas(&canvas);
             let result = eframe::WebRunner::new()
                 .start(
                     canvas,

@@ -146,8 +146,12 @@ fn ensure_chromium() -> Result<(), String> {
 fn browser_test() -> Result<(), String> {
     let site = web::build()?;
     // The web crate is empty on the host: lint it for the browser too, as both builds of the
-    // site are built (the WebGPU one without default features).
-    for features in [&[][..], &["--no-default-features"][..]] {
+    // site are built (WebGL2 with the default features, WebGPU with `webgpu` alone); the
+    // viewer's WebGL2 renderer is compiled only here.
+    for features in [
+        &[][..],
+        &["--no-default-features", "--features", "webgpu"][..],
+    ] {
         let mut args = vec![
             "clippy",
             "-p",

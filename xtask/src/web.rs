@@ -1,6 +1,7 @@
 //! `cargo xtask web [--build-only] [--port N]`: builds the browser page (the shared app in
-//! wasm32, release; a full build and a WebGPU-only one, [`BUILDS`], the latter through
-//! wasm-opt, installing binaryen.js with npm when no recent native one is there),
+//! wasm32, release; a WebGL2 build drawing with glow and a WebGPU one drawing with wgpu,
+//! [`BUILDS`], both through wasm-opt, installing binaryen.js with npm when no recent native one
+//! is there),
 //! reports their sizes, and writes them into `target/site/`, the site alone (cargo's own
 //! outputs of the `web` profile stay in `target/web/`), and serves it on 127.0.0.1 (a
 //! secure context, as WebGPU requires). Installs the rustup target and wasm-bindgen-cli
@@ -94,26 +95,26 @@ struct WasmBuild {
     dir: &'static str,
     /// Arguments to `cargo build` beyond the profile, package and target.
     features: &'static [&'static str],
-    /// Run through `wasm-opt -Oz` (docs/web.md, Size): 19 % smaller raw, 2 % larger gzip,
-    /// about a minute per build with binaryen.js. Only the WebGPU build, which the size
-    /// targets are for: the full build's gzip would only grow.
+    /// Run through `wasm-opt -Oz` (docs/web.md, Size): 12 % smaller raw, a few per cent larger
+    /// gzip, about a minute per build with binaryen.js.
     shrink: bool,
 }
 
 /// The page's builds. `index.html` loads the WebGPU one where the browser hands out a WebGPU
-/// adapter, the full one (WebGPU and WebGL2, eframe choosing) otherwise; `hash.html` the full
-/// one. Only WebGL2 needs naga (WGSL to GLSL), wgpu-core and wgpu-hal: 1.9 MB of 6.3.
+/// adapter, the WebGL2 one otherwise; `hash.html` the WebGL2 one. Neither has wgpu's WebGL2
+/// path (naga translating WGSL at run time, wgpu-core, wgpu-hal: 2.4 MB): the WebGL2 build
+/// draws with glow, its GLSL translated when the viewer is built (`viewer/build.rs`).
 const BUILDS: [WasmBuild; 2] = [
     WasmBuild {
-        name: "full",
+        name: "webgl",
         dir: "pkg",
         features: &[],
-        shrink: false,
+        shrink: true,
     },
     WasmBuild {
         name: "webgpu",
         dir: "pkg/webgpu",
-        features: &["--no-default-features"],
+        features: &["--no-default-features", "--features", "webgpu"],
         shrink: true,
     },
 ];

@@ -95,7 +95,7 @@ impl App {
             }
             "show" => {
                 let layers =
-                    crate::renderer::Layers::parse(value).map_err(|e| format!("show {e}"))?;
+                    crate::draw_list::Layers::parse(value).map_err(|e| format!("show {e}"))?;
                 self.set_layers(layers);
                 Ok(())
             }
