@@ -376,6 +376,29 @@ fn render_writes_frames_a_contact_sheet_and_an_overlay() {
         robot_pixels > 500,
         "the 3-D view shows the robot ({robot_pixels} leg-coloured pixels)"
     );
+    // The view in the app has the offscreen frame's colours: egui reads the view's texture as
+    // gamma-encoded, so a decoding (sRGB) view showed the right leg's green 182 as 121.
+    let median_green = |img: &[u8], width: usize, x1: usize| {
+        let mut greens: Vec<u8> = (0..480)
+            .flat_map(|y| (0..x1).map(move |x| 4 * (y * width + x)))
+            .filter(|&i| {
+                let (r, g, b) = (
+                    i32::from(img[i]),
+                    i32::from(img[i + 1]),
+                    i32::from(img[i + 2]),
+                );
+                g > r + 40 && g > b + 40
+            })
+            .map(|i| img[i + 1])
+            .collect();
+        greens.sort_unstable();
+        greens.get(greens.len() / 2).copied().unwrap_or(0)
+    };
+    let (in_app, offscreen) = (median_green(&a, 800, 400), median_green(&b, 800, 800));
+    assert!(
+        offscreen > 150 && (i32::from(in_app) - i32::from(offscreen)).abs() <= 12,
+        "the right leg's green: {in_app} in the app's view, {offscreen} offscreen"
+    );
     // Bad input: usage errors that say what was wrong.
     for (args, what) in [
         (vec!["render", "--out", "/tmp/x", "--size", "0x0"], "--size"),

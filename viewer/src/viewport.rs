@@ -13,7 +13,13 @@ struct Targets {
     size: [u32; 2],
     /// The multisampled target (none at one sample: the pass draws into `color`).
     msaa: Option<wgpu::TextureView>,
+    /// The picture as the pass writes it: sRGB, linear values encoded on the way in.
     color: wgpu::TextureView,
+    /// The same texture as egui samples it: its sRGB bytes read as they are. egui-wgpu takes
+    /// a texture's values for gamma-encoded colour (its own textures are `Rgba8Unorm`), so the
+    /// sRGB view, which decodes, showed the view darker than the offscreen frames (a green of
+    /// sRGB 109 as 38).
+    shown: wgpu::TextureView,
     depth: wgpu::TextureView,
 }
 
@@ -24,15 +30,29 @@ impl Targets {
                 .create_view(&Default::default())
         };
         let attach = wgpu::TextureUsages::RENDER_ATTACHMENT;
+        let raw = FRAME_FORMAT.remove_srgb_suffix();
+        let picture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("view colour"),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FRAME_FORMAT,
+            usage: attach | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[raw],
+        });
         Self {
             size,
             msaa: (samples > 1).then(|| texture("view msaa", FRAME_FORMAT, samples, attach)),
-            color: texture(
-                "view colour",
-                FRAME_FORMAT,
-                1,
-                attach | wgpu::TextureUsages::TEXTURE_BINDING,
-            ),
+            color: picture.create_view(&Default::default()),
+            shown: picture.create_view(&wgpu::TextureViewDescriptor {
+                format: Some(raw),
+                ..Default::default()
+            }),
             depth: texture("view depth", DEPTH_FORMAT, samples, attach),
         }
     }
@@ -103,7 +123,7 @@ impl Viewport3d {
             Some(id) if resized => {
                 egui_renderer.update_egui_texture_from_wgpu_texture(
                     device,
-                    &targets.color,
+                    &targets.shown,
                     filter,
                     id,
                 );
@@ -111,7 +131,7 @@ impl Viewport3d {
             }
             Some(id) => id,
             None => {
-                let id = egui_renderer.register_native_texture(device, &targets.color, filter);
+                let id = egui_renderer.register_native_texture(device, &targets.shown, filter);
                 self.texture = Some(id);
                 id
             }
