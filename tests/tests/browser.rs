@@ -833,6 +833,32 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "the 3-D view shows the robot: {pixels} leg-coloured pixels in {w}x{h}"
     );
 
+    // The full-quality drawing a GPU gets (4x multisampling at the view's resolution, the
+    // finer meshes; the WebGL2 renderer's multisampled target resolved into its picture), asked
+    // for on this software rasteriser: the robot is still drawn, nothing is reported wrong, and
+    // the parameter reads back. Its frame rate is a figure.
+    assert_eq!(set_param(c, "quality", "full").await, "ok");
+    assert_eq!(get_param(c, "quality").await, json!("full"));
+    tokio::time::sleep(Duration::from_secs(4)).await;
+    let full = state(c).await;
+    let full_rate = full["frame_rate_hz"].as_f64().unwrap_or(0.0);
+    let shot_full = c.screenshot().await.expect("screenshot");
+    std::fs::write(out_dir.join("full-quality.png"), &shot_full).expect("screenshot written");
+    let (full_pixels, _, _) = robot_pixels(&shot_full);
+    let message = full["message"].as_str().unwrap_or("");
+    assert!(
+        full_pixels > 500 && !message.contains("3-D view"),
+        "full quality draws the robot: {full_pixels} leg-coloured pixels, message {message:?}"
+    );
+    let refused = set_param(c, "quality", "sharp").await;
+    assert!(
+        refused["error"]
+            .as_str()
+            .is_some_and(|e| e.contains("not auto, full or fast")),
+        "a bad quality is refused: {refused}"
+    );
+    assert_eq!(set_param(c, "quality", "auto").await, "ok");
+
     // The arms are limbs, not Table 5.4's inertia plates (46 cm deep, 42 cm tall, 4.5 cm
     // wide): seen from the side at the start, the right arm's thickness is a small part of its
     // extent (a plate's is about half; from the front a plate is edge-on and reads as thin as
@@ -1030,6 +1056,7 @@ async fn exercise(c: &Client, url: &str, out_dir: &std::path::Path) -> Value {
         "viewport_720p": viewport_720p,
         "simulated_per_wall_s_at_1x": played_at_1x,
         "frame_rate_hz_1x_by_layers": per_layers,
+        "frame_rate_hz_1x_full_quality": full_rate,
         "playing_wall_s": play_wall_s,
         "ideal_30s_wall_ms": wall_ms,
         "real_time_factor": 30.0e3 / wall_ms,

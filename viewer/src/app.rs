@@ -77,6 +77,8 @@ pub struct App {
     pending_s: f64,
     /// What stopped the run or was refused, shown until the next action.
     pub message: Option<String>,
+    /// How the host draws the 3-D view (the `quality` parameter).
+    pub view_quality: crate::draw_list::ViewQuality,
     /// Text of each gait parameter being edited.
     edits: Vec<(String, String)>,
     /// Text of each model parameter being edited, by JSON pointer (`/links/17/mass_kg`).
@@ -181,6 +183,7 @@ impl App {
             push_ns: 15.0,
             pending_s: 0.0,
             message: None,
+            view_quality: Default::default(),
             edits: Vec::new(),
             model_edits: Default::default(),
             // The left knee: the largest tracking errors of the cycle (docs/control.md).

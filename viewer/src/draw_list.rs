@@ -164,14 +164,76 @@ fn cube() -> (Vec<CubeVertex>, Vec<u16>) {
     (v, idx)
 }
 
-/// Segments around the sphere's and the cylinder's axis.
-const ROUND_SEGMENTS: u16 = 16;
-/// Rings of the sphere from pole to pole.
-const SPHERE_RINGS: u16 = 8;
+/// How the hosts draw the 3-D view (the page's `quality` parameter): `Auto` draws at full
+/// quality on a GPU and fast on a software rasteriser.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ViewQuality {
+    /// Full on a GPU, fast on a software rasteriser (SwiftShader, llvmpipe, lavapipe).
+    #[default]
+    Auto,
+    /// 4x multisampling at the view's resolution, the finer round meshes.
+    Full,
+    /// One sample at half the view's resolution, the coarser round meshes (WebGL2).
+    Fast,
+}
+
+impl ViewQuality {
+    /// Parses `auto`, `full` or `fast`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "auto" => Some(Self::Auto),
+            "full" => Some(Self::Full),
+            "fast" => Some(Self::Fast),
+            _ => None,
+        }
+    }
+
+    /// The name [`ViewQuality::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Full => "full",
+            Self::Fast => "fast",
+        }
+    }
+
+    /// Whether to draw fast on an adapter that is (or is not) a software rasteriser.
+    pub fn fast_on(self, software: bool) -> bool {
+        match self {
+            Self::Auto => software,
+            Self::Full => false,
+            Self::Fast => true,
+        }
+    }
+}
+
+/// How finely the round meshes are cut: segments around the sphere's and the cylinder's axis,
+/// and rings of the sphere from pole to pole.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Roundness {
+    pub(crate) segments: u16,
+    pub(crate) rings: u16,
+}
+
+impl Roundness {
+    /// The meshes of every frame the wgpu renderer draws (and of the golden frames): a sphere
+    /// of 256 triangles.
+    pub(crate) const FULL: Roundness = Roundness {
+        segments: 16,
+        rings: 8,
+    };
+    /// For a software rasteriser drawing the view at half resolution, where a limb's sphere is
+    /// a few pixels across and each triangle costs SwiftShader about half a microsecond: 64
+    /// triangles a sphere (docs/web.md, Fast).
+    pub(crate) const COARSE: Roundness = Roundness {
+        segments: 8,
+        rings: 4,
+    };
+}
 
 /// The unit sphere (radius 1), normals = positions; triangles counter-clockwise from outside.
-fn sphere() -> (Vec<CubeVertex>, Vec<u16>) {
-    let (n, m) = (ROUND_SEGMENTS, SPHERE_RINGS);
+fn sphere(round: Roundness) -> (Vec<CubeVertex>, Vec<u16>) {
+    let (n, m) = (round.segments, round.rings);
     let mut v = Vec::new();
     for i in 0..=m {
         let polar = std::f32::consts::PI * f32::from(i) / f32::from(m);
@@ -197,8 +259,8 @@ fn sphere() -> (Vec<CubeVertex>, Vec<u16>) {
 
 /// The unit cylinder's side (radius 1, z from -1 to 1), radial normals; the capsule's end
 /// spheres close it.
-fn cylinder() -> (Vec<CubeVertex>, Vec<u16>) {
-    let n = ROUND_SEGMENTS;
+fn cylinder(round: Roundness) -> (Vec<CubeVertex>, Vec<u16>) {
+    let n = round.segments;
     let mut v = Vec::new();
     for j in 0..=n {
         let az = std::f32::consts::TAU * f32::from(j) / f32::from(n);
@@ -253,10 +315,11 @@ enum Mesh {
     Cylinder,
 }
 
-/// The three meshes in one vertex and one index list, in [`Mesh`] order.
-pub(crate) fn meshes() -> (Vec<CubeVertex>, Vec<u16>, [MeshRange; 3]) {
+/// The three meshes, the round ones cut as `round` says, in one vertex and one index list, in
+/// [`Mesh`] order.
+pub(crate) fn meshes(round: Roundness) -> (Vec<CubeVertex>, Vec<u16>, [MeshRange; 3]) {
     let (mut vertices, mut indices) = (Vec::new(), Vec::new());
-    let ranges = [cube(), sphere(), cylinder()].map(|(v, i)| {
+    let ranges = [cube(), sphere(round), cylinder(round)].map(|(v, i)| {
         let range = MeshRange {
             first_index: indices.len() as u32,
             index_count: i.len() as u32,

@@ -18,8 +18,9 @@ pub type FrameHook = Box<dyn FnMut(&eframe::Frame, f64)>;
 /// The shared app as an eframe app.
 pub struct EframeApp {
     app: Rc<RefCell<App>>,
+    /// The wgpu view and whether it draws fast (one sample).
     #[cfg(feature = "wgpu")]
-    viewport: Option<Viewport3d>,
+    viewport: Option<(Viewport3d, bool)>,
     #[cfg(feature = "glow")]
     gl_view: Option<Result<GlView, String>>,
     last_s: Option<f64>,
@@ -78,17 +79,26 @@ impl EframeApp {
 
     /// Software rasterisers (SwiftShader, llvmpipe, lavapipe) spend most of a frame on 4x MSAA
     /// and on the view's pixels: there one sample at half the resolution, a quarter the cost; a
-    /// GPU keeps full quality.
+    /// GPU keeps full quality (the app's `quality` parameter can choose either).
     #[cfg(feature = "wgpu")]
     fn paint_view_wgpu(&mut self, rs: &egui_wgpu::RenderState) {
         let software = is_software(&rs.adapter.get_info());
-        let viewport = self.viewport.get_or_insert_with(|| {
-            Viewport3d::with_samples(&rs.device, if software { 1 } else { 4 })
-        });
         let mut app = self.app.borrow_mut();
-        let size = view_size(app.view_request(), software);
+        let fast = app.view_quality.fast_on(software);
+        let mut renderer = rs.renderer.write();
+        if self.viewport.as_ref().is_some_and(|(_, f)| *f != fast)
+            && let Some((old, _)) = self.viewport.take()
+        {
+            old.release(&mut renderer);
+        }
+        let (viewport, _) = self.viewport.get_or_insert_with(|| {
+            (
+                Viewport3d::with_samples(&rs.device, if fast { 1 } else { 4 }),
+                fast,
+            )
+        });
+        let size = view_size(app.view_request(), fast);
         if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
-            let mut renderer = rs.renderer.write();
             let layers = app.layers();
             let id = viewport.paint(
                 &rs.device,
@@ -123,7 +133,8 @@ impl EframeApp {
         if let Some(e) = view.error.lock().ok().and_then(|mut e| e.take()) {
             app.message = Some(format!("the 3-D view: {e}"));
         }
-        let size = view_size(app.view_request(), view.software);
+        let fast = app.view_quality.fast_on(view.software);
+        let size = view_size(app.view_request(), fast);
         if let (Some(scene), Some(camera)) = (app.scene(), app.camera_view()) {
             let aspect = size[0] as f32 / size[1] as f32;
             let list = crate::draw_list::DrawList::of(scene, &camera, aspect, app.layers());
@@ -133,6 +144,7 @@ impl EframeApp {
                 let Ok(mut renderer) = renderer.lock() else {
                     return;
                 };
+                renderer.set_fast(painter.gl(), fast);
                 if let Err(e) =
                     renderer.paint(painter.gl(), &list, size, painter.intermediate_fbo())
                     && let Ok(mut slot) = error.lock()
@@ -168,9 +180,9 @@ impl GlView {
     }
 }
 
-/// The 3-D view's picture size for the view's `wanted` pixels: half on a software rasteriser.
-fn view_size(wanted: [u32; 2], software: bool) -> [u32; 2] {
-    let scale = if software { 0.5 } else { 1.0 };
+/// The 3-D view's picture size for the view's `wanted` pixels: half when drawing fast.
+fn view_size(wanted: [u32; 2], fast: bool) -> [u32; 2] {
+    let scale = if fast { 0.5 } else { 1.0 };
     wanted.map(|s| ((s as f32 * scale) as u32).max(1))
 }
 

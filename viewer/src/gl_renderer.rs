@@ -11,7 +11,7 @@
 
 use crate::draw_list::{
     CameraUniform, CubeVertex, DrawList, GroundUniform, Instance, LineVertex, MeshRange, PerMesh,
-    SKY_RGBA, meshes,
+    Roundness, SKY_RGBA, meshes,
 };
 use glow::HasContext;
 
@@ -79,6 +79,8 @@ pub struct GlSceneRenderer {
     present: glow::Program,
     /// Mesh vertices (attributes 0-1) and instances (2-6).
     mesh_vao: glow::VertexArray,
+    mesh_buffer: glow::Buffer,
+    index_buffer: glow::Buffer,
     instance_buffer: glow::Buffer,
     line_vao: glow::VertexArray,
     line_buffer: glow::Buffer,
@@ -88,6 +90,8 @@ pub struct GlSceneRenderer {
     ground_ubo: glow::Buffer,
     mesh_ranges: [MeshRange; 3],
     samples: i32,
+    /// Drawing fast (one sample, coarse meshes).
+    fast: bool,
     target: Option<Target>,
 }
 
@@ -168,9 +172,9 @@ pub fn renderer_name(gl: &glow::Context) -> String {
 }
 
 impl GlSceneRenderer {
-    /// Programs and buffers on `gl`; `software` draws one sample per pixel, a GPU four.
-    pub fn new(gl: &glow::Context, software: bool) -> Result<Self, String> {
-        let (vertices, indices, mesh_ranges) = meshes();
+    /// Programs and buffers on `gl`; `fast` draws one sample per pixel and coarser round
+    /// meshes (a software rasteriser), else four samples and the wgpu renderer's meshes.
+    pub fn new(gl: &glow::Context, fast: bool) -> Result<Self, String> {
         unsafe {
             let boxes = program(gl, "scene", glsl::SCENE)?;
             let shadow = program(gl, "shadow", glsl::SHADOW)?;
@@ -182,21 +186,11 @@ impl GlSceneRenderer {
             gl.bind_vertex_array(Some(mesh_vao));
             let mesh_buffer = gl.create_buffer()?;
             gl.bind_buffer(glow::ARRAY_BUFFER, Some(mesh_buffer));
-            gl.buffer_data_u8_slice(
-                glow::ARRAY_BUFFER,
-                bytemuck::cast_slice(&vertices),
-                glow::STATIC_DRAW,
-            );
             let stride = std::mem::size_of::<CubeVertex>();
             f32_attribute(gl, 0, 3, stride, 0);
             f32_attribute(gl, 1, 3, stride, 12);
             let index_buffer = gl.create_buffer()?;
             gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(index_buffer));
-            gl.buffer_data_u8_slice(
-                glow::ELEMENT_ARRAY_BUFFER,
-                bytemuck::cast_slice(&indices),
-                glow::STATIC_DRAW,
-            );
             let instance_buffer = gl.create_buffer()?;
             for a in 2..7 {
                 gl.enable_vertex_attrib_array(a);
@@ -224,30 +218,73 @@ impl GlSceneRenderer {
             let camera_ubo = ubo(std::mem::size_of::<CameraUniform>())?;
             let ground_ubo = ubo(std::mem::size_of::<GroundUniform>())?;
             gl.bind_buffer(glow::UNIFORM_BUFFER, None);
-            Ok(Self {
+            let mut renderer = Self {
                 boxes,
                 shadow,
                 grid,
                 lines,
                 present,
                 mesh_vao,
+                mesh_buffer,
+                index_buffer,
                 instance_buffer,
                 line_vao,
                 line_buffer,
                 empty_vao,
                 camera_ubo,
                 ground_ubo,
-                mesh_ranges,
-                samples: if software { 1 } else { GPU_SAMPLES },
+                mesh_ranges: [MeshRange {
+                    first_index: 0,
+                    index_count: 0,
+                }; 3],
+                samples: 0,
+                fast: !fast,
                 target: None,
-            })
+            };
+            renderer.set_fast(gl, fast);
+            Ok(renderer)
         }
     }
 
-    /// The offscreen target of `size`, made anew when the size changed.
-    fn target(&mut self, gl: &glow::Context, size: [u32; 2]) -> Result<&Target, String> {
-        if self.target.as_ref().is_some_and(|t| t.size != size) {
-            let old = self.target.take().expect("checked above");
+    /// Switches between the fast drawing (one sample, coarse meshes) and the full one: new mesh
+    /// data and a new target at the next paint. Nothing happens when it is already so.
+    pub fn set_fast(&mut self, gl: &glow::Context, fast: bool) {
+        if fast == self.fast {
+            return;
+        }
+        let round = if fast {
+            Roundness::COARSE
+        } else {
+            Roundness::FULL
+        };
+        let (vertices, indices, ranges) = meshes(round);
+        unsafe {
+            gl.bind_vertex_array(None);
+            gl.bind_buffer(glow::ARRAY_BUFFER, Some(self.mesh_buffer));
+            gl.buffer_data_u8_slice(
+                glow::ARRAY_BUFFER,
+                bytemuck::cast_slice(&vertices),
+                glow::STATIC_DRAW,
+            );
+            gl.bind_buffer(glow::ARRAY_BUFFER, None);
+            // The element buffer is the VAO's: bind it there.
+            gl.bind_vertex_array(Some(self.mesh_vao));
+            gl.bind_buffer(glow::ELEMENT_ARRAY_BUFFER, Some(self.index_buffer));
+            gl.buffer_data_u8_slice(
+                glow::ELEMENT_ARRAY_BUFFER,
+                bytemuck::cast_slice(&indices),
+                glow::STATIC_DRAW,
+            );
+            gl.bind_vertex_array(None);
+        }
+        self.mesh_ranges = ranges;
+        self.samples = if fast { 1 } else { GPU_SAMPLES };
+        self.fast = fast;
+        self.drop_target(gl);
+    }
+
+    fn drop_target(&mut self, gl: &glow::Context) {
+        if let Some(old) = self.target.take() {
             unsafe {
                 gl.delete_framebuffer(old.draw);
                 if let Some(f) = old.resolve {
@@ -258,6 +295,13 @@ impl GlSceneRenderer {
                     gl.delete_renderbuffer(r);
                 }
             }
+        }
+    }
+
+    /// The offscreen target of `size`, made anew when the size changed.
+    fn target(&mut self, gl: &glow::Context, size: [u32; 2]) -> Result<&Target, String> {
+        if self.target.as_ref().is_some_and(|t| t.size != size) {
+            self.drop_target(gl);
         }
         if self.target.is_none() {
             self.target = Some(unsafe { Self::make_target(gl, size, self.samples)? });
@@ -453,13 +497,19 @@ impl GlSceneRenderer {
             );
             gl.bind_vertex_array(Some(self.mesh_vao));
             if frame.shadow {
-                // Each pixel darkened once: stencil 0 -> 1, no depth writes.
+                // Each pixel darkened once: stencil 0 -> 1, no depth writes. Flattened onto the
+                // ground, a closed mesh's faces towards the light and those away from it each
+                // cover its shadow once (a capsule's open cylinder is closed by its spheres), so
+                // one of the two sets is culled: half the triangles, the same pixels.
                 gl.use_program(Some(self.shadow));
                 gl.enable(glow::STENCIL_TEST);
                 gl.stencil_func(glow::EQUAL, 0, 0xff);
                 gl.stencil_op(glow::KEEP, glow::KEEP, glow::INCR);
                 gl.depth_mask(false);
+                gl.enable(glow::CULL_FACE);
+                gl.cull_face(glow::BACK);
                 self.draw_meshes(gl, &frame.shadow_ranges);
+                gl.disable(glow::CULL_FACE);
                 gl.disable(glow::STENCIL_TEST);
                 gl.depth_mask(true);
             }

@@ -6,7 +6,7 @@ use crate::camera::CameraView;
 pub use crate::draw_list::Layers;
 use crate::draw_list::{
     CameraUniform, CubeVertex, DrawList, GroundUniform, Instance, LineVertex, MeshRange, PerMesh,
-    SKY_RGBA, meshes,
+    Roundness, SKY_RGBA, meshes,
 };
 use aaubot_core::scene::Scene;
 use wgpu::util::DeviceExt;
@@ -110,7 +110,8 @@ fn depth_state(use_: DepthUse) -> wgpu::DepthStencilState {
 
 impl SceneRenderer {
     /// Pipelines and buffers for drawing into targets of `color_format` (with a
-    /// [`DEPTH_FORMAT`] depth attachment and `sample_count` samples).
+    /// [`DEPTH_FORMAT`] depth attachment and `sample_count` samples; at one sample the round
+    /// meshes are the coarser ones of a software rasteriser's fast drawing).
     pub fn new(
         device: &wgpu::Device,
         color_format: wgpu::TextureFormat,
@@ -236,7 +237,14 @@ impl SceneRenderer {
             None,
             DepthUse::Overlay,
         );
-        let (mv, mi, mesh_ranges) = meshes();
+        // One sample is the fast drawing of a software rasteriser (`Viewport3d::with_samples`):
+        // coarser round meshes there too, as the WebGL2 renderer's.
+        let round = if sample_count > 1 {
+            Roundness::FULL
+        } else {
+            Roundness::COARSE
+        };
+        let (mv, mi, mesh_ranges) = meshes(round);
         let mesh_vertices = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("mesh vertices"),
             contents: bytemuck::cast_slice(&mv),

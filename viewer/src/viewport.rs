@@ -84,6 +84,13 @@ impl Viewport3d {
         }
     }
 
+    /// Frees the texture egui was given (the viewport is being replaced).
+    pub fn release(self, egui_renderer: &mut egui_wgpu::Renderer) {
+        if let Some(id) = self.texture {
+            egui_renderer.free_texture(&id);
+        }
+    }
+
     /// Renders the `layers` of `scene` seen by `camera` into a texture of `size_px` (clamped to
     /// 1..=`max_side` per side) and returns egui's id of it. Resizing keeps the id: egui's renderer is told
     /// to sample the new texture.

@@ -674,6 +674,27 @@ fn the_camera_parameter_moves_the_view_and_refuses_unknown_ones() {
 }
 
 #[test]
+fn the_quality_parameter_chooses_how_the_view_is_drawn_and_refuses_unknown_ones() {
+    use aaubot_viewer::draw_list::ViewQuality;
+    let mut app = App::default();
+    assert_eq!(app.get_param("quality").unwrap(), "auto");
+    // auto: fast only on a software rasteriser; full and fast whatever the adapter.
+    assert!(ViewQuality::Auto.fast_on(true) && !ViewQuality::Auto.fast_on(false));
+    app.set_param("quality", "full").unwrap();
+    assert_eq!(app.view_quality, ViewQuality::Full);
+    assert!(!app.view_quality.fast_on(true));
+    app.set_param("quality", " fast ").unwrap();
+    assert!(app.view_quality.fast_on(false));
+    let e = app.set_param("quality", "sharp").unwrap_err();
+    assert!(e.contains("quality") && e.contains("sharp"), "{e}");
+    assert_eq!(
+        app.get_param("quality").unwrap(),
+        "fast",
+        "a refused value changes nothing"
+    );
+}
+
+#[test]
 fn the_app_draws_with_its_own_fonts() {
     // The harness starts with egui's default fonts; the app installs its subsets
     // (viewer::fonts) before any text of its first pass.

@@ -74,6 +74,7 @@ impl GaitVerdict {
 impl App {
     /// Sets a parameter by key: `scenario`, `speed` (0-8], `playing`, `show` (the view's layers,
     /// as `aaubot render --show`), `camera` (front, side, top, follow, as the view's buttons),
+    /// `quality` (the 3-D view's: auto, full, fast; [`crate::draw_list::ViewQuality`]),
     /// `gait.<field>`,
     /// `model/<JSON pointer>`, `control/<JSON pointer>`, `plant/<field>` (the keys of
     /// [`crate::tuning::TUNABLES`] and more). Values are text (numbers, true / false, a choice's
@@ -97,6 +98,16 @@ impl App {
                 let layers =
                     crate::draw_list::Layers::parse(value).map_err(|e| format!("show {e}"))?;
                 self.set_layers(layers);
+                Ok(())
+            }
+            "quality" => {
+                self.view_quality =
+                    crate::draw_list::ViewQuality::parse(value.trim()).ok_or_else(|| {
+                        format!(
+                            "quality {}: not auto, full or fast",
+                            aaubot_core::limits::echo_quoted(value)
+                        )
+                    })?;
                 Ok(())
             }
             "camera" => {
@@ -142,6 +153,7 @@ impl App {
             "playing" => Ok(Value::from(self.playing)),
             "show" => Ok(Value::from(self.layers().names())),
             "camera" => Ok(Value::from(self.camera_preset().name())),
+            "quality" => Ok(Value::from(self.view_quality.name())),
             _ => self.config.get(key).map_err(|e| e.message),
         }
     }
