@@ -122,6 +122,7 @@ pub struct App {
 pub mod lab_panel;
 mod operator;
 mod panels;
+mod plotting;
 pub use panels::GaitVerdict;
 
 /// A paint callback for the 3-D view ([`App::set_view_callback`]): what
@@ -1180,37 +1181,39 @@ impl App {
 
     fn plots(&mut self, ui: &mut egui::Ui) {
         use egui_plot::{Line, Plot, PlotPoints};
+        let max_points = plotting::points_for(ui);
         let series = |f: &dyn Fn(&Scene) -> f64| -> PlotPoints {
-            self.history
-                .iter()
-                .map(|s| [s.time_s, f(s)])
-                .collect::<Vec<_>>()
-                .into()
+            let line = self.history.iter().map(|s| [s.time_s, f(s)]).collect();
+            plotting::decimated(line, max_points).into()
         };
         let com = |s: &Scene, axis: usize| s.marker(MarkerKind::Com).map_or(f64::NAN, |p| p[axis]);
         // Both plots share the time axis: zooming or panning one moves the other.
         let link = egui::Id::unique("aaubot time axis");
         ui.label("CoM [m]");
-        Plot::new("com")
-            .height(140.0)
-            .legend(egui_plot::Legend::default())
-            .link_axis(link, [true, false])
-            .show(ui, |p| {
-                p.line(Line::new("CoM x", series(&|s| com(s, 0))));
-                p.line(Line::new("CoM y", series(&|s| com(s, 1))));
-                p.line(Line::new("CoM z", series(&|s| com(s, 2))));
-            });
+        if plotting::on_screen(ui, 140.0) {
+            Plot::new("com")
+                .height(140.0)
+                .legend(egui_plot::Legend::default())
+                .link_axis(link, [true, false])
+                .show(ui, |p| {
+                    p.line(Line::new("CoM x", series(&|s| com(s, 0))));
+                    p.line(Line::new("CoM y", series(&|s| com(s, 1))));
+                    p.line(Line::new("CoM z", series(&|s| com(s, 2))));
+                });
+        }
         ui.label("stability margin [mm] (GCoM to the support polygon's edge, Figure 7.1)");
-        Plot::new("margin")
-            .height(110.0)
-            .link_axis(link, [true, false])
-            .x_axis_label("t [s]")
-            .show(ui, |p| {
-                p.line(Line::new(
-                    "margin",
-                    series(&|s| 1e3 * stability_margin_m(s)),
-                ));
-            });
+        if plotting::on_screen(ui, 110.0) {
+            Plot::new("margin")
+                .height(110.0)
+                .link_axis(link, [true, false])
+                .x_axis_label("t [s]")
+                .show(ui, |p| {
+                    p.line(Line::new(
+                        "margin",
+                        series(&|s| 1e3 * stability_margin_m(s)),
+                    ));
+                });
+        }
         if let Some(run) = self.run.as_ref().and_then(|r| r.closed_loop()) {
             panels::closed_loop_plots(ui, run, link, &mut self.plot_joint);
         }

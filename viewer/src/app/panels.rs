@@ -2,6 +2,7 @@
 //! verdict, the parameter keys shared with the web page's JS API, and the closed-loop plots.
 
 use super::App;
+use super::plotting;
 use crate::tuning::{GROUPS, Kind, Tunable, group};
 use aaubot_core::config::Config;
 use aaubot_core::dynamics::control_model::ACTUATED;
@@ -447,12 +448,10 @@ pub(super) fn closed_loop_plots(
 ) {
     let model = run.plant().model();
     let tel = &run.telemetry;
+    let max_points = plotting::points_for(ui);
     let series = |f: &dyn Fn(&Telemetry) -> f64| -> PlotPoints {
-        tel.iter()
-            .step_by(5)
-            .map(|s| [s.time_s, f(s)])
-            .collect::<Vec<_>>()
-            .into()
+        let line = tel.iter().step_by(5).map(|s| [s.time_s, f(s)]).collect();
+        plotting::decimated(line, max_points).into()
     };
     let a = (*joint).min(ACTUATED.len() - 1);
     egui::ComboBox::from_label("Joint")
@@ -463,15 +462,17 @@ pub(super) fn closed_loop_plots(
             }
         });
     ui.label("angle [deg]: reference, actual, UKF estimate");
-    Plot::new("joint angle")
-        .height(120.0)
-        .legend(egui_plot::Legend::default())
-        .link_axis(link, [true, false])
-        .show(ui, |p| {
-            p.line(Line::new("reference", series(&|s| s.q_ref[a].to_degrees())));
-            p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
-            p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
-        });
+    if plotting::on_screen(ui, 120.0) {
+        Plot::new("joint angle")
+            .height(120.0)
+            .legend(egui_plot::Legend::default())
+            .link_axis(link, [true, false])
+            .show(ui, |p| {
+                p.line(Line::new("reference", series(&|s| s.q_ref[a].to_degrees())));
+                p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
+                p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
+            });
+    }
     // An error of this joint and the largest of all joints, `scale` x (a - b).
     let error_plot = |ui: &mut egui::Ui,
                       id: &str,
@@ -480,24 +481,26 @@ pub(super) fn closed_loop_plots(
                       a_of: &dyn Fn(&Telemetry, usize) -> f64,
                       b_of: &dyn Fn(&Telemetry, usize) -> f64| {
         ui.label(label);
-        Plot::new(id)
-            .height(100.0)
-            .legend(egui_plot::Legend::default())
-            .link_axis(link, [true, false])
-            .show(ui, |p| {
-                p.line(Line::new(
-                    "this joint",
-                    series(&|s| scale * (a_of(s, a) - b_of(s, a))),
-                ));
-                p.line(Line::new(
-                    "largest |error|",
-                    series(&|s| {
-                        (0..ACTUATED.len())
-                            .map(|k| scale * (a_of(s, k) - b_of(s, k)).abs())
-                            .fold(0.0, f64::max)
-                    }),
-                ));
-            });
+        if plotting::on_screen(ui, 100.0) {
+            Plot::new(id)
+                .height(100.0)
+                .legend(egui_plot::Legend::default())
+                .link_axis(link, [true, false])
+                .show(ui, |p| {
+                    p.line(Line::new(
+                        "this joint",
+                        series(&|s| scale * (a_of(s, a) - b_of(s, a))),
+                    ));
+                    p.line(Line::new(
+                        "largest |error|",
+                        series(&|s| {
+                            (0..ACTUATED.len())
+                                .map(|k| scale * (a_of(s, k) - b_of(s, k)).abs())
+                                .fold(0.0, f64::max)
+                        }),
+                    ));
+                });
+        }
     };
     error_plot(
         ui,
@@ -519,26 +522,30 @@ pub(super) fn closed_loop_plots(
         .drive(ACTUATED[a])
         .map_or(1.0, |d| d.motor.nominal_current_a);
     ui.label("motor current / i_N (the limit is 2, Eq. 6.17)");
-    Plot::new("current")
-        .height(90.0)
-        .link_axis(link, [true, false])
-        .show(ui, |p| {
-            p.line(Line::new("i / i_N", series(&|s| s.current_a[a] / nominal)));
-        });
+    if plotting::on_screen(ui, 90.0) {
+        Plot::new("current")
+            .height(90.0)
+            .link_axis(link, [true, false])
+            .show(ui, |p| {
+                p.line(Line::new("i / i_N", series(&|s| s.current_a[a] / nominal)));
+            });
+    }
     for (axis, name) in [(0, "x"), (1, "y")] {
         ui.label(format!(
             "balance {name} [m]: planned GCoM, actual GCoM, the ZMP the controller used"
         ));
-        Plot::new(format!("balance {name}"))
-            .height(100.0)
-            .legend(egui_plot::Legend::default())
-            .link_axis(link, [true, false])
-            .x_axis_label("t [s]")
-            .show(ui, |p| {
-                p.line(Line::new("planned", series(&|s| s.gcom_ref[axis])));
-                p.line(Line::new("actual", series(&|s| s.gcom[axis])));
-                p.line(Line::new("used ZMP", series(&|s| s.zmp_est[axis])));
-            });
+        if plotting::on_screen(ui, 100.0) {
+            Plot::new(format!("balance {name}"))
+                .height(100.0)
+                .legend(egui_plot::Legend::default())
+                .link_axis(link, [true, false])
+                .x_axis_label("t [s]")
+                .show(ui, |p| {
+                    p.line(Line::new("planned", series(&|s| s.gcom_ref[axis])));
+                    p.line(Line::new("actual", series(&|s| s.gcom[axis])));
+                    p.line(Line::new("used ZMP", series(&|s| s.zmp_est[axis])));
+                });
+        }
     }
     support_plot(ui, run);
     bus_load_plot(ui, run);
@@ -548,9 +555,21 @@ pub(super) fn closed_loop_plots(
 /// ZMP estimate so far; in the dynamic walk also the planned and actual DCM (what its
 /// stabiliser feeds back, `stabilizer::dcm_path`, with z_c the GCoM's height now).
 fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
+    let dynamic = run.spec().task.walks_dynamic();
+    ui.label(if dynamic {
+        "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate, planned and actual DCM"
+    } else {
+        "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate"
+    });
+    // Off screen nothing is computed: the scene for the polygon, the DCM paths.
+    if !plotting::on_screen(ui, 180.0) {
+        return;
+    }
     let tel = &run.telemetry;
+    // Paths in the plane: every 5th sample, and further thinned to the plot's points.
+    let stride = 5 * (tel.len() / 5 / plotting::points_for(ui)).max(1);
     let path = |f: &dyn Fn(&Telemetry) -> [f64; 2]| -> PlotPoints {
-        tel.iter().step_by(5).map(f).collect::<Vec<_>>().into()
+        tel.iter().step_by(stride).map(f).collect::<Vec<_>>().into()
     };
     let polygon = aaubot_core::scene::Scene::from_plant(run.plant(), run.state(), run.outputs())
         .ok()
@@ -560,12 +579,7 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
                 .map(|p| [p.x, p.y])
                 .collect::<Vec<_>>()
         });
-    let dcm = run.spec().task.walks_dynamic().then(|| dcm_paths(run));
-    ui.label(if dcm.is_some() {
-        "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate, planned and actual DCM"
-    } else {
-        "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate"
-    });
+    let dcm = dynamic.then(|| dcm_paths(run));
     Plot::new("support")
         .height(180.0)
         .data_aspect(1.0)
@@ -634,10 +648,12 @@ fn bus_load_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
                 .collect()
         }
     };
-    Plot::new("bus load")
-        .height(100.0)
-        .include_y(0.0)
-        .include_y(100.0)
-        .x_axis_label("bus")
-        .show(ui, |p| p.bar_chart(BarChart::new("load", bars).width(0.6)));
+    if plotting::on_screen(ui, 100.0) {
+        Plot::new("bus load")
+            .height(100.0)
+            .include_y(0.0)
+            .include_y(100.0)
+            .x_axis_label("bus")
+            .show(ui, |p| p.bar_chart(BarChart::new("load", bars).width(0.6)));
+    }
 }
