@@ -6,8 +6,11 @@
 use super::lqr::{JointGains, JointWeights, LqrError, joint_gains};
 use crate::dynamics::DofMatrix;
 use crate::dynamics::control_model::{
-    ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DoubleSupportLoad, DriveConsts,
+    ACTUATED, ACTUATED_COUNT as N, Actuated, ControlModel, DoubleSupportLoad,
 };
+// The drive's current-torque conversions live with the drive data; here for the posture law's
+// callers (sampled design, tests).
+pub use crate::dynamics::control_model::{current_to_torque, torque_to_current};
 use crate::limits::{non_negative, positive};
 use crate::model::RobotModel;
 use alloc::format;
@@ -321,11 +324,9 @@ impl PostureController {
         if self.settings.double_support_load == DoubleSupportLoad::Constrained
             && (support.both_feet || both_carry)
         {
-            let limit = self.settings.current_limit_factor;
-            let scale = core::array::from_fn(|a| {
-                let d = &self.cm.drives[a];
-                1.0 / current_to_torque(d, eta, limit * d.nominal_current_a)
-            });
+            let scale = self
+                .cm
+                .inverse_torque_limits(self.settings.current_limit_factor);
             let v = out.acceleration;
             // The prior is Appendix D.2.1's share by the weight factor: the measured forces
             // would feed the law's own torques back (ideal, 250 Hz: it fell within 7 s).
@@ -373,21 +374,10 @@ impl PostureController {
     }
 }
 
-/// The motor current per motor that gives joint torque `torque` through gear ratio G,
-/// efficiency eta, k_t and the joint's motors, plus the motor-shaft torque `motor_extra`
-/// (e.g. accelerating the rotor): i = (tau / (eta G) + extra) / (n k_t).
-pub fn torque_to_current(d: &DriveConsts, efficiency: f64, torque: f64, motor_extra: f64) -> f64 {
-    (torque / (efficiency * d.gear_ratio) + motor_extra) / (d.motors * d.torque_constant)
-}
-
-/// The joint torque of current `i` per motor in steady state: eta G n k_t i.
-pub fn current_to_torque(d: &DriveConsts, efficiency: f64, i: f64) -> f64 {
-    efficiency * d.gear_ratio * d.motors * d.torque_constant * i
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::control_model::DriveConsts;
 
     #[test]
     fn torque_current_torque_round_trips_and_dual_motors_halve_the_current() {
@@ -501,15 +491,9 @@ mod tests {
             run(PostureSettings::default(), 0.02)
         );
         let closed = run(constrained, 0.3);
+        let scale = ControlModel::new(&model).inverse_torque_limits(2.0);
         let relative = |out: &PostureOutput| -> f64 {
-            let cm = ControlModel::new(&model);
-            (0..N)
-                .map(|a| {
-                    let d = &cm.drives[a];
-                    let limit = current_to_torque(d, cm.gear_efficiency, 2.0 * d.nominal_current_a);
-                    (out.torque_nm[a] / limit).powi(2)
-                })
-                .sum()
+            (0..N).map(|a| (out.torque_nm[a] * scale[a]).powi(2)).sum()
         };
         assert!(
             relative(&closed) < 0.9 * relative(&printed),

@@ -234,6 +234,36 @@ impl ControlModel {
         m: &mut DofMatrix,
         load: &mut Actuated,
     ) {
+        let distributed = self.double_support_load == DoubleSupportLoad::Distributed;
+        self.blend_sides(q, qd, w, m, load, |cm, side, weight, _, mut bias| {
+            let dm = cm.side_model(side);
+            let n = dm.dof();
+            if distributed && weight < 1.0 {
+                let share = (1.0 - weight) * cm.model.total_mass_kg * cm.model.gravity();
+                let mut pushed = [0.0; MAX_DOF];
+                free_foot_push(dm, &cm.data, cm.free_foot[side], share, &mut pushed[..n]);
+                for (b, p) in bias[..n].iter_mut().zip(&pushed[..n]) {
+                    *b -= p;
+                }
+            }
+            core::array::from_fn(|a| bias[cm.coord[side][a]])
+        });
+    }
+
+    /// Eq. (6.10)'s blend of the two single-support models: `m` and `load` zeroed, then for each
+    /// model with a weight (the right by `w`, the left by 1 - w) its M and V + G at (`q`, `qd`)
+    /// (the stance foot and the toes flat), its load in [`ACTUATED`] order from `side_load`
+    /// (given the model, the side, its weight, its M and its bias in its own coordinates, with
+    /// the model's data at that state), both added times the weight.
+    fn blend_sides(
+        &mut self,
+        q: &Actuated,
+        qd: &Actuated,
+        w: f64,
+        m: &mut DofMatrix,
+        load: &mut Actuated,
+        mut side_load: impl FnMut(&Self, usize, f64, &DofMatrix, [f64; MAX_DOF]) -> Actuated,
+    ) {
         let w = unit_weight(w);
         *m = DofMatrix::zeros(ACTUATED_COUNT);
         *load = [0.0; ACTUATED_COUNT];
@@ -242,27 +272,15 @@ impl ControlModel {
             if weight == 0.0 {
                 continue;
             }
-            let (ms, mut bias) = self.side_dynamics(side, &full, qd);
-            let dm = if side == 0 { &self.right } else { &self.left };
-            let coord = &self.coord[side];
-            let n = dm.dof();
-            if self.double_support_load == DoubleSupportLoad::Distributed && weight < 1.0 {
-                let share = (1.0 - weight) * self.model.total_mass_kg * self.model.gravity();
-                let mut pushed = [0.0; MAX_DOF];
-                free_foot_push(
-                    dm,
-                    &self.data,
-                    self.free_foot[side],
-                    share,
-                    &mut pushed[..n],
-                );
-                for (b, p) in bias[..n].iter_mut().zip(&pushed[..n]) {
-                    *b -= p;
-                }
-            }
-            let side_load = core::array::from_fn(|a| bias[coord[a]]);
-            add_weighted(coord, weight, &ms, &side_load, m, load);
+            let (ms, bias) = self.side_dynamics(side, &full, qd);
+            let side_load = side_load(self, side, weight, &ms, bias);
+            add_weighted(&self.coord[side], weight, &ms, &side_load, m, load);
         }
+    }
+
+    /// The model standing on `side`'s foot (0 right, 1 left).
+    fn side_model(&self, side: usize) -> &DynModel {
+        if side == 0 { &self.right } else { &self.left }
     }
 }
 
@@ -294,6 +312,7 @@ impl ControlModel {
         full: &JointVector,
         qd: &Actuated,
     ) -> (DofMatrix, [f64; MAX_DOF]) {
+        // The fields, not `side_model`: the data is borrowed mutably beside the model.
         let dm = if side == 0 { &self.right } else { &self.left };
         let coord = &self.coord[side];
         let mut rates = [0.0; MAX_DOF];
@@ -312,6 +331,33 @@ impl ControlModel {
             &mut bias[..n],
         );
         (ms, bias)
+    }
+}
+
+/// The motor current per motor that gives joint torque `torque` through gear ratio G,
+/// efficiency eta, k_t and the joint's motors, plus the motor-shaft torque `motor_extra`
+/// (e.g. accelerating the rotor): i = (tau / (eta G) + extra) / (n k_t).
+pub fn torque_to_current(d: &DriveConsts, efficiency: f64, torque: f64, motor_extra: f64) -> f64 {
+    (torque / (efficiency * d.gear_ratio) + motor_extra) / (d.motors * d.torque_constant)
+}
+
+/// The joint torque of current `i` per motor in steady state: eta G n k_t i.
+pub fn current_to_torque(d: &DriveConsts, efficiency: f64, i: f64) -> f64 {
+    efficiency * d.gear_ratio * d.motors * d.torque_constant * i
+}
+
+impl ControlModel {
+    /// Each drive's torque limit at `current_factor` times its nominal current, reciprocal, in
+    /// [`ACTUATED`] order: the scale S of [`Self::constrained`] (Eq. 6.17's limit at 2).
+    pub fn inverse_torque_limits(&self, current_factor: f64) -> Actuated {
+        core::array::from_fn(|a| {
+            let d = &self.drives[a];
+            1.0 / current_to_torque(
+                d,
+                self.gear_efficiency,
+                current_factor * d.nominal_current_a,
+            )
+        })
     }
 }
 
@@ -355,44 +401,34 @@ impl ControlModel {
         m: &mut DofMatrix,
         load: &mut Actuated,
     ) {
-        let w = unit_weight(w);
-        *m = DofMatrix::zeros(ACTUATED_COUNT);
-        *load = [0.0; ACTUATED_COUNT];
-        let full = toes_flat(&to_joints(q));
-        for (side, weight) in [(0usize, w), (1usize, 1.0 - w)] {
-            if weight == 0.0 {
-                continue;
-            }
-            let (ms, bias) = self.side_dynamics(side, &full, qd);
-            let dm = if side == 0 { &self.right } else { &self.left };
-            let coord = &self.coord[side];
+        self.blend_sides(q, qd, w, m, load, |cm, side, _, ms, bias| {
+            let dm = cm.side_model(side);
+            let coord = &cm.coord[side];
             // tau0 = M v + V + G over the actuated joints.
-            let mut tau0 = [0.0; ACTUATED_COUNT];
-            for a in 0..ACTUATED_COUNT {
+            let tau0: Actuated = core::array::from_fn(|a| {
                 let inertial: f64 = (0..ACTUATED_COUNT)
                     .map(|b| ms.a[coord[a]][coord[b]] * v[b])
                     .sum();
-                tau0[a] = inertial + bias[coord[a]];
-            }
-            let foot = self.free_foot[side];
-            let jt = free_foot_wrench_columns(dm, &self.data, foot, coord);
+                inertial + bias[coord[a]]
+            });
+            let foot = cm.free_foot[side];
+            let jt = free_foot_wrench_columns(dm, &cm.data, foot, coord);
             // The prior: the free foot's vertical force, upward at its ankle.
             let share = ground_n[1 - side];
-            let (axes, _) = dm.body_placement(&self.data, foot);
+            let (axes, _) = dm.body_placement(&cm.data, foot);
             let up = axes.transpose() * DVec3::new(0.0, 0.0, share);
             let prior = [up.x, up.y, up.z, 0.0, 0.0, 0.0];
-            let lambda = least_torque_wrench(&jt, &tau0, scale, &prior, self.chain_prior);
-            let lambda = if self.chain_sole_limits {
-                self.free_sole[side].clip(lambda)
+            let lambda = least_torque_wrench(&jt, &tau0, scale, &prior, cm.chain_prior);
+            let lambda = if cm.chain_sole_limits {
+                cm.free_sole[side].clip(lambda)
             } else {
                 lambda
             };
             // The load is what the torques hold beyond M v: V + G less the ground's share.
-            let side_load = core::array::from_fn(|a| {
+            core::array::from_fn(|a| {
                 bias[coord[a]] - (0..WRENCH).map(|k| jt[a][k] * lambda[k]).sum::<f64>()
-            });
-            add_weighted(coord, weight, &ms, &side_load, m, load);
-        }
+            })
+        });
     }
 }
 
@@ -696,19 +732,6 @@ mod tests {
         }
     }
 
-    /// The torque limit's reciprocal per joint at twice the nominal current (Eq. 6.17).
-    fn torque_scale(cm: &ControlModel) -> Actuated {
-        core::array::from_fn(|a| {
-            let d = &cm.drives[a];
-            1.0 / (cm.gear_efficiency
-                * d.gear_ratio
-                * d.motors
-                * d.torque_constant
-                * 2.0
-                * d.nominal_current_a)
-        })
-    }
-
     fn constrained_load(
         m: &RobotModel,
         prior: f64,
@@ -722,7 +745,7 @@ mod tests {
         let mut cm = ControlModel::new(m)
             .with_double_support_load(DoubleSupportLoad::Constrained)
             .with_chain_prior(prior);
-        let scale = torque_scale(&cm);
+        let scale = cm.inverse_torque_limits(2.0);
         let (mut mm, mut load) = (DofMatrix::zeros(ACTUATED_COUNT), [0.0; ACTUATED_COUNT]);
         cm.constrained(q, qd, w, v, &scale, ground, &mut mm, &mut load);
         (mm, load)
@@ -811,7 +834,7 @@ mod tests {
             for (side, w) in [(0usize, 1.0), (1usize, 0.0)] {
                 let (mm, chain) = constrained_load(&m, 0.0, &q, &qd, w, &v);
                 let mut cm = ControlModel::new(&m);
-                let scale = torque_scale(&cm);
+                let scale = cm.inverse_torque_limits(2.0);
                 let cost = |load: &Actuated| -> f64 {
                     (0..ACTUATED_COUNT)
                         .map(|a| {
