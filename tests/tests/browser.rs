@@ -283,22 +283,27 @@ fn right_arm_extent(png_bytes: &[u8], view: f64) -> Option<(usize, f64)> {
         .map(|(_, count, boundary, extent)| (extent, 2.0 * count as f64 / boundary as f64))
 }
 
-/// The page's frame rate over 3 s with the page itself `width` x `height` CSS pixels (the
-/// window grown by what the browser draws around it), and the viewport it got; the window's
-/// size is restored after.
-async fn frame_rate_at(c: &Client, width: u32, height: u32) -> (f64, Value) {
-    let (w0, h0) = c.get_window_size().await.expect("window size");
+/// Grows the window until the page itself is `width` x `height` CSS pixels (the window's size
+/// includes what the browser draws around the page), waits for the page to settle and returns
+/// the viewport it got.
+async fn set_page_size(c: &Client, width: u32, height: u32) -> Value {
     c.set_window_size(width, height).await.expect("window");
     let inner = js(c, "return [innerWidth, innerHeight];").await;
-    let extra = |i: usize, want: u32| (f64::from(want) - inner[i].as_f64().unwrap_or(0.0)).max(0.0);
-    c.set_window_size(
-        width + extra(0, width) as u32,
-        height + extra(1, height) as u32,
-    )
-    .await
-    .expect("window");
+    let extra = |i: usize, want: u32| {
+        (f64::from(want) - inner[i].as_f64().unwrap_or(f64::from(want))).max(0.0) as u32
+    };
+    c.set_window_size(width + extra(0, width), height + extra(1, height))
+        .await
+        .expect("window");
     tokio::time::sleep(Duration::from_secs(3)).await;
-    let viewport = js(c, "return [innerWidth, innerHeight];").await;
+    js(c, "return [innerWidth, innerHeight];").await
+}
+
+/// The page's frame rate over 3 s with the page itself `width` x `height` CSS pixels, and the
+/// viewport it got; the window's size is restored after.
+async fn frame_rate_at(c: &Client, width: u32, height: u32) -> (f64, Value) {
+    let (w0, h0) = c.get_window_size().await.expect("window size");
+    let viewport = set_page_size(c, width, height).await;
     let rate = state(c).await["frame_rate_hz"].as_f64().unwrap_or(0.0);
     c.set_window_size(w0 as u32, h0 as u32)
         .await
@@ -311,17 +316,7 @@ async fn frame_rate_at(c: &Client, width: u32, height: u32) -> (f64, Value) {
 /// bottom, the 3-D view above it shows the robot, and opening the drawer keeps the view.
 async fn portrait_check(c: &Client, out_dir: &std::path::Path) -> Value {
     let (w0, h0) = c.get_window_size().await.expect("window size");
-    // The window's size includes what the browser draws around the page: grow it until the
-    // page itself is 390x844.
-    c.set_window_size(390, 844).await.expect("portrait window");
-    let inner = js(c, "return [innerWidth, innerHeight];").await;
-    let extra = |i: usize, want: f64| (want - inner[i].as_f64().unwrap_or(want)).max(0.0);
-    let (w, h) = (390.0 + extra(0, 390.0), 844.0 + extra(1, 844.0));
-    c.set_window_size(w as u32, h as u32)
-        .await
-        .expect("portrait window");
-    tokio::time::sleep(Duration::from_secs(3)).await;
-    let viewport = js(c, "return [innerWidth, innerHeight];").await;
+    let viewport = set_page_size(c, 390, 844).await;
     let closed = state(c).await;
     assert_eq!(closed["drawer_open"], json!(false), "{closed}");
     let shot = c.screenshot().await.expect("screenshot");

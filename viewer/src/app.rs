@@ -1190,30 +1190,32 @@ impl App {
         // Both plots share the time axis: zooming or panning one moves the other.
         let link = egui::Id::unique("aaubot time axis");
         ui.label("CoM [m]");
-        if plotting::on_screen(ui, 140.0) {
+        plotting::show(
+            ui,
+            140.0,
             Plot::new("com")
-                .height(140.0)
                 .legend(egui_plot::Legend::default())
-                .link_axis(link, [true, false])
-                .show(ui, |p| {
-                    p.line(Line::new("CoM x", series(&|s| com(s, 0))));
-                    p.line(Line::new("CoM y", series(&|s| com(s, 1))));
-                    p.line(Line::new("CoM z", series(&|s| com(s, 2))));
-                });
-        }
+                .link_axis(link, [true, false]),
+            |p| {
+                p.line(Line::new("CoM x", series(&|s| com(s, 0))));
+                p.line(Line::new("CoM y", series(&|s| com(s, 1))));
+                p.line(Line::new("CoM z", series(&|s| com(s, 2))));
+            },
+        );
         ui.label("stability margin [mm] (GCoM to the support polygon's edge, Figure 7.1)");
-        if plotting::on_screen(ui, 110.0) {
+        plotting::show(
+            ui,
+            110.0,
             Plot::new("margin")
-                .height(110.0)
                 .link_axis(link, [true, false])
-                .x_axis_label("t [s]")
-                .show(ui, |p| {
-                    p.line(Line::new(
-                        "margin",
-                        series(&|s| 1e3 * stability_margin_m(s)),
-                    ));
-                });
-        }
+                .x_axis_label("t [s]"),
+            |p| {
+                p.line(Line::new(
+                    "margin",
+                    series(&|s| 1e3 * stability_margin_m(s)),
+                ));
+            },
+        );
         if let Some(run) = self.run.as_ref().and_then(|r| r.closed_loop()) {
             panels::closed_loop_plots(ui, run, link, &mut self.plot_joint);
         }

@@ -140,14 +140,20 @@ impl EframeApp {
             let list = crate::draw_list::DrawList::of(scene, &camera, aspect, app.layers());
             let renderer = view.renderer.clone();
             let error = view.error.clone();
-            let callback = egui_glow::CallbackFn::new(move |_info, painter| {
+            let callback = egui_glow::CallbackFn::new(move |info, painter| {
                 let Ok(mut renderer) = renderer.lock() else {
                     return;
                 };
                 renderer.set_fast(painter.gl(), fast);
-                if let Err(e) =
-                    renderer.paint(painter.gl(), &list, size, painter.intermediate_fbo())
-                    && let Ok(mut slot) = error.lock()
+                let v = info.viewport_in_pixels();
+                let viewport = [v.left_px, v.from_bottom_px, v.width_px, v.height_px];
+                if let Err(e) = renderer.paint(
+                    painter.gl(),
+                    &list,
+                    size,
+                    painter.intermediate_fbo(),
+                    viewport,
+                ) && let Ok(mut slot) = error.lock()
                 {
                     *slot = Some(e);
                 }

@@ -388,19 +388,19 @@ impl GlSceneRenderer {
         }
     }
 
-    /// Draws `frame` into the offscreen target of `size` pixels, then that picture over the
-    /// viewport egui_glow has set (the view's rectangle of `out`, egui's framebuffer). Leaves
-    /// the state egui_glow restores after a callback, and turns off what it does not.
+    /// Draws `frame` into the offscreen target of `size` pixels, then that picture over
+    /// `viewport` (x, y from the bottom, width, height [px]: the view's rectangle of `out`,
+    /// egui's framebuffer, as the callback is given it). Leaves the state egui_glow restores
+    /// after a callback, and turns off what it does not.
     pub fn paint(
         &mut self,
         gl: &glow::Context,
         frame: &DrawList,
         size: [u32; 2],
         out: Option<glow::Framebuffer>,
+        viewport: [i32; 4],
     ) -> Result<(), String> {
         let size = size.map(|s| s.max(1));
-        let mut viewport = [0i32; 4];
-        unsafe { gl.get_parameter_i32_slice(glow::VIEWPORT, &mut viewport) };
         let target = self.target(gl, size)?;
         let (draw, resolve, picture) = (target.draw, target.resolve, target.picture);
         unsafe {
@@ -442,17 +442,14 @@ impl GlSceneRenderer {
             gl.disable(glow::CULL_FACE);
             gl.disable(glow::BLEND);
             gl.depth_mask(true);
+            // The program's `picture` sampler reads unit 0 (a sampler uniform's default).
             gl.use_program(Some(self.present));
             gl.active_texture(glow::TEXTURE0);
             gl.bind_texture(glow::TEXTURE_2D, Some(picture));
-            let loc = gl.get_uniform_location(self.present, "picture");
-            gl.uniform_1_i32(loc.as_ref(), 0);
             gl.bind_vertex_array(Some(self.empty_vao));
             gl.draw_arrays(glow::TRIANGLES, 0, 3);
             gl.bind_texture(glow::TEXTURE_2D, None);
             gl.bind_vertex_array(None);
-            gl.bind_buffer(glow::ARRAY_BUFFER, None);
-            gl.enable(glow::BLEND);
         }
         Ok(())
     }

@@ -221,35 +221,37 @@ pub fn report_plots(ui: &mut egui::Ui, files: &LabFiles) {
     let link = egui::Id::unique("aaubot gait cycle axis");
     for (k, (_, title)) in CURVES.iter().enumerate() {
         ui.label(*title);
-        if plotting::on_screen(ui, 90.0) {
+        plotting::show(
+            ui,
+            90.0,
             Plot::new(("gait curve", k))
-                .height(90.0)
                 .link_axis(link, [true, false])
-                .legend(Legend::default())
-                .show(ui, |p| {
-                    let [lo, hi] = &r.healthy_band[k].1;
-                    for (side, name) in [(0, "healthy R"), (1, "healthy L")] {
-                        p.line(Line::new(format!("{name} min"), cycle(&lo[side])).color(band));
-                        p.line(Line::new(format!("{name} max"), cycle(&hi[side])).color(band));
-                    }
-                    let [cr, cl] = &r.curves[k].1;
-                    p.line(Line::new("right", cycle(cr)).color(right));
-                    p.line(Line::new("left", cycle(cl)).color(left));
-                });
-        }
+                .legend(Legend::default()),
+            |p| {
+                let [lo, hi] = &r.healthy_band[k].1;
+                for (side, name) in [(0, "healthy R"), (1, "healthy L")] {
+                    p.line(Line::new(format!("{name} min"), cycle(&lo[side])).color(band));
+                    p.line(Line::new(format!("{name} max"), cycle(&hi[side])).color(band));
+                }
+                let [cr, cl] = &r.curves[k].1;
+                p.line(Line::new("right", cycle(cr)).color(right));
+                p.line(Line::new("left", cycle(cl)).color(left));
+            },
+        );
     }
     ui.label("vertical GRF [body weight]");
-    if plotting::on_screen(ui, 90.0) {
+    plotting::show(
+        ui,
+        90.0,
         Plot::new("gait grf")
-            .height(90.0)
             .link_axis(link, [true, false])
             .x_axis_label("gait cycle [%]")
-            .legend(Legend::default())
-            .show(ui, |p| {
-                p.line(Line::new("right", cycle(&r.grf_by_weight[0])).color(right));
-                p.line(Line::new("left", cycle(&r.grf_by_weight[1])).color(left));
-            });
-    }
+            .legend(Legend::default()),
+        |p| {
+            p.line(Line::new("right", cycle(&r.grf_by_weight[0])).color(right));
+            p.line(Line::new("left", cycle(&r.grf_by_weight[1])).color(left));
+        },
+    );
 }
 
 /// A row of the temporal-spatial table: name, value of a side, unit.

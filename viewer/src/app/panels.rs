@@ -462,17 +462,18 @@ pub(super) fn closed_loop_plots(
             }
         });
     ui.label("angle [deg]: reference, actual, UKF estimate");
-    if plotting::on_screen(ui, 120.0) {
+    plotting::show(
+        ui,
+        120.0,
         Plot::new("joint angle")
-            .height(120.0)
             .legend(egui_plot::Legend::default())
-            .link_axis(link, [true, false])
-            .show(ui, |p| {
-                p.line(Line::new("reference", series(&|s| s.q_ref[a].to_degrees())));
-                p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
-                p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
-            });
-    }
+            .link_axis(link, [true, false]),
+        |p| {
+            p.line(Line::new("reference", series(&|s| s.q_ref[a].to_degrees())));
+            p.line(Line::new("actual", series(&|s| s.q[a].to_degrees())));
+            p.line(Line::new("estimate", series(&|s| s.q_est[a].to_degrees())));
+        },
+    );
     // An error of this joint and the largest of all joints, `scale` x (a - b).
     let error_plot = |ui: &mut egui::Ui,
                       id: &str,
@@ -481,26 +482,27 @@ pub(super) fn closed_loop_plots(
                       a_of: &dyn Fn(&Telemetry, usize) -> f64,
                       b_of: &dyn Fn(&Telemetry, usize) -> f64| {
         ui.label(label);
-        if plotting::on_screen(ui, 100.0) {
+        plotting::show(
+            ui,
+            100.0,
             Plot::new(id)
-                .height(100.0)
                 .legend(egui_plot::Legend::default())
-                .link_axis(link, [true, false])
-                .show(ui, |p| {
-                    p.line(Line::new(
-                        "this joint",
-                        series(&|s| scale * (a_of(s, a) - b_of(s, a))),
-                    ));
-                    p.line(Line::new(
-                        "largest |error|",
-                        series(&|s| {
-                            (0..ACTUATED.len())
-                                .map(|k| scale * (a_of(s, k) - b_of(s, k)).abs())
-                                .fold(0.0, f64::max)
-                        }),
-                    ));
-                });
-        }
+                .link_axis(link, [true, false]),
+            |p| {
+                p.line(Line::new(
+                    "this joint",
+                    series(&|s| scale * (a_of(s, a) - b_of(s, a))),
+                ));
+                p.line(Line::new(
+                    "largest |error|",
+                    series(&|s| {
+                        (0..ACTUATED.len())
+                            .map(|k| scale * (a_of(s, k) - b_of(s, k)).abs())
+                            .fold(0.0, f64::max)
+                    }),
+                ));
+            },
+        );
     };
     error_plot(
         ui,
@@ -522,30 +524,31 @@ pub(super) fn closed_loop_plots(
         .drive(ACTUATED[a])
         .map_or(1.0, |d| d.motor.nominal_current_a);
     ui.label("motor current / i_N (the limit is 2, Eq. 6.17)");
-    if plotting::on_screen(ui, 90.0) {
-        Plot::new("current")
-            .height(90.0)
-            .link_axis(link, [true, false])
-            .show(ui, |p| {
-                p.line(Line::new("i / i_N", series(&|s| s.current_a[a] / nominal)));
-            });
-    }
+    plotting::show(
+        ui,
+        90.0,
+        Plot::new("current").link_axis(link, [true, false]),
+        |p| {
+            p.line(Line::new("i / i_N", series(&|s| s.current_a[a] / nominal)));
+        },
+    );
     for (axis, name) in [(0, "x"), (1, "y")] {
         ui.label(format!(
             "balance {name} [m]: planned GCoM, actual GCoM, the ZMP the controller used"
         ));
-        if plotting::on_screen(ui, 100.0) {
+        plotting::show(
+            ui,
+            100.0,
             Plot::new(format!("balance {name}"))
-                .height(100.0)
                 .legend(egui_plot::Legend::default())
                 .link_axis(link, [true, false])
-                .x_axis_label("t [s]")
-                .show(ui, |p| {
-                    p.line(Line::new("planned", series(&|s| s.gcom_ref[axis])));
-                    p.line(Line::new("actual", series(&|s| s.gcom[axis])));
-                    p.line(Line::new("used ZMP", series(&|s| s.zmp_est[axis])));
-                });
-        }
+                .x_axis_label("t [s]"),
+            |p| {
+                p.line(Line::new("planned", series(&|s| s.gcom_ref[axis])));
+                p.line(Line::new("actual", series(&|s| s.gcom[axis])));
+                p.line(Line::new("used ZMP", series(&|s| s.zmp_est[axis])));
+            },
+        );
     }
     support_plot(ui, run);
     bus_load_plot(ui, run);
@@ -562,7 +565,8 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
         "top view [m]: support polygon now, planned and actual GCoM, ZMP estimate"
     });
     // Off screen nothing is computed: the scene for the polygon, the DCM paths.
-    if !plotting::on_screen(ui, 180.0) {
+    let height = 180.0;
+    if !plotting::on_screen(ui, height) {
         return;
     }
     let tel = &run.telemetry;
@@ -581,7 +585,7 @@ fn support_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
         });
     let dcm = dynamic.then(|| dcm_paths(run));
     Plot::new("support")
-        .height(180.0)
+        .height(height)
         .data_aspect(1.0)
         .legend(egui_plot::Legend::default())
         .show(ui, |p| {
@@ -648,12 +652,13 @@ fn bus_load_plot(ui: &mut egui::Ui, run: &ClosedLoop) {
                 .collect()
         }
     };
-    if plotting::on_screen(ui, 100.0) {
+    plotting::show(
+        ui,
+        100.0,
         Plot::new("bus load")
-            .height(100.0)
             .include_y(0.0)
             .include_y(100.0)
-            .x_axis_label("bus")
-            .show(ui, |p| p.bar_chart(BarChart::new("load", bars).width(0.6)));
-    }
+            .x_axis_label("bus"),
+        |p| p.bar_chart(BarChart::new("load", bars).width(0.6)),
+    );
 }

@@ -16,6 +16,19 @@ pub(crate) fn on_screen(ui: &mut egui::Ui, height: f32) -> bool {
     }
 }
 
+/// Shows `plot` at `height` points with `build`'s lines when it is [`on_screen`]; else only
+/// reserves its space.
+pub(crate) fn show<'a, R>(
+    ui: &mut egui::Ui,
+    height: f32,
+    plot: egui_plot::Plot<'a>,
+    build: impl FnOnce(&mut egui_plot::PlotUi<'a>) -> R + 'a,
+) {
+    if on_screen(ui, height) {
+        plot.height(height).show(ui, build);
+    }
+}
+
 /// The most points a line of a plot as wide as the ui keeps: one per pixel (a lowest and a
 /// highest point every two pixels), at least 200.
 pub(crate) fn points_for(ui: &egui::Ui) -> usize {
