@@ -4,10 +4,10 @@
 //! renderer ([`crate::renderer`]) in the same order, with the same shaders: `build.rs` translates
 //! `shaders/*.wgsl` to GLSL ES 3.00 with naga when the viewer is built.
 //!
-//! A frame: the scene into an offscreen target of its own (sRGB colour with depth and stencil;
-//! 4x multisampled on a GPU, resolved into a texture), then that texture drawn over the view's
-//! rectangle of egui's framebuffer, encoded to sRGB (the canvas is a plain RGBA8 surface) and
-//! turned upright (the translated shaders flip y, as wgpu's GL backend does).
+//! A frame: the scene into an offscreen target of its own (linear colour, [`PICTURE_FORMAT`],
+//! with depth and stencil; 4x multisampled on a GPU, resolved into a texture), then that texture
+//! drawn over the view's rectangle of egui's framebuffer, encoded to sRGB (the canvas is a plain
+//! RGBA8 surface) and turned upright (the translated shaders flip y, as wgpu's GL backend does).
 
 use crate::draw_list::{
     CameraUniform, CubeVertex, DrawList, GroundUniform, Instance, LineVertex, MeshRange, PerMesh,
@@ -29,7 +29,7 @@ mod glsl {
 }
 
 /// Draws the offscreen picture over the view: one triangle covering the viewport, the picture
-/// flipped upright and encoded from linear to sRGB (the sRGB texture decodes when sampled).
+/// flipped upright and encoded from linear to sRGB (the picture holds linear values).
 const PRESENT_VS: &str = "#version 300 es
 precision highp float;
 out vec2 uv;
@@ -50,6 +50,14 @@ void main() {
     color = vec4(srgb, 1.0);
 }
 ";
+
+/// The offscreen picture's colour format: linear, 10 bits a channel. Not `SRGB8_ALPHA8` (which
+/// the wgpu renderer's `Rgba8UnormSrgb` is): SwiftShader encodes and decodes sRGB in software at
+/// every blend, write and texel fetch, and the page drew 19.0-20.5 frames/s with it against
+/// 22.6-23.5 with this (docs/web.md, "Fast"); 10 linear bits resolve the darks about as finely
+/// as 8 sRGB bits (8 linear bits would band them: a step of 1/255 near black is 6 sRGB levels).
+/// The scene draws opaque colours, so the 2 bits of alpha are never read.
+const PICTURE_FORMAT: u32 = glow::RGB10_A2;
 
 /// Uniform block binding points: the camera (group 0 in the WGSL) and the ground (group 1).
 const CAMERA_BINDING: u32 = 0;
@@ -318,7 +326,7 @@ impl GlSceneRenderer {
         unsafe {
             let picture = gl.create_texture()?;
             gl.bind_texture(glow::TEXTURE_2D, Some(picture));
-            gl.tex_storage_2d(glow::TEXTURE_2D, 1, glow::SRGB8_ALPHA8, w, h);
+            gl.tex_storage_2d(glow::TEXTURE_2D, 1, PICTURE_FORMAT, w, h);
             for (p, v) in [
                 (glow::TEXTURE_MIN_FILTER, glow::LINEAR),
                 (glow::TEXTURE_MAG_FILTER, glow::LINEAR),
@@ -351,7 +359,7 @@ impl GlSceneRenderer {
             let (draw, resolve) = if samples > 1 {
                 let fbo = gl.create_framebuffer()?;
                 gl.bind_framebuffer(glow::FRAMEBUFFER, Some(fbo));
-                let color = renderbuffer(glow::SRGB8_ALPHA8)?;
+                let color = renderbuffer(PICTURE_FORMAT)?;
                 gl.framebuffer_renderbuffer(
                     glow::FRAMEBUFFER,
                     glow::COLOR_ATTACHMENT0,

@@ -1,6 +1,6 @@
 //! What keeps the app's plots cheap as a run grows (issue 18, Fast): a plot is built only when
-//! some of it is on screen, and its lines carry at most about one point per pixel of its width,
-//! the extremes of each stretch of samples kept so that spikes stay visible.
+//! some of it is on screen, and its lines carry at most about one point per two pixels of its
+//! width, the extremes of each stretch of samples kept so that spikes stay visible.
 
 /// Whether a plot `height` points tall, the ui's width wide, at the ui's cursor would be seen
 /// (inside the scroll area's view). When not, its space is reserved instead, so the panel
@@ -29,12 +29,17 @@ pub(crate) fn show<'a, R>(
     }
 }
 
-/// The most points a line of a plot as wide as the ui keeps: one per pixel (a lowest and a
-/// highest point every two pixels), at least 200.
+/// The most points a line of a plot as wide as the ui keeps: one per two pixels (a lowest and
+/// a highest point every four pixels), at least 200. On a software rasteriser the plot lines'
+/// triangles are most of a frame's drawing (about 0.5 us each in SwiftShader); one point per
+/// pixel drew the page at 20.9-21.6 frames/s against 24.1-24.3 with this (docs/web.md, "Fast").
 pub(crate) fn points_for(ui: &egui::Ui) -> usize {
     let pixels = ui.available_width() * ui.ctx().pixels_per_point();
-    (pixels as usize).max(200)
+    (pixels as usize / PIXELS_PER_POINT).max(200)
 }
+
+/// Pixels of a plot's width per point of its lines ([`points_for`]).
+const PIXELS_PER_POINT: usize = 2;
 
 /// At most `max` + 2 of `points` (in order): the first and the last, and of each of
 /// `max / 2` equal stretches of the rest its lowest and its highest point (in their order), so
