@@ -64,6 +64,9 @@ pub struct App {
     run: Option<SceneSource>,
     /// Recorded scenes, every [`RECORD_DT_S`] of scenario time.
     history: Vec<Scene>,
+    /// What the CoM and margin plots draw of each recorded scene, in step with `history`
+    /// ([`App::plot_rows`]).
+    plot_rows: Vec<PlotRow>,
     /// Index of the scene shown.
     cursor: usize,
     /// Playing (advancing scenario time with the wall clock).
@@ -178,6 +181,7 @@ impl App {
             config,
             run: None,
             history: Vec::new(),
+            plot_rows: Vec::new(),
             cursor: 0,
             playing: false,
             speed: 1.0,
@@ -255,9 +259,7 @@ impl App {
 
     /// Restarts the scenario at t = 0 (with the current parameters).
     pub fn reset(&mut self) {
-        self.history.clear();
-        self.cursor = 0;
-        self.pending_s = 0.0;
+        self.clear_history();
         match self.config.build() {
             Ok(run) => self.start(run),
             Err(e) => self.stop(e.message),
@@ -266,11 +268,17 @@ impl App {
 
     /// Shows `run` from t = 0.
     fn start(&mut self, run: SceneSource) {
-        self.history.clear();
-        self.cursor = 0;
-        self.pending_s = 0.0;
+        self.clear_history();
         self.run = Some(run);
         self.record_next();
+    }
+
+    /// Forgets the recorded scenes (and what the plots drew of them): a run starts anew.
+    fn clear_history(&mut self) {
+        self.history.clear();
+        self.plot_rows.clear();
+        self.cursor = 0;
+        self.pending_s = 0.0;
     }
 
     fn stop(&mut self, why: String) {
@@ -1182,11 +1190,11 @@ impl App {
     fn plots(&mut self, ui: &mut egui::Ui) {
         use egui_plot::{Line, Plot, PlotPoints};
         let max_points = plotting::points_for(ui);
-        let series = |f: &dyn Fn(&Scene) -> f64| -> PlotPoints {
-            let line = self.history.iter().map(|s| [s.time_s, f(s)]).collect();
+        let rows = self.plot_rows();
+        let series = |value: fn(&PlotRow) -> f64| -> PlotPoints {
+            let line = rows.iter().map(|r| [r.time_s, value(r)]).collect();
             plotting::decimated(line, max_points).into()
         };
-        let com = |s: &Scene, axis: usize| s.marker(MarkerKind::Com).map_or(f64::NAN, |p| p[axis]);
         // Both plots share the time axis: zooming or panning one moves the other.
         let link = egui::Id::unique("aaubot time axis");
         ui.label("CoM [m]");
@@ -1197,9 +1205,9 @@ impl App {
                 .legend(egui_plot::Legend::default())
                 .link_axis(link, [true, false]),
             |p| {
-                p.line(Line::new("CoM x", series(&|s| com(s, 0))));
-                p.line(Line::new("CoM y", series(&|s| com(s, 1))));
-                p.line(Line::new("CoM z", series(&|s| com(s, 2))));
+                p.line(Line::new("CoM x", series(|r| r.com_m[0])));
+                p.line(Line::new("CoM y", series(|r| r.com_m[1])));
+                p.line(Line::new("CoM z", series(|r| r.com_m[2])));
             },
         );
         ui.label("stability margin [mm] (GCoM to the support polygon's edge, Figure 7.1)");
@@ -1210,14 +1218,45 @@ impl App {
                 .link_axis(link, [true, false])
                 .x_axis_label("t [s]"),
             |p| {
-                p.line(Line::new(
-                    "margin",
-                    series(&|s| 1e3 * stability_margin_m(s)),
-                ));
+                p.line(Line::new("margin", series(|r| 1e3 * r.margin_m)));
             },
         );
         if let Some(run) = self.run.as_ref().and_then(|r| r.closed_loop()) {
             panels::closed_loop_plots(ui, run, link, &mut self.plot_joint);
+        }
+    }
+
+    /// What the plots draw of every recorded scene, the new scenes' computed now: a frame costs
+    /// the same late in a run as early (computing all of them each frame, the margin's hull
+    /// per scene among them, had made the page's own time per frame grow from 9.0 to 12.0 ms
+    /// over 90 s of the closed loop, docs/web.md).
+    fn plot_rows(&mut self) -> &[PlotRow] {
+        let done = self.plot_rows.len();
+        if done < self.history.len() {
+            self.plot_rows
+                .extend(self.history[done..].iter().map(PlotRow::of));
+        }
+        &self.plot_rows
+    }
+}
+
+/// What the CoM and stability-margin plots draw of one recorded scene.
+#[derive(Clone, Copy, Debug)]
+struct PlotRow {
+    time_s: f64,
+    /// The CoM marker (NaN where the scene has none) [m].
+    com_m: [f64; 3],
+    /// [`stability_margin_m`] [m].
+    margin_m: f64,
+}
+
+impl PlotRow {
+    fn of(scene: &Scene) -> Self {
+        let com = scene.marker(MarkerKind::Com);
+        Self {
+            time_s: scene.time_s,
+            com_m: [0, 1, 2].map(|k| com.map_or(f64::NAN, |p| p[k])),
+            margin_m: stability_margin_m(scene),
         }
     }
 }

@@ -45,9 +45,7 @@ impl App {
         let mut settings = c.loop_settings();
         settings.bus = Some(Default::default());
         let session = Operator::new(&c.model, &spec, &settings)?;
-        self.history.clear();
-        self.cursor = 0;
-        self.pending_s = 0.0;
+        self.clear_history();
         self.run = Some(SceneSource::Operator {
             session: Box::new(session),
             time_s: 0.0,
