@@ -1375,3 +1375,30 @@ fn value_ui(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{App, PlotRow};
+
+    /// The plots' rows follow the recorded scenes: one per scene with the scene's own values,
+    /// and none of an earlier run's after a reset.
+    #[test]
+    fn plot_rows_stay_in_step_with_the_history() {
+        let mut app = App::default();
+        app.seek(1.0)
+            .expect("the default scenario plays its first second");
+        let first_run: Vec<f64> = app.plot_rows().iter().map(|r| r.margin_m).collect();
+        assert_eq!(first_run.len(), app.history_len());
+        app.seek(2.0).expect("and its second");
+        assert_eq!(app.plot_rows().len(), app.history_len());
+        for (row, scene) in app.plot_rows.iter().zip(&app.history) {
+            let again = PlotRow::of(scene);
+            assert_eq!(row.time_s, scene.time_s);
+            assert_eq!(row.margin_m.to_bits(), again.margin_m.to_bits());
+            assert_eq!(row.com_m.map(f64::to_bits), again.com_m.map(f64::to_bits));
+        }
+        app.reset();
+        assert_eq!(app.plot_rows().len(), app.history_len());
+        assert!(app.history_len() < first_run.len());
+    }
+}
