@@ -1020,7 +1020,9 @@ impl App {
     }
 
     fn playback_bar(&mut self, ui: &mut egui::Ui) {
-        ui.horizontal(|ui| {
+        // Wrapped: in one row its buttons made the controls about 870 px of a 1280 px window
+        // (the panel grows to fit a row that cannot wrap), leaving the 3-D view 400 px.
+        ui.horizontal_wrapped(|ui| {
             let mut chosen = self.config.scenario.clone();
             egui::ComboBox::from_label("Scenario")
                 .selected_text(chosen.clone())
