@@ -1389,8 +1389,8 @@ mod tests {
         let mut app = App::default();
         app.seek(1.0)
             .expect("the default scenario plays its first second");
-        let first_run: Vec<f64> = app.plot_rows().iter().map(|r| r.margin_m).collect();
-        assert_eq!(first_run.len(), app.history_len());
+        let first_run = app.plot_rows().len();
+        assert_eq!(first_run, app.history_len());
         app.seek(2.0).expect("and its second");
         assert_eq!(app.plot_rows().len(), app.history_len());
         for (row, scene) in app.plot_rows.iter().zip(&app.history) {
@@ -1401,6 +1401,6 @@ mod tests {
         }
         app.reset();
         assert_eq!(app.plot_rows().len(), app.history_len());
-        assert!(app.history_len() < first_run.len());
+        assert!(app.history_len() < first_run);
     }
 }

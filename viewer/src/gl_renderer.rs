@@ -53,10 +53,11 @@ void main() {
 
 /// The offscreen picture's colour format: linear, 10 bits a channel. Not `SRGB8_ALPHA8` (which
 /// the wgpu renderer's `Rgba8UnormSrgb` is): SwiftShader encodes and decodes sRGB in software at
-/// every blend, write and texel fetch, and the page drew 19.0-20.5 frames/s with it against
-/// 22.6-23.5 with this (docs/web.md, "Fast"); 10 linear bits resolve the darks about as finely
+/// every blend, write and texel fetch, and the page drew 17.4-20.5 frames/s with it against
+/// 21.3-23.5 with this (docs/web.md, "Fast"); 10 linear bits resolve the darks about as finely
 /// as 8 sRGB bits (8 linear bits would band them: a step of 1/255 near black is 6 sRGB levels).
-/// The scene draws opaque colours, so the 2 bits of alpha are never read.
+/// Blending uses the source's alpha only and the present pass reads colour only, so nothing
+/// reads the picture's 2 bits of alpha.
 const PICTURE_FORMAT: u32 = glow::RGB10_A2;
 
 /// Uniform block binding points: the camera (group 0 in the WGSL) and the ground (group 1).

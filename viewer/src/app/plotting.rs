@@ -35,11 +35,12 @@ pub(crate) fn show<'a, R>(
 /// pixel drew the page at 20.9-21.6 frames/s against 24.1-24.3 with this (docs/web.md, "Fast").
 pub(crate) fn points_for(ui: &egui::Ui) -> usize {
     let pixels = ui.available_width() * ui.ctx().pixels_per_point();
-    (pixels as usize / PIXELS_PER_POINT).max(200)
+    (pixels as usize / PIXELS_PER_LINE_POINT).max(200)
 }
 
-/// Pixels of a plot's width per point of its lines ([`points_for`]).
-const PIXELS_PER_POINT: usize = 2;
+/// Pixels of a plot's width per point of its lines ([`points_for`]; not egui's points, the
+/// UI's unit of length).
+const PIXELS_PER_LINE_POINT: usize = 2;
 
 /// At most `max` + 2 of `points` (in order): the first and the last, and of each of
 /// `max / 2` equal stretches of the rest its lowest and its highest point (in their order), so
