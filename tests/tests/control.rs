@@ -43,6 +43,40 @@ fn two_implicit_filter_steps_cut_the_250_hz_current_reversals() {
 }
 
 #[test]
+fn a_smaller_feedback_share_on_the_closed_chain_removes_the_250_hz_reversals() {
+    // While both feet carry, M is the whole robot about the stance ankle but the chain holds
+    // that link nearly still. `control/posture/chain_feedback_scale` = 0.7 at 250 Hz, one
+    // cycle, seeds 1-3: 0-2 full-scale reversals per cycle in every Chapter 9 scenario but
+    // ideal (27), against 174-222 with the printed law (docs/control.md). Over the first 10 s of ideal, seeds 1 and 2: 0 / 0 with 0.7, 90 / 71
+    // with 1. Bounds: 5 with 0.7, and at least 20 and 4 times that with 1.
+    let reversals = |seed: u64, share: f64| {
+        let mut settings = LoopSettings::default();
+        settings.sensors.seed = seed;
+        settings.control.posture.chain_feedback_scale = share;
+        let (_, r) = run("ideal", 10.0, &settings);
+        r.current_reversals.iter().copied().max().unwrap_or(0)
+    };
+    let counts = std::thread::scope(|s| {
+        let handles: Vec<_> = [(1, 1.0), (1, 0.7), (2, 1.0), (2, 0.7)]
+            .map(|(seed, share)| s.spawn(move || (seed, share, reversals(seed, share))))
+            .into_iter()
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap())
+            .collect::<Vec<_>>()
+    });
+    for pair in counts.chunks(2) {
+        let [(seed, _, printed), (_, _, scaled)] = [pair[0], pair[1]];
+        assert!(scaled <= 5, "seed {seed}: {scaled} reversals with 0.7");
+        assert!(
+            printed >= 20.max(4 * scaled),
+            "seed {seed}: {printed} reversals with the printed law against {scaled}"
+        );
+    }
+}
+
+#[test]
 fn the_balance_step_in_x_reaches_two_thirds_within_thirteen_seconds() {
     // Figure 6.9: 2/3 after about 3 s, all after about 10 s. Ours, 5 mm at 2 s, 14 s runs at
     // 250 Hz: 2/3 after 7.0 / 8.2 / 11.2 / 7.4 / 10.2 s for seeds 1-5 and 64-79 % of the step

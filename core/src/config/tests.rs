@@ -90,6 +90,11 @@ fn bad_keys_and_values_are_refused_naming_the_key() {
             "chain_contact_fraction",
         ),
         (
+            "control/posture/chain_feedback_scale",
+            "-0.1",
+            "chain_feedback_scale",
+        ),
+        (
             "control/posture/double_support_load",
             "sideways",
             "double_support_load",

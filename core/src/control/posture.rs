@@ -100,6 +100,21 @@ pub struct PostureSettings {
     /// relief the option gives comes largely from moments beyond that (docs/control.md).
     #[serde(default)]
     pub chain_sole_limits: bool,
+    /// While both feet carry more than `chain_contact_fraction` of the weight (measured), the
+    /// share of the LQR's feedback acceleration (v minus the feedforward) that the inertia
+    /// matrix M of Eq. (6.1) multiplies; the feedforward keeps all of M. 1 is the thesis's
+    /// computed torque. Ours: in double support M is the whole robot about the stance ankle
+    /// while the closed chain holds that link nearly still, and at 250 Hz the stance ankle
+    /// roll's current flips full scale from sample to sample; 0.7 removes nearly all of those
+    /// flips over the matrix (seeds 1-5, 3 cycles at 250 Hz) for a tenth of a degree of
+    /// tracking, but puts ideal seed 1 over 0.1 s at the limit in single support, so 1 stays
+    /// the default (docs/control.md).
+    #[serde(default = "default_chain_feedback_scale")]
+    pub chain_feedback_scale: f64,
+}
+
+fn default_chain_feedback_scale() -> f64 {
+    1.0
 }
 
 fn default_chain_contact_fraction() -> f64 {
@@ -130,6 +145,7 @@ impl Default for PostureSettings {
             chain_prior: default_chain_prior(),
             chain_contact_fraction: default_chain_contact_fraction(),
             chain_sole_limits: false,
+            chain_feedback_scale: default_chain_feedback_scale(),
         }
     }
 }
@@ -153,6 +169,12 @@ impl PostureSettings {
             return Err(format!(
                 "chain_contact_fraction = {}: must be in [0, 1] (a share of the weight)",
                 self.chain_contact_fraction
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.chain_feedback_scale) {
+            return Err(format!(
+                "chain_feedback_scale = {}: must be in [0, 1] (a share of the feedback)",
+                self.chain_feedback_scale
             ));
         }
         if self.chain_prior > 1e6 {
@@ -291,6 +313,20 @@ impl PostureController {
         self.step_on(q_ref, qd_ref, qdd_ref, q, qd, support, dt)
     }
 
+    /// The acceleration M multiplies in Eq. (6.1): v, with its feedback part (v minus the
+    /// feedforward) scaled by `PostureSettings::chain_feedback_scale` while both feet carry.
+    fn acceleration_on_m(&self, qdd_ref: &Actuated, v: &Actuated, both_carry: bool) -> Actuated {
+        let share = self.settings.chain_feedback_scale;
+        // At 1 the printed law bit for bit (ff + (v - ff) may round differently).
+        if !both_carry || share == 1.0 {
+            return *v;
+        }
+        core::array::from_fn(|b| {
+            let feedforward = self.settings.feedforward * qdd_ref[b];
+            feedforward + share * (v[b] - feedforward)
+        })
+    }
+
     /// [`Self::step`] told what the feet carry, for [`DoubleSupportLoad::Constrained`].
     pub fn step_on(
         &mut self,
@@ -336,9 +372,10 @@ impl PostureController {
         } else {
             self.cm.blended(q, qd, w, &mut self.m, &mut load);
         }
+        let on_m = self.acceleration_on_m(qdd_ref, &out.acceleration, both_carry);
         for a in 0..N {
             let d = &self.cm.drives[a];
-            let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * out.acceleration[b]).sum();
+            let inertial: f64 = (0..N).map(|b| self.m.a[a][b] * on_m[b]).sum();
             // The estimate is the reference drive's (App. C); each drive has its share of it.
             let friction = d.friction_scale * self.settings.friction.torque(qd[a], q[a] - q_ref[a]);
             out.torque_nm[a] = inertial + load[a] + friction;
@@ -501,5 +538,61 @@ mod tests {
             relative(&closed),
             relative(&printed)
         );
+    }
+
+    #[test]
+    fn the_chain_feedback_scale_shrinks_only_the_feedback_and_only_with_both_feet_down() {
+        // M (ff + s (v - ff)): with one foot carrying, or at s = 1, the printed law bit for bit;
+        // with both carrying the inertial part is the feedforward's plus s times the feedback's.
+        let model = RobotModel::thesis();
+        let scaled = |s: f64| PostureSettings {
+            chain_feedback_scale: s,
+            friction: FrictionCompensation {
+                enabled: false,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let mut q = [0.0; N];
+        q[1] = 0.05; // right ankle pitch off its reference: feedback
+        let q_ref = [0.0; N];
+        let zero = [0.0; N];
+        let mut qdd_ref = [0.0; N];
+        qdd_ref[3] = 0.4; // right hip pitch accelerating: feedforward
+        let weight_n = model.total_mass_kg * model.gravity();
+        let run = |settings: PostureSettings, left_share: f64, reference: &Actuated| {
+            let mut c = PostureController::new(&model, settings).unwrap();
+            let support = Support {
+                weight: 1.0,
+                ground_n: Some([(1.0 - left_share) * weight_n, left_share * weight_n]),
+                both_feet: false,
+            };
+            c.step_on(reference, &zero, &qdd_ref, &q, &zero, support, 0.004)
+        };
+        assert_eq!(
+            run(scaled(0.3), 0.02, &q_ref),
+            run(scaled(1.0), 0.02, &q_ref)
+        );
+        let inertial = |out: &PostureOutput| out.demand.inertial_a;
+        let full = inertial(&run(scaled(1.0), 0.3, &q_ref));
+        let none = inertial(&run(scaled(0.0), 0.3, &q_ref));
+        let part = inertial(&run(scaled(0.3), 0.3, &q_ref));
+        // On its reference: no feedback, the same M(q).
+        let feedforward_only = inertial(&run(scaled(1.0), 0.3, &q));
+        let mut moved = 0;
+        for a in 0..N {
+            let tol = 1e-9 * (1.0 + full[a].abs());
+            assert!((none[a] - feedforward_only[a]).abs() < tol, "{a}: s = 0");
+            let expected = none[a] + 0.3 * (full[a] - none[a]);
+            assert!(
+                (part[a] - expected).abs() < tol,
+                "{a}: {} vs {expected}",
+                part[a]
+            );
+            moved += usize::from((full[a] - none[a]).abs() > 1e-3);
+        }
+        assert!(moved > 0, "the feedback moves some currents");
+        let bad = scaled(1.5);
+        assert!(bad.validate().unwrap_err().contains("chain_feedback_scale"));
     }
 }
