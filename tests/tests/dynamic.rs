@@ -139,6 +139,37 @@ fn the_plan_takes_its_parameters_from_the_shared_configuration() {
     );
 }
 
+#[test]
+fn a_faster_cadence_gives_half_a_metre_per_second_a_plan() {
+    // At the default cadence 0.5 m/s asks 0.35 m steps, which the rear leg cannot reach at
+    // the 0.80 m pelvis; 0.8 s shorter per m/s and a 0.45 s floor make them 0.225 m in
+    // 0.45 s, and the plan holds its multibody ZMP 8.6 mm inside (the joints not: 0.060 rad
+    // past Table 7.2's limit, 0.023-0.055 at 0.2-0.3 m/s; docs/dynamic.md).
+    let (code, _, err) = aaubot(&["dynamic", "--speed", "0.5", "--json"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("cannot reach"), "{err}");
+    let (code, stdout, err) = aaubot(&[
+        "dynamic",
+        "--speed",
+        "0.5",
+        "--json",
+        "--set",
+        "dynamic.step_time_per_mps_s=0.8",
+        "--set",
+        "dynamic.step_time_min_s=0.45",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let s: Value = serde_json::from_str(&stdout).unwrap();
+    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(s["steps"], 20);
+    assert!((f("step_time_s") - 0.45).abs() < 1e-12, "{s}");
+    assert!((f("step_length_m") - 0.225).abs() < 1e-12, "{s}");
+    assert!(f("zmp_margin_m") > 0.004, "{s}");
+    let (code, _, err) = aaubot(&["dynamic", "--set", "dynamic.step_time_min_s=0.9"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("step_time_min_s"), "{err}");
+}
+
 /// The `dynamic` scenario in closed loop (issue 21): the default walk (0.2 m/s, 20 steps)
 /// from standing to standing without a fall, the pelvis as far on as planned, at seed 1 and
 /// 250 Hz (over seeds 1-10 and 250/400/500 Hz: docs/dynamic.md), and the stabiliser in the

@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 88] = [
+pub const TUNABLES: [Tunable; 91] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -194,6 +194,7 @@ pub const TUNABLES: [Tunable; 88] = [
     log("control/posture/chain_prior", 1, "closed chain: pull to D.2.1's share", "", 0.01, 100.0, "ours (docs/control.md)"),
     num("control/posture/chain_contact_fraction", 1, "closed chain: both feet carry above", "x m g", 0.0, 1.0, "ours (docs/control.md)"),
     switch("control/posture/chain_sole_limits", 1, "closed chain: wrench within the sole", "ours (docs/control.md)"),
+    num("control/posture/chain_feedback_scale", 1, "both feet carry: share of feedback on M", "", 0.0, 1.0, "ours (docs/control.md; 1: Eq. 6.1)"),
     choice("control/independent/schedule", 1, "App. E gains per phase", &["single", "switched", "blended"], "App. E / Section 6.3 (ours: blended)"),
     num("control/independent/feedforward", 1, "App. E feedforward share", "", 0.0, 2.0, "Figure E.4 (ours: holding current)"),
     // Friction compensation.
@@ -250,6 +251,8 @@ pub const TUNABLES: [Tunable; 88] = [
     num("plant/coulomb_factor", 6, "Coulomb friction factor", "", 0.0, 2.0, "Section 9.2.3 (+-10 %)"),
     // The dynamic walk (beyond the thesis: issue 21).
     num("dynamic.speed_mps", 7, "walking speed", "m/s", 0.05, 1.0, "thesis line ~259: 1 m/s asked (docs/dynamic.md)"),
+    num("dynamic.step_time_per_mps_s", 7, "cadence: step time shorter per m/s", "s/(m/s)", 0.0, 1.5, "ours: a person's 0.3 (docs/dynamic.md)"),
+    num("dynamic.step_time_min_s", 7, "cadence: shortest step time", "s", 0.3, 0.85, "ours: a person's 0.55 (docs/dynamic.md)"),
     num("dynamic.pelvis_height_m", 7, "pelvis height", "m", 0.70, 0.85, "ours (docs/dynamic.md)"),
     num("dynamic.double_support_fraction", 7, "double support share of a step", "", 0.1, 0.5, "Section 2.3 (docs/dynamic.md)"),
     num("dynamic.swing_height_m", 7, "swing foot lift", "m", 0.0, 0.1, "ours (docs/dynamic.md)"),

@@ -39,7 +39,7 @@ use glam::{DMat3, DVec2, DVec3};
 use preview::{PreviewGains, PreviewSettings};
 use serde::{Deserialize, Serialize};
 
-/// The dynamic gait's parameters. Defaults: 0.3 m/s, 20 steps, the static gait's feet
+/// The dynamic gait's parameters. Defaults: 0.2 m/s, 20 steps, the static gait's feet
 /// distance (Table 7.3), values of human walking scaled to the robot where the thesis is
 /// silent (each field says why).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,6 +51,15 @@ pub struct DynamicParams {
     pub speed_mps: f64,
     /// Steps from standing to standing, the first a half step and the last the closing step.
     pub steps: usize,
+    /// Step time at a standstill [s]: the cadence law of [`Self::step_time_s`] starts here
+    /// (0.85 s, about 70 steps/min, a person's slow walk).
+    pub step_time_at_rest_s: f64,
+    /// How much shorter a step gets per m/s of speed [s per m/s] (0.3: a person's cadence
+    /// rises from about 70 to 110 steps/min between 0.3 and 1.2 m/s; larger values take
+    /// shorter steps, which the rear leg can reach at higher speeds: docs/dynamic.md).
+    pub step_time_per_mps_s: f64,
+    /// Shortest step time [s] (0.55 s, about 110 steps/min).
+    pub step_time_min_s: f64,
     /// Double support as a fraction of a step (a person: about 0.2 at 1.2 m/s, 10 % of the
     /// cycle per double support; Section 2.3).
     pub double_support_fraction: f64,
@@ -112,6 +121,9 @@ impl Default for DynamicParams {
         Self {
             speed_mps: 0.2,
             steps: 20,
+            step_time_at_rest_s: 0.85,
+            step_time_per_mps_s: 0.3,
+            step_time_min_s: 0.55,
             double_support_fraction: 0.3,
             start_s: 1.0,
             stop_s: 1.5,
@@ -133,10 +145,15 @@ impl Default for DynamicParams {
 }
 
 impl DynamicParams {
-    /// Step time [s] at the commanded speed: 0.85 s slowly down to 0.55 s at 1 m/s and above
-    /// (a person's cadence rises from about 70 to 110 steps/min between 0.3 and 1.2 m/s).
+    /// Step time [s] at the commanded speed: `step_time_at_rest_s` less `step_time_per_mps_s`
+    /// per m/s, never below `step_time_min_s` (by default 0.85 s slowly down to 0.55 s at
+    /// 1 m/s and above; a person's cadence rises from about 70 to 110 steps/min between 0.3
+    /// and 1.2 m/s).
     pub fn step_time_s(&self) -> f64 {
-        (0.85 - 0.3 * self.speed_mps).clamp(0.55, 0.85)
+        let rest = self.step_time_at_rest_s;
+        // `min`: unvalidated parameters with the floor above the start must not make clamp panic.
+        (rest - self.step_time_per_mps_s * self.speed_mps)
+            .clamp(self.step_time_min_s.min(rest), rest)
     }
 
     /// Step length [m]: speed times step time.
@@ -175,6 +192,22 @@ impl DynamicParams {
         }
         if !(2..=200).contains(&self.steps) {
             return bad("steps", "must be 2..=200");
+        }
+        if !(self.step_time_at_rest_s.is_finite()
+            && (0.2..=3.0).contains(&self.step_time_at_rest_s))
+        {
+            return bad("step_time_at_rest_s", "must be in [0.2, 3] s");
+        }
+        if !(self.step_time_min_s.is_finite()
+            && self.step_time_min_s >= 0.2
+            && self.step_time_min_s <= self.step_time_at_rest_s)
+        {
+            return bad("step_time_min_s", "must be in [0.2 s, step_time_at_rest_s]");
+        }
+        if !(self.step_time_per_mps_s.is_finite()
+            && (0.0..=3.0).contains(&self.step_time_per_mps_s))
+        {
+            return bad("step_time_per_mps_s", "must be in [0, 3] s per m/s");
         }
         if !(self.double_support_fraction > 0.05 && self.double_support_fraction < 0.6) {
             return bad("double_support_fraction", "must be in (0.05, 0.6)");

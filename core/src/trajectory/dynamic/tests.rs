@@ -74,6 +74,11 @@ fn bad_parameters_are_refused_by_name() {
         ("heel_strike_rad", |p| p.heel_strike_rad = f64::NAN),
         ("strike_speed_mps", |p| p.strike_speed_mps = -0.1),
         ("rate_hz", |p| p.rate_hz = 1e9),
+        ("step_time_at_rest_s", |p| p.step_time_at_rest_s = 0.0),
+        ("step_time_min_s", |p| p.step_time_min_s = 2.0),
+        ("step_time_per_mps_s", |p| {
+            p.step_time_per_mps_s = f64::INFINITY
+        }),
     ] {
         let mut p = DynamicParams::default();
         set(&mut p);
@@ -82,6 +87,32 @@ fn bad_parameters_are_refused_by_name() {
             other => panic!("{field}: {other:?}"),
         }
     }
+}
+
+#[test]
+fn the_cadence_law_shortens_the_step_with_speed_down_to_its_floor() {
+    let at = |speed_mps: f64, per: f64| {
+        DynamicParams {
+            speed_mps,
+            step_time_per_mps_s: per,
+            ..DynamicParams::default()
+        }
+        .step_time_s()
+    };
+    // The defaults: 0.85 s less 0.3 s per m/s, at least 0.55 s.
+    assert!((at(0.2, 0.3) - 0.79).abs() < 1e-12);
+    assert!((at(0.5, 0.3) - 0.70).abs() < 1e-12);
+    assert_eq!(at(1.5, 0.3), 0.55);
+    // A faster cadence: shorter steps for the same speed, the same floor.
+    assert!((at(0.5, 0.6) - 0.55).abs() < 1e-12);
+    assert_eq!(at(0.8, 0.6), 0.55);
+    assert_eq!(at(0.5, 0.0), 0.85);
+    let p = DynamicParams {
+        speed_mps: 0.5,
+        step_time_per_mps_s: 0.6,
+        ..DynamicParams::default()
+    };
+    assert!((p.step_length_m() - 0.275).abs() < 1e-12);
 }
 
 /// A short walk: 6 steps at `speed`.
