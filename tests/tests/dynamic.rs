@@ -448,3 +448,45 @@ fn the_dynamic_walk_shows_all_eight_ken_phases_and_the_static_gait_three() {
         }
     }
 }
+
+#[test]
+fn the_plans_feedforward_currents_are_reported_per_joint() {
+    // `aaubot dynamic --json`: the posture law on the plan with no tracking error
+    // (control::feedforward). At 0.3 m/s the swing's hip pitch is past 2 i_N in single
+    // support, the reflected rotor the largest part (docs/dynamic.md).
+    let (code, stdout, err) = aaubot(&["dynamic", "--speed", "0.3", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let s: Value = serde_json::from_str(&stdout).unwrap();
+    let c = &s["feedforward_current"];
+    for key in [
+        "limit_a",
+        "peak_over_limit",
+        "seconds_over_limit",
+        "peak_over_limit_single_support",
+    ] {
+        assert_eq!(c[key].as_array().map(Vec::len), Some(17), "{key}: {c}");
+    }
+    assert!(
+        c["worst_joint_single_support"]
+            .as_str()
+            .unwrap()
+            .ends_with("hip_pitch"),
+        "{c}"
+    );
+    assert!(
+        c["worst_peak_over_limit_single_support"].as_f64().unwrap() > 1.5,
+        "{c}"
+    );
+    let parts = &c["worst_parts_a_single_support"];
+    let f = |k: &str| parts[k].as_f64().unwrap().abs();
+    assert!(f("rotor") > f("inertial"), "{parts}");
+    let (code, stdout, err) = aaubot(&["analyze", "--feedforward", "--json", "-"]);
+    assert_eq!(code, 0, "{err}");
+    let a: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(a["cycle_s"].as_f64(), Some(30.0), "{a}");
+    assert!(
+        a["worst_joint"].as_str().unwrap().ends_with("ankle_roll"),
+        "{a}"
+    );
+    assert!(a["worst_peak_over_limit"].as_f64().unwrap() > 1.4, "{a}");
+}

@@ -5,6 +5,7 @@
 
 pub mod balance;
 pub mod controller;
+pub mod feedforward;
 pub mod independent;
 pub mod ken;
 pub mod lqr;

@@ -11,10 +11,13 @@ use super::{
 use crate::CliError;
 use crate::args::OptSpec;
 use crate::files;
-use aaubot_core::control::posture::PostureController;
+use aaubot_core::control::feedforward::{FeedforwardDemand, Peaks, feedforward_demand};
+use aaubot_core::control::posture::{CurrentDemand, PostureController};
 use aaubot_core::control::sampled::{JointLoopReport, analyze_posture_loops};
 use aaubot_core::dynamics::control_model::{ACTUATED, ACTUATED_COUNT};
+use aaubot_core::model::RobotModel;
 use aaubot_core::trajectory::GaitPlan;
+use aaubot_core::trajectory::track::ReferenceTrack;
 use std::fmt::Write as _;
 use std::io::Write;
 
@@ -26,6 +29,12 @@ pub const OPTS: &[OptSpec] = &[
         short: None,
         takes_value: true,
         help: "write every joint, posture, rate and filter setting as JSON to FILE (- for standard output)",
+    },
+    OptSpec {
+        name: "feedforward",
+        short: None,
+        takes_value: false,
+        help: "instead: what the gait asks of each drive with no tracking error (the posture law on its own reference over one cycle at the first rate; control::feedforward), against the current limit",
     },
     GAIT,
     PRESET,
@@ -47,6 +56,9 @@ pub fn exec(argv: &[String], out: &mut dyn Write, _err: &mut dyn Write) -> Resul
     }
     let plan = GaitPlan::new(&config.model, &config.gait)
         .map_err(|e| CliError::Failed(format!("gait: {e}")))?;
+    if a.has("feedforward") {
+        return feedforward(&a, &config, &plan, rates[0], out);
+    }
     let posture = PostureController::new(&config.model, config.control.posture)
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let configured = config.control.filter.substeps;
@@ -67,6 +79,117 @@ pub fn exec(argv: &[String], out: &mut dyn Write, _err: &mut dyn Write) -> Resul
         return Ok(());
     }
     write!(out, "{}", table(&config.model, &reports, &rates, &substeps)).map_err(io)
+}
+
+/// `--feedforward`: the gait's feedforward demand over one cycle at `rate_hz`, as a table or
+/// JSON.
+fn feedforward(
+    a: &crate::args::Args,
+    config: &aaubot_core::config::Config,
+    plan: &GaitPlan,
+    rate_hz: f64,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let track = ReferenceTrack::of_gait(plan, rate_hz)
+        .map_err(|e| CliError::Failed(format!("gait: {e:?}")))?;
+    let model = &config.model;
+    let posture = &config.control.posture;
+    let d = feedforward_demand(model, posture, &track, track.span_s()).map_err(CliError::Failed)?;
+    let mut value = demand_json(model, &d);
+    value["rate_hz"] = serde_json::json!(rate_hz);
+    value["cycle_s"] = serde_json::json!(track.span_s());
+    if emit_json(a, &value, out)? {
+        return Ok(());
+    }
+    write!(out, "{}", feedforward_table(model, &d, track.span_s())).map_err(io)
+}
+
+fn feedforward_table(model: &RobotModel, d: &FeedforwardDemand, cycle_s: f64) -> String {
+    let mut s = format!(
+        "feedforward current per drive over one {cycle_s:.1} s cycle, no tracking error (x the limit; parts at the peak in A)\n{:<26} {:>7} {:>7} {:>8} {:>9} {:>7} {:>9} {:>7} {:>9} {:>7}\n",
+        "joint",
+        "limit A",
+        "peak",
+        "at s",
+        "over s",
+        "SSP pk",
+        "inertial",
+        "load",
+        "friction",
+        "rotor"
+    );
+    let p = &d.all.parts;
+    for (a, &j) in ACTUATED.iter().enumerate() {
+        let mark = if d.all.over_limit[a] > 1.0 { '!' } else { ' ' };
+        let _ = writeln!(
+            s,
+            "{:<26} {:>7.2} {:>6.2}{mark} {:>8.2} {:>9.3} {:>7.2} {:>9.2} {:>7.2} {:>9.2} {:>7.2}",
+            model.joint_label(j),
+            d.limit_a[a],
+            d.all.over_limit[a],
+            d.all.at_s[a],
+            d.all.seconds_over_limit[a],
+            d.single_support.over_limit[a],
+            p.inertial_a[a],
+            p.load_a[a],
+            p.friction_a[a],
+            p.rotor_a[a],
+        );
+    }
+    s
+}
+
+/// The feedforward demand as JSON: per joint in the order of `joints`, and the worst joint
+/// with the parts of its peak.
+pub(crate) fn demand_json(model: &RobotModel, d: &FeedforwardDemand) -> serde_json::Value {
+    let mut v = serde_json::json!({
+        "joints": ACTUATED.iter().map(|&j| model.joint_label(j)).collect::<Vec<_>>(),
+        "limit_a": d.limit_a,
+    });
+    peaks_json(model, &d.all, "", &mut v);
+    peaks_json(model, &d.single_support, "_single_support", &mut v);
+    v
+}
+
+/// `peaks`' entries into `v`, each key ending in `suffix`.
+fn peaks_json(model: &RobotModel, peaks: &Peaks, suffix: &str, v: &mut serde_json::Value) {
+    let w = peaks.worst_joint();
+    let entries = [
+        ("peak_over_limit", serde_json::json!(peaks.over_limit)),
+        ("peak_at_s", serde_json::json!(peaks.at_s)),
+        (
+            "seconds_over_limit",
+            serde_json::json!(peaks.seconds_over_limit),
+        ),
+        (
+            "worst_joint",
+            serde_json::json!(model.joint_label(ACTUATED[w])),
+        ),
+        (
+            "worst_peak_over_limit",
+            serde_json::json!(peaks.over_limit[w]),
+        ),
+        ("worst_at_s", serde_json::json!(peaks.at_s[w])),
+        (
+            "worst_seconds_over_limit",
+            serde_json::json!(peaks.seconds_over_limit[w]),
+        ),
+        ("worst_parts_a", parts(&peaks.parts, w)),
+    ];
+    for (key, value) in entries {
+        v[format!("{key}{suffix}")] = value;
+    }
+}
+
+/// Joint `a`'s demand and its parts [A].
+fn parts(p: &CurrentDemand, a: usize) -> serde_json::Value {
+    serde_json::json!({
+        "demand": p.demand_a[a],
+        "inertial": p.inertial_a[a],
+        "load": p.load_a[a],
+        "friction": p.friction_a[a],
+        "rotor": p.rotor_a[a],
+    })
 }
 
 fn to_json(

@@ -2,6 +2,7 @@
 //! it (the multibody ZMP against the support polygon, the joint limits) and writes its figures
 //! and frames; `--search` finds the fastest speed whose plan holds (docs/dynamic.md).
 
+use super::analyze::demand_json;
 use super::{
     JSON, PARAMS, PRESET, RATE, SET, THREADS, integer, no_positionals, number, parse_opts,
 };
@@ -9,9 +10,12 @@ use crate::CliError;
 use crate::args::OptSpec;
 use crate::files::SavePng;
 use crate::plot::{Axes, Canvas, Rgb, colors, legend};
+use aaubot_core::control::feedforward::{FeedforwardDemand, feedforward_demand};
+use aaubot_core::control::posture::PostureSettings;
 use aaubot_core::model::RobotModel;
 use aaubot_core::trajectory::dynamic::swing::Contact;
 use aaubot_core::trajectory::dynamic::{DynamicEvaluation, DynamicParams, DynamicPlan};
+use aaubot_core::trajectory::track::ReferenceTrack;
 use std::io::Write;
 
 /// The options of `aaubot dynamic`.
@@ -134,10 +138,22 @@ fn events(plan: &DynamicPlan) -> (usize, usize) {
     (strikes, offs)
 }
 
+/// The posture law's feedforward demand on the plan, from standing to standing
+/// ([`feedforward_demand`]).
+fn demand_of(
+    model: &RobotModel,
+    posture: &PostureSettings,
+    plan: &DynamicPlan,
+) -> Result<FeedforwardDemand, CliError> {
+    let track = ReferenceTrack::of_dynamic(plan);
+    feedforward_demand(model, posture, &track, track.span_s()).map_err(CliError::Failed)
+}
+
 /// The summary as JSON.
 fn summary(
     plan: &DynamicPlan,
     e: &DynamicEvaluation,
+    demand: serde_json::Value,
     margin_rad: f64,
     wall_s: f64,
 ) -> serde_json::Value {
@@ -161,6 +177,7 @@ fn summary(
         "joint_limit_at_s": e.joint_limit_at_s,
         "limit_margin_required_rad": margin_rad,
         "holds": holds(e, margin_rad),
+        "feedforward_current": demand,
         "plan_wall_s": wall_s,
     })
 }
@@ -183,12 +200,23 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     let model = config.model.clone();
     let margin_rad = number(&a, "limit-margin-deg", 2.0, 0.0, 20.0)?.to_radians();
     if a.has("search") {
-        return search(&model, &params, margin_rad, a.has("json"), out, err);
+        let posture = &config.control.posture;
+        return search(
+            &model,
+            posture,
+            &params,
+            margin_rad,
+            a.has("json"),
+            out,
+            err,
+        );
     }
     let started = std::time::Instant::now();
     let plan = DynamicPlan::new(&model, &params).map_err(|e| CliError::Failed(e.to_string()))?;
     let e = plan.evaluate(&model);
-    let s = summary(&plan, &e, margin_rad, started.elapsed().as_secs_f64());
+    let wall_s = started.elapsed().as_secs_f64();
+    let demand = demand_of(&model, &config.control.posture, &plan)?;
+    let s = summary(&plan, &e, demand_json(&model, &demand), margin_rad, wall_s);
     if let Some(dir) = a.value("out") {
         write_outputs(&model, &plan, &e, &s, std::path::Path::new(dir))?;
         let _ = writeln!(
@@ -206,7 +234,31 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
 
 fn text(s: &serde_json::Value) -> String {
     let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
-    format!(
+    let c = &s["feedforward_current"];
+    let g = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
+    let part = |k: &str| c["worst_parts_a"][k].as_f64().unwrap_or(f64::NAN);
+    let currents = format!(
+        "  feedforward currents (no tracking error): {:.2} x the limit at worst ({}, {:.2} s: inertial {:.1}, load {:.1}, friction {:.1}, rotor {:.1} A), over the limit {:.2} s; in single support {:.2} x ({}, {:.2} s: inertial {:.1}, rotor {:.1} A), over it {:.2} s\n",
+        g("worst_peak_over_limit"),
+        c["worst_joint"].as_str().unwrap_or("?"),
+        g("worst_at_s"),
+        part("inertial"),
+        part("load"),
+        part("friction"),
+        part("rotor"),
+        g("worst_seconds_over_limit"),
+        g("worst_peak_over_limit_single_support"),
+        c["worst_joint_single_support"].as_str().unwrap_or("?"),
+        g("worst_at_s_single_support"),
+        c["worst_parts_a_single_support"]["inertial"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        c["worst_parts_a_single_support"]["rotor"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        g("worst_seconds_over_limit_single_support"),
+    );
+    let plan = format!(
         "dynamic walk at {:.2} m/s: {} steps of {:.3} m in {:.3} s, {:.2} m in {:.1} s\n  heel strikes {}, toe offs {}\n  multibody ZMP: {:.1} mm inside the support polygon at worst ({:.2} s); cart-table ZMP within {:.1} mm of its reference\n  joint limits (Table 7.2): {:.3} rad to spare at worst (joint {}, {:.2} s)\n  {} (the joints {:.1} deg inside their limits asked); planned in {:.2} s\n",
         f("speed_mps"),
         s["steps"],
@@ -229,7 +281,8 @@ fn text(s: &serde_json::Value) -> String {
         },
         f("limit_margin_required_rad").to_degrees(),
         f("plan_wall_s"),
-    )
+    );
+    plan + &currents
 }
 
 /// `--json`: `value` pretty-printed on `out`.
@@ -274,6 +327,7 @@ fn closed_loop_search(
 /// holds and one that does not (after a coarse scan in 0.1 m/s).
 fn search(
     model: &RobotModel,
+    posture: &PostureSettings,
     base: &DynamicParams,
     margin_rad: f64,
     json: bool,
@@ -291,7 +345,14 @@ fn search(
             Ok(plan) => {
                 let e = plan.evaluate(model);
                 let wall = started.elapsed().as_secs_f64();
-                (holds(&e, margin_rad), summary(&plan, &e, margin_rad, wall))
+                let demand = match demand_of(model, posture, &plan) {
+                    Ok(d) => demand_json(model, &d),
+                    Err(e) => serde_json::json!({"error": format!("{e:?}")}),
+                };
+                (
+                    holds(&e, margin_rad),
+                    summary(&plan, &e, demand, margin_rad, wall),
+                )
             }
             Err(e) => (
                 false,
