@@ -320,3 +320,48 @@ fn with_the_imu_adapting_the_filters_stiffness_the_soft_gear_walks_the_cycle() {
         );
     }
 }
+
+#[test]
+fn the_gaits_own_load_predicts_the_closed_loops_time_over_nominal() {
+    // Two programs on one question: control::feedforward (the posture law on its reference, no
+    // error, no plant) and the closed loop (plant, UKF, balance), ideal cycle at 250 Hz, seeds
+    // 1 and 2. Where the gait's own load puts a drive over i_N (the ankle rolls, knees and hip
+    // rolls: 3.0-8.2 s a cycle) the two agree within 24 % at seed 1 (docs/control.md); bound
+    // 35 %. The waist roll is the balance loop's (2.2 s planned against 7.8 s in the loop).
+    use aaubot_core::control::feedforward::feedforward_demand;
+    use aaubot_core::trajectory::GaitPlan;
+    use aaubot_core::trajectory::track::ReferenceTrack;
+    let model = RobotModel::thesis();
+    let settings = LoopSettings::default();
+    let plan = GaitPlan::new(&model, &settings.gait).unwrap();
+    let track = ReferenceTrack::of_gait(&plan, 250.0).unwrap();
+    let planned = feedforward_demand(&model, &settings.control.posture, &track, 30.0).unwrap();
+    let gait_loaded = [0, 2, 4, 7, 9, 11]; // ankle rolls, knees, hip rolls (ACTUATED order)
+    let reports = std::thread::scope(|s| {
+        let handles: Vec<_> = [1, 2]
+            .map(|seed| {
+                s.spawn(move || {
+                    let mut settings = LoopSettings::default();
+                    settings.sensors.seed = seed;
+                    run("ideal", 30.0, &settings).1
+                })
+            })
+            .into_iter()
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap())
+            .collect::<Vec<_>>()
+    });
+    for (seed, r) in [1, 2].iter().zip(&reports) {
+        for &a in &gait_loaded {
+            let (ff, cl) = (planned.seconds_over_nominal[a], r.seconds_over_nominal[a]);
+            assert!(ff > 2.0, "{a}: planned {ff} s");
+            assert!(
+                (cl - ff).abs() < 0.35 * ff,
+                "seed {seed}, {}: closed loop {cl} s against planned {ff} s",
+                r.joints[a]
+            );
+        }
+    }
+}

@@ -58,6 +58,8 @@ impl Peaks {
 pub struct FeedforwardDemand {
     /// The current limit, `current_limit_factor` x i_N [A], in [`ACTUATED`] order.
     pub limit_a: Actuated,
+    /// Time with |demand| above the nominal current i_N (Figure 6.14's line) [s].
+    pub seconds_over_nominal: Actuated,
     /// Over every sample.
     pub all: Peaks,
     /// Over the planned single support (the swing and its stance, away from the contact
@@ -116,6 +118,11 @@ pub fn feedforward_demand(
         let out = c.step_on(&q, &qd, &qdd, &q, &qd, support, dt);
         let over: Actuated = core::array::from_fn(|a| out.demand.demand_a[a].abs() / d.limit_a[a]);
         let t = k as f64 * dt;
+        for a in 0..N {
+            if over[a] * settings.current_limit_factor > 1.0 {
+                d.seconds_over_nominal[a] += dt;
+            }
+        }
         d.all.add(&out.demand, &over, t, dt);
         if single {
             d.single_support.add(&out.demand, &over, t, dt);

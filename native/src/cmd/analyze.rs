@@ -106,9 +106,10 @@ fn feedforward(
 
 fn feedforward_table(model: &RobotModel, d: &FeedforwardDemand, cycle_s: f64) -> String {
     let mut s = format!(
-        "feedforward current per drive over one {cycle_s:.1} s cycle, no tracking error (x the limit; parts at the peak in A)\n{:<26} {:>7} {:>7} {:>8} {:>9} {:>7} {:>9} {:>7} {:>9} {:>7}\n",
+        "feedforward current per drive over one {cycle_s:.1} s cycle, no tracking error (x the limit; parts at the peak in A)\n{:<26} {:>7} {:>9} {:>7} {:>8} {:>9} {:>7} {:>9} {:>7} {:>9} {:>7}\n",
         "joint",
         "limit A",
+        "over iN s",
         "peak",
         "at s",
         "over s",
@@ -123,9 +124,10 @@ fn feedforward_table(model: &RobotModel, d: &FeedforwardDemand, cycle_s: f64) ->
         let mark = if d.all.over_limit[a] > 1.0 { '!' } else { ' ' };
         let _ = writeln!(
             s,
-            "{:<26} {:>7.2} {:>6.2}{mark} {:>8.2} {:>9.3} {:>7.2} {:>9.2} {:>7.2} {:>9.2} {:>7.2}",
+            "{:<26} {:>7.2} {:>9.2} {:>6.2}{mark} {:>8.2} {:>9.3} {:>7.2} {:>9.2} {:>7.2} {:>9.2} {:>7.2}",
             model.joint_label(j),
             d.limit_a[a],
+            d.seconds_over_nominal[a],
             d.all.over_limit[a],
             d.all.at_s[a],
             d.all.seconds_over_limit[a],
@@ -145,6 +147,7 @@ pub(crate) fn demand_json(model: &RobotModel, d: &FeedforwardDemand) -> serde_js
     let mut v = serde_json::json!({
         "joints": ACTUATED.iter().map(|&j| model.joint_label(j)).collect::<Vec<_>>(),
         "limit_a": d.limit_a,
+        "seconds_over_nominal": d.seconds_over_nominal,
     });
     peaks_json(model, &d.all, "", &mut v);
     peaks_json(model, &d.single_support, "_single_support", &mut v);
