@@ -17,6 +17,15 @@ fn run(name: &str, seconds: f64, settings: &LoopSettings) -> (ClosedLoop, Report
     (run, report)
 }
 
+/// `f` of each item, each on its own thread, in order.
+fn in_parallel<I: Copy + Send, T: Send>(items: &[I], f: impl Fn(I) -> T + Sync) -> Vec<T> {
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> = items.iter().map(|&i| s.spawn(move || f(i))).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    })
+}
+
 /// The stance ankle rolls' full-scale reversals in the first 10 s of the ideal cycle at 250 Hz.
 fn ankle_reversals(substeps: u32) -> usize {
     let mut settings = LoopSettings::default();
@@ -56,16 +65,10 @@ fn a_smaller_feedback_share_on_the_closed_chain_removes_the_250_hz_reversals() {
         let (_, r) = run("ideal", 10.0, &settings);
         r.current_reversals.iter().copied().max().unwrap_or(0)
     };
-    let counts = std::thread::scope(|s| {
-        let handles: Vec<_> = [(1, 1.0), (1, 0.7), (2, 1.0), (2, 0.7)]
-            .map(|(seed, share)| s.spawn(move || (seed, share, reversals(seed, share))))
-            .into_iter()
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap())
-            .collect::<Vec<_>>()
-    });
+    let counts = in_parallel(
+        &[(1, 1.0), (1, 0.7), (2, 1.0), (2, 0.7)],
+        |(seed, share)| (seed, share, reversals(seed, share)),
+    );
     for pair in counts.chunks(2) {
         let [(seed, _, printed), (_, _, scaled)] = [pair[0], pair[1]];
         assert!(scaled <= 5, "seed {seed}: {scaled} reversals with 0.7");
@@ -337,21 +340,10 @@ fn the_gaits_own_load_predicts_the_closed_loops_time_over_nominal() {
     let track = ReferenceTrack::of_gait(&plan, 250.0).unwrap();
     let planned = feedforward_demand(&model, &settings.control.posture, &track, 30.0).unwrap();
     let gait_loaded = [0, 2, 4, 7, 9, 11]; // ankle rolls, knees, hip rolls (ACTUATED order)
-    let reports = std::thread::scope(|s| {
-        let handles: Vec<_> = [1, 2]
-            .map(|seed| {
-                s.spawn(move || {
-                    let mut settings = LoopSettings::default();
-                    settings.sensors.seed = seed;
-                    run("ideal", 30.0, &settings).1
-                })
-            })
-            .into_iter()
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap())
-            .collect::<Vec<_>>()
+    let reports = in_parallel(&[1, 2], |seed| {
+        let mut settings = LoopSettings::default();
+        settings.sensors.seed = seed;
+        run("ideal", 30.0, &settings).1
     });
     for (seed, r) in [1, 2].iter().zip(&reports) {
         for &a in &gait_loaded {
