@@ -9,13 +9,13 @@
 
 use super::posture::{CurrentDemand, PostureController, PostureSettings, Support};
 use crate::dynamics::control_model::{Actuated, actuated_of};
-use crate::model::{ACTUATED, ACTUATED_COUNT as N, RobotModel};
+use crate::model::{ACTUATED_COUNT as N, RobotModel};
 use crate::support::double_support_weight;
 use crate::trajectory::SupportPhase;
-use crate::trajectory::track::ReferenceTrack;
+use crate::trajectory::track::{ReferenceTrack, TrackSample};
 use alloc::string::{String, ToString};
 
-/// The peaks of a demand over some samples, per drive in [`ACTUATED`] order.
+/// The peaks of a demand over some samples, per drive in [`crate::model::ACTUATED`] order.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Peaks {
     /// The largest |demand| over the limit (above 1: the plan asks more than the drive has).
@@ -30,7 +30,7 @@ pub struct Peaks {
 }
 
 impl Peaks {
-    /// The joint (index in [`ACTUATED`] order) with the largest peak over its limit.
+    /// The joint (index in [`crate::model::ACTUATED`] order) with the largest peak over its limit.
     pub fn worst_joint(&self) -> usize {
         (0..N)
             .max_by(|&a, &b| self.over_limit[a].total_cmp(&self.over_limit[b]))
@@ -56,7 +56,7 @@ impl Peaks {
 /// Each drive's feedforward demand over a reference.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FeedforwardDemand {
-    /// The current limit, `current_limit_factor` x i_N [A], in [`ACTUATED`] order.
+    /// The current limit, `current_limit_factor` x i_N [A], in [`crate::model::ACTUATED`] order.
     pub limit_a: Actuated,
     /// Time with |demand| above the nominal current i_N (Figure 6.14's line) [s].
     pub seconds_over_nominal: Actuated,
@@ -69,8 +69,7 @@ pub struct FeedforwardDemand {
 
 /// The right model's weight the reference plans: Eq. (6.15) on the planned GCoM in double
 /// support (the controller's rule, on its reference instead of its estimate).
-fn planned_weight(track: &ReferenceTrack, k: usize) -> f64 {
-    let s = track.at(k);
+fn planned_weight(track: &ReferenceTrack, s: &TrackSample) -> f64 {
     match s.reference.sample.phase {
         SupportPhase::RightSupport => 1.0,
         SupportPhase::LeftSupport => 0.0,
@@ -94,15 +93,14 @@ pub fn feedforward_demand(
     let mut c = PostureController::new(model, *settings).map_err(|e| e.to_string())?;
     let dt = 1.0 / track.rate_hz();
     let ticks = libm::ceil(seconds.max(0.0) * track.rate_hz()) as usize;
-    let mut d = FeedforwardDemand::default();
-    for (a, &j) in ACTUATED.iter().enumerate() {
-        let i_n = model
-            .drive(j)
-            .map_or(f64::NAN, |d| d.motor.nominal_current_a);
-        d.limit_a[a] = settings.current_limit_factor * i_n;
-    }
+    let mut d = FeedforwardDemand {
+        limit_a: c.current_limits(),
+        ..FeedforwardDemand::default()
+    };
     for k in 0..ticks {
-        let s = track.at(k).reference;
+        let sample = track.at(k);
+        let weight = planned_weight(track, &sample);
+        let s = sample.reference;
         let (q, qd, qdd) = (
             actuated_of(&s.sample.q),
             actuated_of(&s.qd),
@@ -111,7 +109,7 @@ pub fn feedforward_demand(
         let single = s.sample.phase != SupportPhase::DoubleSupport;
         // Both feet down as planned: what the closed chain (`double_support_load`) needs.
         let support = Support {
-            weight: planned_weight(track, k),
+            weight,
             ground_n: None,
             both_feet: !single,
         };

@@ -294,9 +294,7 @@ impl IndependentController {
         };
         Ok(Self {
             settings,
-            limits: core::array::from_fn(|a| {
-                settings.current_limit_factor * cm.drives[a].nominal_current_a
-            }),
+            limits: cm.current_limits(settings.current_limit_factor),
             designs,
             integral: [0.0; N],
             // A closed loop starts in double support.

@@ -287,6 +287,11 @@ impl PostureController {
         &self.settings
     }
 
+    /// Each drive's current limit (`current_limit_factor` x i_N) [A], in [`ACTUATED`] order.
+    pub fn current_limits(&self) -> Actuated {
+        self.cm.current_limits(self.settings.current_limit_factor)
+    }
+
     /// Forgets the integral action.
     pub fn reset(&mut self) {
         self.integral = [0.0; N];

@@ -350,14 +350,16 @@ impl ControlModel {
     /// Each drive's torque limit at `current_factor` times its nominal current, reciprocal, in
     /// [`ACTUATED`] order: the scale S of [`Self::constrained`] (Eq. 6.17's limit at 2).
     pub fn inverse_torque_limits(&self, current_factor: f64) -> Actuated {
+        let limits = self.current_limits(current_factor);
         core::array::from_fn(|a| {
-            let d = &self.drives[a];
-            1.0 / current_to_torque(
-                d,
-                self.gear_efficiency,
-                current_factor * d.nominal_current_a,
-            )
+            1.0 / current_to_torque(&self.drives[a], self.gear_efficiency, limits[a])
         })
+    }
+
+    /// Each drive's current limit, `current_factor` times its nominal current [A], in
+    /// [`ACTUATED`] order (Eq. 6.17 at 2).
+    pub fn current_limits(&self, current_factor: f64) -> Actuated {
+        core::array::from_fn(|a| current_factor * self.drives[a].nominal_current_a)
     }
 }
 
