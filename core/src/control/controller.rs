@@ -13,12 +13,14 @@ use super::ken::{FootReading, KenEstimator, KenPhase, potentiometer_rad};
 use super::phase::{PhaseEstimator, WeightMode, ZmpSource, force_weight, zmp_source};
 use super::posture::{CurrentDemand, PostureController, Support};
 use super::stabilizer::{ANKLES, DcmStabilizer, ankle_sensitivity, com_height};
+use super::stepping::StepAdjuster;
 use super::zmp::{PlannedFeet, ZmpEstimator};
 use crate::dynamics::control_model::{
     ACTUATED, ACTUATED_COUNT as N, Actuated, WAIST_PITCH, WAIST_ROLL, actuated_index, actuated_of,
 };
 use crate::estimator::robot::RobotFilter;
 use crate::estimator::tilt::{TiltObservation, measured_up};
+use crate::ik::PostureIk;
 use crate::kinematics::{JointVector, Root, Wrench};
 use crate::math::Vec6;
 use crate::model::{RobotModel, TOE_JOINTS};
@@ -30,7 +32,7 @@ use alloc::boxed::Box;
 use alloc::string::{String, ToString};
 use alloc::sync::Arc;
 use alloc::vec::Vec;
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 
 /// What one control sample decided, and why: the currents and the quantities behind them
 /// (for telemetry; the loop does not read them back).
@@ -64,6 +66,11 @@ pub struct ControlStep {
     /// The filter's gear stiffness over the model's (1 unless `control/filter/
     /// imu_stiffness_time_s` adapts it).
     pub stiffness_scale: f64,
+    /// Each foot's landing offset from its plan (right, left; x, y) [m]: zero unless
+    /// `control/stepping` moves it.
+    pub step_offset_m: [[f64; 2]; 2],
+    /// The dynamic walk's DCM error (x, y) [m] the stabiliser measured (zero without it).
+    pub dcm_error_m: [f64; 2],
 }
 
 /// A controller of the closed loop: one call per control period, from t = 0, with the readings
@@ -216,6 +223,8 @@ pub struct ThesisController {
     standing: Option<([f64; 2], f64)>,
     /// The DCM stabiliser of a dynamic walk, and the GCoM's sensitivity to the ankles.
     stabilizer: Option<(DcmStabilizer, [[f64; 2]; 2])>,
+    /// The dynamic walk's step adjustment and the IK that solves its legs again.
+    stepping: Option<(StepAdjuster, Box<PostureIk>)>,
     /// The true angles and rates for the next sample when the filter is out of the loop.
     truth: Option<(Actuated, Actuated)>,
 }
@@ -284,6 +293,13 @@ impl ThesisController {
                 ankle_sensitivity(model, &q0),
             )
         });
+        let stepping = match &stabilizer {
+            Some((s, _)) if params.stepping.enabled => Some((
+                StepAdjuster::new(params.stepping, s.omega()),
+                Box::new(PostureIk::new(model).map_err(|e| e.0)?),
+            )),
+            _ => None,
+        };
         Ok(Self {
             model: model.clone(),
             params: params.clone(),
@@ -302,6 +318,7 @@ impl ThesisController {
             last: LastSample::default(),
             standing: None,
             stabilizer,
+            stepping,
             truth: None,
         })
     }
@@ -367,6 +384,28 @@ impl ThesisController {
         }
         let s = self.track.at(k);
         (s.reference, s.zmp, s.feet)
+    }
+
+    /// The step adjustment at this tick, for the GCoM estimated on each foot's model `gcom`
+    /// (right, left) and the planned `gcom_ref`: each landing moved by the DCM error
+    /// (`control::stepping`), and the change of the references (angles, rates,
+    /// accelerations) that it asks of the legs; none when it is off, standing, or on a track
+    /// without poses (the static gait).
+    fn step_adjustment(&mut self, gcom: [DVec2; 2], gcom_ref: DVec2) -> Option<[JointVector; 3]> {
+        let (stepper, ik) = self.stepping.as_mut()?;
+        if self.standing.is_some() {
+            return None;
+        }
+        let k = self.tick;
+        let around = [k.saturating_sub(1), k, k + 1].map(|t| {
+            let s = self.track.at(t);
+            s.poses.map(|p| (p, s.reference.sample.q, t))
+        });
+        let [Some(before), Some(now), Some(after)] = around else {
+            return None;
+        };
+        stepper.update(&now.0, k, self.rate_hz, gcom, gcom_ref);
+        Some(stepper.reference_change(ik, [before, now, after], self.rate_hz))
     }
 
     /// Eq. (6.15): the right model's weight, 1 in SSP-R, 0 in SSP-L, and in double support
@@ -510,7 +549,13 @@ impl Controller for ThesisController {
         } else {
             self.phase.update(fz[0], fz[1])
         };
-        let (reference, zmp_ref, [right_toe, left_toe]) = self.reference(self.tick);
+        let (reference, zmp_ref, [mut right_toe, mut left_toe]) = self.reference(self.tick);
+        // The feet stand where the step adjustment put them.
+        if let Some((stepper, _)) = &self.stepping {
+            let [r, l] = stepper.offsets();
+            right_toe += DVec3::new(r.x, r.y, 0.0);
+            left_toe += DVec3::new(l.x, l.y, 0.0);
+        }
         let defective_dsp =
             self.params.phase.left_fts_defective && phase == SupportPhase::DoubleSupport;
         let left_outline = if defective_dsp {
@@ -549,7 +594,13 @@ impl Controller for ThesisController {
             _ => (q_est, qd_est),
         };
         // Balance (Section 6.4) on the balance point of Section 6.2.
-        let gcom_ref = reference.sample.gcom;
+        // A dynamic walk moved onto an adjusted landing: its GCoM and ZMP go with it.
+        let shift = self
+            .stepping
+            .as_ref()
+            .map_or(DVec2::ZERO, |(s, _)| s.shift_at(self.tick));
+        let gcom_ref = reference.sample.gcom + shift;
+        let zmp_ref = zmp_ref + shift;
         let (zmp, balance_ref, source) =
             self.balance_point(&q_act, &wrenches, phase, &feet, weight, gcom_ref, zmp_ref);
         // A dynamic walk's DCM stabiliser takes the waist loop's place: that loop's slow PI on
@@ -562,13 +613,15 @@ impl Controller for ThesisController {
         };
         // Posture (Section 6.3 / Appendix E), the corrections on the waist references.
         let mut q_ref = actuated_of(&reference.sample.q);
-        let qd_ref = actuated_of(&reference.qd);
-        let qdd_ref = actuated_of(&reference.qdd);
+        let mut qd_ref = actuated_of(&reference.qd);
+        let mut qdd_ref = actuated_of(&reference.qdd);
         q_ref[PITCH_SLOT] += comp[0];
         q_ref[ROLL_SLOT] += comp[1];
+        let mut on_each_foot = [DVec2::ZERO; 2];
         if let Some((stabilizer, sensitivity)) = &mut self.stabilizer {
             let right = self.zmp.model_gcom(&q_act, &feet, 1.0);
             let left = self.zmp.model_gcom(&q_act, &feet, 0.0);
+            on_each_foot = [right, left];
             let gcom = right * weight + left * (1.0 - weight);
             let turn = stabilizer.corrections(gcom, gcom_ref, weight, sensitivity, dt);
             for side in 0..2 {
@@ -576,6 +629,16 @@ impl Controller for ThesisController {
                     if let Some(a) = actuated_index(ANKLES[side][k]) {
                         q_ref[a] += turn[side][k];
                     }
+                }
+            }
+        }
+        if let Some(change) = self.step_adjustment(on_each_foot, gcom_ref) {
+            for (r, c) in [&mut q_ref, &mut qd_ref, &mut qdd_ref]
+                .into_iter()
+                .zip(change)
+            {
+                for (a, d) in r.iter_mut().zip(actuated_of(&c)) {
+                    *a += d;
                 }
             }
         }
@@ -609,6 +672,15 @@ impl Controller for ThesisController {
             ken_phase,
             weight,
             stiffness_scale: self.filter.stiffness_scale(),
+            step_offset_m: self
+                .stepping
+                .as_ref()
+                .map_or([[0.0; 2]; 2], |(s, _)| s.offsets().map(|o| o.to_array())),
+            dcm_error_m: match (&self.stepping, &self.stabilizer) {
+                (Some((s, _)), _) => s.dcm_error().to_array(),
+                (None, Some((s, _))) => s.dcm_error().to_array(),
+                (None, None) => [0.0; 2],
+            },
         }
     }
 

@@ -13,6 +13,7 @@ pub mod phase;
 pub mod posture;
 pub mod sampled;
 pub mod stabilizer;
+pub mod stepping;
 pub mod zmp;
 
 pub use controller::{ControlStep, Controller, ControllerKind, LastSample, ThesisController};
@@ -26,6 +27,7 @@ use independent::IndependentSettings;
 use phase::PhaseSettings;
 use posture::PostureSettings;
 use stabilizer::StabilizerSettings;
+use stepping::SteppingSettings;
 
 /// Every tunable of the controller as one serialisable value: what the page's control panel,
 /// presets and `aaubot run --set control/...` edit.
@@ -44,6 +46,8 @@ pub struct ControlParams {
     pub independent: IndependentSettings,
     /// The dynamic walk's DCM stabiliser (issue 21; acts on a dynamic walk only).
     pub stabilizer: StabilizerSettings,
+    /// The dynamic walk's step adjustment (ours; acts on a dynamic walk with the stabiliser).
+    pub stepping: SteppingSettings,
 }
 
 impl ControlParams {
@@ -57,7 +61,8 @@ impl ControlParams {
         within("filter", self.filter.validate())?;
         within("phase", self.phase.validate())?;
         within("independent", self.independent.validate())?;
-        within("stabilizer", self.stabilizer.validate())
+        within("stabilizer", self.stabilizer.validate())?;
+        within("stepping", self.stepping.validate())
     }
 }
 

@@ -62,16 +62,52 @@ impl StabilizerSettings {
     }
 }
 
+/// The DCM error of an estimated GCoM against a planned one, the rates by filtered
+/// differences: xi - xi_ref = (c - c_ref) + (c_dot - c_dot_ref) / omega.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DcmError {
+    omega: f64,
+    rate_filter_s: f64,
+    last: Option<(DVec2, DVec2)>,
+    rate: DVec2,
+    rate_ref: DVec2,
+}
+
+impl DcmError {
+    /// For a DCM of natural frequency `omega` [1/s], the rates low-passed by `rate_filter_s`.
+    pub fn new(omega: f64, rate_filter_s: f64) -> Self {
+        Self {
+            omega,
+            rate_filter_s,
+            last: None,
+            rate: DVec2::ZERO,
+            rate_ref: DVec2::ZERO,
+        }
+    }
+
+    /// The error (x, y) [m] for the estimated GCoM `gcom` and the planned `gcom_ref`, one
+    /// sample `dt` [s] after the last.
+    pub fn update(&mut self, gcom: DVec2, gcom_ref: DVec2, dt: f64) -> DVec2 {
+        if let Some((g0, r0)) = self.last {
+            let a = dt / (dt + self.rate_filter_s);
+            self.rate += ((gcom - g0) / dt - self.rate) * a;
+            self.rate_ref += ((gcom_ref - r0) / dt - self.rate_ref) * a;
+        }
+        self.last = Some((gcom, gcom_ref));
+        (gcom - gcom_ref) + (self.rate - self.rate_ref) / self.omega
+    }
+}
+
 /// The DCM feedback's state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DcmStabilizer {
     settings: StabilizerSettings,
     omega: f64,
-    last: Option<(DVec2, DVec2)>,
-    rate: DVec2,
-    rate_ref: DVec2,
+    dcm: DcmError,
     /// The filtered ankle corrections (pitch, roll per side) [rad].
     turn: [[f64; 2]; 2],
+    /// The last DCM error (x, y) [m].
+    error: DVec2,
 }
 
 impl DcmStabilizer {
@@ -80,11 +116,20 @@ impl DcmStabilizer {
         Self {
             settings,
             omega: libm::sqrt(gravity / com_height_m),
-            last: None,
-            rate: DVec2::ZERO,
-            rate_ref: DVec2::ZERO,
+            dcm: DcmError::new(libm::sqrt(gravity / com_height_m), settings.rate_filter_s),
             turn: [[0.0; 2]; 2],
+            error: DVec2::ZERO,
         }
+    }
+
+    /// The DCM's natural frequency omega = sqrt(g / z_c) [1/s].
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+
+    /// The DCM error (estimated less planned, x and y) [m] of the last [`Self::shift`].
+    pub fn dcm_error(&self) -> DVec2 {
+        self.error
     }
 
     /// The settings.
@@ -118,13 +163,8 @@ impl DcmStabilizer {
     /// The GCoM shift (x, y) [m] that takes back `gain` of the DCM error, for the estimated
     /// GCoM `gcom` and the planned `gcom_ref`, one sample `dt` [s] after the last.
     pub fn shift(&mut self, gcom: DVec2, gcom_ref: DVec2, dt: f64) -> DVec2 {
-        if let Some((g0, r0)) = self.last {
-            let a = dt / (dt + self.settings.rate_filter_s);
-            self.rate += ((gcom - g0) / dt - self.rate) * a;
-            self.rate_ref += ((gcom_ref - r0) / dt - self.rate_ref) * a;
-        }
-        self.last = Some((gcom, gcom_ref));
-        let error = (gcom - gcom_ref) + (self.rate - self.rate_ref) / self.omega;
+        let error = self.dcm.update(gcom, gcom_ref, dt);
+        self.error = error;
         -DVec2::new(
             self.settings.gain[0] * error.x,
             self.settings.gain[1] * error.y,

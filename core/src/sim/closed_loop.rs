@@ -273,6 +273,8 @@ impl ClosedLoop {
             ken_phase: c.ken_phase,
             weight: c.weight,
             stiffness_scale: c.stiffness_scale,
+            step_offset_m: c.step_offset_m,
+            dcm_error_m: c.dcm_error_m,
             foot_force_n: self.out.foot_normal_n,
             heel_force_n: self.out.heel_normal_n(),
             margin_m: margin,

@@ -581,7 +581,7 @@ const JOINT_COLUMNS: [&str; 9] = [
 ];
 
 /// The columns after the joints'.
-const LOOP_COLUMNS: [&str; 18] = [
+const LOOP_COLUMNS: [&str; 24] = [
     "comp16_rad",
     "comp17_rad",
     "gcom_ref_x_m",
@@ -600,6 +600,12 @@ const LOOP_COLUMNS: [&str; 18] = [
     "heel_force_right_n",
     "heel_force_left_n",
     "ken_phase",
+    "step_offset_right_x_m",
+    "step_offset_right_y_m",
+    "step_offset_left_x_m",
+    "step_offset_left_y_m",
+    "dcm_error_x_m",
+    "dcm_error_y_m",
 ];
 
 /// The telemetry's column names, as the CSV's header and [`telemetry_columns`] give them:
@@ -670,13 +676,20 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
         t.heel_force_n[0],
         t.heel_force_n[1],
         t.ken_phase.code() as f64,
+        t.step_offset_m[0][0],
+        t.step_offset_m[0][1],
+        t.step_offset_m[1][0],
+        t.step_offset_m[1][1],
+        t.dcm_error_m[0],
+        t.dcm_error_m[1],
     ]);
     row
 }
 
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
 /// then balance, GCoM, ZMP estimate, estimated and planned phase, weight, foot forces, the
-/// stability margin, the filter's stiffness scale and the heels' part of the foot forces.
+/// stability margin, the filter's stiffness scale, the heels' part of the foot forces, the Ken phase,
+/// the step adjustment's landing offsets and the DCM error.
 /// `model` names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let mut s = telemetry_column_names(model).join(",");
@@ -699,7 +712,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             ));
         }
         s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2},{}\n",
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5}\n",
             t.compensation_rad[0],
             t.compensation_rad[1],
             t.gcom_ref[0],
@@ -717,7 +730,13 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.stiffness_scale,
             t.heel_force_n[0],
             t.heel_force_n[1],
-            t.ken_phase.name()
+            t.ken_phase.name(),
+            t.step_offset_m[0][0],
+            t.step_offset_m[0][1],
+            t.step_offset_m[1][0],
+            t.step_offset_m[1][1],
+            t.dcm_error_m[0],
+            t.dcm_error_m[1]
         ));
     }
     s
@@ -828,6 +847,8 @@ mod work_and_landing_tests {
             ken_phase: KenPhase::Dsp,
             weight: 0.5,
             stiffness_scale: 1.0,
+            step_offset_m: [[0.0; 2]; 2],
+            dcm_error_m: [0.0; 2],
             foot_force_n: forces,
             heel_force_n: [0.0; 2],
             margin_m: 0.0,

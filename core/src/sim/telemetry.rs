@@ -46,6 +46,11 @@ pub struct Telemetry {
     pub weight: f64,
     /// The filter's gear stiffness over the model's (`control/filter/imu_stiffness_time_s`).
     pub stiffness_scale: f64,
+    /// Each foot's landing offset from its plan (right, left; x, y) [m]
+    /// (`control/stepping`).
+    pub step_offset_m: [[f64; 2]; 2],
+    /// The dynamic walk's DCM error (x, y) [m] the stabiliser measured.
+    pub dcm_error_m: [f64; 2],
     /// Vertical foot forces of the plant (right, left) [N].
     pub foot_force_n: [f64; 2],
     /// Their part on the heels (`PlantOutputs::heel_normal_n`) [N].

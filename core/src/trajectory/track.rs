@@ -12,6 +12,7 @@ use super::dynamic::swing::Contact;
 use super::dynamic::{DynamicPlan, multibody_zmp};
 use super::{GaitPlan, GaitSample, Invalid, ReferenceSample, SupportPhase};
 use crate::kinematics::JointVector;
+use crate::math::Pose;
 use crate::model::{NUM_JOINTS, RobotModel};
 use crate::support::ConvexPolygon;
 use alloc::vec::Vec;
@@ -26,6 +27,34 @@ pub struct TrackSample {
     pub zmp: DVec2,
     /// Toe-joint positions of the right and left foot [m].
     pub feet: [DVec3; 2],
+    /// A dynamic walk's pelvis and feet poses, the IK's targets (none for the static gait,
+    /// whose cycle comes as angles): what moving a footstep needs to solve a leg again
+    /// ([`crate::control::stepping`]).
+    pub poses: Option<PlannedPoses>,
+}
+
+/// Where a dynamic walk's sample puts the pelvis and the feet, and each foot's swing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedPoses {
+    /// The pelvis in the world.
+    pub pelvis: Pose,
+    /// The feet (right, left) at their toe joints, as [`crate::ik::PostureIk::solve_leg`]
+    /// takes them.
+    pub feet: [Pose; 2],
+    /// Per foot, the swing this sample lies in: the ticks of its first sample in the air and
+    /// of its first on the ground again (touch-down); none on the ground.
+    pub swing: [Option<(usize, usize)>; 2],
+}
+
+impl PlannedPoses {
+    /// How far foot `side` is through its swing at tick `k` (0 at its last tick on the
+    /// ground, 1 at touch-down) and the time left to touch-down [s], when it swings.
+    pub fn swing_progress(&self, side: usize, k: usize, rate_hz: f64) -> Option<(f64, f64)> {
+        let (lift, land) = self.swing[side]?;
+        let start = lift as f64 - 1.0;
+        let tau = (k as f64 - start) / (land as f64 - start);
+        Some((tau, (land as f64 - k as f64) / rate_hz))
+    }
 }
 
 /// What follows the last sample.
@@ -121,6 +150,7 @@ impl ReferenceTrack {
                     reference,
                     zmp,
                     feet: [right, left],
+                    poses: None,
                 }
             })
             .collect();
@@ -147,6 +177,7 @@ impl ReferenceTrack {
         let q: Vec<JointVector> = s.iter().map(|x| x.q).collect();
         let (qd, qdd) = differences(&q, rate_hz);
         let sole = sole_outline(model);
+        let swings = swing_runs(s);
         let samples: Vec<TrackSample> = s
             .iter()
             .enumerate()
@@ -168,6 +199,13 @@ impl ReferenceTrack {
                     },
                     zmp: zmp[k],
                     feet,
+                    poses: Some(PlannedPoses {
+                        pelvis: x.pelvis,
+                        feet: [x.feet[0].pose, x.feet[1].pose],
+                        swing: core::array::from_fn(|side| {
+                            swings[side].iter().copied().find(|&(a, b)| a <= k && k < b)
+                        }),
+                    }),
                 }
             })
             .collect();
@@ -289,6 +327,29 @@ fn support_margin(sole: &ConvexPolygon, phase: SupportPhase, feet: [DVec3; 2], g
         }
     };
     area.signed_distance(gcom)
+}
+
+/// Each foot's swings in a dynamic plan's samples: (first tick in the air, first tick on the
+/// ground again); a swing still in the air at the end runs to the last sample.
+fn swing_runs(s: &[super::dynamic::DynamicSample]) -> [Vec<(usize, usize)>; 2] {
+    core::array::from_fn(|side| {
+        let mut runs = Vec::new();
+        let mut start = None;
+        for (k, x) in s.iter().enumerate() {
+            match (x.feet[side].contact == Contact::Air, start) {
+                (true, None) => start = Some(k),
+                (false, Some(a)) => {
+                    runs.push((a, k));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(a) = start {
+            runs.push((a, s.len()));
+        }
+        runs
+    })
 }
 
 /// The sole outline of the model's foot relative to its toe joint.
