@@ -515,11 +515,14 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
     assert_eq!(text.lines().count(), 1 + 500, "a row per 250 Hz sample");
     assert!(text.starts_with("t_s,j02_right_ankle_roll_ref_rad"));
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    assert_eq!(header.last(), Some(&"ken_phase"));
-    // Standing on both flat feet at the start: the Ken method's DSP, by its name.
-    assert_eq!(text.lines().nth(1).unwrap().rsplit(',').next(), Some("DSP"));
-    // Standing on flat feet at the start, each heel carries part of its foot's force.
+    // The step adjustment's landing offsets and the DCM error last (zero on the static gait).
+    assert_eq!(header.last(), Some(&"dcm_error_y_m"));
     let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(header.len(), row.len());
+    let ken = header.iter().position(|h| *h == "ken_phase").unwrap();
+    // Standing on both flat feet at the start: the Ken method's DSP, by its name.
+    assert_eq!(row[ken], "DSP");
+    // Standing on flat feet at the start, each heel carries part of its foot's force.
     let column = |name: &str| -> f64 {
         let k = header.iter().position(|h| *h == name).unwrap();
         row[k].parse().unwrap()

@@ -490,3 +490,106 @@ fn the_plans_feedforward_currents_are_reported_per_joint() {
     );
     assert!(a["worst_peak_over_limit"].as_f64().unwrap() > 1.4, "{a}");
 }
+
+/// The dynamic walk with `control/stepping` on or off, at `speed` [m/s], `seed` and `rate`
+/// [Hz], pushed by `push` (scenario, N s) in its fifth step if given: the fall, and each
+/// landing's move (tick, foot, x and y [m]).
+fn walk_with_stepping(
+    stepping: bool,
+    speed: f64,
+    seed: u64,
+    rate: f64,
+    push: Option<(&str, f64)>,
+) -> (Option<String>, Vec<(usize, usize, [f64; 2])>) {
+    use aaubot_core::model::RobotModel;
+    use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
+    let mut settings = LoopSettings::default();
+    settings.control.stepping.enabled = stepping;
+    settings.dynamic.speed_mps = speed;
+    settings.sensors.seed = seed;
+    settings.control_rate_hz = rate;
+    let mut spec = *scenario(push.map_or("dynamic", |p| p.0)).unwrap();
+    if let Some((_, size)) = push {
+        spec.task = spec.task.on_the_dynamic_walk().with_push_impulse(size);
+    }
+    let model = RobotModel::thesis();
+    let mut run = ClosedLoop::new(&model, &spec, &settings).unwrap();
+    let seconds = run.walk_seconds(1);
+    run.run(seconds, &mut |_| {});
+    let landings = run
+        .thesis_controller()
+        .and_then(|c| c.step_adjuster())
+        .map(|s| {
+            s.landings()
+                .iter()
+                .map(|(k, side, moved)| (*k, *side, moved.to_array()))
+                .collect()
+        })
+        .unwrap_or_default();
+    (run.fell().map(str::to_string), landings)
+}
+
+/// The step adjustment (`control::stepping`, docs/dynamic.md "Stepping") at the edge of the
+/// closed loop's speed: at 0.305 and 0.31 m/s, seeds 1-5 x 250/400/500 Hz (30 walks each way),
+/// 12 walks fall without it and 4 with it (December 2026). Bound: it at least halves the falls,
+/// and without it at least 6 fall (the test's points are at the edge, not past it).
+#[test]
+fn stepping_at_least_halves_the_falls_at_the_edge_of_the_walks_speed() {
+    let points: Vec<(bool, f64, u64, f64)> = [false, true]
+        .into_iter()
+        .flat_map(|on| {
+            [0.305, 0.31].into_iter().flat_map(move |v| {
+                (1..=5u64)
+                    .flat_map(move |seed| [250.0, 400.0, 500.0].map(|rate| (on, v, seed, rate)))
+            })
+        })
+        .collect();
+    let falls: Vec<(bool, bool)> = std::thread::scope(|s| {
+        let per = points.len().div_ceil(2);
+        let handles: Vec<_> = points
+            .chunks(per)
+            .map(|chunk| {
+                s.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|&(on, v, seed, rate)| {
+                            (on, walk_with_stepping(on, v, seed, rate, None).0.is_some())
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    let count = |on: bool| falls.iter().filter(|(o, f)| *o == on && *f).count();
+    let (without, with) = (count(false), count(true));
+    assert!(without >= 6, "{without} of 30 fall without stepping");
+    assert!(
+        2 * with <= without,
+        "{with} of 30 fall with stepping, {without} without"
+    );
+}
+
+/// What the step adjustment does at 0.31 m/s (seed 1, 250 Hz): the walk ends standing, each
+/// of the 20 landings is recorded, and they move sideways by centimetres (the walk drifts
+/// 8.4 cm to the right over the 20 steps, docs/dynamic.md) but forward or back by millimetres
+/// (inside the x dead zone of 2 cm, at half gain), within the limits.
+#[test]
+fn at_the_edge_of_the_walks_speed_the_landings_move_sideways() {
+    let (fall, landings) = walk_with_stepping(true, 0.31, 1, 250.0, None);
+    assert!(fall.is_none(), "{fall:?}");
+    assert_eq!(landings.len(), 20, "{landings:?}");
+    let largest = |axis: usize| {
+        landings
+            .iter()
+            .fold(0.0f64, |m, (_, _, d)| m.max(d[axis].abs()))
+    };
+    assert!(largest(1) > 0.01, "{landings:?}");
+    assert!(largest(1) <= 0.1 + 1e-12, "{landings:?}");
+    assert!(largest(0) < 0.01, "{landings:?}");
+    // The feet take turns, right first.
+    assert!(landings.iter().enumerate().all(|(i, l)| l.1 == i % 2));
+}

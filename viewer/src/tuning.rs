@@ -173,7 +173,7 @@ const ARMS: [Tunable; 4] = lqr_group!("arms", "arms");
 
 /// Every tunable parameter.
 #[rustfmt::skip]
-pub const TUNABLES: [Tunable; 91] = [
+pub const TUNABLES: [Tunable; 96] = [
     // Balance.
     switch("control/balance/enabled", 0, "balance on", "Section 6.4"),
     num("control/balance/kp_rad_per_m/0", 0, "Kp x", "rad/m", 0.0, 5.0, "Section 6.4 (PI, x)"),
@@ -264,6 +264,11 @@ pub const TUNABLES: [Tunable; 91] = [
     num("control/stabilizer/gain/0", 7, "DCM gain x", "", 0.0, 3.0, "ours (docs/dynamic.md)"),
     num("control/stabilizer/gain/1", 7, "DCM gain y", "", 0.0, 3.0, "ours (docs/dynamic.md)"),
     num("control/stabilizer/limit_rad", 7, "ankle correction limit", "rad", 0.0, 0.3, "ours (docs/dynamic.md)"),
+    switch("control/stepping/enabled", 7, "step adjustment on", "ours: capture point (docs/dynamic.md, Stepping)"),
+    num("control/stepping/gain/0", 7, "step adjustment gain x", "", 0.0, 2.0, "ours: 0.5 (docs/dynamic.md, Stepping)"),
+    num("control/stepping/gain/1", 7, "step adjustment gain y", "", 0.0, 2.0, "ours: 1 = the capture point (docs/dynamic.md, Stepping)"),
+    num("control/stepping/deadband_m/0", 7, "step adjustment dead zone x", "m", 0.0, 0.1, "ours: 0.02 (docs/dynamic.md, Stepping)"),
+    num("control/stepping/max_outward_m", 7, "step adjustment: widest step out", "m", 0.0, 0.2, "ours: 0.1 (docs/dynamic.md, Stepping)"),
 ];
 
 /// The table entry of `key`.

@@ -342,6 +342,11 @@ impl ThesisController {
         })
     }
 
+    /// The dynamic walk's step adjustment, when it is on (`control/stepping/enabled`).
+    pub fn step_adjuster(&self) -> Option<&StepAdjuster> {
+        self.stepping.as_ref().map(|(s, _)| s)
+    }
+
     /// The estimator.
     pub fn filter(&self) -> &RobotFilter {
         &self.filter

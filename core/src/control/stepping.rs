@@ -28,6 +28,7 @@ use crate::model::NUM_JOINTS;
 use crate::trajectory::track::PlannedPoses;
 use alloc::format;
 use alloc::string::String;
+use alloc::vec::Vec;
 use glam::{DVec2, DVec3};
 
 /// Gains and limits (ours: docs/dynamic.md, "Stepping").
@@ -64,8 +65,8 @@ impl Default for SteppingSettings {
     fn default() -> Self {
         Self {
             enabled: false,
-            gain: [1.0, 1.0],
-            deadband_m: [0.0, 0.0],
+            gain: [0.5, 1.0],
+            deadband_m: [0.02, 0.0],
             max_x_m: 0.1,
             max_outward_m: 0.1,
             max_inward_m: 0.03,
@@ -136,9 +137,9 @@ pub struct StepAdjuster {
     swing: [Option<Swing>; 2],
     /// The last change of the legs' angles that solved (held when the IK does not reach).
     last_change: [JointVector; 3],
-    /// Adjusted landings so far, and the largest offset given (x, y) [m].
-    adjusted: usize,
-    largest: DVec2,
+    /// Every landing so far: its touch-down tick, the foot, and how far it was moved from
+    /// where the (moved) walk had it (x, y) [m].
+    landings: Vec<(usize, usize, DVec2)>,
     /// The DCM error of the GCoM on the stance foot's model, and its low-passed value [m].
     dcm: DcmError,
     error: DVec2,
@@ -163,8 +164,7 @@ impl StepAdjuster {
             offset: [DVec2::ZERO; 2],
             swing: [None; 2],
             last_change: [[0.0; NUM_JOINTS]; 3],
-            adjusted: 0,
-            largest: DVec2::ZERO,
+            landings: Vec::new(),
             dcm: DcmError::new(omega, settings.rate_filter_s),
             error: DVec2::ZERO,
             stance: 1,
@@ -188,9 +188,10 @@ impl StepAdjuster {
         self.offset
     }
 
-    /// How many landings were moved, and the largest move (x, y) [m].
-    pub fn adjusted(&self) -> (usize, DVec2) {
-        (self.adjusted, self.largest)
+    /// Every landing so far: its touch-down tick, the foot (0 right, 1 left), and how far
+    /// it was moved from where the walk (moved by the earlier landings) had it (x, y) [m].
+    pub fn landings(&self) -> &[(usize, usize, DVec2)] {
+        &self.landings
     }
 
     /// Where foot `side` should land, from its planned place moved by the walk's `shift`,
@@ -262,11 +263,7 @@ impl StepAdjuster {
                 None => {
                     if let Some(swing) = self.swing[side].take() {
                         self.offset[side] = swing.to;
-                        let moved = swing.to - shift;
-                        if moved != DVec2::ZERO {
-                            self.adjusted += 1;
-                            self.largest = self.largest.max(moved.abs());
-                        }
+                        self.landings.push((k, side, swing.to - shift));
                         // The rest of the walk moves onto the foot where it landed.
                         let ticks = libm::round(self.settings.shift_s * rate_hz) as usize;
                         self.shift = (shift, swing.to, k, ticks);
@@ -350,6 +347,15 @@ impl StepAdjuster {
 mod tests {
     use super::*;
 
+    /// The capture point itself: the whole error, no dead zone.
+    fn capture_point() -> SteppingSettings {
+        SteppingSettings {
+            gain: [1.0, 1.0],
+            deadband_m: [0.0, 0.0],
+            ..Default::default()
+        }
+    }
+
     fn poses(swing: [Option<(usize, usize)>; 2]) -> PlannedPoses {
         PlannedPoses {
             pelvis: Pose::default(),
@@ -360,7 +366,7 @@ mod tests {
 
     #[test]
     fn a_landing_takes_the_predicted_error_within_its_limits() {
-        let a = StepAdjuster::new(SteppingSettings::default(), 3.5);
+        let a = StepAdjuster::new(capture_point(), 3.5);
         // 0.2 s before touch-down the error grows by exp(0.7) = 2.01 by then.
         let l = a.landing(1, DVec2::new(0.02, 0.0), 0.2, DVec2::ZERO, DVec2::ZERO);
         assert!((l.x - 0.02 * libm::exp(0.7)).abs() < 1e-12, "{l}");
@@ -398,7 +404,7 @@ mod tests {
     fn an_error_inside_the_dead_zone_takes_no_step() {
         let s = SteppingSettings {
             deadband_m: [0.03, 0.02],
-            ..Default::default()
+            ..capture_point()
         };
         let a = StepAdjuster::new(s, 3.5);
         assert_eq!(
@@ -414,7 +420,7 @@ mod tests {
         let s = SteppingSettings {
             freeze_fraction: 0.5,
             error_filter_s: 0.0,
-            ..Default::default()
+            ..capture_point()
         };
         let mut a = StepAdjuster::new(s, 3.5);
         let rate = 100.0;
@@ -441,7 +447,9 @@ mod tests {
             a.offsets()[1]
         );
         assert_eq!(a.offsets()[0], DVec2::ZERO);
-        assert_eq!(a.adjusted().0, 1);
+        assert_eq!(a.landings().len(), 1);
+        assert_eq!(a.landings()[0].0, 20);
+        assert_eq!(a.landings()[0].1, 1);
         // Standing, it stays.
         a.update(&standing, 21, rate, [DVec2::new(0.5, 0.5); 2], DVec2::ZERO);
         assert!((a.offsets()[1].x - expected).abs() < 1e-12);
