@@ -491,6 +491,9 @@ fn the_plans_feedforward_currents_are_reported_per_joint() {
     assert!(a["worst_peak_over_limit"].as_f64().unwrap() > 1.4, "{a}");
 }
 
+/// A landing the step adjustment moved: its tick, the foot, and the move (x, y) [m].
+type Landing = (usize, usize, [f64; 2]);
+
 /// The dynamic walk with `control/stepping` on or off, at `speed` [m/s], `seed` and `rate`
 /// [Hz], pushed by `push` (scenario, N s) in its fifth step if given: the fall, and each
 /// landing's move (tick, foot, x and y [m]).
@@ -500,7 +503,7 @@ fn walk_with_stepping(
     seed: u64,
     rate: f64,
     push: Option<(&str, f64)>,
-) -> (Option<String>, Vec<(usize, usize, [f64; 2])>) {
+) -> (Option<String>, Vec<Landing>) {
     use aaubot_core::model::RobotModel;
     use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
     let mut settings = LoopSettings::default();
