@@ -95,6 +95,15 @@ pub fn summary(r: &Report) -> String {
         r.seconds / r.wall_seconds.max(1e-9),
     ) + &duty_line(r)
         + &limit_line(r)
+        + &if r.max_step_offset_m != [0.0, 0.0] {
+            format!(
+                "  step adjustment: landings moved up to {:.1} cm forward or back, {:.1} cm sideways\n",
+                100.0 * r.max_step_offset_m[0],
+                100.0 * r.max_step_offset_m[1]
+            )
+        } else {
+            String::new()
+        }
         + &if r.filter_stiffness_scale != 1.0 {
             format!(
                 "  the filter's gear stiffness adapted to the IMU: {:.3} x the model's\n",

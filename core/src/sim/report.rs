@@ -53,6 +53,10 @@ pub struct Report {
     /// (`control/filter/imu_stiffness_time_s`).
     #[serde(default = "unit_scale")]
     pub filter_stiffness_scale: f64,
+    /// The largest move of a foot from its planned place (x, y) [m] by the dynamic walk's
+    /// step adjustment (`control/stepping`), either foot, over the run: zero when it is off.
+    #[serde(default)]
+    pub max_step_offset_m: [f64; 2],
     /// Per actuated joint, the smallest distance of the plant's joint angle to its Table 7.2
     /// range over the run [rad]: negative where the joint went past a limit (the plant has no
     /// joint stops, so a walk can; issue 21 asks for 2 deg to spare).
@@ -246,6 +250,7 @@ impl Report {
             ukf_rms_angle_error_rad_all: ukf.iter().copied().fold(0.0, f64::max),
             estimator_in_the_loop: run.settings.control.filter.in_the_loop,
             filter_stiffness_scale: run.telemetry.last().map_or(1.0, |t| t.stiffness_scale),
+            max_step_offset_m: largest_step_offset(tel),
             ukf_rms_angle_error_rad: ukf,
             min_joint_limit_margin_rad: if tel.is_empty() {
                 0.0
@@ -608,6 +613,15 @@ const LOOP_COLUMNS: [&str; 24] = [
     "dcm_error_y_m",
 ];
 
+/// The largest |offset| (x, y) of either foot's step adjustment over `tel` [m].
+fn largest_step_offset(tel: &[Telemetry]) -> [f64; 2] {
+    tel.iter()
+        .flat_map(|t| t.step_offset_m)
+        .fold([0.0, 0.0], |m, o| {
+            [m[0].max(o[0].abs()), m[1].max(o[1].abs())]
+        })
+}
+
 /// The telemetry's column names, as the CSV's header and [`telemetry_columns`] give them:
 /// `t_s`, then per actuated joint (`model` names them) the [`JOINT_COLUMNS`], then the loop's.
 pub fn telemetry_column_names(model: &RobotModel) -> Vec<String> {
@@ -854,6 +868,16 @@ mod work_and_landing_tests {
             margin_m: 0.0,
             pelvis_m: [0.0; 3],
         }
+    }
+
+    #[test]
+    fn the_largest_step_offset_is_per_axis_over_both_feet_and_signs() {
+        let mut a = sample(0.0, 0.0, [0.0; 2]);
+        let mut b = a.clone();
+        a.step_offset_m = [[0.01, -0.04], [0.0, 0.02]];
+        b.step_offset_m = [[-0.03, 0.0], [0.02, 0.01]];
+        assert_eq!(largest_step_offset(&[a, b]), [0.03, 0.04]);
+        assert_eq!(largest_step_offset(&[]), [0.0, 0.0]);
     }
 
     #[test]
