@@ -9,15 +9,18 @@
 //! al. 2011): a swing foot that lands `e` further on than planned, where `e` is the DCM's
 //! error at touch-down, leaves the DCM where the plan has it relative to that foot.
 //!
-//! So, while a foot swings, the DCM error the stabiliser measures now, `e(t)`, is carried to
-//! touch-down by the pendulum's divergence, `e(t) exp(omega T_left)`, and `gain` times that
-//! (past a dead zone, within the limits) is where the foot lands relative to its plan. The
-//! offset blends in over the swing (minimum jerk from the offset the foot had at lift-off,
-//! frozen after `freeze_fraction` of the swing) and stays with the foot while it stands; its
-//! next swing blends it to that swing's own. The legs' references are the plan's IK solved
-//! again with each foot moved by its offset and the pelvis where the plan has it, so after
-//! an adjusted step the body goes back to its planned path over a foot that is where the DCM
-//! needed it; rates and accelerations by central differences of the change.
+//! So, while a foot swings, the DCM error now, `e(t)` (estimated on the stance foot's model
+//! alone, from the estimated joint angles: the stabiliser's blend of both feet's models jumps
+//! when the phase estimator flickers), is carried to touch-down by the pendulum's divergence,
+//! `e(t) exp(omega T_left)`, and `gain` times that (past a dead zone, within the limits) is
+//! where the foot lands relative to its plan. The offset blends in over the swing (minimum
+//! jerk from the offset the foot had at lift-off, frozen after `freeze_fraction` of the
+//! swing) and stays with the foot while it stands. After touch-down the rest of the walk (its
+//! pelvis, GCoM and ZMP) moves onto the foot where it landed, over `shift_s`, so the body
+//! goes on over that foot as planned instead of being sent back over its old path (which
+//! made every adjusted landing a tracking error of the new stance leg: docs/dynamic.md). The
+//! legs' references are the plan's IK solved again with each foot where it stands and the
+//! pelvis moved; rates and accelerations by central differences of the change.
 
 use super::stabilizer::DcmError;
 use crate::ik::{Leg, PostureIk};
