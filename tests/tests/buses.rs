@@ -8,6 +8,7 @@ use aaubot_core::io::canopen::{CanMessage, Cia402State, CommandKind, controlword
 use aaubot_core::model::RobotModel;
 use aaubot_core::rig::{BusSettings, emcy};
 use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, SCENARIOS, scenario, state_hash};
+use aaubot_tests::in_halves;
 
 fn run(name: &str, seconds: f64, bus: Option<BusSettings>) -> (ClosedLoop, Report) {
     let model = RobotModel::thesis();
@@ -73,26 +74,10 @@ fn the_frame_path_is_exact_up_to_the_devices_units() {
 #[test]
 fn every_chapter_9_scenario_completes_through_frames_as_it_does_directly() {
     let names: Vec<&str> = SCENARIOS.iter().map(|s| s.name).collect();
-    let results: Vec<(String, Report, Report)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = names
-            .chunks(names.len().div_ceil(2))
-            .map(|chunk| {
-                scope.spawn(move || {
-                    chunk
-                        .iter()
-                        .map(|n| {
-                            let direct = run(n, 30.0, None).1;
-                            let frames = run(n, 30.0, Some(BusSettings::default())).1;
-                            (n.to_string(), direct, frames)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+    let results: Vec<(String, Report, Report)> = in_halves(&names, |n| {
+        let direct = run(n, 30.0, None).1;
+        let frames = run(n, 30.0, Some(BusSettings::default())).1;
+        (n.to_string(), direct, frames)
     });
     let mut compared = 0;
     for (name, direct, frames) in &results {

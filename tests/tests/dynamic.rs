@@ -1,7 +1,7 @@
 //! `aaubot dynamic` (issue 21): the dynamic gait's plan, its check, its figures and frames,
 //! the speed search, and bad arguments refused by name.
 
-use aaubot_tests::{aaubot, scratch_dir};
+use aaubot_tests::{aaubot, in_halves, scratch_dir};
 use serde_json::Value;
 
 fn png_width(path: &std::path::Path) -> u32 {
@@ -547,25 +547,8 @@ fn stepping_at_least_halves_the_falls_at_the_edge_of_the_walks_speed() {
             })
         })
         .collect();
-    let falls: Vec<(bool, bool)> = std::thread::scope(|s| {
-        let per = points.len().div_ceil(2);
-        let handles: Vec<_> = points
-            .chunks(per)
-            .map(|chunk| {
-                s.spawn(move || {
-                    chunk
-                        .iter()
-                        .map(|&(on, v, seed, rate)| {
-                            (on, walk_with_stepping(on, v, seed, rate, None).0.is_some())
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+    let falls = in_halves(&points, |&(on, v, seed, rate)| {
+        (on, walk_with_stepping(on, v, seed, rate, None).0.is_some())
     });
     let count = |on: bool| falls.iter().filter(|(o, f)| *o == on && *f).count();
     let (without, with) = (count(false), count(true));

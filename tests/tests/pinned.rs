@@ -11,6 +11,7 @@ use aaubot_core::model::RobotModel;
 use aaubot_core::rig::BusSettings;
 use aaubot_core::sim::{ClosedLoop, LoopSettings, SCENARIOS, state_hash};
 use aaubot_core::trajectory::{GaitParams, GaitPlan};
+use aaubot_tests::in_halves;
 
 /// (scenario, hash after 30 s direct, hash after 30 s through frames). A run that falls stops
 /// at its fall: its hash is the state there. Re-pinned by issue 16 (the UKF's two implicit steps
@@ -49,26 +50,10 @@ fn hash_after(name: &str, seconds: f64, bus: Option<BusSettings>) -> u64 {
 #[test]
 fn every_chapter_9_scenario_keeps_its_state_hash_direct_and_through_frames() {
     assert_eq!(PINNED.len(), SCENARIOS.len());
-    let got: Vec<(String, u64, u64)> = std::thread::scope(|scope| {
-        let handles: Vec<_> = PINNED
-            .chunks(4)
-            .map(|chunk| {
-                scope.spawn(move || {
-                    chunk
-                        .iter()
-                        .map(|(name, _, _)| {
-                            let direct = hash_after(name, 30.0, None);
-                            let frames = hash_after(name, 30.0, Some(BusSettings::default()));
-                            (name.to_string(), direct, frames)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+    let got: Vec<(String, u64, u64)> = in_halves(&PINNED, |(name, _, _)| {
+        let direct = hash_after(name, 30.0, None);
+        let frames = hash_after(name, 30.0, Some(BusSettings::default()));
+        (name.to_string(), direct, frames)
     });
     for (name, direct, frames) in &got {
         println!("    (\"{name}\", 0x{direct:016x}, 0x{frames:016x}),");

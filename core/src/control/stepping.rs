@@ -28,6 +28,7 @@ use crate::kinematics::JointVector;
 use crate::limits::non_negative;
 use crate::math::Pose;
 use crate::model::NUM_JOINTS;
+use crate::trajectory::dynamic::swing::min_jerk;
 use crate::trajectory::track::PlannedPoses;
 use alloc::format;
 use alloc::string::String;
@@ -102,12 +103,6 @@ impl SteppingSettings {
         }
         Ok(())
     }
-}
-
-/// Minimum-jerk progress 0..1 (zero rate and acceleration at both ends).
-fn min_jerk(tau: f64) -> f64 {
-    let t = tau.clamp(0.0, 1.0);
-    t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
 }
 
 /// `v` less `deadband` towards zero (zero inside it).

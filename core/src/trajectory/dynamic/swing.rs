@@ -50,7 +50,7 @@ pub struct FootState {
 const TOE_RELAX: f64 = 0.3;
 
 /// Minimum-jerk progress 0..1 (zero speed and acceleration at both ends).
-fn min_jerk(tau: f64) -> f64 {
+pub(crate) fn min_jerk(tau: f64) -> f64 {
     let t = tau.clamp(0.0, 1.0);
     t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
 }
