@@ -97,7 +97,7 @@ pub fn summary(r: &Report) -> String {
         + &limit_line(r)
         + &if r.max_step_offset_m != [0.0, 0.0] {
             format!(
-                "  step adjustment: landings moved up to {:.1} cm forward or back, {:.1} cm sideways\n",
+                "  step adjustment: feet up to {:.1} cm forward or back, {:.1} cm sideways of their planned places\n",
                 100.0 * r.max_step_offset_m[0],
                 100.0 * r.max_step_offset_m[1]
             )

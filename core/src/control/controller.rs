@@ -69,7 +69,8 @@ pub struct ControlStep {
     /// Each foot's landing offset from its plan (right, left; x, y) [m]: zero unless
     /// `control/stepping` moves it.
     pub step_offset_m: [[f64; 2]; 2],
-    /// The dynamic walk's DCM error (x, y) [m] the stabiliser measured (zero without it).
+    /// The dynamic walk's DCM error (x, y) [m]: the step adjustment's (on the stance foot's
+    /// model, low-passed) when it is on, else the stabiliser's; zero without either.
     pub dcm_error_m: [f64; 2],
 }
 

@@ -96,13 +96,17 @@ impl DcmError {
         self.last = Some((gcom, gcom_ref));
         (gcom - gcom_ref) + (self.rate - self.rate_ref) / self.omega
     }
+
+    /// The DCM's natural frequency omega [1/s].
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
 }
 
 /// The DCM feedback's state.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DcmStabilizer {
     settings: StabilizerSettings,
-    omega: f64,
     dcm: DcmError,
     /// The filtered ankle corrections (pitch, roll per side) [rad].
     turn: [[f64; 2]; 2],
@@ -115,7 +119,6 @@ impl DcmStabilizer {
     pub fn new(settings: StabilizerSettings, com_height_m: f64, gravity: f64) -> Self {
         Self {
             settings,
-            omega: libm::sqrt(gravity / com_height_m),
             dcm: DcmError::new(libm::sqrt(gravity / com_height_m), settings.rate_filter_s),
             turn: [[0.0; 2]; 2],
             error: DVec2::ZERO,
@@ -124,7 +127,7 @@ impl DcmStabilizer {
 
     /// The DCM's natural frequency omega = sqrt(g / z_c) [1/s].
     pub fn omega(&self) -> f64 {
-        self.omega
+        self.dcm.omega()
     }
 
     /// The DCM error (estimated less planned, x and y) [m] of the last [`Self::shift`].

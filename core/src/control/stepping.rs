@@ -129,7 +129,6 @@ struct Swing {
 #[derive(Clone, Debug, PartialEq)]
 pub struct StepAdjuster {
     settings: SteppingSettings,
-    omega: f64,
     /// Each foot's offset now (right, left) [m].
     offset: [DVec2; 2],
     swing: [Option<Swing>; 2],
@@ -158,7 +157,6 @@ impl StepAdjuster {
     pub fn new(settings: SteppingSettings, omega: f64) -> Self {
         Self {
             settings,
-            omega,
             offset: [DVec2::ZERO; 2],
             swing: [None; 2],
             last_change: [[0.0; NUM_JOINTS]; 3],
@@ -197,7 +195,7 @@ impl StepAdjuster {
     /// standing at offset `other`.
     fn landing(&self, side: usize, error: DVec2, left_s: f64, shift: DVec2, other: DVec2) -> DVec2 {
         let s = &self.settings;
-        let grow = libm::exp(self.omega * left_s.max(0.0));
+        let grow = libm::exp(self.dcm.omega() * left_s.max(0.0));
         let x = (s.gain[0] * past_deadband(error.x, s.deadband_m[0]) * grow)
             .clamp(-s.max_x_m, s.max_x_m);
         // Sideways relative to the other foot: outward away from it, inward at most
@@ -208,18 +206,15 @@ impl StepAdjuster {
         DVec2::new(shift.x + x, other.y + OUTWARD_SIGN[side] * out)
     }
 
-    /// The foot whose model should place the GCoM at tick `k` (see `stance`).
-    fn stance_at(&self, poses: &PlannedPoses, k: usize, rate_hz: f64) -> usize {
+    /// The foot whose model should place the GCoM at the sample of `poses` (see `stance`).
+    fn stance_at(&self, poses: &PlannedPoses) -> usize {
+        if let Some(swinging) = (0..2).find(|&side| poses.swing[side].is_some()) {
+            return 1 - swinging;
+        }
+        // Nobody swings: a swing not yet closed is the foot that has just landed.
         (0..2)
-            .find(|&side| poses.swing_progress(side, k, rate_hz).is_some())
-            .map_or_else(
-                || {
-                    (0..2)
-                        .find(|&side| self.swing[side].is_some())
-                        .unwrap_or(self.stance)
-                },
-                |swinging| 1 - swinging,
-            )
+            .find(|&side| self.swing[side].is_some())
+            .unwrap_or(self.stance)
     }
 
     /// The low-passed DCM error (x, y) [m] the landings are chosen from.
@@ -239,7 +234,7 @@ impl StepAdjuster {
         gcom_ref: DVec2,
     ) {
         let dt = 1.0 / rate_hz;
-        self.stance = self.stance_at(poses, k, rate_hz);
+        self.stance = self.stance_at(poses);
         let error = self.dcm.update(gcom[self.stance], gcom_ref, dt);
         self.error += (error - self.error) * (dt / (dt + self.settings.error_filter_s));
         let error = self.error;

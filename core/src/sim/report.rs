@@ -702,9 +702,8 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
 
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
 /// then balance, GCoM, ZMP estimate, estimated and planned phase, weight, foot forces, the
-/// stability margin, the filter's stiffness scale, the heels' part of the foot forces, the Ken phase,
-/// the step adjustment's landing offsets and the DCM error.
-/// `model` names the joints.
+/// stability margin, the filter's stiffness scale, the heels' part of the foot forces, the Ken
+/// phase, the step adjustment's foot offsets and the DCM error. `model` names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let mut s = telemetry_column_names(model).join(",");
     s.push('\n');

@@ -49,7 +49,7 @@ pub struct Telemetry {
     /// Each foot's landing offset from its plan (right, left; x, y) [m]
     /// (`control/stepping`).
     pub step_offset_m: [[f64; 2]; 2],
-    /// The dynamic walk's DCM error (x, y) [m] the stabiliser measured.
+    /// The dynamic walk's DCM error (x, y) [m] (`ControlStep::dcm_error_m`).
     pub dcm_error_m: [f64; 2],
     /// Vertical foot forces of the plant (right, left) [N].
     pub foot_force_n: [f64; 2],
