@@ -542,6 +542,17 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
         let bytes = std::fs::read(plots.join(f)).unwrap();
         assert_eq!(&bytes[1..4], b"PNG", "{f}");
     }
+    // The figures named on stderr are where they are left, not in the staging folder.
+    let named = err
+        .lines()
+        .find_map(|l| l.strip_prefix("figures: "))
+        .unwrap();
+    for path in named.split(", ") {
+        assert!(
+            std::path::Path::new(path).is_file(),
+            "{path} named but absent: {err}"
+        );
+    }
     // The hash is printed and repeats (the run is deterministic).
     let (_, a, _) = aaubot(&["run", "--seconds", "1", "--hash"]);
     let (_, b, _) = aaubot(&["run", "--seconds", "1", "--hash"]);

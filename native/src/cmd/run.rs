@@ -144,7 +144,14 @@ pub fn exec(argv: &[String], out: &mut dyn Write, err: &mut dyn Write) -> Result
     }
     if let (Some(dir), Some(tmp)) = (a.value("plots"), plots_tmp.as_ref()) {
         let files = run::figures(&run, tmp).map_err(|e| CliError::Failed(format!("{dir}: {e}")))?;
-        let _ = writeln!(err, "figures: {}", files.join(", "));
+        // The figures are drawn in the staging folder and moved into `dir` at the end: name
+        // them where they will be.
+        let names: Vec<String> = files
+            .iter()
+            .filter_map(|f| std::path::Path::new(f).file_name())
+            .map(|name| std::path::Path::new(dir).join(name).display().to_string())
+            .collect();
+        let _ = writeln!(err, "figures: {}", names.join(", "));
     }
     let json =
         serde_json::to_string_pretty(&report).map_err(|e| CliError::Failed(e.to_string()))?;
