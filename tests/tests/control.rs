@@ -5,6 +5,7 @@
 //! The figures these bounds come from (seeds, rates, the full tables) are in docs/control.md.
 
 use aaubot_core::control::phase::DoubleSupportY;
+use aaubot_core::dynamics::control_model::DoubleSupportLoad;
 use aaubot_core::model::RobotModel;
 use aaubot_core::sim::{ClosedLoop, LoopSettings, Report, scenario, step_response};
 
@@ -76,6 +77,47 @@ fn a_smaller_feedback_share_on_the_closed_chain_removes_the_250_hz_reversals() {
             printed >= 20.max(4 * scaled),
             "seed {seed}: {printed} reversals with the printed law against {scaled}"
         );
+    }
+}
+
+#[test]
+fn the_closed_chain_within_the_contacts_limits_holds_the_drives_at_250_hz() {
+    // `double_support_load = constrained` with `chain_prior` 0.1 and `chain_sole_limits`: the
+    // free foot's wrench the least-torque one its contact can take (centre of pressure on the
+    // sole, friction). Ideal, 250 Hz, one cycle, seeds 1-3: 0 full-scale reversals, 0.03-0.06 s
+    // at the limit, worst error 0.82-1.38 deg; the printed law 163-222 reversals and 1.6-2.3 s
+    // (docs/control.md). Bounds: 3 reversals, 0.1 s (the per cycle), 2 deg, and the
+    // printed law at least 50 reversals and 0.5 s.
+    let worst = |seed: u64, chain: bool| {
+        let mut settings = LoopSettings::default();
+        settings.sensors.seed = seed;
+        if chain {
+            let p = &mut settings.control.posture;
+            p.double_support_load = DoubleSupportLoad::Constrained;
+            p.chain_prior = 0.1;
+            p.chain_sole_limits = true;
+        }
+        let (_, r) = run("ideal", 30.0, &settings);
+        let limit = r.seconds_at_limit.iter().copied().fold(0.0, f64::max);
+        let reversals = r.current_reversals.iter().copied().max().unwrap_or(0);
+        (r.completed, reversals, limit, r.max_tracking_error_deg_all)
+    };
+    let runs = in_parallel(
+        &[(1, true), (2, true), (1, false), (2, false)],
+        |(seed, chain)| (seed, chain, worst(seed, chain)),
+    );
+    for (seed, chain, (completed, reversals, limit, error)) in runs {
+        assert!(completed, "seed {seed}, chain {chain}: fell");
+        if chain {
+            assert!(reversals <= 3, "seed {seed}: {reversals} reversals");
+            assert!(limit <= 0.1, "seed {seed}: {limit:.3} s at the limit");
+            assert!(error < 2.0, "seed {seed}: {error:.2} deg");
+        } else {
+            assert!(
+                reversals >= 50 && limit >= 0.5,
+                "seed {seed}, the printed law: {reversals} reversals, {limit:.2} s"
+            );
+        }
     }
 }
 

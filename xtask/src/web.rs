@@ -95,8 +95,8 @@ struct WasmBuild {
     dir: &'static str,
     /// Arguments to `cargo build` beyond the profile, package and target.
     features: &'static [&'static str],
-    /// Run through `wasm-opt -Oz` (docs/web.md, Size): 12 % smaller raw, a few per cent larger
-    /// gzip, about a minute per build with binaryen.js.
+    /// Run through `wasm-opt -Os --converge` (docs/web.md, Size): 11 % smaller raw, a few per
+    /// cent larger gzip, about a minute per build with binaryen.js.
     shrink: bool,
 }
 
@@ -346,7 +346,7 @@ fn wasm_opt(target: &Path) -> Result<WasmOpt, String> {
     })
 }
 
-/// `wasm-opt -Oz` on the site's module `bg`, through a temporary file renamed over it (a
+/// `wasm-opt -Os --converge` on the site's module `bg`, through a temporary file renamed over it (a
 /// failed run leaves the module as it was, never half written).
 fn shrink(bg: &Path, target: &Path) -> Result<(), String> {
     let opt = wasm_opt(target)?;
@@ -356,8 +356,11 @@ fn shrink(bg: &Path, target: &Path) -> Result<(), String> {
     let mut args: Vec<&str> = opt.prefix.iter().map(String::as_str).collect();
     // Rust's wasm32 target emits reference types and bulk memory: wasm-opt must be told, or
     // it rewrites the function table into something the browser refuses.
+    // -Os to a fixed point rather than -Oz: 1 % larger raw but 0.3 % smaller gzip, which is
+    // the target with less room (docs/web.md, Size).
     args.extend_from_slice(&[
-        "-Oz",
+        "-Os",
+        "--converge",
         "--enable-reference-types",
         "--enable-bulk-memory",
         "--enable-nontrapping-float-to-int",

@@ -95,9 +95,11 @@ pub struct PostureSettings {
     /// docs/control.md). 1 leaves it to the phase estimator.
     #[serde(default = "default_chain_contact_fraction")]
     pub chain_contact_fraction: f64,
-    /// With `double_support_load = constrained`: cut the free foot's wrench to what its sole
-    /// can take (the ground pushes, the centre of pressure on the sole). Off by default: the
-    /// relief the option gives comes largely from moments beyond that (docs/control.md).
+    /// With `double_support_load = constrained`: the free foot's wrench is the least-torque
+    /// one its contact can take (the ground pushes, the centre of pressure on the sole, the
+    /// forces and the turning moment within friction), a small quadratic programme
+    /// (`ControlModel::constrained`). Off by default; with `chain_prior` 0.1 it removes the
+    /// 250 Hz flips over the matrix but loses the heavy torso (docs/control.md).
     #[serde(default)]
     pub chain_sole_limits: bool,
     /// While both feet carry more than `chain_contact_fraction` of the weight (measured), the

@@ -108,7 +108,7 @@ pub struct ControlModel {
     /// How strongly [`DoubleSupportLoad::Constrained`] keeps the free foot's wrench near its
     /// prior force (a ridge relative to the normal equations' mean diagonal).
     chain_prior: f64,
-    /// Cut the free foot's wrench to what its sole can take ([`SoleBounds::clip`]).
+    /// The free foot's wrench the best its contact can take ([`SoleBounds::best_wrench`]).
     chain_sole_limits: bool,
     /// Coordinate of each actuated joint in the right and left models.
     coord: [[usize; ACTUATED_COUNT]; 2],
@@ -420,11 +420,11 @@ impl ControlModel {
             let (axes, _) = dm.body_placement(&cm.data, foot);
             let up = axes.transpose() * DVec3::new(0.0, 0.0, share);
             let prior = [up.x, up.y, up.z, 0.0, 0.0, 0.0];
-            let lambda = least_torque_wrench(&jt, &tau0, scale, &prior, cm.chain_prior);
+            let (a, b) = torque_normal_equations(&jt, &tau0, scale, &prior, cm.chain_prior);
             let lambda = if cm.chain_sole_limits {
-                cm.free_sole[side].clip(lambda)
+                cm.free_sole[side].best_wrench(&a, &b)
             } else {
-                lambda
+                solve_or_zero(&a, &b)
             };
             // The load is what the torques hold beyond M v: V + G less the ground's share.
             core::array::from_fn(|a| {
@@ -460,22 +460,163 @@ impl SoleBounds {
         }
     }
 
-    /// The wrench `lambda` (force, then moment at the ankle, in the foot body's own frame:
-    /// level, x along the sole, while the foot stands flat) made one the sole can take: no
-    /// pull, and the moments that put the centre of pressure off the sole cut back to its edge
-    /// (the moment of the horizontal force about the sole below the ankle is left out: the
-    /// horizontal forces are small).
-    fn clip(&self, lambda: [f64; WRENCH]) -> [f64; WRENCH] {
-        let fz = lambda[2];
-        if !(fz > 0.0) {
-            return [0.0; WRENCH];
-        }
-        // n_x = y_c F_z, n_y = -x_c F_z for a centre of pressure (x_c, y_c).
-        let mut out = lambda;
-        out[3] = lambda[3].clamp(-self.half_width * fz, self.half_width * fz);
-        out[4] = lambda[4].clamp(-self.front * fz, -self.back * fz);
-        out
+    /// The rows c of the contact's constraints c . lambda >= 0 on a wrench lambda (force,
+    /// then moment at the ankle, in the foot body's own frame: level, x along the sole, while
+    /// the foot stands flat; the moment of the horizontal force about the sole below the
+    /// ankle is left out, the horizontal forces being small): the centre of pressure on the sole
+    /// (n_x = y_c F_z, n_y = -x_c F_z), and friction, |F_x|, |F_y| <= mu F_z and the turning
+    /// moment |n_z| <= mu r F_z with r the sole's half width. Together they also ask F_z >= 0.
+    fn constraints(&self) -> [[f64; WRENCH]; SOLE_CONSTRAINTS] {
+        let (w, f, b) = (self.half_width, self.front, self.back);
+        let (mu, turn) = (CHAIN_FRICTION, CHAIN_FRICTION * self.half_width);
+        [
+            [0.0, 0.0, w, -1.0, 0.0, 0.0],
+            [0.0, 0.0, w, 1.0, 0.0, 0.0],
+            [0.0, 0.0, f, 0.0, 1.0, 0.0],
+            [0.0, 0.0, -b, 0.0, -1.0, 0.0],
+            [-1.0, 0.0, mu, 0.0, 0.0, 0.0],
+            [1.0, 0.0, mu, 0.0, 0.0, 0.0],
+            [0.0, -1.0, mu, 0.0, 0.0, 0.0],
+            [0.0, 1.0, mu, 0.0, 0.0, 0.0],
+            [0.0, 0.0, turn, 0.0, 0.0, -1.0],
+            [0.0, 0.0, turn, 0.0, 0.0, 1.0],
+        ]
     }
+
+    /// argmin 1/2 lambda^T A lambda - b^T lambda over the wrenches the contact can take (A
+    /// symmetric positive definite): the primal active-set method (Nocedal and Wright,
+    /// Algorithm 16.3) from a strictly feasible start (a 1 N push, no moment), each step the
+    /// optimum with the working set's constraints held as equalities, by its KKT system. A
+    /// constraint that blocks a step is independent of the working set (the step keeps the
+    /// set's rows at zero and decreases the blocking one), so the set stays independent and
+    /// its multipliers unique. Every iterate is feasible: the last one is returned if the
+    /// iterations run out or a system is singular.
+    fn best_wrench(&self, a: &DofMatrix, b: &[f64; WRENCH]) -> [f64; WRENCH] {
+        let rows = self.constraints();
+        let dot =
+            |r: &[f64; WRENCH], x: &[f64; WRENCH]| (0..WRENCH).map(|k| r[k] * x[k]).sum::<f64>();
+        let mut x = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let mut active = [false; SOLE_CONSTRAINTS];
+        for _ in 0..ACTIVE_SET_ITERATIONS {
+            let Some((target, mu)) = kkt_solve(a, b, &rows, &active) else {
+                return x;
+            };
+            let p: [f64; WRENCH] = core::array::from_fn(|k| target[k] - x[k]);
+            let size = 1.0 + x.iter().map(|v| v.abs()).fold(0.0, f64::max);
+            if p.iter().all(|v| v.abs() <= 1e-12 * size) {
+                // At the working set's optimum: done if every held constraint pushes back
+                // (mu >= 0), else let go of the one that pulls most.
+                let pulls = (0..SOLE_CONSTRAINTS)
+                    .filter(|&i| active[i] && mu[i] < 0.0)
+                    .min_by(|&i, &j| mu[i].total_cmp(&mu[j]));
+                match pulls {
+                    Some(i) => active[i] = false,
+                    None => return x,
+                }
+                continue;
+            }
+            let mut step = 1.0;
+            let mut blocking = None;
+            for (i, r) in rows.iter().enumerate() {
+                let rate = dot(r, &p);
+                if !active[i] && rate < 0.0 {
+                    let t = (-dot(r, &x) / rate).max(0.0);
+                    if t < step {
+                        step = t;
+                        blocking = Some(i);
+                    }
+                }
+            }
+            for k in 0..WRENCH {
+                x[k] += step * p[k];
+            }
+            if let Some(i) = blocking {
+                active[i] = true;
+            }
+        }
+        x
+    }
+
+    /// Whether the contact can take `lambda` (every constraint met to `slack`).
+    #[cfg(test)]
+    fn allows(&self, lambda: &[f64; WRENCH], slack: f64) -> bool {
+        self.constraints()
+            .iter()
+            .all(|r| (0..WRENCH).map(|k| r[k] * lambda[k]).sum::<f64>() >= -slack)
+    }
+}
+
+/// The contact's linear constraints on a wrench ([`SoleBounds::constraints`]).
+const SOLE_CONSTRAINTS: usize = 10;
+
+/// The friction coefficient the closed chain assumes between a free foot and the floor: a
+/// cautious value for rubber on a hard floor (0.6-1.0), below the plant's 0.8 so that the law
+/// does not ask the friction the floor only just gives.
+const CHAIN_FRICTION: f64 = 0.5;
+
+/// The active-set method's iterations at most (each adds or drops one constraint; ten
+/// constraints in six unknowns settle in far fewer).
+const ACTIVE_SET_ITERATIONS: usize = 40;
+
+/// The optimum of 1/2 x^T A x - b^T x with the `active` rows held at zero (rows . x = 0),
+/// and their multipliers (zero for the others): the KKT system [A -R^T; R 0] [x; mu] = [b; 0]
+/// by Gauss-Jordan elimination with partial pivoting; `None` where it is singular.
+fn kkt_solve(
+    a: &DofMatrix,
+    b: &[f64; WRENCH],
+    rows: &[[f64; WRENCH]; SOLE_CONSTRAINTS],
+    active: &[bool; SOLE_CONSTRAINTS],
+) -> Option<([f64; WRENCH], [f64; SOLE_CONSTRAINTS])> {
+    const N: usize = WRENCH + SOLE_CONSTRAINTS;
+    let mut held_at = [0usize; SOLE_CONSTRAINTS];
+    let mut count = 0;
+    for i in (0..SOLE_CONSTRAINTS).filter(|&i| active[i]) {
+        held_at[count] = i;
+        count += 1;
+    }
+    let held = &held_at[..count];
+    let n = WRENCH + count;
+    let mut m = [[0.0; N + 1]; N];
+    for r in 0..WRENCH {
+        for c in 0..WRENCH {
+            m[r][c] = a.a[r][c];
+        }
+        m[r][n] = b[r];
+    }
+    for (j, &i) in held.iter().enumerate() {
+        for k in 0..WRENCH {
+            m[k][WRENCH + j] = -rows[i][k];
+            m[WRENCH + j][k] = rows[i][k];
+        }
+    }
+    let size = m[..n]
+        .iter()
+        .flat_map(|row| row[..n].iter())
+        .map(|v| v.abs())
+        .fold(0.0, f64::max);
+    for col in 0..n {
+        let pivot = (col..n).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
+        if !(m[pivot][col].abs() > 1e-12 * size) {
+            return None;
+        }
+        m.swap(col, pivot);
+        for r in 0..n {
+            if r != col {
+                let f = m[r][col] / m[col][col];
+                if f != 0.0 {
+                    for c in col..=n {
+                        m[r][c] -= f * m[col][c];
+                    }
+                }
+            }
+        }
+    }
+    let x = core::array::from_fn(|k| m[k][n] / m[k][k]);
+    let mut mu = [0.0; SOLE_CONSTRAINTS];
+    for (j, &i) in held.iter().enumerate() {
+        mu[i] = m[WRENCH + j][n] / m[WRENCH + j][WRENCH + j];
+    }
+    Some((x, mu))
 }
 
 /// The columns of J^T of the free foot's ground wrench (force along, then moment about, the
@@ -514,16 +655,28 @@ fn free_foot_wrench_columns(
     jt
 }
 
-/// lambda = argmin |S (tau0 - J^T lambda)|^2 + rho m |lambda - prior|^2 by the normal
-/// equations (6 x 6, symmetric positive definite with the ridge; a relative 1e-9 of it stays for
-/// a chain at a singular posture), solved by [`DofMatrix::solve_spd`]; zero if they are not.
-fn least_torque_wrench(
+/// The solution of the normal equations `a` x = `b` ([`DofMatrix::solve_spd`]); zero if `a`
+/// is not positive definite.
+fn solve_or_zero(a: &DofMatrix, b: &[f64; WRENCH]) -> [f64; WRENCH] {
+    let mut x = [0.0; WRENCH];
+    match a.solve_spd(b, &mut x) {
+        Some(()) => x,
+        None => [0.0; WRENCH],
+    }
+}
+
+/// The normal equations A lambda = b of lambda = argmin |S (tau0 - J^T lambda)|^2 + rho m
+/// |lambda - prior|^2 (6 x 6, symmetric positive definite with the ridge; a relative 1e-9 of
+/// it stays for a chain at a singular posture): their solution is the least-torque wrench,
+/// and 1/2 lambda^T A lambda - b^T lambda is the cost less a constant, which
+/// [`SoleBounds::best_wrench`] minimises over the wrenches a contact can take.
+fn torque_normal_equations(
     jt: &[[f64; WRENCH]; ACTUATED_COUNT],
     tau0: &Actuated,
     scale: &Actuated,
     prior: &[f64; WRENCH],
     prior_weight: f64,
-) -> [f64; WRENCH] {
+) -> (DofMatrix, [f64; WRENCH]) {
     let mut a = DofMatrix::zeros(WRENCH);
     let mut b = [0.0; WRENCH];
     for j in 0..ACTUATED_COUNT {
@@ -541,11 +694,7 @@ fn least_torque_wrench(
         a.a[i][i] += ridge;
         b[i] += ridge * prior[i];
     }
-    let mut x = [0.0; WRENCH];
-    match a.solve_spd(&b, &mut x) {
-        Some(()) => x,
-        None => [0.0; WRENCH],
-    }
+    (a, b)
 }
 
 /// The generalised forces J^T F (length `dm.dof()`) of an upward force `share` [N] on body
@@ -869,24 +1018,90 @@ mod tests {
     }
 
     #[test]
+    fn the_best_wrench_the_contact_can_take_beats_every_other_it_can() {
+        let m = RobotModel::thesis();
+        let sole = SoleBounds::of(&m, 1);
+        let mut rng = Lcg(7);
+        let cost = |a: &DofMatrix, b: &[f64; WRENCH], x: &[f64; WRENCH]| -> f64 {
+            (0..WRENCH)
+                .map(|r| x[r] * (0.5 * (0..WRENCH).map(|k| a.a[r][k] * x[k]).sum::<f64>() - b[r]))
+                .sum()
+        };
+        let (mut limited, mut apex) = (0, 0);
+        for _ in 0..300 {
+            // A random positive definite A = L L^T + I/10 and the b whose unconstrained
+            // optimum is a random wrench of hundreds of newtons and tens of newton metres.
+            let l: [[f64; WRENCH]; WRENCH] =
+                core::array::from_fn(|_| core::array::from_fn(|_| rng.range(-1.0, 1.0)));
+            let mut a = DofMatrix::zeros(WRENCH);
+            for r in 0..WRENCH {
+                for c in 0..WRENCH {
+                    a.a[r][c] = (0..WRENCH).map(|k| l[r][k] * l[c][k]).sum::<f64>()
+                        + if r == c { 0.1 } else { 0.0 };
+                }
+            }
+            let want: [f64; WRENCH] =
+                core::array::from_fn(|k| rng.range(-1.0, 1.0) * if k < 3 { 300.0 } else { 40.0 });
+            let b: [f64; WRENCH] =
+                core::array::from_fn(|r| (0..WRENCH).map(|k| a.a[r][k] * want[k]).sum());
+            let x = sole.best_wrench(&a, &b);
+            assert!(sole.allows(&x, 1e-9), "not a contact wrench: {x:?}");
+            if sole.allows(&want, 0.0) {
+                // The unconstrained optimum is one the contact can take: it is the answer.
+                for k in 0..WRENCH {
+                    assert!(
+                        (x[k] - want[k]).abs() < 1e-6 * (1.0 + want[k].abs()),
+                        "{x:?} {want:?}"
+                    );
+                }
+                continue;
+            }
+            limited += 1;
+            if x[2] < 1e-9 {
+                apex += 1;
+            }
+            // No contact wrench nearby, nor none at all, costs less.
+            let best = cost(&a, &b, &x);
+            let tolerance = 1e-9 * (1.0 + cost(&a, &b, &want).abs());
+            assert!(best <= tolerance, "worse than no wrench: {best}");
+            for _ in 0..400 {
+                let y: [f64; WRENCH] = core::array::from_fn(|k| {
+                    x[k] + rng.range(-1.0, 1.0) * if k < 3 { 5.0 } else { 0.5 }
+                });
+                if sole.allows(&y, 0.0) {
+                    assert!(cost(&a, &b, &y) >= best - tolerance, "{y:?} beats {x:?}");
+                }
+            }
+        }
+        assert!(
+            limited > 100 && apex > 0,
+            "{limited} cases met a limit, {apex} at no push"
+        );
+    }
+
+    #[test]
     fn the_sole_takes_pushes_with_their_centre_of_pressure_on_it() {
         let m = RobotModel::thesis();
         let sole = SoleBounds::of(&m, 1);
         // The sole runs from the heel 0.102 m behind the ankle to the toe 0.178 m ahead
         // (Appendix D's outline about the zero posture's joints), 0.12 m wide.
         assert!((sole.front - 0.178).abs() < 1e-9 && (sole.back + 0.102).abs() < 1e-9);
-        // A pull is not a contact.
-        assert_eq!(sole.clip([0.0, 0.0, -10.0, 1.0, 0.0, 0.0]), [0.0; WRENCH]);
-        // 100 N with its centre of pressure 3 cm to the side and 5 cm ahead: on the sole.
-        let inside = [1.0, 2.0, 100.0, 3.0, -5.0, 0.2];
-        assert_eq!(sole.clip(inside), inside);
-        // 10 cm to the side and 30 cm ahead: cut to the edge and the toe; 20 cm behind: the heel.
-        let off = sole.clip([0.0, 0.0, 100.0, 10.0, -30.0, 0.0]);
-        assert!(
-            (off[3] - 6.0).abs() < 1e-12 && (off[4] + 17.8).abs() < 1e-12,
-            "{off:?}"
-        );
-        let behind = sole.clip([0.0, 0.0, 100.0, -10.0, 20.0, 0.0]);
-        assert!((behind[3] + 6.0).abs() < 1e-12 && (behind[4] - 10.2).abs() < 1e-12);
+        // A pull is not a contact, and no push carries no moment.
+        assert!(!sole.allows(&[0.0, 0.0, -10.0, 0.0, 0.0, 0.0], 0.0));
+        assert!(!sole.allows(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0], 0.0));
+        // 100 N with its centre of pressure 3 cm to the side and 5 cm ahead, 10 N of side
+        // force and 2 Nm of turning moment: on the sole, within friction.
+        assert!(sole.allows(&[10.0, 2.0, 100.0, 3.0, -5.0, 2.0], 0.0));
+        // Each limit on its own: 7 cm to the side, 18 cm ahead, 11 cm behind, 51 N sideways
+        // (mu 0.5), 3.1 Nm of turning (mu times the 6 cm half width).
+        for off in [
+            [0.0, 0.0, 100.0, 7.0, 0.0, 0.0],
+            [0.0, 0.0, 100.0, 0.0, -18.0, 0.0],
+            [0.0, 0.0, 100.0, 0.0, 11.0, 0.0],
+            [0.0, -51.0, 100.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 100.0, 0.0, 0.0, 3.1],
+        ] {
+            assert!(!sole.allows(&off, 0.0), "{off:?}");
+        }
     }
 }
