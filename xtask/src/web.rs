@@ -96,7 +96,7 @@ struct WasmBuild {
     /// Arguments to `cargo build` beyond the profile, package and target.
     features: &'static [&'static str],
     /// Run through `wasm-opt -Os --converge` (docs/web.md, Size): 11 % smaller raw, a few per
-    /// cent larger gzip, about a minute per build with binaryen.js.
+    /// cent larger gzip, about two minutes per build with binaryen.js.
     shrink: bool,
 }
 
@@ -373,7 +373,7 @@ fn shrink(bg: &Path, target: &Path) -> Result<(), String> {
         &out_s,
         &bg_s,
     ]);
-    eprintln!("xtask: wasm-opt {} (about a minute)", opt.version);
+    eprintln!("xtask: wasm-opt {} (about two minutes)", opt.version);
     let result = run(&opt.program, &args)
         .and_then(|()| std::fs::rename(&out, bg).map_err(|e| format!("{out_s}: {e}")));
     let _ = std::fs::remove_file(&out);
