@@ -493,8 +493,6 @@ impl SoleBounds {
     /// iterations run out or a system is singular.
     fn best_wrench(&self, a: &DofMatrix, b: &[f64; WRENCH]) -> [f64; WRENCH] {
         let rows = self.constraints();
-        let dot =
-            |r: &[f64; WRENCH], x: &[f64; WRENCH]| (0..WRENCH).map(|k| r[k] * x[k]).sum::<f64>();
         let mut x = [0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
         let mut active = [false; SOLE_CONSTRAINTS];
         for _ in 0..ACTIVE_SET_ITERATIONS {
@@ -518,9 +516,9 @@ impl SoleBounds {
             let mut step = 1.0;
             let mut blocking = None;
             for (i, r) in rows.iter().enumerate() {
-                let rate = dot(r, &p);
+                let rate = row_times(r, &p);
                 if !active[i] && rate < 0.0 {
-                    let t = (-dot(r, &x) / rate).max(0.0);
+                    let t = (-row_times(r, &x) / rate).max(0.0);
                     if t < step {
                         step = t;
                         blocking = Some(i);
@@ -542,7 +540,7 @@ impl SoleBounds {
     fn allows(&self, lambda: &[f64; WRENCH], slack: f64) -> bool {
         self.constraints()
             .iter()
-            .all(|r| (0..WRENCH).map(|k| r[k] * lambda[k]).sum::<f64>() >= -slack)
+            .all(|r| row_times(r, lambda) >= -slack)
     }
 }
 
@@ -560,7 +558,10 @@ const ACTIVE_SET_ITERATIONS: usize = 40;
 
 /// The optimum of 1/2 x^T A x - b^T x with the `active` rows held at zero (rows . x = 0),
 /// and their multipliers (zero for the others): the KKT system [A -R^T; R 0] [x; mu] = [b; 0]
-/// by Gauss-Jordan elimination with partial pivoting; `None` where it is singular.
+/// by Gauss-Jordan elimination with partial pivoting; `None` where it is singular. (The
+/// plant's `friction::solve_dense` does the same by elimination and back-substitution; its
+/// different rounding moves the option's closed loop by more than its test's margin, ideal
+/// seed 2 at 250 Hz from 0.03 to 0.13 s at the current limit, so the two stay apart.)
 fn kkt_solve(
     a: &DofMatrix,
     b: &[f64; WRENCH],
@@ -617,6 +618,11 @@ fn kkt_solve(
         mu[i] = m[WRENCH + j][n] / m[WRENCH + j][WRENCH + j];
     }
     Some((x, mu))
+}
+
+/// The product of a constraint's row with a wrench.
+fn row_times(row: &[f64; WRENCH], lambda: &[f64; WRENCH]) -> f64 {
+    (0..WRENCH).map(|k| row[k] * lambda[k]).sum()
 }
 
 /// The columns of J^T of the free foot's ground wrench (force along, then moment about, the
