@@ -579,3 +579,44 @@ fn at_the_edge_of_the_walks_speed_the_landings_move_sideways() {
     // The feet take turns, right first.
     assert!(landings.iter().enumerate().all(|(i, l)| l.1 == i % 2));
 }
+
+/// The swing ankle kept inside its limit (`dynamic.ankle_margin_rad`, off by default;
+/// docs/dynamic.md "The swing ankle"): at 0.2 m/s, seeds 1-10 x 250/400/500 Hz, the walk
+/// came within 0.19 deg of Table 7.2's limits at worst with 2 deg asked, and went 2.42-2.93
+/// deg past them without it; no walk fell either way (December 2026). Here seeds 1-2 at each
+/// rate: with it no fall and no joint more than 0.5 deg past its limit, without it every walk
+/// at least 2 deg past.
+#[test]
+fn the_swing_ankle_margin_keeps_the_walk_inside_the_joint_limits() {
+    use aaubot_core::model::RobotModel;
+    use aaubot_core::sim::{ClosedLoop, LoopSettings, scenario};
+    let points: Vec<(bool, u64, f64)> = [false, true]
+        .into_iter()
+        .flat_map(|on| {
+            (1..=2u64).flat_map(move |seed| [250.0, 400.0, 500.0].map(|r| (on, seed, r)))
+        })
+        .collect();
+    let walks = in_halves(&points, |&(on, seed, rate)| {
+        let mut settings = LoopSettings::default();
+        if on {
+            settings.dynamic.ankle_margin_rad = 2f64.to_radians();
+        }
+        settings.sensors.seed = seed;
+        settings.control_rate_hz = rate;
+        let model = RobotModel::thesis();
+        let mut run = ClosedLoop::new(&model, scenario("dynamic").unwrap(), &settings).unwrap();
+        let seconds = run.walk_seconds(1);
+        run.run(seconds, &mut |_| {});
+        let margin = run.report(0.0).min_joint_limit_margin_rad.to_degrees();
+        (on, seed, rate, run.fell().map(str::to_string), margin)
+    });
+    for (on, seed, rate, fell, margin) in walks {
+        let at = format!("seed {seed}, {rate} Hz, margin asked: {on}");
+        assert!(fell.is_none(), "{at}: fell: {fell:?}");
+        if on {
+            assert!(margin > -0.5, "{at}: {margin:.2} deg from the limit");
+        } else {
+            assert!(margin < -2.0, "{at}: {margin:.2} deg from the limit");
+        }
+    }
+}

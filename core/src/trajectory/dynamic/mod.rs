@@ -92,6 +92,17 @@ pub struct DynamicParams {
     /// Share of the double support in which the front foot rolls from its heel to flat; the
     /// rear foot's toe off takes the rest.
     pub heel_rocker_fraction: f64,
+    /// How close a swinging foot's ankle pitch may come to Table 7.2's limits [rad]
+    /// (negative, the default: no limit, the plan as it was). Where the planned swing would
+    /// bring it closer, the foot pitches further heel up about its ankle, faded in after
+    /// lift-off and out before touch-down (20 ms each). In the early swing the trailing
+    /// shank leans forward over a foot still heel up from the toe off, and the ankle's dorsal
+    /// limit (25.67 deg) is passed: by 1.3 deg at 0.2 m/s and 3.2 deg at 0.3 m/s. The price
+    /// is the front of the foot hanging lower (the toe joint by about 0.13 m per radian). In
+    /// closed loop (seeds 1-10 x 250/400/500 Hz) 2 deg keeps the 0.2 m/s walk within 0.2 deg
+    /// of the limits where it otherwise goes 2.4-2.9 deg past, with no falls either way;
+    /// at 0.25 m/s one walk of 30 falls, and at 0.3 m/s all do (docs/dynamic.md).
+    pub ankle_margin_rad: f64,
     /// Speed at which a heel-striking swing foot comes down onto the ground [m/s] (0: it
     /// arrives at rest, as the plan always did; the first and the closing step, which set the
     /// foot down flat, always do). In closed loop at 0.2 m/s a foot planned to arrive at rest
@@ -134,6 +145,7 @@ impl Default for DynamicParams {
             toe_off_rad: 0.1,
             swing_toe_down_rad: 0.1,
             heel_rocker_fraction: 0.4,
+            ankle_margin_rad: -1.0,
             strike_speed_mps: 0.0,
             arm_swing_rad_per_mps: 0.3,
             pelvis_yaw_rad_per_mps: 0.08,
@@ -239,6 +251,9 @@ impl DynamicParams {
         if !(self.swing_toe_down_rad.is_finite() && self.swing_toe_down_rad.abs() <= 1.0) {
             return bad("swing_toe_down_rad", "must be in [-1, 1]");
         }
+        if !(self.ankle_margin_rad.is_finite() && self.ankle_margin_rad <= 0.2) {
+            return bad("ankle_margin_rad", "must be finite and at most 0.2 rad");
+        }
         if !(self.heel_rocker_fraction > 0.0 && self.heel_rocker_fraction <= 1.0) {
             return bad("heel_rocker_fraction", "must be in (0, 1]");
         }
@@ -319,6 +334,109 @@ pub struct DynamicPlan {
 /// Fixed-point passes of the pelvis placement at most.
 const OFFSET_PASSES: usize = 8;
 
+/// Passes of the ankle-limit pitch at most ([`DynamicParams::ankle_margin_rad`]; the ankle
+/// follows the foot's pitch one to one, and the CoM's small shift leaves a little for a
+/// second pass).
+const ANKLE_PASSES: usize = 3;
+
+/// Half the width of the ankle-limit pitch's smoothing windows [s] (its fades take two of
+/// them: 20 ms). Short on purpose: in closed loop at 0.25 m/s, 40 ms windows (the pitch
+/// spread further into the late swing and faded out just before touch-down) fell at 25 of
+/// 30 points, 20 ms at 4 and 10 ms at 1 (docs/dynamic.md).
+const ANKLE_SMOOTHING_S: f64 = 0.01;
+
+/// The ankle pitch joints (right, left), 0-based (thesis joints 3 and 12).
+const ANKLE_PITCH: [usize; 2] = [2, 11];
+
+/// Whether foot `side` may pitch further: only in the air. A foot on the ground is held by
+/// the ZMP plan: a stance heel rising in single support would take away the sole under the
+/// ZMP, which runs there 2 cm behind to 4 cm ahead of the sole's centre; a rear foot rolling
+/// further about its toe in double support straightens the leg, which is at its reach.
+fn can_pitch_further(feet: &[swing::FootState; 2], side: usize) -> bool {
+    feet[side].contact == swing::Contact::Air
+}
+
+/// 0 where foot `side` cannot pitch further, rising smoothly (zero slope at both ends) to 1
+/// within `ramp` samples of it.
+fn in_the_air_envelope(samples: &[DynamicSample], side: usize, ramp: usize) -> Vec<f64> {
+    let n = samples.len();
+    let mut distance = alloc::vec![usize::MAX / 2; n];
+    let mut last = None;
+    for k in 0..n {
+        if !can_pitch_further(&samples[k].feet, side) {
+            last = Some(k);
+        }
+        if let Some(l) = last {
+            distance[k] = k - l;
+        }
+    }
+    last = None;
+    for k in (0..n).rev() {
+        if !can_pitch_further(&samples[k].feet, side) {
+            last = Some(k);
+        }
+        if let Some(l) = last {
+            distance[k] = distance[k].min(l - k);
+        }
+    }
+    distance
+        .iter()
+        .map(|&d| {
+            let t = (d as f64 / ramp.max(1) as f64).min(1.0);
+            t * t * (3.0 - 2.0 * t)
+        })
+        .collect()
+}
+
+/// The largest value within `radius` samples of each sample.
+fn running_max(x: &[f64], radius: usize) -> Vec<f64> {
+    (0..x.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(radius), (k + radius + 1).min(x.len()));
+            x[a..b].iter().copied().fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+/// The mean within `radius` samples of each sample (shorter windows at the ends).
+fn running_mean(x: &[f64], radius: usize) -> Vec<f64> {
+    (0..x.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(radius), (k + radius + 1).min(x.len()));
+            x[a..b].iter().sum::<f64>() / (b - a) as f64
+        })
+        .collect()
+}
+
+/// Which way each ankle pitch joint moves as its foot pitches heel up about it (+1 or -1:
+/// the joint's axis in the pelvis-rooted tree against the world's y), from the standing
+/// posture `q0` (the foot's turn when the joint alone moves).
+fn ankle_rates(model: &RobotModel, q0: &JointVector) -> [f64; 2] {
+    let mut kin = KinematicsData::default();
+    let mut foot_rotation = |q: &JointVector, side: usize| {
+        forward_kinematics(
+            model,
+            model.tree(Root::Pelvis),
+            &Pose::default(),
+            q,
+            &mut kin,
+        );
+        kin.link_rotation[if side == 0 {
+            LINK_RIGHT_FOOT
+        } else {
+            LINK_LEFT_FOOT
+        }]
+    };
+    core::array::from_fn(|side| {
+        let before = foot_rotation(q0, side);
+        let mut q = *q0;
+        q[ANKLE_PITCH[side]] += 0.01;
+        let turn = foot_rotation(&q, side) * before.transpose();
+        // A turn about y by a small angle a: sin a = (R_xz - R_zx) / 2, heel up positive.
+        libm::copysign(1.0, turn.z_axis.x - turn.x_axis.z)
+    })
+}
+
 impl DynamicPlan {
     /// Plans the walk of `params` on `model`.
     pub fn new(model: &RobotModel, params: &DynamicParams) -> Result<Self, DynamicError> {
@@ -385,8 +503,12 @@ impl DynamicPlan {
             offset0: com0 - mid,
             pelvis_height_m: params.pelvis_height_m,
             com_height_m: com0.z,
+            ankle_margin_rad: params.ankle_margin_rad,
+            ankle_rate: ankle_rates(model, &q0),
+            smoothing_samples: libm::round(ANKLE_SMOOTHING_S * params.rate_hz) as usize,
         };
-        let mut samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart)?;
+        let mut pitch = PitchedFeet::default();
+        let mut samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart, &mut pitch)?;
         // Kajita et al. 2003's second stage: the cart-table model ignores the swinging legs'
         // dynamics, so the multibody ZMP strays from the plan; preview control on the error
         // (the reference: minus it) shifts the CoM so that the multibody ZMP comes back.
@@ -399,7 +521,7 @@ impl DynamicPlan {
             for k in 0..n {
                 com_xy[k] += DVec2::new(dx[k].com[0], dy[k].com[0]);
             }
-            samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart)?;
+            samples = postures.solve(&times, &com_xy, &zmp_ref, &zmp_cart, &mut pitch)?;
         }
         Ok(Self {
             model: model.clone(),
@@ -478,6 +600,16 @@ impl DynamicPlan {
     }
 }
 
+/// The feet's further pitch that keeps the ankles inside their limits, carried from one CoM
+/// pass to the next ([`DynamicParams::ankle_margin_rad`]).
+#[derive(Default)]
+struct PitchedFeet {
+    /// Applied, per sample (right, left) [rad].
+    further: Vec<[f64; 2]>,
+    /// Needed pointwise, before the smoothing [rad].
+    needed: Vec<[f64; 2]>,
+}
+
 /// What placing the posture on a CoM path needs.
 struct Postures<'a> {
     model: &'a RobotModel,
@@ -488,6 +620,12 @@ struct Postures<'a> {
     offset0: DVec3,
     pelvis_height_m: f64,
     com_height_m: f64,
+    /// [`DynamicParams::ankle_margin_rad`].
+    ankle_margin_rad: f64,
+    /// How each ankle pitch joint moves per radian of its foot's pitch (heel up) [rad/rad].
+    ankle_rate: [f64; 2],
+    /// Half the width of the further pitch's smoothing windows [samples].
+    smoothing_samples: usize,
 }
 
 impl Postures<'_> {
@@ -501,6 +639,111 @@ impl Postures<'_> {
         com_xy: &[DVec2],
         zmp_ref: &[DVec2],
         zmp_cart: &[DVec2],
+        pitch: &mut PitchedFeet,
+    ) -> Result<Vec<DynamicSample>, DynamicError> {
+        let n = times.len();
+        if pitch.further.len() != n {
+            *pitch = PitchedFeet {
+                further: alloc::vec![[0.0; 2]; n],
+                needed: alloc::vec![[0.0; 2]; n],
+            };
+        }
+        // The last CoM pass's pitch first; should the new CoM put a leg out of reach with it
+        // (the stance leg comes within 0.1 mm of its reach at 0.1 m/s), the plan's own feet.
+        let mut samples = match self.solve_with(times, com_xy, zmp_ref, zmp_cart, &pitch.further) {
+            Ok(samples) => samples,
+            Err(_) => {
+                pitch.further.iter_mut().for_each(|f| *f = [0.0; 2]);
+                pitch.needed.iter_mut().for_each(|f| *f = [0.0; 2]);
+                self.solve_with(times, com_xy, zmp_ref, zmp_cart, &[])?
+            }
+        };
+        if self.ankle_margin_rad < 0.0 {
+            return Ok(samples);
+        }
+        // The ankle's excess is met pointwise, then spread smoothly; a second pass adds what
+        // the pelvis's shift with the CoM left. A later call (the CoM corrected) starts from
+        // this one's pitch.
+        for _ in 0..ANKLE_PASSES {
+            let mut any = false;
+            for (k, s) in samples.iter().enumerate() {
+                for side in 0..2 {
+                    // What this sample needs, given what it has (where the pitch fades in
+                    // or out it has less than it asked, and asking again must not grow).
+                    let d = self.further_pitch_needed(s, side);
+                    let need = &mut pitch.needed[k][side];
+                    if d > 1e-5 && pitch.further[k][side] + d > *need {
+                        *need = pitch.further[k][side] + d;
+                        any = true;
+                    }
+                }
+            }
+            if !any {
+                break;
+            }
+            let spread = self.smoothed(&pitch.needed, &samples);
+            // A pitch the pelvis's shift puts out of a leg's reach ends the passes; the check
+            // then reports what is left.
+            let Ok(again) = self.solve_with(times, com_xy, zmp_ref, zmp_cart, &spread) else {
+                break;
+            };
+            pitch.further = spread;
+            samples = again;
+        }
+        Ok(samples)
+    }
+
+    /// The further heel-up pitch [rad] that brings sample `s`'s ankle pitch on `side` back to
+    /// `ankle_margin_rad` inside Table 7.2's range (0 inside it, for a foot on the ground,
+    /// and toward the other limit: heel up only, the trailing leg's dorsiflexion being what
+    /// reaches a limit).
+    fn further_pitch_needed(&self, s: &DynamicSample, side: usize) -> f64 {
+        if !can_pitch_further(&s.feet, side) {
+            return 0.0;
+        }
+        let j = ANKLE_PITCH[side];
+        let m = self.ankle_margin_rad;
+        let (hi, lo) = (self.model.upper_rad[j] - m, self.model.lower_rad[j] + m);
+        let rate = self.ankle_rate[side];
+        let d = if s.q[j] > hi {
+            (hi - s.q[j]) / rate
+        } else if s.q[j] < lo {
+            (lo - s.q[j]) / rate
+        } else {
+            0.0
+        };
+        d.max(0.0)
+    }
+
+    /// `needed` spread over time without falling below it anywhere (a running maximum over
+    /// twice the window, then two running means over it), faded in after lift-off and out
+    /// before touch-down over twice the window, so that the pitch never jumps (where the
+    /// ankle is already past the margin at lift-off, the margin is met once the fade is
+    /// done).
+    fn smoothed(&self, needed: &[[f64; 2]], samples: &[DynamicSample]) -> Vec<[f64; 2]> {
+        let h = self.smoothing_samples;
+        let mut out = alloc::vec![[0.0; 2]; needed.len()];
+        for side in 0..2 {
+            let envelope = in_the_air_envelope(samples, side, 2 * h);
+            let part: Vec<f64> = needed.iter().map(|n| n[side]).collect();
+            let spread = running_mean(&running_mean(&running_max(&part, 2 * h), h), h);
+            for (k, v) in spread.iter().enumerate() {
+                out[k][side] = v * envelope[k];
+            }
+        }
+        out
+    }
+
+    /// [`Self::solve`] with each foot pitched by `further` (empty: as planned). Not inlined:
+    /// its three callers would each carry a copy of the posture loop into the page's wasm.
+    #[inline(never)]
+    fn solve_with(
+        &self,
+        times: &[f64],
+        com_xy: &[DVec2],
+        zmp_ref: &[DVec2],
+        zmp_cart: &[DVec2],
+        further: &[[f64; 2]],
     ) -> Result<Vec<DynamicSample>, DynamicError> {
         let (model, ik) = (self.model, self.ik);
         let mut kin = KinematicsData::default();
@@ -508,7 +751,11 @@ impl Postures<'_> {
         let mut samples = Vec::with_capacity(times.len());
         for (k, &t) in times.iter().enumerate() {
             let com_plan = DVec3::new(com_xy[k].x, com_xy[k].y, self.com_height_m);
-            let state = self.feet.state(t);
+            let mut state = self.feet.state(t);
+            if let Some(f) = further.get(k) {
+                state =
+                    core::array::from_fn(|side| self.feet.pitched_further(&state[side], f[side]));
+            }
             let yaw = self.feet.pelvis_yaw(t);
             let arm = self.feet.arm_swing(t);
             let mut q = self.q0;

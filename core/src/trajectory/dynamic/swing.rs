@@ -235,6 +235,24 @@ impl FeetPlan {
         flat(x)
     }
 
+    /// `foot` pitched a further `delta` [rad] (heel up positive) about its ankle, so that the
+    /// leg above keeps its pose and only the ankle pitch moves, by `delta`
+    /// ([`crate::trajectory::dynamic::DynamicParams::ankle_margin_rad`]); only a swinging
+    /// foot (the front of the foot then hangs lower: the toe joint by about 0.13 m x `delta`).
+    pub fn pitched_further(&self, foot: &FootState, delta: f64) -> FootState {
+        if delta == 0.0 || foot.contact != Contact::Air {
+            return *foot;
+        }
+        let ankle = foot.pose.translation + foot.pose.rotation * self.ankle_in_foot_m;
+        let pitch = foot.pitch_rad + delta;
+        let r = rotation(Axis::Y, pitch);
+        FootState {
+            pose: Pose::new(r, ankle - r * self.ankle_in_foot_m),
+            pitch_rad: pitch,
+            ..*foot
+        }
+    }
+
     /// The speed at which a step's heel comes down: `strike_speed_mps` for a heel strike;
     /// none for a step that sets its foot down flat (no rocker would carry the leg on, and
     /// the whole sole would stop at once).

@@ -208,7 +208,7 @@ fn the_multibody_zmp_stays_in_the_support_polygon_at_0_1_and_0_3_mps() {
 }
 
 #[test]
-#[ignore = "issue 21, not met: at 0.3 m/s the swing ankle pitch (joint 3) goes 0.055 rad past Table 7.2's limit in the first whole step (the 0.1 rad toe-down that keeps the passive toe off the ground); at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at the 0.80 m pelvis"]
+#[ignore = "issue 21, not met: at 0.3 m/s the swing ankle pitch (joint 3) goes 0.055 rad past Table 7.2's limit in the first whole step (the 0.1 rad toe-down that keeps the passive toe off the ground); with ankle_margin_rad = 3 deg the swing keeps it, but the rear foot at its toe off stays within 0.15 deg of the limit and the swing hip pitch within 1.7 deg; at 0.5 m/s the rear leg cannot reach (ankle-hip 0.6802 m of 0.6801 m) at the 0.80 m pelvis"]
 fn the_joints_stay_in_their_limits_at_0_3_and_0_5_mps() {
     let model = RobotModel::thesis();
     for speed in [0.3, 0.5] {
@@ -283,4 +283,84 @@ fn the_swing_heel_comes_down_at_the_strike_speed_and_lands_where_planned() {
             assert!(apart.length() < 1e-6, "{v} m/s: {apart}");
         }
     }
+}
+
+#[test]
+fn the_ankle_margin_keeps_the_swinging_ankle_inside_its_limits() {
+    let model = RobotModel::thesis();
+    let walk = |margin: f64| {
+        let p = DynamicParams {
+            speed_mps: 0.3,
+            steps: 6,
+            ankle_margin_rad: margin,
+            ..DynamicParams::default()
+        };
+        DynamicPlan::new(&model, &p).unwrap()
+    };
+    let margin = 3f64.to_radians();
+    let (before, after) = (walk(-1.0), walk(margin));
+    let fade = 2.0 * ANKLE_SMOOTHING_S;
+    let limit_left = |s: &DynamicSample, side: usize| {
+        let j = ANKLE_PITCH[side];
+        (s.q[j] - model.lower_rad[j]).min(model.upper_rad[j] - s.q[j])
+    };
+    // How far each sample is from the ground contacts before and after it [s].
+    let in_the_air_for = |samples: &[DynamicSample], k: usize, side: usize| {
+        let on_ground = |i: &usize| samples[*i].feet[side].contact != Contact::Air;
+        let back = (0..=k)
+            .rev()
+            .find(on_ground)
+            .map_or(f64::INFINITY, |i| samples[k].time_s - samples[i].time_s);
+        let ahead = (k..samples.len())
+            .find(on_ground)
+            .map_or(f64::INFINITY, |i| samples[i].time_s - samples[k].time_s);
+        back.min(ahead)
+    };
+    let mut worst_before = f64::INFINITY;
+    let mut largest_step = [0.0f64; 2];
+    let mut largest = 0.0f64;
+    for side in 0..2 {
+        for (k, (b, a)) in before.samples().iter().zip(after.samples()).enumerate() {
+            if b.feet[side].contact != Contact::Air {
+                // A foot on the ground is where the plan puts it.
+                assert_eq!(a.feet[side], b.feet[side], "side {side} at {}", a.time_s);
+                continue;
+            }
+            worst_before = worst_before.min(limit_left(b, side));
+            if in_the_air_for(after.samples(), k, side) > fade {
+                assert!(
+                    limit_left(a, side) > margin - 1e-4,
+                    "side {side} at {:.3} s: {:.4} rad from the limit",
+                    a.time_s,
+                    limit_left(a, side)
+                );
+            }
+            if k > 0 {
+                let further = |s: &[DynamicSample], i: usize| s[i].feet[side].pitch_rad;
+                let step = (further(after.samples(), k) - further(before.samples(), k))
+                    - (further(after.samples(), k - 1) - further(before.samples(), k - 1));
+                largest_step[side] = largest_step[side].max(step.abs());
+                largest = largest.max(further(after.samples(), k) - further(before.samples(), k));
+            }
+        }
+    }
+    // The plan as it was goes past the dorsal limit in the early swing (0.055 rad at 0.3 m/s).
+    assert!(worst_before < -0.03, "{worst_before}");
+    // The further pitch comes in smoothly: a smooth step over the fade rises at most 1.5 x
+    // its height / its time; a jump would put all of it (about 0.09 rad) into one sample.
+    let dt = 1.0 / after.params().rate_hz;
+    assert!(largest > 0.05, "{largest}");
+    let smooth = 1.5 * largest / fade * dt;
+    assert!(
+        largest_step.iter().all(|&s| s < 1.5 * smooth),
+        "{largest_step:?} against {smooth}"
+    );
+    // Turning the swinging foot about its ankle leaves the multibody ZMP where it was.
+    let (zb, za) = (before.evaluate(&model), after.evaluate(&model));
+    assert!(
+        (za.zmp_margin_m - zb.zmp_margin_m).abs() < 1e-3,
+        "{} {}",
+        za.zmp_margin_m,
+        zb.zmp_margin_m
+    );
 }
