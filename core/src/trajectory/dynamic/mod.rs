@@ -360,52 +360,41 @@ fn can_pitch_further(feet: &[swing::FootState; 2], side: usize) -> bool {
 /// within `ramp` samples of it.
 fn in_the_air_envelope(samples: &[DynamicSample], side: usize, ramp: usize) -> Vec<f64> {
     let n = samples.len();
-    let mut distance = alloc::vec![usize::MAX / 2; n];
-    let mut last = None;
-    for k in 0..n {
-        if !can_pitch_further(&samples[k].feet, side) {
-            last = Some(k);
-        }
-        if let Some(l) = last {
-            distance[k] = k - l;
-        }
-    }
-    last = None;
-    for k in (0..n).rev() {
-        if !can_pitch_further(&samples[k].feet, side) {
-            last = Some(k);
-        }
-        if let Some(l) = last {
-            distance[k] = distance[k].min(l - k);
+    // The distance to the nearest sample on the ground, in samples, first looking back,
+    // then ahead.
+    let mut out = alloc::vec![f64::INFINITY; n];
+    for pass in 0..2 {
+        let mut since = f64::INFINITY;
+        for i in 0..n {
+            let k = if pass == 0 { i } else { n - 1 - i };
+            since = if can_pitch_further(&samples[k].feet, side) {
+                since + 1.0
+            } else {
+                0.0
+            };
+            out[k] = out[k].min(since);
         }
     }
-    distance
-        .iter()
-        .map(|&d| {
-            let t = (d as f64 / ramp.max(1) as f64).min(1.0);
-            t * t * (3.0 - 2.0 * t)
-        })
-        .collect()
+    for v in out.iter_mut() {
+        let t = (*v / ramp.max(1) as f64).min(1.0);
+        *v = t * t * (3.0 - 2.0 * t);
+    }
+    out
 }
 
-/// The largest value within `radius` samples of each sample.
-fn running_max(x: &[f64], radius: usize) -> Vec<f64> {
-    (0..x.len())
-        .map(|k| {
-            let (a, b) = (k.saturating_sub(radius), (k + radius + 1).min(x.len()));
-            x[a..b].iter().copied().fold(0.0, f64::max)
-        })
-        .collect()
-}
-
-/// The mean within `radius` samples of each sample (shorter windows at the ends).
-fn running_mean(x: &[f64], radius: usize) -> Vec<f64> {
-    (0..x.len())
-        .map(|k| {
-            let (a, b) = (k.saturating_sub(radius), (k + radius + 1).min(x.len()));
-            x[a..b].iter().sum::<f64>() / (b - a) as f64
-        })
-        .collect()
+/// The largest value (`mean` false) or the mean (`mean` true) within `radius` samples of
+/// each sample (shorter windows at the ends).
+fn running(x: &[f64], radius: usize, mean: bool) -> Vec<f64> {
+    let mut out = alloc::vec![0.0; x.len()];
+    for (k, v) in out.iter_mut().enumerate() {
+        let window = &x[k.saturating_sub(radius)..(k + radius + 1).min(x.len())];
+        let mut acc = 0.0f64;
+        for w in window {
+            acc = if mean { acc + w } else { acc.max(*w) };
+        }
+        *v = if mean { acc / window.len() as f64 } else { acc };
+    }
+    out
 }
 
 /// Which way each ankle pitch joint moves as its foot pitches heel up about it (+1 or -1:
@@ -725,8 +714,11 @@ impl Postures<'_> {
         let mut out = alloc::vec![[0.0; 2]; needed.len()];
         for side in 0..2 {
             let envelope = in_the_air_envelope(samples, side, 2 * h);
-            let part: Vec<f64> = needed.iter().map(|n| n[side]).collect();
-            let spread = running_mean(&running_mean(&running_max(&part, 2 * h), h), h);
+            let mut part = alloc::vec![0.0; needed.len()];
+            for (p, n) in part.iter_mut().zip(needed) {
+                *p = n[side];
+            }
+            let spread = running(&running(&running(&part, 2 * h, false), h, true), h, true);
             for (k, v) in spread.iter().enumerate() {
                 out[k][side] = v * envelope[k];
             }
