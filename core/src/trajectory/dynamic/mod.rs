@@ -376,8 +376,7 @@ fn in_the_air_envelope(samples: &[DynamicSample], side: usize, ramp: usize) -> V
         }
     }
     for v in out.iter_mut() {
-        let t = (*v / ramp.max(1) as f64).min(1.0);
-        *v = t * t * (3.0 - 2.0 * t);
+        *v = swing::smooth(*v / ramp.max(1) as f64);
     }
     out
 }
@@ -630,6 +629,9 @@ impl Postures<'_> {
         zmp_cart: &[DVec2],
         pitch: &mut PitchedFeet,
     ) -> Result<Vec<DynamicSample>, DynamicError> {
+        if self.ankle_margin_rad < 0.0 {
+            return self.solve_with(times, com_xy, zmp_ref, zmp_cart, &[]);
+        }
         let n = times.len();
         if pitch.further.len() != n {
             *pitch = PitchedFeet {
@@ -647,9 +649,6 @@ impl Postures<'_> {
                 self.solve_with(times, com_xy, zmp_ref, zmp_cart, &[])?
             }
         };
-        if self.ankle_margin_rad < 0.0 {
-            return Ok(samples);
-        }
         // The ankle's excess is met pointwise, then spread smoothly; a second pass adds what
         // the pelvis's shift with the CoM left. A later call (the CoM corrected) starts from
         // this one's pitch.
@@ -727,7 +726,7 @@ impl Postures<'_> {
     }
 
     /// [`Self::solve`] with each foot pitched by `further` (empty: as planned). Not inlined:
-    /// its three callers would each carry a copy of the posture loop into the page's wasm.
+    /// each of its callers would carry a copy of the posture loop into the page's wasm.
     #[inline(never)]
     fn solve_with(
         &self,

@@ -56,7 +56,7 @@ pub(crate) fn min_jerk(tau: f64) -> f64 {
 }
 
 /// Smooth step 0..1 (zero speed at both ends).
-fn smooth(tau: f64) -> f64 {
+pub(crate) fn smooth(tau: f64) -> f64 {
     let t = tau.clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }
