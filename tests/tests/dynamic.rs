@@ -197,6 +197,10 @@ fn the_dynamic_walk_walks_in_closed_loop() {
         report.pelvis_advance_m
     );
     assert!(report.max_compensation_deg.iter().all(|c| *c == 0.0));
+    // The contact as planned (the rule for a walk that does not repeat: every single support's
+    // middle on its stance foot alone, both feet carrying at some instant of every double
+    // support), so the robustness matrix's `pass`.
+    assert!(report.completed, "contact off plan");
     // Every one of the 20 steps lands (a foot touching down twice in a step counts twice).
     assert!(report.landings >= 20, "{} landings", report.landings);
     assert!(report.cost_of_transport > 0.0 && report.cost_of_transport.is_finite());

@@ -523,19 +523,35 @@ fn loaded_as(phase: SupportPhase, force_n: [f64; 2], threshold: f64) -> bool {
     loaded == expect
 }
 
-/// [`contact_as_planned`] for a walk that does not repeat: in the middle of every run of one
-/// planned phase in the telemetry (a run cut off by the end of the telemetry is not checked).
+/// [`contact_as_planned`] for a walk that does not repeat (the dynamic walk): over every run of
+/// one planned phase in the telemetry. A single support is checked in its middle, as the
+/// periodic gait's phases are (a run cut off by the end of the telemetry is not). A double
+/// support passes if at some sample of it both feet carry: a dynamic walk's double support is
+/// 0.2-0.3 s, and the landing foot touches tens of milliseconds early or late and bounces off
+/// its heel (seed 1, 250 Hz, 0.2 m/s: one foot under 5 % of the weight in the middle of 7 of
+/// the walk's 19 double supports, and both feet loaded for 64-212 ms in each of the 19). What
+/// fails is a double
+/// support in which the feet never carry together, the walk running or hopping from foot to
+/// foot, or the closing stand on one foot.
 fn contact_as_planned_per_run(tel: &[Telemetry], threshold: f64) -> bool {
     let mut start = 0;
     for i in 1..=tel.len() {
         if i < tel.len() && tel[i].phase_plan == tel[start].phase_plan {
             continue;
         }
-        if i < tel.len() {
-            let mid = &tel[(start + i) / 2];
-            if !loaded_as(mid.phase_plan, mid.foot_force_n, threshold) {
-                return false;
+        let run = &tel[start..i];
+        let held = match run[0].phase_plan {
+            SupportPhase::DoubleSupport => run
+                .iter()
+                .any(|s| loaded_as(s.phase_plan, s.foot_force_n, threshold)),
+            _ if i == tel.len() => true,
+            _ => {
+                let mid = &run[run.len() / 2];
+                loaded_as(mid.phase_plan, mid.foot_force_n, threshold)
             }
+        };
+        if !held {
+            return false;
         }
         start = i;
     }
@@ -867,6 +883,62 @@ mod work_and_landing_tests {
             margin_m: 0.0,
             pelvis_m: [0.0; 3],
         }
+    }
+
+    /// A walk that does not repeat: `phases` of `samples` each, with the feet's forces.
+    fn walk(phases: &[(SupportPhase, usize, [f64; 2])]) -> Vec<Telemetry> {
+        let mut tel = Vec::new();
+        for &(phase, n, forces) in phases {
+            for _ in 0..n {
+                let mut s = sample(0.0, 0.0, forces);
+                s.phase_plan = phase;
+                tel.push(s);
+            }
+        }
+        tel
+    }
+
+    #[test]
+    fn a_double_support_of_a_walk_passes_if_the_feet_carry_together_at_some_sample() {
+        use SupportPhase::{DoubleSupport as D, LeftSupport as L, RightSupport as R};
+        let (on, off, both) = ([300.0, 0.0], [0.0, 300.0], [300.0, 300.0]);
+        let t = 30.0;
+        // The landing foot late: unloaded in the middle of the double support, but both feet
+        // carry for a while before the next single support.
+        let late = walk(&[
+            (D, 10, both),
+            (R, 20, on),
+            (D, 6, on),
+            (D, 4, both),
+            (L, 20, off),
+            (D, 10, both),
+        ]);
+        assert!(contact_as_planned_per_run(&late, t));
+        // The feet never carry together: from one foot to the other.
+        let hop = walk(&[
+            (D, 10, both),
+            (R, 20, on),
+            (D, 10, on),
+            (L, 20, off),
+            (D, 10, both),
+        ]);
+        assert!(!contact_as_planned_per_run(&hop, t));
+        // A swing foot on the ground in the middle of its swing.
+        let scuff = walk(&[(D, 10, both), (R, 20, both), (D, 10, both)]);
+        assert!(!contact_as_planned_per_run(&scuff, t));
+        // The closing stand on one foot.
+        let one = walk(&[
+            (D, 10, both),
+            (R, 20, on),
+            (D, 10, both),
+            (D, 0, both),
+            (L, 20, off),
+            (D, 10, off),
+        ]);
+        assert!(!contact_as_planned_per_run(&one, t));
+        // A single support cut off by the end of the telemetry is not checked.
+        let cut = walk(&[(D, 10, both), (R, 20, both)]);
+        assert!(contact_as_planned_per_run(&cut, t));
     }
 
     #[test]
