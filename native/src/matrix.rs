@@ -64,6 +64,19 @@ pub struct MatrixPoint {
     pub max_phase_detection_delay_s: f64,
     /// The least any joint kept to its Table 7.2 range [deg]; negative past it.
     pub min_joint_limit_margin_deg: f64,
+    /// Planned steps completed (the run report's `steps`).
+    pub steps: usize,
+    /// The least the plant's ZMP kept inside an area of support [m] (the run report's
+    /// `min_zmp_margin_m`).
+    pub min_zmp_margin_m: f64,
+    /// Time with the ZMP on a line or point of support [s] (the run report's).
+    pub zmp_on_edge_seconds: f64,
+    /// Time with both feet off the ground [s] (the run report's).
+    pub flight_seconds: f64,
+    /// The share of the run with the GCoM outside the support polygon (the run report's).
+    pub gcom_outside_support_fraction: f64,
+    /// Mechanical cost of transport (the run report's).
+    pub cost_of_transport: f64,
     /// Foot landings in the plant's contact forces, both feet (the run report's).
     pub landings: usize,
     /// Of them, heel strikes (`sim::foot_roll`; the dynamic walk plans them, the static gait
@@ -95,6 +108,12 @@ impl MatrixPoint {
             ukf_rms_angle_error_rad: report.ukf_rms_angle_error_rad_all,
             max_phase_detection_delay_s: report.max_phase_detection_delay_s,
             min_joint_limit_margin_deg: report.min_joint_limit_margin_rad.to_degrees(),
+            steps: report.steps,
+            min_zmp_margin_m: report.min_zmp_margin_m,
+            zmp_on_edge_seconds: report.zmp_on_edge_seconds,
+            flight_seconds: report.flight_seconds,
+            gcom_outside_support_fraction: report.gcom_outside_support_fraction,
+            cost_of_transport: report.cost_of_transport,
             landings: report.landings,
             heel_strikes: report.heel_strikes,
             lift_offs: report.lift_offs,

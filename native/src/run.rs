@@ -45,6 +45,24 @@ pub fn list_text() -> String {
     s
 }
 
+/// The steps the run completed, their mean time and length, and where its GCoM and ZMP were
+/// against the support polygon (empty without a completed step: the standing scenarios).
+fn steps_line(r: &Report) -> String {
+    if r.steps == 0 {
+        return String::new();
+    }
+    format!(
+        "  {} steps completed, {:.3} s and {:.3} m each on average; GCoM outside the support {:.0} % of the time; ZMP {:.1} mm inside an area of support at worst, {:.2} s on a line or point, {:.3} s with both feet in the air\n",
+        r.steps,
+        r.mean_step_time_s,
+        r.mean_step_length_m,
+        100.0 * r.gcom_outside_support_fraction,
+        r.min_zmp_margin_m * 1e3,
+        r.zmp_on_edge_seconds,
+        r.flight_seconds,
+    )
+}
+
 /// A one-paragraph summary of a report.
 pub fn summary(r: &Report) -> String {
     let worst = r
@@ -93,7 +111,8 @@ pub fn summary(r: &Report) -> String {
         r.phase_seconds.right_support,
         r.wall_seconds,
         r.seconds / r.wall_seconds.max(1e-9),
-    ) + &duty_line(r)
+    ) + &steps_line(r)
+        + &duty_line(r)
         + &limit_line(r)
         + &if r.max_step_offset_m != [0.0, 0.0] {
             format!(

@@ -515,8 +515,10 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
     assert_eq!(text.lines().count(), 1 + 500, "a row per 250 Hz sample");
     assert!(text.starts_with("t_s,j02_right_ankle_roll_ref_rad"));
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    // The step adjustment's landing offsets and the DCM error last (zero on the static gait).
-    assert_eq!(header.last(), Some(&"dcm_error_y_m"));
+    // The step adjustment's landing offsets and the DCM error (zero on the static gait), then
+    // the ZMP's margin last.
+    assert_eq!(header[header.len() - 2], "dcm_error_y_m");
+    assert_eq!(header.last(), Some(&"zmp_margin_m"));
     let row: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
     assert_eq!(header.len(), row.len());
     let ken = header.iter().position(|h| *h == "ken_phase").unwrap();
@@ -529,6 +531,19 @@ fn run_lists_scenarios_reports_json_csv_plots_and_refuses_bad_input() {
     };
     let (heel, foot) = (column("heel_force_left_n"), column("force_left_n"));
     assert!(heel > 0.0 && heel < foot, "left heel {heel} N of {foot} N");
+    // At 1 s, settled and moving slowly, the centre of pressure is within 1 cm of under the
+    // GCoM, inside the two soles' hull (at the first sample the robot is still dropping onto
+    // its springs and carries half its weight, so the two differ there by 5 cm).
+    let settled: Vec<&str> = text.lines().nth(1 + 250).unwrap().split(',').collect();
+    let at_1s = |name: &str| -> f64 {
+        let k = header.iter().position(|h| *h == name).unwrap();
+        settled[k].parse().unwrap()
+    };
+    let (zmp, gcom) = (at_1s("zmp_margin_m"), at_1s("margin_m"));
+    assert!(
+        zmp > 0.0 && (zmp - gcom).abs() < 0.01,
+        "ZMP {zmp} m, GCoM {gcom} m inside"
+    );
     for f in [
         "fig9_1_joint_angles.png",
         "fig9_2_tracking_error.png",

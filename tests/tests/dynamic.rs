@@ -201,6 +201,48 @@ fn the_dynamic_walk_walks_in_closed_loop() {
     // middle on its stance foot alone, both feet carrying at some instant of every double
     // support), so the robustness matrix's `pass`.
     assert!(report.completed, "contact off plan");
+    // Every planned step completed, at the plan's cadence and length: the mean time between
+    // the landings against the plan's touch-downs, the pelvis's advance per step against the
+    // landing feet's (both over the walk's 19 intervals, the half step and the closing one in
+    // them).
+    let steps = plan.steps();
+    assert_eq!(report.steps, steps.len());
+    let intervals = (steps.len() - 1) as f64;
+    let planned_time = (steps[steps.len() - 1].land_s - steps[0].land_s) / intervals;
+    let planned_length = (steps[steps.len() - 1].to_x_m - steps[0].to_x_m) / intervals;
+    assert!(
+        (report.mean_step_time_s - planned_time).abs() < 0.02,
+        "{} s per step against {planned_time} s",
+        report.mean_step_time_s
+    );
+    assert!(
+        (report.mean_step_length_m - planned_length).abs() < 0.1 * planned_length,
+        "{} m per step against {planned_length} m",
+        report.mean_step_length_m
+    );
+    // A dynamic walk: the GCoM outside the support polygon for much of the walk (0.46-0.59 of
+    // it over seeds 1-10 x 250/400/500 Hz), the ZMP inside it, on its edge only while a foot
+    // turns about its heel or toe alone.
+    assert!(
+        (0.2..0.8).contains(&report.gcom_outside_support_fraction),
+        "{}",
+        report.gcom_outside_support_fraction
+    );
+    // In single support the ZMP is at most half a sole's 0.12 m width inside; over seeds 1-10 x
+    // 250/400/500 Hz the 0.2 m/s walk spent 0.02-0.16 s on an edge (the rear foot's toe alone
+    // before the front foot lands) and at most 16 ms with both feet in the air, against
+    // 0.6-2.7 s and 10-84 ms at 0.3 m/s (docs/dynamic.md).
+    assert!(
+        report.min_zmp_margin_m > 0.0 && report.min_zmp_margin_m < 0.06,
+        "{}",
+        report.min_zmp_margin_m
+    );
+    assert!(
+        report.zmp_on_edge_seconds < 0.3 && report.flight_seconds < 0.03,
+        "{} s on an edge, {} s in the air",
+        report.zmp_on_edge_seconds,
+        report.flight_seconds
+    );
     // Every one of the 20 steps lands (a foot touching down twice in a step counts twice).
     assert!(report.landings >= 20, "{} landings", report.landings);
     assert!(report.cost_of_transport > 0.0 && report.cost_of_transport.is_finite());

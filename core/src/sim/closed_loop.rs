@@ -249,7 +249,7 @@ impl ClosedLoop {
     /// Telemetry of the sample at `t` (with the plant state at its end).
     fn record(&mut self, t: f64, c: ControlStep) {
         let gcom = self.out.com.truncate();
-        let margin = self.true_margin();
+        let (margin, zmp_margin) = self.true_margins();
         self.telemetry.push(Telemetry {
             time_s: t,
             q_ref: c.q_ref,
@@ -278,6 +278,7 @@ impl ClosedLoop {
             foot_force_n: self.out.foot_normal_n,
             heel_force_n: self.out.heel_normal_n(),
             margin_m: margin,
+            zmp_margin_m: zmp_margin,
             pelvis_m: self.state.base.translation.to_array(),
         });
     }
@@ -297,24 +298,31 @@ impl ClosedLoop {
         }
     }
 
-    /// Signed distance of the plant's GCoM to its support polygon [m]: the corners and toe
-    /// points carrying more than 1 N. One or two of them (a foot rolling on its heel or toe
-    /// edge, the other in the air) make a point or a segment, whose margin is minus the
-    /// GCoM's distance to it; -1 m stands for no loaded point at all.
-    fn true_margin(&self) -> f64 {
+    /// Signed distances to the plant's support polygon [m], the corners and toe points carrying
+    /// more than 1 N: of its GCoM (Figure 7.1's stability margin), and of its ZMP, the centre
+    /// of pressure of those points' normal forces (Eq. 2.9's ZMP, which the ground's force
+    /// passes through). One or two loaded points (a foot rolling on its heel or toe edge, the
+    /// other in the air) make a point or a segment, whose margin is minus the distance to it:
+    /// the ZMP then lies on it, at 0, the foot turning about that edge. -1 m each stands for no
+    /// loaded point at all.
+    fn true_margins(&self) -> (f64, f64) {
         let kin = self.plant.kinematics(&self.state);
         let points = self.plant.contact_points(&kin);
-        let touching: Vec<DVec2> = points
-            .iter()
-            .zip(self.out.corner_force_n.iter())
-            .filter(|(_, f)| f.z > 1.0)
-            .map(|(p, _)| p.truncate())
-            .collect();
+        let mut touching = Vec::new();
+        let (mut moment, mut load) = (DVec2::ZERO, 0.0);
+        for (p, f) in points.iter().zip(self.out.corner_force_n.iter()) {
+            if f.z > 1.0 {
+                touching.push(p.truncate());
+                moment += f.z * p.truncate();
+                load += f.z;
+            }
+        }
         if touching.is_empty() {
-            return -1.0;
+            return (-1.0, -1.0);
         }
         let hull = crate::support::convex_hull(&touching);
-        crate::support::signed_distance(&hull, self.out.com.truncate())
+        let distance = |p| crate::support::signed_distance(&hull, p);
+        (distance(self.out.com.truncate()), distance(moment / load))
     }
 
     /// One cycle of the buses while the robot hangs in its harness before the order to go

@@ -67,6 +67,37 @@ pub struct Report {
     pub min_joint_limit_margin_rad: f64,
     /// Smallest signed distance of the actual GCoM to the actual support polygon [m].
     pub min_stability_margin_m: f64,
+    /// The share of the samples with the actual GCoM outside the actual support polygon (or no
+    /// foot on the ground): 0 for a statically stable gait, which the thesis's is; a dynamic
+    /// walk has its GCoM outside in every single support's second half (Section 2.3).
+    #[serde(default)]
+    pub gcom_outside_support_fraction: f64,
+    /// Smallest distance of the plant's ZMP, its feet's centre of pressure, inside the actual
+    /// support polygon [m] (Eq. 2.9; `Telemetry::zmp_margin_m`) over the samples whose support
+    /// is an area (the ZMP more than 1 um inside; 0 without such samples). Where the support is
+    /// a line or a point, a foot turning about its heel or toe edge with the other in the air,
+    /// the ZMP lies on it: those samples are [`Self::zmp_on_edge_seconds`].
+    #[serde(default)]
+    pub min_zmp_margin_m: f64,
+    /// Time the support was a line or a point, the ZMP on it [s].
+    #[serde(default)]
+    pub zmp_on_edge_seconds: f64,
+    /// Time no foot touched the ground [s].
+    #[serde(default)]
+    pub flight_seconds: f64,
+    /// Planned steps completed: planned single supports whose swinging foot carried again, at
+    /// 5 % of the weight, between the middle of its swing and the end of the double support
+    /// planned after it (before any fall: the telemetry ends there).
+    #[serde(default)]
+    pub steps: usize,
+    /// The mean time between those steps' landings [s] (0 below two steps).
+    #[serde(default)]
+    pub mean_step_time_s: f64,
+    /// The mean length of those steps: the pelvis's advance between their landings, over
+    /// their number less one [m] (the first half step and the closing step included; 0 below
+    /// two steps).
+    #[serde(default)]
+    pub mean_step_length_m: f64,
     /// Peak |current| / i_N per joint.
     pub peak_current_over_nominal: Vec<f64>,
     /// Time each joint's current spent above its nominal current i_N [s], in the order of
@@ -236,6 +267,15 @@ impl Report {
         let answerable = super::foot_roll::loaded_touchdowns(&forces, weight_n, dt, loaded);
         let delays = phase_detection_delays(tel, &answerable, dt);
         let roll = foot_roll(&forces, &heels, weight_n, dt);
+        let steps = walked_steps(tel, 0.05 * weight_n);
+        let per_step = |of: fn(&Telemetry) -> f64| match (steps.first(), steps.last()) {
+            (Some(&a), Some(&b)) if steps.len() >= 2 => {
+                (of(&tel[b]) - of(&tel[a])) / (steps.len() - 1) as f64
+            }
+            _ => 0.0,
+        };
+        let outside = tel.iter().filter(|s| s.margin_m < 0.0).count();
+        let zmp = ZmpFigures::of(tel, dt);
         Self {
             scenario: run.name.to_string(),
             gait_pattern: crate::trajectory::pattern::to_text(&run.settings.gait.pattern),
@@ -259,6 +299,13 @@ impl Report {
             },
             joint_limit_margin_rad: limit_margin.to_vec(),
             min_stability_margin_m: if margin.is_finite() { margin } else { 0.0 },
+            gcom_outside_support_fraction: outside as f64 / tel.len().max(1) as f64,
+            min_zmp_margin_m: zmp.least_inside_m,
+            zmp_on_edge_seconds: zmp.on_edge_s,
+            flight_seconds: zmp.flight_s,
+            steps: steps.len(),
+            mean_step_time_s: per_step(|s| s.time_s),
+            mean_step_length_m: per_step(|s| s.pelvis_m[0]),
             peak_current_over_nominal: duty.peak_over_nominal.to_vec(),
             seconds_over_nominal: duty.seconds_over_nominal.to_vec(),
             seconds_at_limit: duty.seconds_at_limit.to_vec(),
@@ -558,6 +605,73 @@ fn contact_as_planned_per_run(tel: &[Telemetry], threshold: f64) -> bool {
     true
 }
 
+/// Where the plant's ZMP was against its support over a run (the report's `min_zmp_margin_m`,
+/// `zmp_on_edge_seconds`, `flight_seconds`).
+struct ZmpFigures {
+    least_inside_m: f64,
+    on_edge_s: f64,
+    flight_s: f64,
+}
+
+impl ZmpFigures {
+    fn of(tel: &[Telemetry], dt: f64) -> Self {
+        let mut f = Self {
+            least_inside_m: f64::INFINITY,
+            on_edge_s: 0.0,
+            flight_s: 0.0,
+        };
+        for m in tel.iter().map(|s| s.zmp_margin_m) {
+            if m > ZMP_ON_EDGE_M {
+                f.least_inside_m = f.least_inside_m.min(m);
+            } else if m >= -ZMP_ON_EDGE_M {
+                f.on_edge_s += dt;
+            } else if m <= -1.0 {
+                f.flight_s += dt;
+            }
+        }
+        if !f.least_inside_m.is_finite() {
+            f.least_inside_m = 0.0;
+        }
+        f
+    }
+}
+
+/// A ZMP this close to its support polygon's boundary is on it [m]: on a line or point support
+/// the centre of pressure lies on it to rounding (1e-16 m), while inside an area it is
+/// millimetres in.
+const ZMP_ON_EDGE_M: f64 = 1e-6;
+
+/// The samples at which planned steps landed: for each planned single support in `tel`, the
+/// first sample from the middle of its swing to the end of the double support planned after it
+/// at which the swinging foot carries more than `threshold` [N] (a swing the telemetry ends in
+/// is searched to its end: a cycle of the static gait ends on its second touch-down). A swing
+/// whose foot stays in the air through that double support, or in which the robot fell, gives
+/// none.
+fn walked_steps(tel: &[Telemetry], threshold: f64) -> Vec<usize> {
+    let mut landed = Vec::new();
+    let mut start = 0;
+    for i in 1..=tel.len() {
+        if i < tel.len() && tel[i].phase_plan == tel[start].phase_plan {
+            continue;
+        }
+        let swinging = match tel[start].phase_plan {
+            SupportPhase::RightSupport => Some(1),
+            SupportPhase::LeftSupport => Some(0),
+            SupportPhase::DoubleSupport => None,
+        };
+        if let Some(foot) = swinging {
+            let mut end = i;
+            while end < tel.len() && tel[end].phase_plan == SupportPhase::DoubleSupport {
+                end += 1;
+            }
+            let mid = (start + i) / 2;
+            landed.extend((mid..end).find(|&k| tel[k].foot_force_n[foot] > threshold));
+        }
+        start = i;
+    }
+    landed
+}
+
 /// A state hash of the plant (FNV-1a over the bits of time, base pose and joint angles), the
 /// same on every platform that runs the core (libm everywhere).
 pub fn state_hash(s: &PlantState) -> u64 {
@@ -602,7 +716,7 @@ const JOINT_COLUMNS: [&str; 9] = [
 ];
 
 /// The columns after the joints'.
-const LOOP_COLUMNS: [&str; 24] = [
+const LOOP_COLUMNS: [&str; 25] = [
     "comp16_rad",
     "comp17_rad",
     "gcom_ref_x_m",
@@ -627,6 +741,7 @@ const LOOP_COLUMNS: [&str; 24] = [
     "step_offset_left_y_m",
     "dcm_error_x_m",
     "dcm_error_y_m",
+    "zmp_margin_m",
 ];
 
 /// The largest |offset| (x, y) of either foot's step adjustment over `tel` [m].
@@ -712,6 +827,7 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
         t.step_offset_m[1][1],
         t.dcm_error_m[0],
         t.dcm_error_m[1],
+        t.zmp_margin_m,
     ]);
     row
 }
@@ -719,7 +835,8 @@ fn telemetry_row(t: &Telemetry) -> Vec<f64> {
 /// Telemetry as CSV: time, then per joint reference, actual, estimate [rad] and current [A],
 /// then balance, GCoM, ZMP estimate, estimated and planned phase, weight, foot forces, the
 /// stability margin, the filter's stiffness scale, the heels' part of the foot forces, the Ken
-/// phase, the step adjustment's foot offsets and the DCM error. `model` names the joints.
+/// phase, the step adjustment's foot offsets, the DCM error and the ZMP's margin. `model`
+/// names the joints.
 pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
     let mut s = telemetry_column_names(model).join(",");
     s.push('\n');
@@ -741,7 +858,7 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             ));
         }
         s.push_str(&format!(
-            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5}\n",
+            ",{:.6e},{:.6e},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{},{},{:.4},{:.2},{:.2},{:.5},{:.5},{:.2},{:.2},{},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5},{:.5}\n",
             t.compensation_rad[0],
             t.compensation_rad[1],
             t.gcom_ref[0],
@@ -765,7 +882,8 @@ pub fn telemetry_csv(model: &RobotModel, telemetry: &[Telemetry]) -> String {
             t.step_offset_m[1][0],
             t.step_offset_m[1][1],
             t.dcm_error_m[0],
-            t.dcm_error_m[1]
+            t.dcm_error_m[1],
+            t.zmp_margin_m
         ));
     }
     s
@@ -881,6 +999,7 @@ mod work_and_landing_tests {
             foot_force_n: forces,
             heel_force_n: [0.0; 2],
             margin_m: 0.0,
+            zmp_margin_m: 0.0,
             pelvis_m: [0.0; 3],
         }
     }
@@ -939,6 +1058,32 @@ mod work_and_landing_tests {
         // A single support cut off by the end of the telemetry is not checked.
         let cut = walk(&[(D, 10, both), (R, 20, both)]);
         assert!(contact_as_planned_per_run(&cut, t));
+    }
+
+    #[test]
+    fn a_planned_step_counts_once_its_swinging_foot_carries_again() {
+        use SupportPhase::{DoubleSupport as D, LeftSupport as L, RightSupport as R};
+        let t = 30.0;
+        let (both, right, left) = ([300.0, 300.0], [300.0, 0.0], [0.0, 300.0]);
+        let mut tel = walk(&[
+            (D, 10, both),
+            (R, 20, right),
+            (D, 3, right), // the left foot lands late, in the double support
+            (D, 7, both),
+            (L, 16, left),
+            (L, 4, both), // the right foot lands early, at the swing's end
+            (D, 10, both),
+            (R, 20, right), // the left foot never lands again
+            (D, 10, right),
+        ]);
+        for (k, s) in tel.iter_mut().enumerate() {
+            s.time_s = 0.01 * k as f64;
+            s.pelvis_m[0] = 0.002 * k as f64;
+        }
+        assert_eq!(walked_steps(&tel, t), vec![33, 56]);
+        // A swing cut off by the end of the telemetry counts if its foot has carried again.
+        assert_eq!(walked_steps(&tel[..58], t), vec![33, 56]);
+        assert_eq!(walked_steps(&tel[..55], t), vec![33]);
     }
 
     #[test]

@@ -57,6 +57,9 @@ pub struct Telemetry {
     pub heel_force_n: [f64; 2],
     /// Signed distance of the true GCoM to the true support polygon [m].
     pub margin_m: f64,
+    /// Signed distance of the plant's ZMP (its feet's centre of pressure) to the same polygon
+    /// [m]: 0 where a foot turns about an edge.
+    pub zmp_margin_m: f64,
     /// Pelvis position in the world [m].
     pub pelvis_m: [f64; 3],
 }
