@@ -69,6 +69,14 @@ pub struct SpeedTry {
     pub toe_offs: usize,
     /// Mean cost of transport over the seeds that ran (`None`: none ran).
     pub cost_of_transport: Option<f64>,
+    /// The fewest planned steps a seed completed (the run report's `steps`; `None`: none ran).
+    pub least_steps: Option<usize>,
+    /// The median over the seeds of the time the plant's ZMP spent on a line or point of
+    /// support, a foot turning about an edge with the other in the air [s] (the run report's
+    /// `zmp_on_edge_seconds`; `None`: none ran).
+    pub median_zmp_on_edge_s: Option<f64>,
+    /// Seeds whose walk had both feet off the ground at some instant.
+    pub walks_with_flight: usize,
 }
 
 /// The search's answer.
@@ -102,6 +110,9 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
         landings: 0,
         toe_offs: 0,
         cost_of_transport: None,
+        least_steps: None,
+        median_zmp_on_edge_s: None,
+        walks_with_flight: 0,
     };
     let planned = match planned {
         Ok(d) => d,
@@ -121,6 +132,7 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
     )
     .unwrap_or_else(|e| spec.seeds.iter().map(|_| Err(e.clone())).collect());
     let mut costs = Vec::new();
+    let mut on_edge = Vec::new();
     for (seed, r) in spec.seeds.iter().zip(reports) {
         let r = match r {
             Ok(r) => r,
@@ -145,6 +157,9 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
         t.landings += r.landings;
         t.toe_offs += r.toe_offs;
         costs.push(r.cost_of_transport);
+        on_edge.push(r.zmp_on_edge_seconds);
+        t.least_steps = Some(t.least_steps.map_or(r.steps, |n| n.min(r.steps)));
+        t.walks_with_flight += usize::from(r.flight_seconds > 0.0);
         if let Some(f) = &r.fall_reason {
             t.failures.push(format!("seed {seed}: fell, {f}"));
         } else if (r.pelvis_advance_m - planned).abs() > 0.1 * planned {
@@ -158,8 +173,20 @@ pub fn try_speed(config: &Config, v: f64, spec: &WalkSearch) -> SpeedTry {
     }
     t.cost_of_transport =
         (!costs.is_empty()).then(|| costs.iter().sum::<f64>() / costs.len() as f64);
+    t.median_zmp_on_edge_s = median(&mut on_edge);
     t.walks = t.seeds_walked == t.seeds && t.seeds > 0;
     t
+}
+
+/// The median of `v` (the mean of the middle two for an even count; `None` when empty).
+fn median(v: &mut [f64]) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(v[n / 2]),
+        _ => Some(0.5 * (v[n / 2 - 1] + v[n / 2])),
+    }
 }
 
 /// A speed as a person types it, to 0.1 mm/s: near its edge the walk's outcome changes with
@@ -236,8 +263,18 @@ pub fn table(r: &WalkSearchResult, spec: &WalkSearch) -> String {
         }
     );
     s.push_str(&format!(
-        "{:>10} {:>7} {:>9} {:>11} {:>14} {:>9} {:>5}  {}\n",
-        "speed", "walked", "max err", "limit left", "heel strikes", "toe offs", "CoT", "why not"
+        "{:>10} {:>7} {:>9} {:>11} {:>14} {:>9} {:>5} {:>6} {:>8} {:>7}  {}\n",
+        "speed",
+        "walked",
+        "max err",
+        "limit left",
+        "heel strikes",
+        "toe offs",
+        "CoT",
+        "steps",
+        "on edge",
+        "flights",
+        "why not"
     ));
     let mut rows: Vec<&SpeedTry> = r.tried.iter().collect();
     rows.sort_by(|a, b| a.speed_mps.total_cmp(&b.speed_mps));
@@ -248,7 +285,7 @@ pub fn table(r: &WalkSearchResult, spec: &WalkSearch) -> String {
     };
     for t in rows {
         s.push_str(&format!(
-            "{:>6.4} m/s {:>4}/{:<2} {} {} {:>8}/{:<5} {:>9} {}  {}\n",
+            "{:>6.4} m/s {:>4}/{:<2} {} {} {:>8}/{:<5} {:>9} {} {:>6} {} {:>4}/{:<2}  {}\n",
             t.speed_mps,
             t.seeds_walked,
             t.seeds,
@@ -258,6 +295,10 @@ pub fn table(r: &WalkSearchResult, spec: &WalkSearch) -> String {
             t.landings,
             t.toe_offs,
             figure(t.cost_of_transport, 5, ""),
+            t.least_steps.map_or("-".to_string(), |n| n.to_string()),
+            figure(t.median_zmp_on_edge_s, 7, "s"),
+            t.walks_with_flight,
+            t.seeds,
             t.failures.first().map(String::as_str).unwrap_or("")
         ));
     }

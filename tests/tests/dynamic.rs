@@ -413,6 +413,19 @@ fn the_closed_loop_speed_search_finds_the_last_speed_that_walks() {
     let walked = &r.tried[0];
     assert!(walked.walks && walked.failures.is_empty(), "{walked:?}");
     assert!(walked.landings >= 20 && walked.toe_offs >= 18, "{walked:?}");
+    // At 0.3 m/s the walk completes its 20 steps but is at the edge of its support: over seeds
+    // 1-10 x 250/400/500 Hz every walk had a flight and 0.6-2.7 s with its ZMP on an edge
+    // (docs/dynamic.md), against flights in 12 of 30 walks (16 ms at most) and 0.02-0.16 s on
+    // an edge at 0.2 m/s.
+    assert_eq!(walked.least_steps, Some(20), "{walked:?}");
+    assert_eq!(walked.walks_with_flight, 1, "{walked:?}");
+    assert!(
+        walked.median_zmp_on_edge_s.is_some_and(|s| s > 0.3),
+        "{walked:?}"
+    );
+    // No plan, no figures.
+    assert_eq!(r.tried[1].least_steps, None);
+    assert_eq!(r.tried[1].median_zmp_on_edge_s, None);
     assert!(
         r.tried[1].failures[0].contains("cannot reach"),
         "{:?}",
