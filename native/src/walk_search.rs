@@ -5,6 +5,8 @@
 //! from 0.1 m/s up to the first speed that does not walk, then bisection between the last that
 //! walked and it. `aaubot dynamic --search --closed-loop`.
 
+use crate::files::SavePng;
+use crate::plot::{Axes, Canvas, colors, legend};
 use aaubot_core::config::Config;
 use aaubot_core::sim::scenario;
 use aaubot_core::trajectory::dynamic::DynamicPlan;
@@ -303,4 +305,75 @@ pub fn table(r: &WalkSearchResult, spec: &WalkSearch) -> String {
         ));
     }
     s
+}
+
+/// The figure of the speeds tried (`aaubot dynamic --search --closed-loop --out DIR` writes it
+/// as `closed_loop_speeds.png`): above, the share of the seeds that walked and of those whose
+/// walk had a flight; below, the median time the ZMP spent on an edge of its support. The
+/// speeds no seed ran (no plan) are left out.
+pub fn figure(
+    r: &WalkSearchResult,
+    spec: &WalkSearch,
+    path: &std::path::Path,
+) -> std::io::Result<()> {
+    let mut rows: Vec<&SpeedTry> = r
+        .tried
+        .iter()
+        .filter(|t| t.median_zmp_on_edge_s.is_some())
+        .collect();
+    rows.sort_by(|a, b| a.speed_mps.total_cmp(&b.speed_mps));
+    let v: Vec<f64> = rows.iter().map(|t| t.speed_mps).collect();
+    let share = |n: usize, t: &SpeedTry| n as f64 / t.seeds.max(1) as f64;
+    let walked: Vec<f64> = rows.iter().map(|t| share(t.seeds_walked, t)).collect();
+    let flights: Vec<f64> = rows.iter().map(|t| share(t.walks_with_flight, t)).collect();
+    let edge: Vec<f64> = rows
+        .iter()
+        .map(|t| t.median_zmp_on_edge_s.unwrap_or(0.0))
+        .collect();
+    let x = match (v.first(), v.last()) {
+        (Some(&a), Some(&b)) if b > a => (a - 0.01, b + 0.01),
+        (Some(&a), _) => (a - 0.05, a + 0.05),
+        _ => (0.0, 1.0),
+    };
+    let mut c = Canvas::new(900, 620);
+    let top = Axes::new((70.0, 40.0, 800.0, 230.0), x, (0.0, 1.45));
+    top.draw_frame(
+        &mut c,
+        &format!(
+            "The dynamic walk in closed loop, {} seeds at {:.0} Hz: share that walked, share with a flight",
+            spec.seeds.len(),
+            spec.rate_hz
+        ),
+        "",
+        "share",
+    );
+    for (ys, colour) in [(&walked, colors::BLUE), (&flights, colors::RED)] {
+        top.series(&mut c, &v, ys, colour, 2.0);
+        for (&a, &b) in v.iter().zip(ys.iter()) {
+            let (px, py) = top.px(a, b);
+            c.dot(px, py, 3.5, colour);
+        }
+    }
+    legend(
+        &mut c,
+        &top,
+        &[
+            ("walked", colors::BLUE),
+            ("both feet in the air at some instant", colors::RED),
+        ],
+    );
+    let hi = edge.iter().copied().fold(0.0, f64::max) * 1.15 + 0.05;
+    let bottom = Axes::new((70.0, 330.0, 800.0, 230.0), x, (0.0, hi));
+    bottom.draw_frame(
+        &mut c,
+        "Median time the ZMP was on an edge of its support (a foot turning about its heel or toe alone)",
+        "commanded speed [m/s]",
+        "[s]",
+    );
+    bottom.series(&mut c, &v, &edge, colors::BLUE, 2.0);
+    for (&a, &b) in v.iter().zip(edge.iter()) {
+        let (px, py) = bottom.px(a, b);
+        c.dot(px, py, 3.5, colors::BLUE);
+    }
+    c.save(path)
 }

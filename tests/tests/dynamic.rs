@@ -432,6 +432,12 @@ fn the_closed_loop_speed_search_finds_the_last_speed_that_walks() {
         r.tried[1]
     );
     assert_eq!(String::from_utf8(progress).unwrap().lines().count(), 3);
+    // Its figure (`--out DIR`): a PNG of the speeds that ran.
+    let dir = scratch_dir("speed-search");
+    let png = dir.join("closed_loop_speeds.png");
+    aaubot_native::walk_search::figure(&r, &spec, &png).unwrap();
+    assert_eq!(png_width(&png), 900);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -42,7 +42,7 @@ pub const OPTS: &[OptSpec] = &[
         name: "out",
         short: None,
         takes_value: true,
-        help: "folder for plan.json, zmp.png (top view), timeline.png and frames.png (a contact sheet of one stride)",
+        help: "folder for plan.json, zmp.png (top view), timeline.png and frames.png (a contact sheet of one stride); with --search --closed-loop, closed_loop_speeds.png (the seeds that walked, the walks with a flight, the time the ZMP was on an edge, per speed)",
     },
     OptSpec {
         name: "limit-margin-deg",
@@ -315,6 +315,19 @@ fn closed_loop_search(
     spec.rate_hz = super::control_rate(a, err)?;
     spec.threads = integer(a, "threads", spec.threads as u64, 1, 256)? as usize;
     let result = fastest_walking(config, &spec, err);
+    if let Some(dir) = a.value("out") {
+        let dir = std::path::Path::new(dir);
+        std::fs::create_dir_all(dir)
+            .and_then(|()| {
+                crate::walk_search::figure(&result, &spec, &dir.join("closed_loop_speeds.png"))
+            })
+            .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
+        let _ = writeln!(
+            err,
+            "wrote {}",
+            dir.join("closed_loop_speeds.png").display()
+        );
+    }
     if a.has("json") {
         print_json(out, &result);
     } else {
