@@ -366,7 +366,7 @@ fn foot_roll_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
         .collect();
     let t: Vec<f64> = tel.iter().map(|s| s.time_s).collect();
     let top = tel.iter().flat_map(|s| s.foot_force_n).fold(10.0, f64::max);
-    let mut c = Canvas::new(1000, 620);
+    let mut c = Canvas::new(1000, 910);
     c.text(
         20.0,
         8.0,
@@ -400,7 +400,37 @@ fn foot_roll_figure(run: &ClosedLoop, path: &Path) -> std::io::Result<()> {
             ],
         );
     }
+    support_margins_panel(&mut c, &tel, (t0, t1));
     c.save(path)
+}
+
+/// The foot roll figure's third panel: the plant's ZMP and GCoM against its support polygon
+/// over `window` [mm] (`Telemetry::zmp_margin_m`, `margin_m`), the ZMP at 0 where a foot turns
+/// about an edge alone; the samples with both feet in the air shaded red.
+fn support_margins_panel(c: &mut Canvas, tel: &[&Telemetry], window: (f64, f64)) {
+    // A flight's -1 m would flatten the panel: both margins are drawn within [-150, ...] mm.
+    let clip = |m: f64| (1e3 * m).max(-150.0);
+    let t: Vec<f64> = tel.iter().map(|s| s.time_s).collect();
+    let zmp: Vec<f64> = tel.iter().map(|s| clip(s.zmp_margin_m)).collect();
+    let gcom: Vec<f64> = tel.iter().map(|s| clip(s.margin_m)).collect();
+    let lo = gcom.iter().chain(&zmp).copied().fold(0.0, f64::min) - 5.0;
+    let hi = gcom.iter().chain(&zmp).copied().fold(0.0, f64::max) * 1.1 + 5.0;
+    let axes = Axes::new((70.0, 620.0, 900.0, 230.0), window, (lo, hi));
+    for (s, &time) in tel.iter().zip(&t) {
+        if s.zmp_margin_m <= -1.0 {
+            axes.shade_x(c, time, time + 0.004, colors::RED);
+        }
+    }
+    axes.draw_frame(
+        c,
+        "inside the support polygon: the ZMP (centre of pressure) and the GCoM [mm]; red: no foot on the ground",
+        "t [s]",
+        "mm",
+    );
+    axes.hline(c, 0.0, colors::GREY, 0.0);
+    axes.series(c, &t, &gcom, colors::GREY, 1.2);
+    axes.series(c, &t, &zmp, colors::BLUE, 1.2);
+    legend(c, &axes, &[("ZMP", colors::BLUE), ("GCoM", colors::GREY)]);
 }
 
 /// The run as the figures' titles name it: the scenario, and where the controller was given
