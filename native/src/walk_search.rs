@@ -6,7 +6,7 @@
 //! walked and it. `aaubot dynamic --search --closed-loop`.
 
 use crate::files::SavePng;
-use crate::plot::{Axes, Canvas, colors, legend};
+use crate::plot::{Axes, Canvas, Rgb, colors, legend};
 use aaubot_core::config::Config;
 use aaubot_core::sim::scenario;
 use aaubot_core::trajectory::dynamic::DynamicPlan;
@@ -348,11 +348,7 @@ pub fn figure(
         "share",
     );
     for (ys, colour) in [(&walked, colors::BLUE), (&flights, colors::RED)] {
-        top.series(&mut c, &v, ys, colour, 2.0);
-        for (&a, &b) in v.iter().zip(ys.iter()) {
-            let (px, py) = top.px(a, b);
-            c.dot(px, py, 3.5, colour);
-        }
+        line_with_dots(&mut c, &top, &v, ys, colour);
     }
     legend(
         &mut c,
@@ -370,10 +366,15 @@ pub fn figure(
         "commanded speed [m/s]",
         "[s]",
     );
-    bottom.series(&mut c, &v, &edge, colors::BLUE, 2.0);
-    for (&a, &b) in v.iter().zip(edge.iter()) {
-        let (px, py) = bottom.px(a, b);
-        c.dot(px, py, 3.5, colors::BLUE);
-    }
+    line_with_dots(&mut c, &bottom, &v, &edge, colors::BLUE);
     c.save(path)
+}
+
+/// `ys` over `xs` on `axes` as a line with a dot at each point (a speed tried).
+fn line_with_dots(c: &mut Canvas, axes: &Axes, xs: &[f64], ys: &[f64], colour: Rgb) {
+    axes.series(c, xs, ys, colour, 2.0);
+    for (&x, &y) in xs.iter().zip(ys) {
+        let (px, py) = axes.px(x, y);
+        c.dot(px, py, 3.5, colour);
+    }
 }

@@ -577,32 +577,30 @@ fn loaded_as(phase: SupportPhase, force_n: [f64; 2], threshold: f64) -> bool {
 /// 0.2-0.3 s, and the landing foot touches tens of milliseconds early or late and bounces off
 /// its heel (seed 1, 250 Hz, 0.2 m/s: one foot under 5 % of the weight in the middle of 7 of
 /// the walk's 19 double supports, and both feet loaded for 64-212 ms in each of the 19). What
-/// fails is a double
-/// support in which the feet never carry together, the walk running or hopping from foot to
-/// foot, or the closing stand on one foot.
+/// fails is a double support in which the feet never carry together, the walk running or
+/// hopping from foot to foot, or the closing stand on one foot.
 fn contact_as_planned_per_run(tel: &[Telemetry], threshold: f64) -> bool {
+    planned_runs(tel).into_iter().all(|run| {
+        let loaded = |s: &Telemetry| loaded_as(s.phase_plan, s.foot_force_n, threshold);
+        match tel[run.start].phase_plan {
+            SupportPhase::DoubleSupport => tel[run.clone()].iter().any(loaded),
+            _ if run.end == tel.len() => true,
+            _ => loaded(&tel[(run.start + run.end) / 2]),
+        }
+    })
+}
+
+/// The runs of one planned phase in `tel`, in order: sample ranges that cover it.
+fn planned_runs(tel: &[Telemetry]) -> Vec<core::ops::Range<usize>> {
+    let mut runs = Vec::new();
     let mut start = 0;
     for i in 1..=tel.len() {
-        if i < tel.len() && tel[i].phase_plan == tel[start].phase_plan {
-            continue;
+        if i == tel.len() || tel[i].phase_plan != tel[start].phase_plan {
+            runs.push(start..i);
+            start = i;
         }
-        let run = &tel[start..i];
-        let held = match run[0].phase_plan {
-            SupportPhase::DoubleSupport => run
-                .iter()
-                .any(|s| loaded_as(s.phase_plan, s.foot_force_n, threshold)),
-            _ if i == tel.len() => true,
-            _ => {
-                let mid = &run[run.len() / 2];
-                loaded_as(mid.phase_plan, mid.foot_force_n, threshold)
-            }
-        };
-        if !held {
-            return false;
-        }
-        start = i;
     }
-    true
+    runs
 }
 
 /// Where the plant's ZMP was against its support over a run (the report's `min_zmp_margin_m`,
@@ -648,26 +646,21 @@ const ZMP_ON_EDGE_M: f64 = 1e-6;
 /// whose foot stays in the air through that double support, or in which the robot fell, gives
 /// none.
 fn walked_steps(tel: &[Telemetry], threshold: f64) -> Vec<usize> {
+    let runs = planned_runs(tel);
     let mut landed = Vec::new();
-    let mut start = 0;
-    for i in 1..=tel.len() {
-        if i < tel.len() && tel[i].phase_plan == tel[start].phase_plan {
-            continue;
-        }
-        let swinging = match tel[start].phase_plan {
-            SupportPhase::RightSupport => Some(1),
-            SupportPhase::LeftSupport => Some(0),
-            SupportPhase::DoubleSupport => None,
+    for (k, run) in runs.iter().enumerate() {
+        let foot = match tel[run.start].phase_plan {
+            SupportPhase::RightSupport => 1,
+            SupportPhase::LeftSupport => 0,
+            SupportPhase::DoubleSupport => continue,
         };
-        if let Some(foot) = swinging {
-            let mut end = i;
-            while end < tel.len() && tel[end].phase_plan == SupportPhase::DoubleSupport {
-                end += 1;
-            }
-            let mid = (start + i) / 2;
-            landed.extend((mid..end).find(|&k| tel[k].foot_force_n[foot] > threshold));
-        }
-        start = i;
+        // Through the double support planned next, if there is one.
+        let end = match runs.get(k + 1) {
+            Some(next) if tel[next.start].phase_plan == SupportPhase::DoubleSupport => next.end,
+            _ => run.end,
+        };
+        let mid = (run.start + run.end) / 2;
+        landed.extend((mid..end).find(|&i| tel[i].foot_force_n[foot] > threshold));
     }
     landed
 }
@@ -1050,7 +1043,6 @@ mod work_and_landing_tests {
             (D, 10, both),
             (R, 20, on),
             (D, 10, both),
-            (D, 0, both),
             (L, 20, off),
             (D, 10, off),
         ]);

@@ -317,16 +317,11 @@ fn closed_loop_search(
     let result = fastest_walking(config, &spec, err);
     if let Some(dir) = a.value("out") {
         let dir = std::path::Path::new(dir);
+        let png = dir.join("closed_loop_speeds.png");
         std::fs::create_dir_all(dir)
-            .and_then(|()| {
-                crate::walk_search::figure(&result, &spec, &dir.join("closed_loop_speeds.png"))
-            })
+            .and_then(|()| crate::walk_search::figure(&result, &spec, &png))
             .map_err(|e| CliError::Failed(format!("{}: {e}", dir.display())))?;
-        let _ = writeln!(
-            err,
-            "wrote {}",
-            dir.join("closed_loop_speeds.png").display()
-        );
+        let _ = writeln!(err, "wrote {}", png.display());
     }
     if a.has("json") {
         print_json(out, &result);
